@@ -1,0 +1,42 @@
+# Stride: the two commands a user runs are `make demo` and `make test`; both set up
+# everything they need (Debian packages when missing, .venv from the lock file).
+SHELL := /bin/bash
+VENV  := .venv
+PY    := $(VENV)/bin/python
+BUILD := build/host
+JOBS  ?= 2
+PYTEST_ARGS ?=
+
+.PHONY: all setup build test test-c test-py demo bench clean models
+
+all: build
+
+setup:
+	@scripts/setup.sh
+
+build: setup
+	@cmake -S firmware -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
+	@cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q host/tests $(PYTEST_ARGS)
+
+test-c: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+test-py: build
+	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q host/tests $(PYTEST_ARGS)
+
+demo: build
+	STRIDE_BUILD=$(abspath $(BUILD)) $(VENV)/bin/stride demo
+
+bench: build
+	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m stride.bench
+
+# Regenerate the committed model tables from models/*/ (a test checks they are current).
+models: setup
+	@for d in models/*/; do $(VENV)/bin/stride model compile $$d || exit 1; done
+
+clean:
+	rm -rf build out

@@ -1,0 +1,42 @@
+/* stride_kinematics: forward kinematics of every body, whole-body centre of mass, sole
+ * poses, and the analytic (Newton-polished) inverse kinematics of each 6-DOF leg.
+ * Stage functions take (model, data) in the manner of MuJoCo and allocate nothing. */
+#ifndef STRIDE_KINEMATICS_H
+#define STRIDE_KINEMATICS_H
+
+#include "stride_model.h"
+
+typedef struct {
+    stride_pose base;                       /* root body in the world */
+    float q[STRIDE_MAX_JOINTS];             /* joint positions, rad */
+    stride_pose body[STRIDE_MAX_BODIES];    /* world pose of every body frame */
+    stride_vec3 com;                        /* whole-body centre of mass, world */
+    float mass;                             /* total mass, kg */
+} stride_kin;
+
+/* World pose of every body from kin->base and kin->q. */
+void stride_kin_forward(const stride_model *m, stride_kin *kin);
+/* Whole-body centre of mass from kin->body (run stride_kin_forward first). */
+void stride_kin_com(const stride_model *m, stride_kin *kin);
+/* World pose of a foot's sole frame from kin->body. */
+stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int side);
+
+/* Sole pose in the pelvis (root) frame for the six joint angles of one leg. */
+stride_pose stride_leg_fk(const stride_model *m, int side, const float q[STRIDE_LEG_DOF]);
+
+typedef enum {
+    STRIDE_IK_OK = 0,
+    STRIDE_IK_UNREACHABLE,     /* too far or too near the hip for the leg */
+    STRIDE_IK_LIMITS,          /* a solution exists only beyond a joint limit */
+    STRIDE_IK_NO_CONVERGENCE,  /* near a singularity: residual stayed above tolerance */
+    STRIDE_IK_BAD_INPUT        /* non-finite target or side out of range */
+} stride_ik_status;
+
+/* Leg joint angles that put the sole frame at `sole` (pelvis frame). On success writes
+ * q_out (hip yaw .. ankle roll, inside the joint limits); on failure leaves q_out as it
+ * was and returns why. Residual after success: < 2e-6 m and < 2e-6 rad. */
+stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pose *sole,
+                               float q_out[STRIDE_LEG_DOF]);
+const char *stride_ik_status_str(stride_ik_status s);
+
+#endif

@@ -1,0 +1,123 @@
+/* stride_math: float32 vector, rotation and pose algebra (see stride_math.h). */
+#include "stride_math.h"
+#include <math.h>
+
+stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
+stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
+stride_vec3 stride_v3_scale(stride_vec3 a, float s) { return stride_v3(a.x * s, a.y * s, a.z * s); }
+float stride_v3_dot(stride_vec3 a, stride_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+stride_vec3 stride_v3_cross(stride_vec3 a, stride_vec3 b)
+{
+    return stride_v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+float stride_v3_norm(stride_vec3 a) { return sqrtf(stride_v3_dot(a, a)); }
+
+stride_mat3 stride_m3_identity(void)
+{
+    stride_mat3 r = {{1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    return r;
+}
+
+stride_mat3 stride_m3_mul(const stride_mat3 *a, const stride_mat3 *b)
+{
+    stride_mat3 r;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            r.m[3 * i + j] = a->m[3 * i] * b->m[j] + a->m[3 * i + 1] * b->m[3 + j] + a->m[3 * i + 2] * b->m[6 + j];
+    return r;
+}
+
+stride_mat3 stride_m3_transpose(const stride_mat3 *a)
+{
+    stride_mat3 r = {{a->m[0], a->m[3], a->m[6], a->m[1], a->m[4], a->m[7], a->m[2], a->m[5], a->m[8]}};
+    return r;
+}
+
+stride_vec3 stride_m3_apply(const stride_mat3 *a, stride_vec3 v)
+{
+    return stride_v3(a->m[0] * v.x + a->m[1] * v.y + a->m[2] * v.z,
+                     a->m[3] * v.x + a->m[4] * v.y + a->m[5] * v.z,
+                     a->m[6] * v.x + a->m[7] * v.y + a->m[8] * v.z);
+}
+
+stride_vec3 stride_m3_apply_t(const stride_mat3 *a, stride_vec3 v)
+{
+    return stride_v3(a->m[0] * v.x + a->m[3] * v.y + a->m[6] * v.z,
+                     a->m[1] * v.x + a->m[4] * v.y + a->m[7] * v.z,
+                     a->m[2] * v.x + a->m[5] * v.y + a->m[8] * v.z);
+}
+
+stride_mat3 stride_m3_axis_angle(stride_vec3 k, float angle)
+{
+    float c = cosf(angle), s = sinf(angle), t = 1.0f - c;
+    stride_mat3 r = {{t * k.x * k.x + c, t * k.x * k.y - s * k.z, t * k.x * k.z + s * k.y,
+                      t * k.x * k.y + s * k.z, t * k.y * k.y + c, t * k.y * k.z - s * k.x,
+                      t * k.x * k.z - s * k.y, t * k.y * k.z + s * k.x, t * k.z * k.z + c}};
+    return r;
+}
+
+stride_mat3 stride_m3_rpy(float roll, float pitch, float yaw)
+{
+    float cr = cosf(roll), sr = sinf(roll), cp = cosf(pitch), sp = sinf(pitch), cy = cosf(yaw), sy = sinf(yaw);
+    stride_mat3 r = {{cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+                      sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+                      -sp, cp * sr, cp * cr}};
+    return r;
+}
+
+void stride_m3_to_rpy(const stride_mat3 *R, float *roll, float *pitch, float *yaw)
+{
+    *pitch = atan2f(-R->m[6], sqrtf(R->m[7] * R->m[7] + R->m[8] * R->m[8]));
+    *roll = atan2f(R->m[7], R->m[8]);
+    *yaw = atan2f(R->m[3], R->m[0]);
+}
+
+stride_vec3 stride_m3_log(const stride_mat3 *R)
+{
+    float tr = R->m[0] + R->m[4] + R->m[8];
+    float c = 0.5f * (tr - 1.0f);
+    c = c > 1.0f ? 1.0f : (c < -1.0f ? -1.0f : c);
+    float th = acosf(c);
+    stride_vec3 w = stride_v3(R->m[7] - R->m[5], R->m[2] - R->m[6], R->m[3] - R->m[1]);
+    if (th < 1e-3f)
+        return stride_v3_scale(w, 0.5f); /* small angle: sin(th)/th ~ 1 */
+    if (th > 3.14f) {
+        /* near pi: axis from the diagonal, sign from the skew part */
+        stride_vec3 a = stride_v3(sqrtf(fmaxf(0.0f, (R->m[0] + 1.0f) * 0.5f)),
+                                  sqrtf(fmaxf(0.0f, (R->m[4] + 1.0f) * 0.5f)),
+                                  sqrtf(fmaxf(0.0f, (R->m[8] + 1.0f) * 0.5f)));
+        if (R->m[1] + R->m[3] < 0.0f) a.y = -a.y;
+        if (R->m[2] + R->m[6] < 0.0f) a.z = -a.z;
+        if (stride_v3_dot(a, w) < 0.0f) a = stride_v3_scale(a, -1.0f);
+        return stride_v3_scale(a, th);
+    }
+    return stride_v3_scale(w, th / (2.0f * sinf(th)));
+}
+
+stride_pose stride_pose_identity(void)
+{
+    stride_pose p = {stride_m3_identity(), {0, 0, 0}};
+    return p;
+}
+
+stride_pose stride_pose_mul(const stride_pose *a, const stride_pose *b)
+{
+    stride_pose r;
+    r.R = stride_m3_mul(&a->R, &b->R);
+    r.p = stride_v3_add(stride_m3_apply(&a->R, b->p), a->p);
+    return r;
+}
+
+stride_pose stride_pose_inv(const stride_pose *a)
+{
+    stride_pose r;
+    r.R = stride_m3_transpose(&a->R);
+    r.p = stride_v3_scale(stride_m3_apply(&r.R, a->p), -1.0f);
+    return r;
+}
+
+stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v)
+{
+    return stride_v3_add(stride_m3_apply(&a->R, v), a->p);
+}

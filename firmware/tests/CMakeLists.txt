@@ -1,0 +1,11 @@
+# C unit tests (cmocka, from Debian): every test_*.c here is one ctest.
+find_library(CMOCKA_LIB cmocka REQUIRED)
+find_path(CMOCKA_INCLUDE cmocka.h REQUIRED)
+file(GLOB STRIDE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+foreach(src ${STRIDE_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE} ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE stride_core stride_drivers stride_model_default ${CMOCKA_LIB} m)
+  add_test(NAME ${name} COMMAND ${name})
+endforeach()

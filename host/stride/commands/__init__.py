@@ -1,0 +1,1 @@
+"""Sub-commands of the `stride` CLI; each module here registers one (see stride.cli)."""
