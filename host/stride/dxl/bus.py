@@ -125,8 +125,8 @@ class Bus:
         replies: list[tuple[EmulatedServo, bytes]] = []
         broadcast = pkt.id == P.BROADCAST_ID
         for s in targets:
+            level = s.get("Status Return Level")  # the level in force when the packet came
             err, data = self._single(s, inst, params, broadcast)
-            level = s.get("Status Return Level")
             if broadcast or err is None:
                 continue
             if inst == Inst.READ and level >= 1 or level == 2:
