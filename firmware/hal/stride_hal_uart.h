@@ -1,0 +1,31 @@
+/* stride_hal_uart: the board's serial port as the servo bus driver uses it. Non-blocking
+ * byte write and read, "transmission finished" (last stop bit left the line) and the
+ * half-duplex direction switch (TTL Dynamixel: one wire; RS-485: the driver enable pin).
+ * A port (ports/posix, ports/stm32f4) fills one of these per bus; the driver never
+ * touches hardware or the OS itself. All functions must return at once. */
+#ifndef STRIDE_HAL_UART_H
+#define STRIDE_HAL_UART_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+typedef enum {
+    STRIDE_UART_RX = 0, /* line released: servos may answer */
+    STRIDE_UART_TX = 1  /* we drive the line */
+} stride_uart_dir;
+
+typedef struct {
+    /* Queue up to len bytes for sending; returns how many were accepted (may be fewer). */
+    size_t (*write)(void *ctx, const uint8_t *data, size_t len);
+    /* Copy up to cap received bytes into buf; returns how many (0 when none). */
+    size_t (*read)(void *ctx, uint8_t *buf, size_t cap);
+    /* True once every accepted byte has left the transmitter (safe to release the line). */
+    bool (*tx_done)(void *ctx);
+    /* Switch the half-duplex direction. May be NULL for full-duplex links. */
+    void (*set_direction)(void *ctx, stride_uart_dir dir);
+    void *ctx;
+    uint32_t baud; /* bit rate the port runs at, for timeouts; 8N1 framing (10 bits per byte) */
+} stride_hal_uart;
+
+#endif
