@@ -1,0 +1,922 @@
+/* stride_dxl: Dynamixel Protocol 2.0 servo bus driver (see header). Layers, bottom up:
+ * txn_* runs one instruction on the wire (send, drain, receive, time out) without
+ * blocking; the jobs (boot, cycle, reboot, torque) are step machines that issue one
+ * transaction per step and interpret its replies. */
+#include "stride_dxl.h"
+
+#include <math.h>
+#include <string.h>
+
+#define BIT(i) (1u << (i))
+#define FEEDBACK_ADDR 126u
+#define FEEDBACK_LEN 10u
+#define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
+
+enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
+enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
+
+/* boot steps */
+enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_SRL, B_END };
+/* cycle steps */
+enum { C_WRITE_POS = 0, C_WRITE_CUR, C_READ, C_READ_RETRY, C_HW, C_END };
+/* reboot steps */
+enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_SRL, R_END };
+
+/* ---- configuration ----------------------------------------------------------------------- */
+
+void stride_dxl_config_defaults(stride_dxl_config *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->return_delay = 0;
+    cfg->status_return_level = 2;
+    cfg->max_retries = 1;
+    cfg->max_missed_cycles = 3;
+    cfg->reply_margin_us = 300;
+    cfg->reboot_timeout_us = 1000000;
+    cfg->read_mode = STRIDE_DXL_READ_AUTO;
+}
+
+bool stride_dxl_config_add(stride_dxl_config *cfg, const stride_dxl_servo_config *s)
+{
+    if (cfg->n_servos >= STRIDE_DXL_MAX_SERVOS || s->id > STRIDE_DXL_MAX_ID || (s->direction != 1 && s->direction != -1))
+        return false;
+    for (int i = 0; i < cfg->n_servos; i++)
+        if (cfg->servo[i].id == s->id)
+            return false;
+    cfg->servo[cfg->n_servos++] = *s;
+    return true;
+}
+
+uint32_t stride_dxl_wire_us(uint32_t baud, uint32_t n_bytes)
+{
+    if (baud == 0)
+        return 0;
+    uint64_t bits = (uint64_t)n_bytes * 10u * 1000000u;
+    return (uint32_t)((bits + baud - 1u) / baud);
+}
+
+static bool same_layout(const stride_dxl_model_info *const *model, int n)
+{
+    for (int i = 1; i < n; i++)
+        if (model[i]->feedback_addr != model[0]->feedback_addr || model[i]->feedback_len != model[0]->feedback_len)
+            return false;
+    return true;
+}
+
+uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
+{
+    uint32_t n = cfg->n_servos, n_cur = 0;
+    for (uint32_t i = 0; i < n; i++)
+        if (cfg->servo[i].operating_mode == STRIDE_DXL_MODE_CURRENT_POSITION)
+            n_cur++;
+    uint32_t bytes = 14u + 5u * n;                  /* SYNC_WRITE Goal Position */
+    if (n_cur)
+        bytes += 14u + 3u * n_cur;                  /* SYNC_WRITE Goal Current */
+    bytes += 14u + n;                               /* FAST_SYNC_READ instruction */
+    bytes += 8u + n * (FEEDBACK_LEN + 4u);          /* its one reply */
+    return bytes;
+}
+
+int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q)
+{
+    float angle = (float)s->direction * q + s->offset;
+    return (int32_t)lroundf(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
+}
+
+float stride_dxl_ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
+{
+    float angle = (float)(ticks - STRIDE_DXL_POSITION_CENTRE) * STRIDE_DXL_RAD_PER_TICK;
+    return (angle - s->offset) * (float)s->direction;
+}
+
+bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const stride_hal_uart *uart,
+                     const stride_hal_clock *clock, int *bad_index)
+{
+    memset(bus, 0, sizeof *bus);
+    if (bad_index)
+        *bad_index = -1;
+    if (cfg->n_servos == 0 || cfg->n_servos > STRIDE_DXL_MAX_SERVOS || uart->baud == 0 || !uart->write ||
+        !uart->read || !uart->tx_done || !clock->now_us || cfg->status_return_level < 1 || cfg->status_return_level > 2)
+        return false;
+    for (int i = 0; i < cfg->n_servos; i++) {
+        const stride_dxl_servo_config *s = &cfg->servo[i];
+        const stride_dxl_model_info *m = stride_dxl_model_find(s->model_number);
+        uint8_t mode = s->operating_mode ? s->operating_mode : STRIDE_DXL_MODE_POSITION;
+        bool dup = false;
+        for (int j = 0; j < i; j++)
+            dup = dup || cfg->servo[j].id == s->id;
+        if (!m || dup || s->id > STRIDE_DXL_MAX_ID || (s->direction != 1 && s->direction != -1) || mode > 31 ||
+            !(m->mode_mask & BIT(mode)) || !(mode == STRIDE_DXL_MODE_POSITION || mode == STRIDE_DXL_MODE_CURRENT_POSITION ||
+                                            mode == STRIDE_DXL_MODE_EXT_POSITION)) {
+            if (bad_index)
+                *bad_index = i;
+            return false;
+        }
+        bus->model[i] = m;
+    }
+    bus->cfg = *cfg;
+    for (int i = 0; i < cfg->n_servos; i++)
+        if (!bus->cfg.servo[i].operating_mode)
+            bus->cfg.servo[i].operating_mode = STRIDE_DXL_MODE_POSITION;
+    bus->uart = *uart;
+    bus->clock = *clock;
+    stride_dxl_decoder_init(&bus->dec);
+    bus->state = STRIDE_DXL_OFF;
+    bus->torque_request = -1;
+    return true;
+}
+
+/* ---- transactions ---------------------------------------------------------------------- */
+
+static uint32_t now_us(const stride_dxl_bus *b) { return stride_clock_now(&b->clock); }
+
+static void set_dir(stride_dxl_bus *b, stride_uart_dir d)
+{
+    if (b->uart.set_direction)
+        b->uart.set_direction(b->uart.ctx, d);
+}
+
+/* Encode the instruction into the transaction buffer; reply expectations are set after. */
+static void txn_new(stride_dxl_bus *b, uint8_t id, uint8_t inst, const uint8_t *params, size_t n, uint8_t reply)
+{
+    stride_dxl_txn *t = &b->txn;
+    t->tx_len = (uint16_t)stride_dxl_encode(t->tx, sizeof t->tx, id, inst, params, n);
+    t->tx_sent = 0;
+    t->phase = t->tx_len ? PH_SEND : PH_DONE;
+    t->failed = t->tx_len == 0;
+    t->reply = reply;
+    t->n_expect = 0;
+    t->got_mask = 0;
+    t->tries = 0;
+}
+
+static void txn_expect(stride_dxl_bus *b, int servo, uint16_t data_len)
+{
+    stride_dxl_txn *t = &b->txn;
+    t->expect[t->n_expect] = (uint8_t)servo;
+    t->expect_len[t->n_expect] = data_len;
+    t->n_expect++;
+}
+
+static void txn_timeout(stride_dxl_bus *b)
+{
+    stride_dxl_txn *t = &b->txn;
+    uint32_t baud = b->uart.baud;
+    uint32_t us = stride_dxl_wire_us(baud, t->tx_len) + b->cfg.reply_margin_us;
+    if (t->reply == RP_FAST) {
+        uint32_t bytes = 8u;
+        for (int k = 0; k < t->n_expect; k++) {
+            bytes += t->expect_len[k] + 4u;
+            us += 2u * b->rdt[t->expect[k]];
+        }
+        us += stride_dxl_wire_us(baud, bytes + STUFF_SLACK);
+    } else {
+        for (int k = 0; k < t->n_expect; k++)
+            us += stride_dxl_wire_us(baud, 11u + t->expect_len[k] + STUFF_SLACK) + 2u * b->rdt[t->expect[k]];
+    }
+    t->timeout_us = us;
+}
+
+static void txn_restart(stride_dxl_bus *b)
+{
+    stride_dxl_txn *t = &b->txn;
+    t->tx_sent = 0;
+    t->phase = PH_SEND;
+    t->failed = false;
+    t->got_mask = 0;
+    t->tries++;
+    b->stats.retries++;
+}
+
+static void status_seen(stride_dxl_bus *b, int i, uint8_t err)
+{
+    stride_dxl_servo_status *s = &b->servo[i];
+    s->replies++;
+    s->last_error = err;
+    if (err & 0x7Fu)
+        s->error_replies++;
+    if (err & STRIDE_DXL_ALERT)
+        b->alert_mask |= BIT(i);
+}
+
+static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n);
+
+static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
+{
+    stride_dxl_txn *t = &b->txn;
+    b->stats.rx_packets++;
+    if (p->inst != STRIDE_DXL_STATUS)
+        return; /* our own instruction echoed by a half-duplex line */
+    if (t->reply == RP_FAST) {
+        if (p->id != STRIDE_DXL_BROADCAST_ID) {
+            b->stats.stray_packets++;
+            return;
+        }
+        stride_dxl_fast_part parts[STRIDE_DXL_MAX_SERVOS];
+        size_t ok = stride_dxl_fast_split(p, t->expect_len, t->n_expect, parts);
+        for (size_t k = 0; k < ok; k++) {
+            int i = t->expect[k];
+            if (parts[k].id != b->cfg.servo[i].id)
+                break;
+            status_seen(b, i, parts[k].error);
+            t->got_mask |= BIT(k);
+            job_reply(b, i, parts[k].error, parts[k].data, t->expect_len[k]);
+        }
+        if (t->got_mask != (uint32_t)(BIT(t->n_expect) - 1u))
+            t->failed = true;
+        t->phase = PH_DONE;
+        return;
+    }
+    for (int k = 0; k < t->n_expect; k++) {
+        int i = t->expect[k];
+        if (!(t->got_mask & BIT(k)) && b->cfg.servo[i].id == p->id) {
+            status_seen(b, i, p->error);
+            t->got_mask |= BIT(k);
+            /* an error reply carries no data; hand over what came */
+            job_reply(b, i, p->error, p->params, p->n_params);
+            if (t->got_mask == (uint32_t)(BIT(t->n_expect) - 1u))
+                t->phase = PH_DONE;
+            return;
+        }
+    }
+    b->stats.stray_packets++;
+}
+
+/* Move the transaction on; true when it is finished (t->failed tells how). */
+static bool txn_poll(stride_dxl_bus *b)
+{
+    stride_dxl_txn *t = &b->txn;
+    uint8_t chunk[64];
+    if (t->phase == PH_SEND) {
+        if (t->tx_sent == 0) {
+            /* late replies of an earlier transaction: read and count them, then start clean */
+            size_t n;
+            while ((n = b->uart.read(b->uart.ctx, chunk, sizeof chunk)) > 0) {
+                b->stats.rx_bytes += (uint32_t)n;
+                size_t off = 0;
+                while (off < n) {
+                    off += stride_dxl_decoder_push(&b->dec, &chunk[off], n - off);
+                    while (stride_dxl_decoder_next(&b->dec, &b->pkt)) {
+                        b->stats.rx_packets++;
+                        if (b->pkt.inst == STRIDE_DXL_STATUS)
+                            b->stats.stray_packets++;
+                    }
+                }
+            }
+            stride_dxl_decoder_reset(&b->dec);
+            t->crc_at_start = b->dec.crc_errors;
+            set_dir(b, STRIDE_UART_TX);
+            t->t_start = now_us(b);
+            txn_timeout(b);
+        }
+        size_t w = b->uart.write(b->uart.ctx, &t->tx[t->tx_sent], (size_t)(t->tx_len - t->tx_sent));
+        t->tx_sent = (uint16_t)(t->tx_sent + w);
+        if (t->tx_sent < t->tx_len)
+            return false;
+        b->stats.tx_packets++;
+        b->stats.tx_bytes += t->tx_len;
+        t->phase = PH_DRAIN;
+    }
+    if (t->phase == PH_DRAIN) {
+        if (!b->uart.tx_done(b->uart.ctx)) {
+            if ((uint32_t)(now_us(b) - t->t_start) > t->timeout_us) {
+                set_dir(b, STRIDE_UART_RX);
+                t->failed = true;
+                t->phase = PH_DONE;
+            }
+            return t->phase == PH_DONE;
+        }
+        set_dir(b, STRIDE_UART_RX);
+        t->phase = (t->reply == RP_NONE || t->n_expect == 0) ? PH_DONE : PH_RECV;
+    }
+    if (t->phase == PH_RECV) {
+        size_t n;
+        while (t->phase == PH_RECV && (n = b->uart.read(b->uart.ctx, chunk, sizeof chunk)) > 0) {
+            b->stats.rx_bytes += (uint32_t)n;
+            size_t off = 0;
+            while (off < n) {
+                off += stride_dxl_decoder_push(&b->dec, &chunk[off], n - off);
+                while (t->phase == PH_RECV && stride_dxl_decoder_next(&b->dec, &b->pkt))
+                    txn_packet(b, &b->pkt);
+                if (t->phase != PH_RECV)
+                    break;
+            }
+        }
+        if (t->phase == PH_RECV) {
+            bool corrupt = b->dec.crc_errors != t->crc_at_start && t->reply != RP_EACH;
+            if (corrupt || (uint32_t)(now_us(b) - t->t_start) > t->timeout_us) {
+                t->failed = true;
+                t->phase = PH_DONE;
+            }
+        }
+        if (t->phase == PH_DONE) {
+            uint32_t crc = b->dec.crc_errors - t->crc_at_start;
+            b->stats.crc_errors += crc;
+            if (t->failed && crc == 0)
+                b->stats.timeouts++;
+            /* a checksum failure is the fault of the servos that did not get through */
+            for (int k = 0; k < t->n_expect; k++)
+                if (!(t->got_mask & BIT(k))) {
+                    if (crc)
+                        b->servo[t->expect[k]].crc_errors++;
+                    else
+                        b->servo[t->expect[k]].timeouts++;
+                }
+        }
+    }
+    return t->phase == PH_DONE;
+}
+
+/* ---- jobs ------------------------------------------------------------------------------ */
+
+static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
+{
+    const stride_dxl_servo_config *c = &b->cfg.servo[i];
+    const stride_dxl_model_info *m = b->model[i];
+    stride_dxl_servo_status *s = &b->servo[i];
+    int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
+    int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
+    int32_t pos = (int32_t)stride_dxl_get32(&d[6]);
+    float dir = (float)c->direction;
+    s->raw_position = pos;
+    s->q = stride_dxl_ticks_to_joint(c, pos);
+    s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
+    if (m->has_current) {
+        s->current = (float)cur * m->amp_per_count * dir;
+        s->load = NAN;
+    } else {
+        s->current = NAN;
+        s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
+    }
+    s->stamp_us = now_us(b);
+    s->valid = true;
+    b->cycle_got |= BIT(i);
+}
+
+static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n)
+{
+    stride_dxl_servo_status *s = &b->servo[i];
+    uint8_t e = err & 0x7Fu;
+    switch (b->job) {
+    case STRIDE_DXL_JOB_BOOT:
+    case STRIDE_DXL_JOB_REBOOT: {
+        bool boot = b->job == STRIDE_DXL_JOB_BOOT;
+        uint8_t step = b->step;
+        if ((boot && step == B_PING) || (!boot && step == R_WAIT)) {
+            if (n >= 3) {
+                s->model_number = stride_dxl_get16(data);
+                s->firmware = data[2];
+            }
+        } else if ((boot && step == B_READ_STATE) || (!boot && step == R_READ_STATE)) {
+            if (!e && n >= 7) {
+                b->srl[i] = data[4];
+                s->hw_error = data[6];
+                if (data[6])
+                    s->fault |= STRIDE_DXL_FAULT_HARDWARE;
+            } else {
+                s->fault |= STRIDE_DXL_FAULT_CONFIG;
+            }
+        } else if (e && !(!boot && step == R_REBOOT)) {
+            s->fault |= STRIDE_DXL_FAULT_CONFIG; /* a configuration write was refused */
+        }
+        break;
+    }
+    case STRIDE_DXL_JOB_CYCLE:
+        if (b->step == C_HW) {
+            if (!e && n >= 1) {
+                s->hw_error = data[0];
+                if (data[0])
+                    s->fault |= STRIDE_DXL_FAULT_HARDWARE;
+            }
+        } else if (!e && n >= FEEDBACK_LEN) {
+            feedback(b, i, data);
+        }
+        break;
+    default:
+        break;
+    }
+}
+
+static bool expects_write_reply(const stride_dxl_bus *b, int i) { return b->srl[i] >= 2; }
+
+/* single-servo instruction with an optional reply */
+static void txn_one(stride_dxl_bus *b, int i, uint8_t inst, const uint8_t *params, size_t n, bool reply, uint16_t len)
+{
+    txn_new(b, b->cfg.servo[i].id, inst, params, n, reply ? RP_SINGLE : RP_NONE);
+    if (reply)
+        txn_expect(b, i, len);
+}
+
+static void write_reg(stride_dxl_bus *b, int i, uint16_t addr, const uint8_t *data, size_t n)
+{
+    uint8_t p[2 + 8];
+    stride_dxl_put16(p, addr);
+    memcpy(&p[2], data, n);
+    txn_one(b, i, STRIDE_DXL_WRITE, p, 2 + n, expects_write_reply(b, i), 0);
+}
+
+static void read_reg(stride_dxl_bus *b, int i, uint16_t addr, uint16_t len)
+{
+    uint8_t p[4];
+    stride_dxl_put16(p, addr);
+    stride_dxl_put16(&p[2], len);
+    txn_one(b, i, STRIDE_DXL_READ, p, 4, true, len);
+}
+
+static int32_t clamp_i32(int32_t v, int32_t lo, int32_t hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* Issue the transaction of a configuration step for servo i; false when the step does not
+ * apply to it (skip to the next). Shared by boot and reboot. */
+static bool config_step(stride_dxl_bus *b, int i, uint8_t step)
+{
+    const stride_dxl_servo_config *c = &b->cfg.servo[i];
+    const stride_dxl_model_info *m = b->model[i];
+    uint8_t d[8];
+    switch (step) {
+    case B_PING:
+        txn_one(b, i, STRIDE_DXL_PING, NULL, 0, true, 3);
+        return true;
+    case B_READ_STATE:
+        read_reg(b, i, STRIDE_DXL_ADDR_TORQUE_ENABLE, 7); /* 64 torque .. 68 SRL .. 70 HW error */
+        return true;
+    case B_TORQUE_OFF:
+        d[0] = 0;
+        write_reg(b, i, STRIDE_DXL_ADDR_TORQUE_ENABLE, d, 1);
+        return true;
+    case B_RETURN_DELAY:
+        d[0] = b->cfg.return_delay;
+        write_reg(b, i, STRIDE_DXL_ADDR_RETURN_DELAY, d, 1);
+        return true;
+    case B_MODE:
+        d[0] = c->operating_mode;
+        write_reg(b, i, STRIDE_DXL_ADDR_OPERATING_MODE, d, 1);
+        return true;
+    case B_LIMITS: {
+        if (!(c->q_min < c->q_max) || c->operating_mode == STRIDE_DXL_MODE_EXT_POSITION)
+            return false;
+        int32_t a = stride_dxl_joint_to_ticks(c, c->q_min), z = stride_dxl_joint_to_ticks(c, c->q_max);
+        int32_t lo = clamp_i32(a < z ? a : z, 0, STRIDE_DXL_TICKS_PER_REV - 1);
+        int32_t hi = clamp_i32(a < z ? z : a, 0, STRIDE_DXL_TICKS_PER_REV - 1);
+        stride_dxl_put32(&d[0], (uint32_t)hi); /* 48 Max Position Limit */
+        stride_dxl_put32(&d[4], (uint32_t)lo); /* 52 Min Position Limit */
+        write_reg(b, i, STRIDE_DXL_ADDR_MAX_POSITION, d, 8);
+        return true;
+    }
+    case B_CURRENT_LIMIT: {
+        if (!(c->current_limit > 0.0f) || !m->has_current || m->current_limit_max == 0)
+            return false;
+        int32_t v = clamp_i32((int32_t)lroundf(c->current_limit / m->amp_per_count), 0, m->current_limit_max);
+        stride_dxl_put16(d, (uint16_t)v);
+        write_reg(b, i, STRIDE_DXL_ADDR_CURRENT_LIMIT, d, 2);
+        return true;
+    }
+    case B_SRL:
+        d[0] = b->cfg.status_return_level;
+        write_reg(b, i, STRIDE_DXL_ADDR_STATUS_RETURN, d, 1);
+        return true;
+    default:
+        return false;
+    }
+}
+
+/* After a configuration step's transaction succeeded: what it changed. */
+static void config_done(stride_dxl_bus *b, int i, uint8_t step)
+{
+    if (step == B_RETURN_DELAY)
+        b->rdt[i] = b->cfg.return_delay;
+    else if (step == B_SRL)
+        b->srl[i] = b->cfg.status_return_level;
+}
+
+static void finish_state(stride_dxl_bus *b)
+{
+    b->state = stride_dxl_fault_mask(b) ? STRIDE_DXL_FAULT : STRIDE_DXL_READY;
+}
+
+static void boot_issue(stride_dxl_bus *b)
+{
+    int n = b->cfg.n_servos;
+    for (;;) {
+        if (b->step == B_PING && b->index >= n) {
+            /* every servo pinged: refuse to go on when one is missing or of the wrong model */
+            for (int i = 0; i < n; i++)
+                if (b->servo[i].fault & (STRIDE_DXL_FAULT_MISSING | STRIDE_DXL_FAULT_MODEL)) {
+                    b->state = STRIDE_DXL_BOOT_FAILED;
+                    b->job = STRIDE_DXL_JOB_NONE;
+                    return;
+                }
+            b->step = B_READ_STATE;
+            b->index = 0;
+        }
+        if (b->step != B_PING && b->index >= n) {
+            b->index = 0;
+            b->step++;
+        }
+        if (b->step >= B_END) {
+            b->job = STRIDE_DXL_JOB_NONE;
+            b->state = stride_dxl_fault_mask(b) ? STRIDE_DXL_BOOT_FAILED : STRIDE_DXL_READY;
+            return;
+        }
+        if (config_step(b, b->index, b->step))
+            return;
+        b->index++;
+    }
+}
+
+static void boot_done(stride_dxl_bus *b)
+{
+    int i = b->index;
+    stride_dxl_txn *t = &b->txn;
+    if (t->failed && t->tries < b->cfg.max_retries) {
+        txn_restart(b);
+        return;
+    }
+    if (b->step == B_PING) {
+        if (t->failed)
+            b->servo[i].fault |= STRIDE_DXL_FAULT_MISSING;
+        else if (b->servo[i].model_number != b->cfg.servo[i].model_number)
+            b->servo[i].fault |= STRIDE_DXL_FAULT_MODEL;
+    } else if (t->failed) {
+        b->servo[i].fault |= STRIDE_DXL_FAULT_CONFIG;
+    } else {
+        config_done(b, i, b->step);
+    }
+    b->index++;
+    boot_issue(b);
+}
+
+void stride_dxl_boot(stride_dxl_bus *bus)
+{
+    if (bus->cfg.n_servos == 0)
+        return;
+    set_dir(bus, STRIDE_UART_RX);
+    for (int i = 0; i < bus->cfg.n_servos; i++) {
+        memset(&bus->servo[i], 0, sizeof bus->servo[i]);
+        bus->servo[i].current = NAN;
+        bus->servo[i].load = NAN;
+        bus->srl[i] = 2;     /* power-up default; READ_STATE learns the real one */
+        bus->rdt[i] = 254;   /* assume the longest Return Delay Time until it is written */
+    }
+    bus->alert_mask = 0;
+    bus->reboot_mask = 0;
+    bus->torque_request = -1;
+    bus->torque_on = false;
+    bus->state = STRIDE_DXL_BOOTING;
+    bus->job = STRIDE_DXL_JOB_BOOT;
+    bus->step = B_PING;
+    bus->index = 0;
+    bus->txn.phase = PH_IDLE;
+    boot_issue(bus);
+}
+
+/* -- cycle -- */
+
+static uint32_t active_mask(const stride_dxl_bus *b)
+{
+    uint32_t m = 0;
+    for (int i = 0; i < b->cfg.n_servos; i++)
+        if (!(b->servo[i].fault & (STRIDE_DXL_FAULT_NO_REPLY | STRIDE_DXL_FAULT_MISSING)))
+            m |= BIT(i);
+    return m;
+}
+
+static stride_dxl_read_mode read_mode(const stride_dxl_bus *b)
+{
+    if (b->cfg.read_mode != STRIDE_DXL_READ_AUTO)
+        return b->cfg.read_mode;
+    return same_layout(b->model, b->cfg.n_servos) ? STRIDE_DXL_READ_FAST_SYNC : STRIDE_DXL_READ_FAST_BULK;
+}
+
+static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mode)
+{
+    uint8_t p[4 + 5 * STRIDE_DXL_MAX_SERVOS];
+    size_t n = 0;
+    bool bulk = mode == STRIDE_DXL_READ_BULK || mode == STRIDE_DXL_READ_FAST_BULK;
+    bool fast = mode == STRIDE_DXL_READ_FAST_SYNC || mode == STRIDE_DXL_READ_FAST_BULK;
+    if (!bulk) {
+        stride_dxl_put16(&p[0], FEEDBACK_ADDR);
+        stride_dxl_put16(&p[2], FEEDBACK_LEN);
+        n = 4;
+    }
+    for (int i = 0; i < b->cfg.n_servos; i++) {
+        if (!(mask & BIT(i)))
+            continue;
+        p[n++] = b->cfg.servo[i].id;
+        if (bulk) {
+            stride_dxl_put16(&p[n], b->model[i]->feedback_addr);
+            stride_dxl_put16(&p[n + 2], b->model[i]->feedback_len);
+            n += 4;
+        }
+    }
+    uint8_t inst = bulk ? (fast ? STRIDE_DXL_FAST_BULK_READ : STRIDE_DXL_BULK_READ)
+                        : (fast ? STRIDE_DXL_FAST_SYNC_READ : STRIDE_DXL_SYNC_READ);
+    txn_new(b, STRIDE_DXL_BROADCAST_ID, inst, p, n, fast ? RP_FAST : RP_EACH);
+    for (int i = 0; i < b->cfg.n_servos; i++)
+        if (mask & BIT(i))
+            txn_expect(b, i, bulk ? b->model[i]->feedback_len : FEEDBACK_LEN);
+}
+
+static void cycle_issue(stride_dxl_bus *b)
+{
+    int n = b->cfg.n_servos;
+    for (;;) {
+        switch (b->step) {
+        case C_WRITE_POS: {
+            uint8_t p[4 + 5 * STRIDE_DXL_MAX_SERVOS];
+            stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_GOAL_POSITION);
+            stride_dxl_put16(&p[2], 4);
+            size_t k = 4;
+            for (int i = 0; i < n; i++) {
+                p[k] = b->cfg.servo[i].id;
+                stride_dxl_put32(&p[k + 1], (uint32_t)b->goal_ticks[i]);
+                k += 5;
+            }
+            txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
+            return;
+        }
+        case C_WRITE_CUR: {
+            uint8_t p[4 + 3 * STRIDE_DXL_MAX_SERVOS];
+            stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_GOAL_CURRENT);
+            stride_dxl_put16(&p[2], 2);
+            size_t k = 4;
+            for (int i = 0; i < n; i++)
+                if (b->cfg.servo[i].operating_mode == STRIDE_DXL_MODE_CURRENT_POSITION) {
+                    p[k] = b->cfg.servo[i].id;
+                    stride_dxl_put16(&p[k + 1], (uint16_t)b->goal_current[i]);
+                    k += 3;
+                }
+            if (k == 4)
+                break;
+            txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
+            return;
+        }
+        case C_READ: {
+            uint32_t m = active_mask(b);
+            if (!m)
+                break;
+            cycle_read(b, m, read_mode(b));
+            return;
+        }
+        case C_READ_RETRY:
+            return; /* issued by cycle_done */
+        case C_HW:
+            /* read Hardware Error Status of servos that raised the Alert bit, one by one */
+            while (b->index < n) {
+                int i = b->index;
+                if ((b->alert_mask & BIT(i)) && !(b->servo[i].fault & STRIDE_DXL_FAULT_HARDWARE)) {
+                    read_reg(b, i, STRIDE_DXL_ADDR_HW_ERROR, 1);
+                    return;
+                }
+                b->index++;
+            }
+            break;
+        default: {
+            /* end of cycle: book-keeping */
+            uint32_t expected = active_mask(b);
+            uint32_t rtt = now_us(b) - b->cycle_t0;
+            b->stats.rtt_last_us = rtt;
+            if (rtt > b->stats.rtt_max_us)
+                b->stats.rtt_max_us = rtt;
+            b->stats.rtt_sum_us += rtt;
+            for (int i = 0; i < n; i++) {
+                if (!(expected & BIT(i)))
+                    continue;
+                stride_dxl_servo_status *s = &b->servo[i];
+                if (b->cycle_got & BIT(i)) {
+                    s->missed = 0;
+                } else if (++s->missed > b->cfg.max_missed_cycles) {
+                    s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
+                }
+            }
+            if ((b->cycle_got & expected) == expected)
+                b->stats.cycles++;
+            else
+                b->stats.cycles_partial++;
+            b->alert_mask = 0;
+            b->job = STRIDE_DXL_JOB_NONE;
+            finish_state(b);
+            return;
+        }
+        }
+        b->step++;
+        b->index = 0;
+    }
+}
+
+static void cycle_done(stride_dxl_bus *b)
+{
+    stride_dxl_txn *t = &b->txn;
+    if (b->step == C_READ || b->step == C_READ_RETRY) {
+        uint32_t missing = active_mask(b) & ~b->cycle_got;
+        if (t->failed && missing && b->read_tries < b->cfg.max_retries) {
+            /* retry with SYNC_READ of the missing servos: separate replies show who is silent */
+            b->read_tries++;
+            b->stats.retries++;
+            cycle_read(b, missing, STRIDE_DXL_READ_SYNC);
+            b->step = C_READ_RETRY;
+            return;
+        }
+        b->step = C_HW;
+        b->index = 0;
+    } else if (b->step == C_HW) {
+        b->index++;
+    } else {
+        b->step++;
+        b->index = 0;
+    }
+    cycle_issue(b);
+}
+
+bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *current_goal)
+{
+    if ((bus->state != STRIDE_DXL_READY && bus->state != STRIDE_DXL_FAULT) || bus->job != STRIDE_DXL_JOB_NONE) {
+        bus->stats.overruns++;
+        return false;
+    }
+    for (int i = 0; i < bus->cfg.n_servos; i++) {
+        const stride_dxl_servo_config *c = &bus->cfg.servo[i];
+        float q = q_goal[i];
+        if (c->q_min < c->q_max)
+            q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
+        bus->goal_ticks[i] = stride_dxl_joint_to_ticks(c, q);
+        if (current_goal && bus->model[i]->has_current) {
+            int32_t lim = bus->model[i]->current_limit_max;
+            int32_t v = (int32_t)lroundf((float)c->direction * current_goal[i] / bus->model[i]->amp_per_count);
+            bus->goal_current[i] = (int16_t)clamp_i32(v, -lim, lim);
+        } else {
+            bus->goal_current[i] = 0;
+        }
+    }
+    bus->job = STRIDE_DXL_JOB_CYCLE;
+    bus->step = C_WRITE_POS;
+    bus->index = 0;
+    bus->cycle_got = 0;
+    bus->read_tries = 0;
+    bus->cycle_t0 = now_us(bus);
+    cycle_issue(bus);
+    return true;
+}
+
+/* -- reboot -- */
+
+static void reboot_issue(stride_dxl_bus *b)
+{
+    int i = b->index;
+    switch (b->step) {
+    case R_REBOOT:
+        b->job_t0 = now_us(b);
+        txn_one(b, i, STRIDE_DXL_REBOOT, NULL, 0, expects_write_reply(b, i), 0);
+        return;
+    case R_WAIT:
+        txn_one(b, i, STRIDE_DXL_PING, NULL, 0, true, 3);
+        return;
+    case R_READ_STATE:
+        b->srl[i] = 2; /* RAM is back at its power-up values */
+        config_step(b, i, B_READ_STATE);
+        return;
+    case R_SRL:
+        config_step(b, i, B_SRL);
+        return;
+    default:
+        b->job = STRIDE_DXL_JOB_NONE;
+        finish_state(b);
+        return;
+    }
+}
+
+static void reboot_done(stride_dxl_bus *b)
+{
+    int i = b->index;
+    stride_dxl_txn *t = &b->txn;
+    stride_dxl_servo_status *s = &b->servo[i];
+    switch (b->step) {
+    case R_REBOOT:
+        if (t->failed && t->tries < b->cfg.max_retries) {
+            txn_restart(b);
+            return;
+        }
+        s->fault = 0;
+        s->hw_error = 0;
+        s->missed = 0;
+        b->step = R_WAIT;
+        break;
+    case R_WAIT:
+        if (t->failed) {
+            if ((uint32_t)(now_us(b) - b->job_t0) < b->cfg.reboot_timeout_us) {
+                txn_restart(b); /* keep pinging until it is back */
+                return;
+            }
+            s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
+            b->step = R_END;
+        } else {
+            b->step = R_READ_STATE;
+        }
+        break;
+    case R_READ_STATE:
+    case R_SRL:
+        if (t->failed && t->tries < b->cfg.max_retries) {
+            txn_restart(b);
+            return;
+        }
+        if (t->failed)
+            s->fault |= STRIDE_DXL_FAULT_CONFIG;
+        else if (b->step == R_SRL)
+            config_done(b, i, B_SRL);
+        b->step++;
+        break;
+    default:
+        b->step = R_END;
+        break;
+    }
+    reboot_issue(b);
+}
+
+static void start_pending(stride_dxl_bus *b)
+{
+    if (b->state != STRIDE_DXL_READY && b->state != STRIDE_DXL_FAULT)
+        return;
+    if (b->reboot_mask) {
+        int i = 0;
+        while (!(b->reboot_mask & BIT(i)))
+            i++;
+        b->reboot_mask &= ~BIT(i);
+        b->job = STRIDE_DXL_JOB_REBOOT;
+        b->step = R_REBOOT;
+        b->index = (uint8_t)i;
+        reboot_issue(b);
+    } else if (b->torque_request >= 0) {
+        uint8_t p[4 + 2 * STRIDE_DXL_MAX_SERVOS];
+        stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_TORQUE_ENABLE);
+        stride_dxl_put16(&p[2], 1);
+        size_t k = 4;
+        for (int i = 0; i < b->cfg.n_servos; i++) {
+            p[k++] = b->cfg.servo[i].id;
+            p[k++] = (uint8_t)b->torque_request;
+        }
+        b->torque_on = b->torque_request == 1;
+        b->torque_request = -1;
+        b->job = STRIDE_DXL_JOB_TORQUE;
+        txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
+    }
+}
+
+bool stride_dxl_poll(stride_dxl_bus *bus)
+{
+    /* a few rounds: a step that completes at once (no reply) lets the next one start now */
+    for (int round = 0; round < 4; round++) {
+        if (bus->job == STRIDE_DXL_JOB_NONE)
+            start_pending(bus);
+        if (bus->job == STRIDE_DXL_JOB_NONE)
+            return false;
+        if (!txn_poll(bus))
+            return true;
+        bus->txn.phase = PH_IDLE;
+        switch (bus->job) {
+        case STRIDE_DXL_JOB_BOOT: boot_done(bus); break;
+        case STRIDE_DXL_JOB_CYCLE: cycle_done(bus); break;
+        case STRIDE_DXL_JOB_REBOOT: reboot_done(bus); break;
+        default: bus->job = STRIDE_DXL_JOB_NONE; break;
+        }
+    }
+    return bus->job != STRIDE_DXL_JOB_NONE;
+}
+
+void stride_dxl_set_torque(stride_dxl_bus *bus, bool on) { bus->torque_request = on ? 1 : 0; }
+
+bool stride_dxl_reboot(stride_dxl_bus *bus, int i)
+{
+    if (i < 0 || i >= bus->cfg.n_servos)
+        return false;
+    bus->reboot_mask |= BIT(i);
+    return true;
+}
+
+bool stride_dxl_busy(const stride_dxl_bus *bus) { return bus->job != STRIDE_DXL_JOB_NONE; }
+stride_dxl_state stride_dxl_get_state(const stride_dxl_bus *bus) { return bus->state; }
+const stride_dxl_stats *stride_dxl_get_stats(const stride_dxl_bus *bus) { return &bus->stats; }
+
+const stride_dxl_servo_status *stride_dxl_servo(const stride_dxl_bus *bus, int i)
+{
+    return (i >= 0 && i < bus->cfg.n_servos) ? &bus->servo[i] : NULL;
+}
+
+uint32_t stride_dxl_fault_mask(const stride_dxl_bus *bus)
+{
+    uint32_t m = 0;
+    for (int i = 0; i < bus->cfg.n_servos; i++)
+        if (bus->servo[i].fault)
+            m |= BIT(i);
+    return m;
+}
+
+const char *stride_dxl_state_str(stride_dxl_state s)
+{
+    switch (s) {
+    case STRIDE_DXL_OFF: return "off";
+    case STRIDE_DXL_BOOTING: return "booting";
+    case STRIDE_DXL_READY: return "ready";
+    case STRIDE_DXL_BOOT_FAILED: return "boot-failed";
+    case STRIDE_DXL_FAULT: return "fault";
+    }
+    return "?";
+}
