@@ -16,7 +16,7 @@ setup:
 
 build: setup
 	@cmake -S firmware -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
-	@cmake --build $(BUILD) -j $(JOBS)
+	@cmake --build $(BUILD) -j $(JOBS) -- --no-print-directory | grep -v "^\[\|Built target\|Scanning\|Consolidate" || true
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

@@ -89,6 +89,8 @@ typedef struct {
     float thigh, shank;     /* |knee-hip|, |ankle-knee| */
     float knee_bias0;       /* interior angle offset hip-knee-ankle at q = 0 */
     float length;           /* |ankle-hip| at q = 0 (fully straight) */
+    float axis_sign[STRIDE_LEG_DOF]; /* +1/-1: joint axis along or against z,x,y,y,y,x */
+    stride_vec3 ankle_in_foot; /* the ankle point in the foot body frame */
 } stride_leg_geom;
 
 typedef struct {

@@ -1,0 +1,235 @@
+/* stride_kinematics: FK, centre of mass, sole poses and leg IK (see stride_kinematics.h). */
+#include "stride_kinematics.h"
+#include <math.h>
+#include <string.h>
+
+#define IK_ITERS 12
+#define IK_TOL_P 1e-6f
+#define IK_TOL_R 1e-6f
+#define LIMIT_EPS 1e-5f
+
+static const float STRIDE_PI = 3.14159265358979f;
+
+static stride_pose joint_pose(const stride_joint *j, float q)
+{
+    stride_pose rot = {stride_m3_axis_angle(j->axis, q), {0, 0, 0}};
+    return stride_pose_mul(&j->origin, &rot);
+}
+
+void stride_kin_forward(const stride_model *m, stride_kin *kin)
+{
+    kin->body[0] = kin->base;
+    for (int j = 0; j < m->n_joints; j++) {
+        stride_pose local = joint_pose(&m->joints[j], kin->q[j]);
+        kin->body[j + 1] = stride_pose_mul(&kin->body[m->joints[j].parent], &local);
+    }
+}
+
+void stride_kin_com(const stride_model *m, stride_kin *kin)
+{
+    stride_vec3 acc = {0, 0, 0};
+    float mass = 0.0f;
+    for (int b = 0; b < m->n_bodies; b++) {
+        stride_vec3 c = stride_pose_apply(&kin->body[b], m->bodies[b].com);
+        acc = stride_v3_add(acc, stride_v3_scale(c, m->bodies[b].mass));
+        mass += m->bodies[b].mass;
+    }
+    kin->mass = mass;
+    kin->com = stride_v3_scale(acc, 1.0f / mass);
+}
+
+stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int side)
+{
+    int foot = m->leg[side][STRIDE_ANKLE_ROLL] + 1;
+    return stride_pose_mul(&kin->body[foot], &m->sole[side].frame);
+}
+
+/* Sole pose and, when wanted, each joint's axis and position (pelvis frame). */
+static stride_pose leg_chain(const stride_model *m, int side, const float q[STRIDE_LEG_DOF],
+                             stride_vec3 axis[STRIDE_LEG_DOF], stride_vec3 pos[STRIDE_LEG_DOF])
+{
+    stride_pose T = stride_pose_identity();
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+        const stride_joint *j = &m->joints[m->leg[side][k]];
+        T = stride_pose_mul(&T, &j->origin);
+        if (axis) {
+            axis[k] = stride_m3_apply(&T.R, j->axis);
+            pos[k] = T.p;
+        }
+        stride_pose rot = {stride_m3_axis_angle(j->axis, q[k]), {0, 0, 0}};
+        T = stride_pose_mul(&T, &rot);
+    }
+    return stride_pose_mul(&T, &m->sole[side].frame);
+}
+
+stride_pose stride_leg_fk(const stride_model *m, int side, const float q[STRIDE_LEG_DOF])
+{
+    return leg_chain(m, side, q, NULL, NULL);
+}
+
+static float wrap(float a)
+{
+    while (a > STRIDE_PI) a -= 2.0f * STRIDE_PI;
+    while (a < -STRIDE_PI) a += 2.0f * STRIDE_PI;
+    return a;
+}
+
+static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+/* Closed-form seeds for an idealised leg (axes exactly z,x,y,y,y,x through the hip and ankle
+ * points, thigh and shank lengths as measured); Newton polishing removes the difference.
+ * The closed form has two ankle branches (roll or roll + pi) and two hip Euler branches;
+ * `branch` (0..3) picks one, 0 being the usual one. Returns 0 when out of the leg's reach. */
+#define IK_BRANCHES 4
+#define REACH_TOL 1e-5f
+static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int branch, float q[STRIDE_LEG_DOF])
+{
+    const stride_leg_geom *g = &m->leg_geom[side];
+    stride_pose sole_inv = stride_pose_inv(&g->ankle_to_sole);
+    stride_pose foot = stride_pose_mul(sole, &sole_inv);                 /* foot body in pelvis */
+    stride_vec3 ankle = stride_pose_apply(&foot, g->ankle_in_foot);
+    /* hip relative to the ankle, in foot axes */
+    stride_vec3 r = stride_m3_apply_t(&foot.R, stride_v3_sub(g->hip, ankle));
+    float C = stride_v3_norm(r);
+    float A = g->thigh, B = g->shank;
+    if (C > A + B + REACH_TOL || C < fabsf(A - B) - REACH_TOL || C < 1e-6f) return 0;
+    float ck = (A * A + B * B - C * C) / (2.0f * A * B);
+    float interior = acosf(clampf(ck, -1.0f, 1.0f));
+    float knee = g->knee_bias0 - interior;                 /* 0 when straight, > 0 bent */
+    float b = (r.z >= 0.0f ? 1.0f : -1.0f) * ((branch & 1) ? -1.0f : 1.0f);
+    float ankle_roll = atan2f(b * r.y, b * r.z);
+    float sa = A * sinf(STRIDE_PI - interior) / C;
+    float alpha = asinf(clampf(sa, -1.0f, 1.0f));
+    float ankle_pitch = -atan2f(r.x, b * sqrtf(r.y * r.y + r.z * r.z)) - alpha;
+    /* hip rotation: R_hip = R_foot * Rx(roll)^T * Ry(knee + pitch)^T = Rz(y) Rx(r) Ry(p) */
+    stride_mat3 Rx = stride_m3_axis_angle(stride_v3(1, 0, 0), -ankle_roll);
+    stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), -(knee + ankle_pitch));
+    stride_mat3 t = stride_m3_mul(&foot.R, &Rx);
+    stride_mat3 R = stride_m3_mul(&t, &Ry);
+    float hy = atan2f(-R.m[1], R.m[4]);
+    float hr = atan2f(R.m[7], -R.m[1] * sinf(hy) + R.m[4] * cosf(hy));
+    float hp = atan2f(-R.m[6], R.m[8]);
+    if (branch & 2) { /* the other Euler solution of the same rotation */
+        hy += STRIDE_PI;
+        hr = STRIDE_PI - hr;
+        hp += STRIDE_PI;
+    }
+    float ideal[STRIDE_LEG_DOF] = {hy, hr, hp, knee, ankle_pitch, ankle_roll};
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) q[k] = wrap(g->axis_sign[k] * ideal[k]);
+    return 1;
+}
+
+/* Solve the 6x6 system A x = b by Gaussian elimination with partial pivoting; a tiny
+ * diagonal damping keeps it defined at singular configurations. */
+static void solve6(float A[6][6], float b[6], float x[6])
+{
+    for (int i = 0; i < 6; i++) A[i][i] += 1e-7f;
+    for (int c = 0; c < 6; c++) {
+        int piv = c;
+        for (int r = c + 1; r < 6; r++)
+            if (fabsf(A[r][c]) > fabsf(A[piv][c])) piv = r;
+        if (piv != c) {
+            for (int k = 0; k < 6; k++) {
+                float t = A[c][k]; A[c][k] = A[piv][k]; A[piv][k] = t;
+            }
+            float t = b[c]; b[c] = b[piv]; b[piv] = t;
+        }
+        float d = A[c][c];
+        if (fabsf(d) < 1e-12f) d = d < 0.0f ? -1e-12f : 1e-12f;
+        for (int r = c + 1; r < 6; r++) {
+            float f = A[r][c] / d;
+            for (int k = c; k < 6; k++) A[r][k] -= f * A[c][k];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int r = 5; r >= 0; r--) {
+        float s = b[r];
+        for (int k = r + 1; k < 6; k++) s -= A[r][k] * x[k];
+        float d = fabsf(A[r][r]) < 1e-12f ? 1e-12f : A[r][r];
+        x[r] = s / d;
+    }
+}
+
+static int pose_error(const stride_pose *want, const stride_pose *have, float e[6])
+{
+    stride_vec3 dp = stride_v3_sub(want->p, have->p);
+    stride_mat3 Ht = stride_m3_transpose(&have->R);
+    stride_mat3 dR = stride_m3_mul(&want->R, &Ht);
+    stride_vec3 w = stride_m3_log(&dR);
+    e[0] = dp.x; e[1] = dp.y; e[2] = dp.z; e[3] = w.x; e[4] = w.y; e[5] = w.z;
+    return stride_v3_norm(dp) < IK_TOL_P && stride_v3_norm(w) < IK_TOL_R;
+}
+
+/* Newton iterations on the exact leg chain from seed q; 1 when the residual is in tolerance. */
+static int ik_polish(const stride_model *m, int side, const stride_pose *sole, float q[STRIDE_LEG_DOF])
+{
+    for (int it = 0; it <= IK_ITERS; it++) {
+        stride_vec3 axis[STRIDE_LEG_DOF], pos[STRIDE_LEG_DOF];
+        stride_pose T = leg_chain(m, side, q, axis, pos);
+        float e[6];
+        if (pose_error(sole, &T, e)) return 1;
+        if (it == IK_ITERS) break;
+        /* geometric Jacobian of the sole frame: linear rows then angular rows */
+        float J[6][6], dq[6];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+            stride_vec3 lin = stride_v3_cross(axis[k], stride_v3_sub(T.p, pos[k]));
+            J[0][k] = lin.x; J[1][k] = lin.y; J[2][k] = lin.z;
+            J[3][k] = axis[k].x; J[4][k] = axis[k].y; J[5][k] = axis[k].z;
+        }
+        solve6(J, e, dq);
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q[k] += clampf(dq[k], -0.5f, 0.5f);
+    }
+    return 0;
+}
+
+/* 1 when every angle (wrapped) lies inside its joint's limits; clamps rounding slack. */
+static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF])
+{
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+        const stride_joint *j = &m->joints[m->leg[side][k]];
+        float a = wrap(q[k]);
+        if (!isfinite(a) || a < j->lower - LIMIT_EPS || a > j->upper + LIMIT_EPS) return 0;
+        q[k] = clampf(a, j->lower, j->upper);
+    }
+    return 1;
+}
+
+stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF])
+{
+    if (side != STRIDE_LEFT && side != STRIDE_RIGHT) return STRIDE_IK_BAD_INPUT;
+    for (int i = 0; i < 9; i++)
+        if (!isfinite(sole->R.m[i])) return STRIDE_IK_BAD_INPUT;
+    if (!isfinite(sole->p.x) || !isfinite(sole->p.y) || !isfinite(sole->p.z)) return STRIDE_IK_BAD_INPUT;
+    stride_ik_status why = STRIDE_IK_UNREACHABLE;
+    for (int branch = 0; branch < IK_BRANCHES; branch++) {
+        float q[STRIDE_LEG_DOF];
+        if (!ik_seed(m, side, sole, branch, q)) return STRIDE_IK_UNREACHABLE;
+        if (!ik_polish(m, side, sole, q)) {
+            if (why == STRIDE_IK_UNREACHABLE) why = STRIDE_IK_NO_CONVERGENCE;
+            continue;
+        }
+        if (!within_limits(m, side, q)) {
+            why = STRIDE_IK_LIMITS;
+            continue;
+        }
+        /* clamping by up to LIMIT_EPS must not spoil the accuracy promised */
+        stride_pose T = leg_chain(m, side, q, NULL, NULL);
+        float e[6];
+        if (!pose_error(sole, &T, e) && (!ik_polish(m, side, sole, q) || !within_limits(m, side, q))) continue;
+        memcpy(q_out, q, sizeof q);
+        return STRIDE_IK_OK;
+    }
+    return why;
+}
+
+const char *stride_ik_status_str(stride_ik_status s)
+{
+    switch (s) {
+    case STRIDE_IK_OK: return "ok";
+    case STRIDE_IK_UNREACHABLE: return "target out of the leg's reach";
+    case STRIDE_IK_LIMITS: return "target needs a joint beyond its limit";
+    case STRIDE_IK_NO_CONVERGENCE: return "no accurate solution (near a singular configuration)";
+    case STRIDE_IK_BAD_INPUT: return "invalid target";
+    }
+    return "unknown IK status";
+}

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Writes models/ref_biped/robot.urdf, the reference robot, from the table below.
+
+The URDF is committed; a test regenerates it and checks it is current. Masses follow a real
+build: each link carries the servo housed in it (XM430-W350 82 g, XM540-W270 165 g at the
+knees, XL430-W250 57 g in the arms) plus brackets; the torso carries the board and a 3S
+battery. Inertias are those of solid boxes of the listed size about the centre of mass."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# link: (mass kg, com xyz, box size xyz)
+LINKS = {
+    "pelvis": (0.38, (0.0, 0.0, -0.01), (0.07, 0.12, 0.04)),
+    "hip_yaw_link": (0.10, (0.0, 0.0, -0.02), (0.04, 0.03, 0.05)),
+    "hip_roll_link": (0.12, (0.0, 0.0, 0.0), (0.05, 0.04, 0.04)),
+    "thigh": (0.24, (0.0, 0.0, -0.065), (0.045, 0.04, 0.11)),
+    "shank": (0.13, (0.0, 0.0, -0.06), (0.04, 0.04, 0.10)),
+    "ankle_link": (0.10, (0.0, 0.0, 0.0), (0.04, 0.035, 0.04)),
+    "foot": (0.07, (0.01, 0.0, -0.028), (0.10, 0.055, 0.01)),
+    "waist_yaw_link": (0.09, (0.0, 0.0, 0.015), (0.04, 0.05, 0.03)),
+    "waist_roll_link": (0.10, (0.0, 0.0, 0.0), (0.04, 0.05, 0.04)),
+    "torso": (0.88, (-0.01, 0.0, 0.08), (0.09, 0.14, 0.16)),
+    "head": (0.08, (0.0, 0.0, 0.03), (0.05, 0.05, 0.05)),
+    "shoulder_link": (0.075, (0.0, 0.015, 0.0), (0.03, 0.04, 0.04)),
+    "upper_arm": (0.09, (0.0, 0.0, -0.045), (0.03, 0.035, 0.08)),
+    "forearm": (0.06, (0.0, 0.0, -0.045), (0.025, 0.03, 0.09)),
+}
+
+# joint: (type, parent, child, origin xyz, axis, lower, upper, servo)
+def joints() -> list[tuple]:
+    out = []
+    for side, s in (("l", 1.0), ("r", -1.0)):
+        legs = [
+            ("hip_yaw", "pelvis", "hip_yaw_link", (0.0, s * 0.035, -0.025), (0, 0, 1), -1.0, 1.0, "xm430-w350"),
+            ("hip_roll", "hip_yaw_link", "hip_roll_link", (0.0, 0.0, -0.035), (1, 0, 0),
+             *((-0.45, 0.6) if s > 0 else (-0.6, 0.45)), "xm430-w350"),
+            ("hip_pitch", "hip_roll_link", "thigh", (0.0, 0.0, 0.0), (0, 1, 0), -1.8, 0.7, "xm430-w350"),
+            ("knee", "thigh", "shank", (0.0, 0.0, -0.11), (0, 1, 0), 0.0, 2.4, "xm540-w270"),
+            ("ankle_pitch", "shank", "ankle_link", (0.0, 0.0, -0.11), (0, 1, 0), -1.2, 1.2, "xm430-w350"),
+            ("ankle_roll", "ankle_link", "foot", (0.0, 0.0, 0.0), (1, 0, 0), -0.6, 0.6, "xm430-w350"),
+        ]
+        for name, parent, child, xyz, axis, lo, hi, servo in legs:
+            p = parent if parent == "pelvis" else f"{side}_{parent}"
+            out.append(("revolute", f"{side}_{name}", p, f"{side}_{child}", xyz, axis, lo, hi, servo))
+    out += [
+        ("revolute", "waist_yaw", "pelvis", "waist_yaw_link", (0.0, 0.0, 0.02), (0, 0, 1), -1.2, 1.2, "xm430-w350"),
+        ("revolute", "waist_roll", "waist_yaw_link", "waist_roll_link", (0.0, 0.0, 0.03), (1, 0, 0), -0.4, 0.4, "xm430-w350"),
+        ("revolute", "waist_pitch", "waist_roll_link", "torso", (0.0, 0.0, 0.0), (0, 1, 0), -0.5, 1.0, "xm430-w350"),
+        ("fixed", "head_fixed", "torso", "head", (0.0, 0.0, 0.17), (1, 0, 0), 0, 0, None),
+    ]
+    for side, s in (("l", 1.0), ("r", -1.0)):
+        roll = (-0.3, 2.0) if s > 0 else (-2.0, 0.3)
+        out += [
+            ("revolute", f"{side}_shoulder_pitch", "torso", f"{side}_shoulder_link", (0.0, s * 0.08, 0.13), (0, 1, 0), -3.0, 3.0, "xl430-w250"),
+            ("revolute", f"{side}_shoulder_roll", f"{side}_shoulder_link", f"{side}_upper_arm", (0.0, s * 0.025, 0.0), (1, 0, 0), *roll, "xl430-w250"),
+            ("revolute", f"{side}_elbow", f"{side}_upper_arm", f"{side}_forearm", (0.0, 0.0, -0.08), (0, 1, 0), -2.3, 0.05, "xl430-w250"),
+        ]
+    return out
+
+STRENGTH = {"xm430-w350": (4.1, 4.82), "xm540-w270": (10.6, 3.14), "xl430-w250": (1.5, 6.39)}
+
+
+def fmt(v: float) -> str:
+    return f"{v:.6g}"
+
+
+def box_inertia(m: float, size: tuple) -> tuple[float, float, float]:
+    x, y, z = size
+    return (m * (y * y + z * z) / 12.0, m * (x * x + z * z) / 12.0, m * (x * x + y * y) / 12.0)
+
+
+def link_xml(name: str, base: str) -> str:
+    m, com, size = LINKS[base]
+    ixx, iyy, izz = box_inertia(m, size)
+    cx, cy, cz = com
+    if name.startswith("r_"):
+        cy = -cy
+    geom = f'<box size="{fmt(size[0])} {fmt(size[1])} {fmt(size[2])}"/>'
+    xyz = f'{fmt(cx)} {fmt(cy)} {fmt(cz)}'
+    s = [f'  <link name="{name}">',
+         '    <inertial>',
+         f'      <origin xyz="{xyz}" rpy="0 0 0"/>',
+         f'      <mass value="{fmt(m)}"/>',
+         f'      <inertia ixx="{fmt(ixx)}" ixy="0" ixz="0" iyy="{fmt(iyy)}" iyz="0" izz="{fmt(izz)}"/>',
+         '    </inertial>',
+         f'    <visual><origin xyz="{xyz}" rpy="0 0 0"/><geometry>{geom}</geometry></visual>']
+    if base == "foot":
+        s.append(f'    <collision><origin xyz="{xyz}" rpy="0 0 0"/><geometry>{geom}</geometry></collision>')
+    s.append('  </link>')
+    return "\n".join(s)
+
+
+def urdf() -> str:
+    out = ['<?xml version="1.0"?>',
+           '<!-- Stride reference biped (generated by scripts/gen_ref_biped_urdf.py; do not edit). -->',
+           '<robot name="ref_biped">']
+    out.append(link_xml("pelvis", "pelvis"))
+    for j in joints():
+        child = j[3]
+        base = child[2:] if child[:2] in ("l_", "r_") else child
+        out.append(link_xml(child, base))
+    for jtype, name, parent, child, xyz, axis, lo, hi, servo in joints():
+        out.append(f'  <joint name="{name}" type="{jtype}">')
+        out.append(f'    <parent link="{parent}"/>')
+        out.append(f'    <child link="{child}"/>')
+        out.append(f'    <origin xyz="{fmt(xyz[0])} {fmt(xyz[1])} {fmt(xyz[2])}" rpy="0 0 0"/>')
+        if jtype != "fixed":
+            stall, speed = STRENGTH[servo]
+            out.append(f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>')
+            out.append(f'    <limit lower="{fmt(lo)}" upper="{fmt(hi)}" effort="{fmt(stall)}" velocity="{fmt(speed)}"/>')
+        out.append('  </joint>')
+    out.append('</robot>')
+    return "\n".join(out) + "\n"
+
+
+if __name__ == "__main__":
+    dest = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "models/ref_biped/robot.urdf"
+    dest.write_text(urdf())
