@@ -38,6 +38,7 @@ target_link_libraries(stride PRIVATE -Wl,--whole-archive stride_core stride_mode
 target_include_directories(stride PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bindings)
 
 add_subdirectory(ports/posix)
+add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)

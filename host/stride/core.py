@@ -59,7 +59,9 @@ class CoreModel:
         if status != 0:
             msg = self.lib.stride_bind_model_status_str(status).decode()
             where = f" (element {elem.value})" if elem.value >= 0 else ""
-            raise ModelError(f"firmware model loader: {msg}{where}")
+            err = ModelError(f"firmware model loader: {msg}{where}")
+            err.status, err.element = status, elem.value
+            raise err
         self.blob = blob
         self.n_joints = self.lib.stride_bind_model_n_joints(self._buf)
         self.n_bodies = self.n_joints + 1

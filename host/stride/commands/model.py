@@ -34,6 +34,15 @@ def compile_robot(path: str | Path) -> tuple:
     try:
         from ..core import CoreModel
         CoreModel(blob)
+    except ModelError as exc:
+        # name the element the firmware's loader pointed at (a body for mass errors)
+        elem, status = getattr(exc, "element", -1), getattr(exc, "status", 0)
+        what = ""
+        if status == 9 and 0 <= elem < len(robot.bodies):
+            what = f"link '{robot.bodies[elem].name}': "
+        elif 0 <= elem < len(robot.joints):
+            what = f"joint '{robot.joints[elem].name}': "
+        raise ModelError(f"{what}{exc}") from None
     except FileNotFoundError:
         print("stride model: note: libstride.so not built yet; firmware-side checks skipped", file=sys.stderr)
     return robot, blob

@@ -1,0 +1,112 @@
+/* Kinematics on the default model: FK composition, centre of mass, and leg IK round trips,
+ * unreachable and out-of-limit targets reported, q_out untouched on failure. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+#include <math.h>
+#include <string.h>
+#include "stride_kinematics.h"
+
+static stride_model m;
+static stride_kin kin;
+
+static int setup(void **state)
+{
+    (void)state;
+    return stride_model_load(&m, stride_model_default_blob, stride_model_default_blob_len).status == STRIDE_MODEL_OK ? 0 : -1;
+}
+
+static uint32_t rng = 12345u;
+static float frand(float lo, float hi)
+{
+    rng = rng * 1664525u + 1013904223u;
+    return lo + (hi - lo) * (float)(rng >> 8) / 16777216.0f;
+}
+
+static void zero_pose_matches_leg_geometry(void **state)
+{
+    (void)state;
+    kin.base = stride_pose_identity();
+    memset(kin.q, 0, sizeof kin.q);
+    stride_kin_forward(&m, &kin);
+    stride_kin_com(&m, &kin);
+    assert_true(fabsf(kin.mass - m.total_mass) < 1e-5f);
+    for (int s = 0; s < 2; s++) {
+        stride_pose sole = stride_kin_sole(&m, &kin, s);
+        stride_pose want = m.leg_geom[s].sole0;
+        assert_true(stride_v3_norm(stride_v3_sub(sole.p, want.p)) < 1e-6f);
+        float q6[6] = {0};
+        stride_pose leg = stride_leg_fk(&m, s, q6);
+        assert_true(stride_v3_norm(stride_v3_sub(leg.p, want.p)) < 1e-6f);
+    }
+    /* whole-body CoM moves with the base */
+    stride_vec3 c0 = kin.com;
+    kin.base.p = stride_v3(1.0f, -2.0f, 0.5f);
+    stride_kin_forward(&m, &kin);
+    stride_kin_com(&m, &kin);
+    assert_true(fabsf(kin.com.x - c0.x - 1.0f) < 1e-5f && fabsf(kin.com.y - c0.y + 2.0f) < 1e-5f);
+}
+
+static void ik_round_trip(void **state)
+{
+    (void)state;
+    int tested = 0;
+    for (int it = 0; it < 2000; it++) {
+        int s = it & 1;
+        float q[6], out[6];
+        for (int k = 0; k < 6; k++) {
+            const stride_joint *j = &m.joints[m.leg[s][k]];
+            q[k] = frand(j->lower, j->upper);
+        }
+        stride_pose T = stride_leg_fk(&m, s, q);
+        assert_int_equal(stride_leg_ik(&m, s, &T, out), STRIDE_IK_OK);
+        stride_pose T2 = stride_leg_fk(&m, s, out);
+        assert_true(stride_v3_norm(stride_v3_sub(T.p, T2.p)) < 1e-5f);
+        stride_mat3 Tt = stride_m3_transpose(&T2.R);
+        stride_mat3 dR = stride_m3_mul(&T.R, &Tt);
+        assert_true(stride_v3_norm(stride_m3_log(&dR)) < 1e-4f);
+        for (int k = 0; k < 6; k++) {
+            const stride_joint *j = &m.joints[m.leg[s][k]];
+            assert_true(out[k] >= j->lower && out[k] <= j->upper);
+        }
+        tested++;
+    }
+    assert_int_equal(tested, 2000);
+}
+
+static void unreachable_reported(void **state)
+{
+    (void)state;
+    float q6[6] = {0}, out[6] = {9, 9, 9, 9, 9, 9};
+    stride_pose T = stride_leg_fk(&m, STRIDE_LEFT, q6);
+    T.p.z -= 0.05f; /* below a straight leg */
+    assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &T, out), STRIDE_IK_UNREACHABLE);
+    for (int k = 0; k < 6; k++) assert_true(out[k] == 9.0f);
+    T.p = m.leg_geom[0].hip; /* the sole at the hip: only a knee folded past its limit */
+    assert_int_not_equal(stride_leg_ik(&m, STRIDE_LEFT, &T, out), STRIDE_IK_OK);
+    for (int k = 0; k < 6; k++) assert_true(out[k] == 9.0f);
+    T.p.x = NAN;
+    assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &T, out), STRIDE_IK_BAD_INPUT);
+    /* foot yawed far beyond the hip yaw range: a solution exists only past the limit */
+    float q_yaw[6] = {0.0f, 0.0f, -0.4f, 0.8f, -0.4f, 0.0f};
+    stride_pose Y = stride_leg_fk(&m, STRIDE_LEFT, q_yaw);
+    stride_mat3 Rz = stride_m3_axis_angle(stride_v3(0, 0, 1), 2.0f);
+    stride_vec3 rel = stride_v3_sub(Y.p, m.leg_geom[0].hip);
+    Y.R = stride_m3_mul(&Rz, &Y.R);
+    Y.p = stride_v3_add(m.leg_geom[0].hip, stride_m3_apply(&Rz, rel));
+    assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &Y, out), STRIDE_IK_LIMITS);
+    for (int k = 0; k < 6; k++) assert_true(out[k] == 9.0f);
+    assert_int_equal(stride_leg_ik(&m, 2, &Y, out), STRIDE_IK_BAD_INPUT);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(zero_pose_matches_leg_geometry),
+        cmocka_unit_test(ik_round_trip),
+        cmocka_unit_test(unreachable_reported),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
