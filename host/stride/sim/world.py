@@ -1,0 +1,273 @@
+"""The MuJoCo world of a robot, built from the same URDF and robot.yaml the firmware's
+model comes from (MuJoCo's URDF import through its model-editing API): a floor with
+friction, box soles from the YAML's sole rectangles, a free-floating pelvis, one position
+servo per joint whose torque limit falls with speed (the servo's torque-speed line),
+armature, damping and friction of a geared servo; loads as real masses and external forces
+on bodies. It also measures the ground truth the tests judge by: centre of pressure per
+foot from contact forces, pelvis height, torso tilt, falls."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .. import servo_data
+from ..model.spec import RobotDescription
+from ..model.urdf import rpy_matrix
+
+SOLE_THICKNESS = 0.004   # m: the rubber pad the sole rectangle stands for
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class ServoDynamics:
+    """Per-joint servo behaviour in the physics (scaled from the XM430-W350 by stall torque)."""
+    kp: float            # N.m/rad, the servo's position loop
+    kv: float            # N.m.s/rad
+    stall: float         # N.m at the supply voltage
+    noload: float        # rad/s
+    armature: float      # kg.m^2, reflected rotor inertia through the gear
+    damping: float       # N.m.s/rad, viscous loss
+    frictionloss: float  # N.m, gear friction
+
+
+def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
+    spec = servo_data.servo(model_name)
+    s = voltage / spec.voltage
+    stall = spec.stall_torque * s
+    k = stall / 4.1   # relative to the XM430-W350
+    return ServoDynamics(kp=21.0 * k, kv=0.15 * k, stall=stall, noload=spec.noload_speed * s,
+                         armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
+
+
+@dataclass
+class FootContact:
+    force: np.ndarray      # total contact force on the foot, world axes (N)
+    cop: np.ndarray | None # centre of pressure on the floor (x, y), None without contact
+    in_contact: bool
+
+
+class SimWorld:
+    def __init__(self, robot: RobotDescription, *, timestep: float = 0.001, friction: float = 0.9,
+                 extra_bodies: list[dict] | None = None):
+        self.robot = robot
+        urdf_path = robot.path / robot.raw["urdf"]
+        text = urdf_path.read_text()
+        # keep visual geometry for rendering; merge fixed links as the firmware does
+        text = re.sub(r"(<robot[^>]*>)", r'\1<mujoco><compiler discardvisual="false" fusestatic="true" '
+                      r'balanceinertia="false"/></mujoco>', text, count=1)
+        spec = mujoco.MjSpec.from_string(text)
+        spec.option.timestep = timestep
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.noslip_iterations = 0
+        self.voltage = float(robot.raw.get("strength", {}).get("voltage", 12.0))
+        for g in spec.geoms:
+            g.contype = 0
+            g.conaffinity = 0
+            g.group = 1
+            g.rgba = [0.75, 0.75, 0.78, 1.0]
+        root = spec.worldbody.first_body()
+        root.add_freejoint(name="root")
+        floor = spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                                        friction=[friction, 0.005, 0.0001], rgba=[0.35, 0.4, 0.45, 1])
+        floor.contype = 1
+        floor.conaffinity = 1
+        spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
+        self.sole_geoms: list[str] = []
+        for side, leg in (("left", robot.legs["left"]), ("right", robot.legs["right"])):
+            foot_link = robot.bodies[leg[5] + 1].name
+            sole = robot.soles[side]
+            R = rpy_matrix(*sole.rpy)
+            center = sole.center + R @ np.array([0.0, 0.0, -SOLE_THICKNESS / 2])
+            body = spec.body(foot_link)
+            quat = np.zeros(4)
+            mujoco.mju_mat2Quat(quat, R.reshape(-1))
+            name = f"sole_{side}"
+            g = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+                              size=[sole.length / 2, sole.width / 2, SOLE_THICKNESS / 2],
+                              pos=center.tolist(), quat=quat.tolist(), friction=[friction, 0.005, 0.0001],
+                              rgba=[0.15, 0.15, 0.15, 1], condim=4)
+            g.contype = 1
+            g.conaffinity = 1
+            g.group = 0
+            self.sole_geoms.append(name)
+        self.servo: list[ServoDynamics] = []
+        for j in robot.joints:
+            sd = servo_dynamics(j.servo.model, self.voltage)
+            self.servo.append(sd)
+            jt = spec.joint(j.name)
+            jt.armature = sd.armature
+            jt.damping = [sd.damping, 0.0, 0.0]
+            jt.frictionloss = sd.frictionloss
+            act = spec.add_actuator(name=f"servo_{j.name}", target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_position(kp=sd.kp, kv=sd.kv)
+            act.forcelimited = True
+            act.forcerange = [-sd.stall, sd.stall]
+            act.ctrlrange = [j.body.joint.lower, j.body.joint.upper]
+            act.ctrllimited = True
+        # load carriers: massless until a load is attached (mass changes need no recompile)
+        self.load_bodies: list[str] = []
+        for i, eb in enumerate(extra_bodies or []):
+            parent = spec.body(eb["link"])
+            b = parent.add_body(name=f"load_{i}", pos=list(eb.get("offset", [0, 0, 0])))
+            size = eb.get("size", [0.04, 0.04, 0.04])
+            b.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in size], rgba=[0.8, 0.45, 0.1, 1],
+                       contype=0, conaffinity=0, group=1, mass=max(eb.get("mass", 0.0), 1e-6))
+            self.load_bodies.append(b.name)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.qadr = np.array([m.jnt_qposadr[m.joint(j.name).id] for j in robot.joints])
+        self.vadr = np.array([m.jnt_dofadr[m.joint(j.name).id] for j in robot.joints])
+        self.act = np.array([m.actuator(f"servo_{j.name}").id for j in robot.joints])
+        self.stall = np.array([s.stall for s in self.servo])
+        self.noload = np.array([s.noload for s in self.servo])
+        self.sole_ids = [m.geom(n).id for n in self.sole_geoms]
+        self.floor_id = m.geom("floor").id
+        self.root_body = m.body(robot.bodies[0].name).id
+        self.torso_id = m.body(robot.bodies[robot.torso_body].name).id
+        self.standing_height = 0.0
+
+    # --- state -------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, q: np.ndarray, base_yaw: float = 0.0, base_xy=(0.0, 0.0)) -> None:
+        """Joint angles q with the robot's lowest sole corner just touching the floor."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[self.qadr] = q
+        d.qpos[0:3] = [base_xy[0], base_xy[1], 1.0]
+        d.qpos[3:7] = [math.cos(base_yaw / 2), 0, 0, math.sin(base_yaw / 2)]
+        d.ctrl[self.act] = q
+        mujoco.mj_kinematics(self.model, d)
+        lowest = min(self._geom_lowest(g) for g in self.sole_ids)
+        d.qpos[2] -= lowest
+        mujoco.mj_forward(self.model, d)
+        self.standing_height = float(d.xpos[self.root_body][2])
+
+    def _geom_lowest(self, gid: int) -> float:
+        d, m = self.data, self.model
+        R = d.geom_xmat[gid].reshape(3, 3)
+        half = m.geom_size[gid]
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        return float((d.geom_xpos[gid] + corners @ R.T)[:, 2].min())
+
+    def joint_positions(self) -> np.ndarray:
+        return self.data.qpos[self.qadr].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.data.qvel[self.vadr].copy()
+
+    def joint_torques(self) -> np.ndarray:
+        """Torque each servo produces now (N.m), from the actuator forces."""
+        return self.data.actuator_force[self.act].copy()
+
+    def set_targets(self, q_goal: np.ndarray) -> None:
+        self.data.ctrl[self.act] = q_goal
+
+    def torque_off(self, mask: np.ndarray) -> None:
+        """Servos with torque off produce nothing (limit zero) until torque_on."""
+        lim = self.model.actuator_forcerange[self.act]
+        lim[mask] = 0.0
+        self.model.actuator_forcerange[self.act] = lim
+
+    def step(self, dt: float) -> None:
+        """Advance dt seconds; each servo's torque limit follows its torque-speed line."""
+        m, d = self.model, self.data
+        n = max(1, int(round(dt / m.opt.timestep)))
+        for _ in range(n):
+            speed = np.abs(d.qvel[self.vadr])
+            lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0)
+            fr = m.actuator_forcerange
+            on = fr[self.act, 1] > 0.0
+            fr[self.act, 0] = np.where(on, -lim, 0.0)
+            fr[self.act, 1] = np.where(on, lim, 0.0)
+            mujoco.mj_step(m, d)
+
+    # --- loads and forces ----------------------------------------------------------------
+    def set_load_mass(self, index: int, mass: float) -> None:
+        bid = self.model.body(self.load_bodies[index]).id
+        old = self.model.body_mass[bid]
+        self.model.body_mass[bid] = max(mass, 1e-6)
+        if old > 0:
+            self.model.body_inertia[bid] *= max(mass, 1e-6) / old
+        mujoco.mj_setConst(self.model, self.data)
+
+    def apply_force(self, body_name: str, force, point_world=None) -> None:
+        """A steady force (N, world axes) on a body, at a world point (default its CoM)."""
+        bid = self.model.body(body_name).id
+        f = np.asarray(force, dtype=float)
+        torque = np.zeros(3)
+        if point_world is not None:
+            torque = np.cross(np.asarray(point_world) - self.data.xipos[bid], f)
+        self.data.xfrc_applied[bid, :3] = f
+        self.data.xfrc_applied[bid, 3:] = torque
+
+    def clear_forces(self) -> None:
+        self.data.xfrc_applied[:] = 0.0
+
+    # --- ground truth ----------------------------------------------------------------------
+    def foot_contacts(self) -> list[FootContact]:
+        """Per foot (left, right): contact force and centre of pressure on the floor."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        for gid in self.sole_ids:
+            F = np.zeros(3)
+            mom = np.zeros(2)
+            fz = 0.0
+            for i in range(d.ncon):
+                c = d.contact[i]
+                if {c.geom1, c.geom2} != {gid, self.floor_id}:
+                    continue
+                mujoco.mj_contactForce(m, d, i, f6)
+                frame = c.frame.reshape(3, 3)       # rows: normal, tangent1, tangent2 (world)
+                fw = frame.T @ f6[:3]
+                if c.geom1 == self.floor_id:        # force on geom2 = sole: keep as is
+                    pass
+                else:
+                    fw = -fw
+                # normal points from geom1 to geom2; make the force the floor's push on the foot
+                if fw[2] < 0:
+                    fw = -fw
+                F += fw
+                fz += fw[2]
+                mom += fw[2] * c.pos[:2]
+            cop = mom / fz if fz > 1e-6 else None
+            out.append(FootContact(F, cop, fz > 1e-6))
+        return out
+
+    def sole_pose(self, side: int) -> tuple[np.ndarray, float]:
+        """World position of a sole's centre on its contact face and its heading (yaw)."""
+        gid = self.sole_ids[side]
+        R = self.data.geom_xmat[gid].reshape(3, 3)
+        p = self.data.geom_xpos[gid] + R @ np.array([0, 0, -SOLE_THICKNESS / 2])
+        return p.copy(), math.atan2(R[1, 0], R[0, 0])
+
+    def sole_rectangle(self, side: int) -> np.ndarray:
+        """The four floor-plane corners (x, y) of a sole."""
+        gid = self.sole_ids[side]
+        R = self.data.geom_xmat[gid].reshape(3, 3)
+        hx, hy = self.model.geom_size[gid][:2]
+        c = self.data.geom_xpos[gid]
+        return np.array([(c + R @ np.array([sx * hx, sy * hy, 0]))[:2] for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+
+    def pelvis_height(self) -> float:
+        return float(self.data.xpos[self.root_body][2])
+
+    def torso_tilt(self) -> float:
+        """Angle between the torso's z axis and the vertical, rad."""
+        R = self.data.xmat[self.torso_id].reshape(3, 3)
+        return float(math.acos(max(-1.0, min(1.0, R[2, 2]))))
+
+    def fallen(self) -> bool:
+        return self.pelvis_height() < 0.6 * self.standing_height or self.torso_tilt() > math.radians(45)
