@@ -1,6 +1,6 @@
 """Control tables of the Dynamixel X-series models the mock emulates, written from the
-ROBOTIS e-manual pages (XM430-W350, XL430-W250, XM540-W270; the W210/W150 and XH
-variants share their model's layout). Each field: address, size, access, area
+ROBOTIS e-manual pages (XM430-W350, XL430-W250, XM540-W270; XM430-W210 and XM540-W150
+share their sibling's layout). Each field: address, size, access, area
 (EEPROM below address 64, RAM from 64), default and range. Units are in UNITS."""
 
 from __future__ import annotations
@@ -174,11 +174,11 @@ XM540_W270 = ControlTable(
     _common(80, 160, 95, (95, 160), 128, 2047, (1920, 100, 0, 0, 800), 5, True),
     (0, 1, 3, 4, 5, 16), True)
 
-# Models with the same layout as one above (differences are in strength and defaults the
-# mock does not model; the model number is what a client sees).
+# Models with the same layout, units and limits as one above (they differ in gear ratio,
+# so in strength; the model number is what a client sees). XH430 is not among them: its
+# current unit is not 2.69 mA.
 _ALIASES = {
     "xm430-w210": (XM430_W350, 1030),
-    "xh430-w350": (XM430_W350, 1000),
     "xm540-w150": (XM540_W270, 1130),
 }
 
