@@ -229,7 +229,10 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
     }
     for (int k = 0; k < t->n_expect; k++) {
         int i = t->expect[k];
-        if (!(t->got_mask & BIT(k)) && b->cfg.servo[i].id == p->id) {
+        /* the right ID and the expected size (an error reply may come without data):
+         * a late reply to another kind of request is not taken for this one */
+        bool size_ok = p->n_params == t->expect_len[k] || ((p->error & 0x7Fu) && p->n_params == 0);
+        if (!(t->got_mask & BIT(k)) && b->cfg.servo[i].id == p->id && size_ok) {
             status_seen(b, i, p->error);
             t->got_mask |= BIT(k);
             /* an error reply carries no data; hand over what came */

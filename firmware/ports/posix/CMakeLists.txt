@@ -5,8 +5,8 @@
 add_library(stride_posix_hal STATIC stride_posix_uart.c stride_posix_clock.c)
 target_include_directories(stride_posix_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../../hal)
 
-add_executable(stride_dxl_probe stride_dxl_probe.c)
-target_link_libraries(stride_dxl_probe PRIVATE stride_posix_hal stride_drivers m)
+add_executable(stride_dxl_probe stride_dxl_probe.c posix_model_file.c)
+target_link_libraries(stride_dxl_probe PRIVATE stride_posix_hal stride_drivers stride_core stride_model_default m)
 
 file(GLOB STRIDE_POSIX_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
 list(REMOVE_ITEM STRIDE_POSIX_SOURCES

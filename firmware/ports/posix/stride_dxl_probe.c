@@ -3,10 +3,12 @@
  * `stride mock-servos` or real servos. It is the control loop here: it polls the driver
  * and reads commands from stdin, one answer line each:
  *   boot | torque on|off | goal INDEX RAD | cycles N [AMPLITUDE_RAD] | status | stats |
- *   reboot INDEX | quit
+ *   reboot INDEX | clear-stats | quit
  * Usage: stride_dxl_probe --port PATH|tcp:HOST:PORT [--baud B] [--margin-us US]
  *        [--retries N] [--missed N] [--read auto|fast-sync|sync|bulk|fast-bulk]
- *        [--return-delay R] [--srl 1|2] --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ... */
+ *        [--return-delay R] [--srl 1|2] (--model FILE|default | --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...)
+ * --model takes the servo list (IDs, models, directions, offsets, joint limits) from a
+ * compiled robot model, as the firmware does. */
 #define _DEFAULT_SOURCE
 #include <math.h>
 #include <stdio.h>
@@ -14,7 +16,9 @@
 #include <string.h>
 #include <time.h>
 
+#include "posix_model_file.h"
 #include "stride_dxl.h"
+#include "stride_dxl_robot.h"
 #include "stride_posix_hal.h"
 
 static stride_dxl_bus bus;
@@ -86,7 +90,7 @@ static int usage(const char *why)
     fprintf(stderr, "stride_dxl_probe: %s\n"
                     "usage: stride_dxl_probe --port PATH|tcp:HOST:PORT [--baud B] [--margin-us US] [--retries N]\n"
                     "       [--missed N] [--read auto|fast-sync|sync|bulk|fast-bulk] [--return-delay R] [--srl 1|2]\n"
-                    "       --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...\n", why);
+                    "       (--model FILE|default | --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...)\n", why);
     return 2;
 }
 
@@ -123,6 +127,16 @@ int main(int argc, char **argv)
             else if (!strcmp(v, "bulk")) cfg.read_mode = STRIDE_DXL_READ_BULK;
             else if (!strcmp(v, "fast-bulk")) cfg.read_mode = STRIDE_DXL_READ_FAST_BULK;
             else return usage("--read must be auto, fast-sync, sync, bulk or fast-bulk");
+        } else if (!strcmp(k, "--model")) {
+            static stride_model model;
+            if (stride_posix_load_model(&model, strcmp(v, "default") ? v : NULL) != 0)
+                return 1;
+            int bad = stride_dxl_config_from_model(&cfg, &model);
+            if (bad >= 0) {
+                fprintf(stderr, "stride_dxl_probe: joint %d (%s) of the model cannot be put on the bus\n", bad,
+                        model.joints[bad].name);
+                return 2;
+            }
         } else if (!strcmp(k, "--servo")) {
             stride_dxl_servo_config s;
             if (parse_servo(v, &s) != 0 || !stride_dxl_config_add(&cfg, &s)) {
@@ -222,6 +236,9 @@ int main(int argc, char **argv)
             printf("END\n");
         } else if (!strcmp(cmd, "stats")) {
             print_stats("STATS");
+        } else if (!strcmp(cmd, "clear-stats")) {
+            memset(&bus.stats, 0, sizeof bus.stats);
+            printf("CLEARED\n");
         } else if (!strcmp(cmd, "reboot")) {
             int i = -1;
             if (sscanf(line, "%*s %d", &i) != 1 || !stride_dxl_reboot(&bus, i)) {

@@ -92,11 +92,15 @@ class Bus:
         return out
 
     def _emit(self, items: list[tuple[EmulatedServo | None, bytes]]) -> list[Reply]:
+        """Replies to one request, in order: each after its servo's Return Delay Time; an
+        injected latency delays the first (so the whole sequence), once per request."""
         out = []
+        latency = self.faults.latency
         for servo, data in items:
             if servo is not None and servo.id in self.faults.silent:
                 continue
-            delay = (servo.get("Return Delay Time") * 2e-6 if servo is not None else 0.0) + self.faults.latency
+            delay = (servo.get("Return Delay Time") * 2e-6 if servo is not None else 0.0) + latency
+            latency = 0.0
             wire = self.faults.apply(data)
             if wire is not None:
                 out.append(Reply(delay, wire))

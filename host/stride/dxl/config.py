@@ -1,7 +1,8 @@
 """The servo list of a robot (ID, model, joint, offset, direction) as the mock and
-`stride servos` need it: from the `servos:` mapping of a robot YAML, or an ID range with
-one model. Reading the YAML goes through load_servo_map() alone, so switching it to
-stride.model.spec.load_robot() is a one-function change."""
+`stride servos` need it. A full robot description (a YAML naming its URDF) is read with
+stride.model.spec.load_robot(), so the checks and the joint order are the model
+compiler's; a YAML with only a `servos:` mapping (servos on a bench, before a robot is
+assembled) is read directly. Or an ID range with one model (parse_ids)."""
 
 from __future__ import annotations
 
@@ -37,6 +38,13 @@ def robot_yaml(path: str | Path) -> Path:
 def load_servo_map(path: str | Path) -> list[ServoEntry]:
     p = robot_yaml(path)
     doc = yaml.safe_load(p.read_text()) or {}
+    if isinstance(doc, dict) and "urdf" in doc:
+        from ..model.spec import load_robot
+
+        robot = load_robot(p)
+        return [ServoEntry(j.name, j.servo.id, j.servo.model, j.servo.offset, j.servo.direction) for j in robot.joints]
+    if not isinstance(doc, dict):
+        raise ValueError(f"{p}: not a YAML mapping")
     servos = doc.get("servos")
     if not isinstance(servos, dict) or not servos:
         raise ValueError(f"{p}: no 'servos:' mapping (joint name -> {{id, model, offset, direction}})")

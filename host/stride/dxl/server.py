@@ -12,6 +12,7 @@ import sys
 import termios
 import time
 import tty
+from collections import deque
 from typing import TextIO
 
 from .bus import Bus
@@ -91,7 +92,11 @@ class TcpTransport:
 
 def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | None = None,
           out: TextIO = sys.stdout, max_seconds: float | None = None) -> None:
-    """Run until stdin closes (when control is given), or forever / max_seconds."""
+    """Run until stdin closes (when control is given), or forever / max_seconds.
+
+    Replies are scheduled, not slept for: each is due its delay (Return Delay Time plus
+    injected latency) after the request, or after the reply before it, so the bus keeps
+    listening while replies wait, as servos do."""
     sel = selectors.DefaultSelector()
     if isinstance(transport, PtyTransport):
         sel.register(transport.master, selectors.EVENT_READ, "serial")
@@ -105,13 +110,25 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
     print(transport.banner(), file=out, flush=True)
     t_end = None if max_seconds is None else time.monotonic() + max_seconds
     ctl_buf = b""
+    pending: deque[tuple[float, bytes]] = deque()
     try:
         while t_end is None or time.monotonic() < t_end:
-            for key, _ in sel.select(timeout=0.2):
+            timeout = 0.2
+            if pending:
+                wait = pending[0][0] - time.perf_counter()
+                if wait <= 0.0005:
+                    _spin_until(pending[0][0])
+                    transport.write(pending.popleft()[1])
+                    continue
+                timeout = min(timeout, wait - 0.0005)
+            for key, _ in sel.select(timeout=timeout):
                 if key.data == "serial":
                     data = transport.read() if isinstance(transport, PtyTransport) else _recv(transport, sel)
                     if data:
-                        _send(bus, transport, data)
+                        t = time.perf_counter()
+                        for reply in bus.receive(data):
+                            t = max(t, pending[-1][0] if pending else t) + reply.delay
+                            pending.append((t, reply.data))
                 elif key.data == "accept":
                     conn, _ = transport.listener.accept()
                     conn.setblocking(True)
@@ -120,6 +137,7 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
                         sel.unregister(transport.conn)
                         transport.conn.close()
                     transport.conn = conn
+                    pending.clear()
                     sel.register(conn, selectors.EVENT_READ, "serial")
                 elif key.data == "control":
                     chunk = os.read(control.fileno(), 4096)  # type: ignore[union-attr]
@@ -149,17 +167,7 @@ def _recv(transport: TcpTransport, sel: selectors.BaseSelector) -> bytes:
     return data
 
 
-def _send(bus: Bus, transport: PtyTransport | TcpTransport, data: bytes) -> None:
-    for reply in bus.receive(data):
-        if reply.delay > 0:
-            _sleep(reply.delay)
-        transport.write(reply.data)
-
-
-def _sleep(seconds: float) -> None:
-    """Sleep; spin for the last fraction of a millisecond (Return Delay Time is in us)."""
-    t_end = time.perf_counter() + seconds
-    if seconds > 0.002:
-        time.sleep(seconds - 0.001)
-    while time.perf_counter() < t_end:
+def _spin_until(t: float) -> None:
+    """Busy-wait the last fraction of a millisecond (Return Delay Time is in us)."""
+    while time.perf_counter() < t:
         pass
