@@ -75,6 +75,17 @@ class Bus:
             raise ValueError(f"no servo with ID {dxl_id} on the bus (IDs: {sorted(self.servos)})")
         return self.servos[dxl_id]
 
+    def set_position(self, dxl_id: int, angle: float) -> None:
+        """Put a servo's output at `angle` (rad, servo frame), at rest."""
+        s = self._servo(dxl_id)
+        s.state.position, s.state.velocity = angle, 0.0
+        st = getattr(self.backend, "states", {}).get(dxl_id)
+        if st is not None:
+            st.position, st.velocity = angle, 0.0
+        s.sync_present()
+        if not s.get("Torque Enable"):
+            s.set("Goal Position", s.get("Present Position"))
+
     # --- bytes in, replies out ----------------------------------------------------------
     def receive(self, data: bytes) -> list[Reply]:
         self.decoder.feed(data)
@@ -289,7 +300,7 @@ class Bus:
 
         fault drop SHARE | fault corrupt SHARE | fault latency MS | fault silent ID |
         fault revive ID | fault hwerror ID KIND | fault clear | fault seed N |
-        get ID FIELD | set ID FIELD VALUE | ids"""
+        get ID FIELD | set ID FIELD VALUE | pose ID RAD | ids | stats"""
         words = line.split()
         if not words:
             return "ERR empty control line"
@@ -331,6 +342,11 @@ class Bus:
             if words[0] == "set" and len(words) >= 4:
                 s = self._servo(int(words[1]))
                 s.set(" ".join(words[2:-1]), int(words[-1]))
+                return "OK"
+            if words[0] == "pose" and len(words) == 3:
+                # move a servo's output by hand (servo angle, rad): as when a robot is posed for calibration
+                s = self._servo(int(words[1]))
+                self.set_position(s.id, float(words[2]))
                 return "OK"
             if words[0] == "ids":
                 return "OK " + " ".join(str(i) for i in sorted(self.servos))
