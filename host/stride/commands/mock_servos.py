@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     p.add_argument("--return-delay", type=int, default=None,
                    help="Return Delay Time register of every servo at power-up (2 us units; e-manual default 250)")
+    p.add_argument("--pace-baud", type=int, default=0, metavar="BAUD",
+                   help="emulate the wire at this rate (delay replies by their transmission time; benchmarks)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.add_argument("--no-stdin", action="store_true", help="do not read control lines from stdin")
     p.set_defaults(func=run)
@@ -76,5 +78,8 @@ def run(args: argparse.Namespace) -> int:
         transport: PtyTransport | TcpTransport = TcpTransport(host, int(port))
     else:
         transport = PtyTransport()
-    serve(bus, transport, control=None if args.no_stdin else sys.stdin, max_seconds=args.duration)
+    if args.pace_baud < 0:
+        raise UserError(f"--pace-baud {args.pace_baud} must not be negative")
+    serve(bus, transport, control=None if args.no_stdin else sys.stdin, max_seconds=args.duration,
+          pace_baud=args.pace_baud)
     return 0

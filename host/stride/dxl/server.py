@@ -91,12 +91,14 @@ class TcpTransport:
 
 
 def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | None = None,
-          out: TextIO = sys.stdout, max_seconds: float | None = None) -> None:
+          out: TextIO = sys.stdout, max_seconds: float | None = None, pace_baud: int = 0) -> None:
     """Run until stdin closes (when control is given), or forever / max_seconds.
 
     Replies are scheduled, not slept for: each is due its delay (Return Delay Time plus
     injected latency) after the request, or after the reply before it, so the bus keeps
-    listening while replies wait, as servos do."""
+    listening while replies wait, as servos do. With pace_baud, the wire is emulated too:
+    a request counts as received one wire time (10 bits per byte) after its bytes came,
+    and each reply is handed over when its last byte would have arrived at that rate."""
     sel = selectors.DefaultSelector()
     if isinstance(transport, PtyTransport):
         sel.register(transport.master, selectors.EVENT_READ, "serial")
@@ -126,8 +128,13 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
                     data = transport.read() if isinstance(transport, PtyTransport) else _recv(transport, sel)
                     if data:
                         t = time.perf_counter()
+                        if pace_baud:
+                            t += 10.0 * len(data) / pace_baud
+                            _spin_until(t)
                         for reply in bus.receive(data):
                             t = max(t, pending[-1][0] if pending else t) + reply.delay
+                            if pace_baud:
+                                t += 10.0 * len(reply.data) / pace_baud
                             pending.append((t, reply.data))
                 elif key.data == "accept":
                     conn, _ = transport.listener.accept()
