@@ -1,0 +1,457 @@
+/* Tests of the bus driver (stride_dxl) with a fake UART, a fake clock and small fake
+ * servos in this file: the boot sequence and its refusals, a cycle's packets and unit
+ * conversion, reply timeouts to the microsecond as computed from baud and packet length,
+ * the bounded retry, Alert / Hardware Error Status, reboot, overruns, half-duplex
+ * direction. Deterministic: time only moves when the test moves it. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "stride_dxl.h"
+
+/* ---- fakes ---------------------------------------------------------------------------- */
+
+static uint32_t fake_now;
+static uint32_t clock_now(void *ctx) { (void)ctx; return fake_now; }
+
+typedef struct {
+    uint8_t tx[8192];
+    size_t tx_len, tx_seen;
+    uint8_t rx[8192];
+    size_t rx_len, rx_pos;
+    stride_uart_dir dir;
+    int switches;
+    int tx_packets_seen;
+    size_t chunk;            /* bytes accepted per write call */
+} fake_uart;
+
+static fake_uart U;
+
+static size_t u_write(void *ctx, const uint8_t *d, size_t n)
+{
+    (void)ctx;
+    assert_int_equal(U.dir, STRIDE_UART_TX); /* the line must be ours while we send */
+    if (n > U.chunk) n = U.chunk;            /* accept a few bytes per call: writes may be partial */
+    memcpy(&U.tx[U.tx_len], d, n);
+    U.tx_len += n;
+    return n;
+}
+static size_t u_read(void *ctx, uint8_t *b, size_t cap)
+{
+    (void)ctx;
+    size_t n = U.rx_len - U.rx_pos;
+    if (n > cap) n = cap;
+    memcpy(b, &U.rx[U.rx_pos], n);
+    U.rx_pos += n;
+    return n;
+}
+static bool u_tx_done(void *ctx) { (void)ctx; return true; }
+static void u_dir(void *ctx, stride_uart_dir d) { (void)ctx; if (d != U.dir) U.switches++; U.dir = d; }
+
+typedef struct {
+    uint8_t id;
+    uint16_t model;
+    uint8_t reg[700];
+    bool silent;
+} fake_servo;
+
+static fake_servo S[4];
+static int n_fake;
+static stride_dxl_decoder servo_dec;
+static stride_dxl_packet ipkt;
+
+static void put_status(uint8_t id, uint8_t err, const uint8_t *p, size_t n)
+{
+    uint8_t body[300];
+    body[0] = err;
+    memcpy(&body[1], p, n);
+    U.rx_len += stride_dxl_encode(&U.rx[U.rx_len], sizeof U.rx - U.rx_len, id, 0x55, body, n + 1);
+}
+
+static fake_servo *servo_by_id(uint8_t id)
+{
+    for (int i = 0; i < n_fake; i++)
+        if (S[i].id == id) return &S[i];
+    return NULL;
+}
+
+static void power_on(fake_servo *s)
+{
+    s->reg[64] = 0; s->reg[68] = 2; s->reg[70] = 0;
+}
+
+static void add_servo(uint8_t id, uint16_t model)
+{
+    fake_servo *s = &S[n_fake++];
+    memset(s, 0, sizeof *s);
+    s->id = id;
+    s->model = model;
+    stride_dxl_put16(&s->reg[0], model);
+    s->reg[9] = 250;
+    s->reg[11] = 3;
+    stride_dxl_put32(&s->reg[132], 2048);
+    power_on(s);
+}
+
+static uint8_t alert(const fake_servo *s) { return s->reg[70] ? 0x80 : 0; }
+
+/* the servos answer every complete instruction sent so far */
+static void serve(void)
+{
+    while (U.tx_seen < U.tx_len) {
+        size_t n = stride_dxl_decoder_push(&servo_dec, &U.tx[U.tx_seen], U.tx_len - U.tx_seen);
+        U.tx_seen += n;
+    }
+    while (stride_dxl_decoder_next(&servo_dec, &ipkt)) {
+        U.tx_packets_seen++;
+        const uint8_t *p = ipkt.params;
+        if (ipkt.id == 0xFE) {
+            if (ipkt.inst == STRIDE_DXL_SYNC_WRITE) {
+                uint16_t a = stride_dxl_get16(p), l = stride_dxl_get16(&p[2]);
+                for (size_t k = 4; k + 1u + l <= ipkt.n_params; k += 1u + l) {
+                    fake_servo *s = servo_by_id(p[k]);
+                    if (s) memcpy(&s->reg[a], &p[k + 1], l);
+                }
+            } else if (ipkt.inst == STRIDE_DXL_FAST_SYNC_READ || ipkt.inst == STRIDE_DXL_SYNC_READ) {
+                uint16_t a = stride_dxl_get16(p), l = stride_dxl_get16(&p[2]);
+                size_t n = ipkt.n_params - 4;
+                if (ipkt.inst == STRIDE_DXL_SYNC_READ) {
+                    for (size_t k = 0; k < n; k++) {
+                        fake_servo *s = servo_by_id(p[4 + k]);
+                        if (s && !s->silent) put_status(s->id, alert(s), &s->reg[a], l);
+                    }
+                } else {
+                    uint8_t *o = &U.rx[U.rx_len];
+                    const uint8_t h[] = {0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0, 0, 0x55};
+                    memcpy(o, h, 8);
+                    stride_dxl_put16(&o[5], (uint16_t)(1 + n * (l + 4u)));
+                    size_t k = 8;
+                    bool broken = false;
+                    for (size_t j = 0; j < n && !broken; j++) {
+                        fake_servo *s = servo_by_id(p[4 + j]);
+                        if (!s || s->silent) { broken = true; break; }
+                        o[k++] = alert(s);
+                        o[k++] = s->id;
+                        memcpy(&o[k], &s->reg[a], l);
+                        k += l;
+                        stride_dxl_put16(&o[k], stride_dxl_crc16(0, o, k));
+                        k += 2;
+                    }
+                    U.rx_len += k; /* a silent servo leaves the packet short */
+                }
+            }
+            continue;
+        }
+        fake_servo *s = servo_by_id(ipkt.id);
+        if (!s || s->silent)
+            continue;
+        bool all = s->reg[68] == 2;
+        switch (ipkt.inst) {
+        case STRIDE_DXL_PING: {
+            uint8_t r[3] = {(uint8_t)s->model, (uint8_t)(s->model >> 8), 46};
+            put_status(s->id, alert(s), r, 3);
+            break;
+        }
+        case STRIDE_DXL_READ:
+            put_status(s->id, alert(s), &s->reg[stride_dxl_get16(p)], stride_dxl_get16(&p[2]));
+            break;
+        case STRIDE_DXL_WRITE:
+            memcpy(&s->reg[stride_dxl_get16(p)], &p[2], ipkt.n_params - 2u);
+            if (all) put_status(s->id, alert(s), NULL, 0);
+            break;
+        case STRIDE_DXL_REBOOT:
+            if (all) put_status(s->id, alert(s), NULL, 0);
+            power_on(s);
+            break;
+        default:
+            break;
+        }
+    }
+}
+
+/* ---- helpers ---------------------------------------------------------------------------- */
+
+static stride_dxl_bus bus;
+static stride_dxl_config cfg;
+
+static void setup_bus(uint32_t baud)
+{
+    memset(&U, 0, sizeof U);
+    U.dir = STRIDE_UART_RX;
+    U.chunk = 7;
+    fake_now = 1000;
+    stride_dxl_decoder_init(&servo_dec);
+    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, baud};
+    stride_hal_clock clk = {clock_now, NULL};
+    int bad = 0;
+    assert_true(stride_dxl_init(&bus, &cfg, &hal, &clk, &bad));
+    assert_int_equal(bad, -1);
+}
+
+static void add_cfg(uint8_t id, uint16_t model, int8_t dir, float offset, uint8_t mode)
+{
+    stride_dxl_servo_config s = {id, model, dir, offset, -1.0f, 1.0f, mode, 0.0f};
+    assert_true(stride_dxl_config_add(&cfg, &s));
+}
+
+/* poll, let the servos answer, move time 1 us, until the job is done */
+static int run(int max_steps)
+{
+    int steps = 0;
+    while (stride_dxl_poll(&bus) && steps < max_steps) {
+        serve();
+        fake_now += 1;
+        steps++;
+    }
+    serve(); /* what the last poll sent (a write needs no answer, but must arrive) */
+    return steps;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    n_fake = 0;
+    stride_dxl_config_defaults(&cfg);
+    return 0;
+}
+
+/* ---- tests ------------------------------------------------------------------------------ */
+
+static void test_boot_configures(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1060); add_servo(3, 1120);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1060, -1, 0.1f, 0); add_cfg(3, 1120, 1, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION);
+    setup_bus(2000000);
+    stride_dxl_boot(&bus);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_BOOTING);
+    run(100000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    assert_int_equal(stride_dxl_fault_mask(&bus), 0);
+    for (int i = 0; i < 3; i++) {
+        assert_int_equal(S[i].reg[9], 0);   /* Return Delay Time */
+        assert_int_equal(S[i].reg[68], 2);  /* Status Return Level */
+        assert_int_equal(S[i].reg[64], 0);  /* torque off after boot */
+    }
+    assert_int_equal(S[2].reg[11], 5);      /* current-based position */
+    /* limits: q in [-1, 1] -> ticks 2048 -+ 652; servo 2 reversed with offset 0.1 */
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[48]), 2048 + 652);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[52]), 2048 - 652);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[1].reg[48]), 2048 + 652 + 65);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[1].reg[52]), 2048 - 652 + 65);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->model_number, 1060);
+    assert_int_equal(U.dir, STRIDE_UART_RX); /* line released between packets */
+    assert_true(U.switches >= 2 * 3 * 6);
+}
+
+static void test_boot_refuses_missing_and_wrong_model(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1060, 1, 0.0f, 0); add_cfg(3, 1020, 1, 0.0f, 0);
+    setup_bus(1000000);
+    stride_dxl_boot(&bus);
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_BOOT_FAILED);
+    assert_int_equal(stride_dxl_servo(&bus, 0)->fault, 0);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, STRIDE_DXL_FAULT_MODEL);
+    assert_int_equal(stride_dxl_servo(&bus, 2)->fault, STRIDE_DXL_FAULT_MISSING);
+    assert_int_equal(S[0].reg[9], 250);      /* nothing configured */
+    float q[3] = {0};
+    assert_false(stride_dxl_cycle_start(&bus, q, NULL));
+}
+
+static void booted(void)
+{
+    stride_dxl_boot(&bus);
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+}
+
+static void test_cycle_units(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1060); add_servo(3, 1120);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1060, -1, 0.1f, 0); add_cfg(3, 1120, -1, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION);
+    setup_bus(4000000);
+    booted();
+    /* present state in servo units */
+    stride_dxl_put32(&S[0].reg[132], 3072);                 /* +pi/2 */
+    stride_dxl_put32(&S[0].reg[128], 100);                  /* 100 * 0.229 rpm */
+    stride_dxl_put16(&S[0].reg[126], (uint16_t)-200);       /* -200 * 2.69 mA */
+    stride_dxl_put32(&S[1].reg[132], 2048 + 65);            /* = offset 0.1 rad: q = 0 */
+    stride_dxl_put16(&S[1].reg[126], 500);                  /* load 50 % */
+    stride_dxl_put16(&S[2].reg[126], 100);
+    float q[3] = {0.5f, 0.25f, -2.0f}, cur[3] = {0.0f, 0.0f, 0.538f};
+    int tx0 = U.tx_packets_seen;
+    assert_true(stride_dxl_cycle_start(&bus, q, cur));
+    run(100000);
+    assert_int_equal(U.tx_packets_seen - tx0, 3);          /* goal position, goal current, one read */
+    const stride_dxl_servo_status *a = stride_dxl_servo(&bus, 0), *b = stride_dxl_servo(&bus, 1),
+                                  *c = stride_dxl_servo(&bus, 2);
+    assert_true(fabsf(a->q - 1.5707963f) < 1e-5f);
+    assert_true(fabsf(a->qd - 100 * 0.229f * 6.2831853f / 60.0f) < 1e-4f);
+    assert_true(fabsf(a->current - (-0.538f)) < 1e-4f);
+    assert_true(isnan(a->load));
+    assert_true(fabsf(b->q) < 2e-3f);
+    assert_true(isnan(b->current));
+    assert_true(fabsf(b->load - (-0.5f)) < 1e-6f);        /* direction -1 */
+    assert_true(fabsf(c->current - (-0.269f)) < 1e-4f);
+    /* goals in servo units: direction and offset applied, clamped to the joint limits */
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), 2048 + 326);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[1].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[1], 0.25f));
+    assert_int_equal((int32_t)stride_dxl_get32(&S[2].reg[116]), 2048 + 652); /* -2 clamped to -1, reversed */
+    assert_int_equal((int16_t)stride_dxl_get16(&S[2].reg[102]), -200);       /* 0.538 A reversed */
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 1);
+    assert_true(stride_dxl_servo(&bus, 0)->valid);
+}
+
+static void test_timeout_from_baud_and_length(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0);
+    cfg.reply_margin_us = 100;
+    cfg.max_retries = 1;
+    setup_bus(1000000);
+    booted();
+    S[1].silent = true;
+    U.chunk = sizeof U.tx; /* whole packets per write, so the read goes out in the first poll */
+    float q[2] = {0};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    /* the SYNC_WRITE goes out with no reply; then FAST_SYNC_READ (14 + 2 bytes). Its reply:
+     * 8 + 2 * (10 + 4) = 36 bytes, +4 stuffing slack; Return Delay Time 0. */
+    uint32_t expect = stride_dxl_wire_us(1000000, 16) + 100 + stride_dxl_wire_us(1000000, 36 + 4);
+    assert_int_equal(expect, 160 + 100 + 400);
+    int packets_before;
+    stride_dxl_poll(&bus);                      /* sends SYNC_WRITE and FAST_SYNC_READ at once */
+    uint32_t t_start = fake_now;
+    serve();
+    packets_before = U.tx_packets_seen;
+    while (fake_now - t_start < expect) {       /* up to the deadline: waiting, no retry */
+        fake_now++;
+        stride_dxl_poll(&bus);
+        serve();
+        assert_int_equal(U.tx_packets_seen, packets_before);
+    }
+    fake_now++;                                 /* one microsecond past it: the retry goes out */
+    stride_dxl_poll(&bus);
+    serve();
+    assert_int_equal(U.tx_packets_seen, packets_before + 1);
+    /* the fast reply stopped short at the silent servo, so nobody's data came through:
+     * SYNC_READ of both, whose separate replies show which one is silent */
+    assert_int_equal(ipkt.inst, STRIDE_DXL_SYNC_READ);
+    assert_int_equal(ipkt.n_params, 6);
+    assert_int_equal(ipkt.params[4], 1);
+    assert_int_equal(ipkt.params[5], 2);
+    run(100000);
+    const stride_dxl_stats *s = stride_dxl_get_stats(&bus);
+    assert_int_equal(s->retries, 1);
+    assert_int_equal(s->cycles_partial, 1);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 1);
+    assert_int_equal(stride_dxl_servo(&bus, 0)->missed, 0);
+    /* after max_missed_cycles more misses it is faulted and left out; the bus keeps going */
+    for (int k = 0; k < 3; k++) {
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        run(100000);
+    }
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_FAULT);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, STRIDE_DXL_FAULT_NO_REPLY);
+    uint32_t replies = stride_dxl_servo(&bus, 0)->replies;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_servo(&bus, 0)->replies, replies + 1);
+    /* it comes back after a reboot */
+    S[1].silent = false;
+    assert_true(stride_dxl_reboot(&bus, 1));
+    run(10000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+}
+
+static void test_alert_reads_hardware_error_and_reboot_clears(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    S[1].reg[70] = 0x24; /* overheating + overload */
+    float q[2] = {0};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_FAULT);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, STRIDE_DXL_FAULT_HARDWARE);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->hw_error, 0x24);
+    assert_true(stride_dxl_servo(&bus, 1)->last_error & 0x80);
+    assert_int_equal(stride_dxl_fault_mask(&bus), 2);
+    assert_true(stride_dxl_reboot(&bus, 1));
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->hw_error, 0);
+    assert_int_equal(S[1].reg[70], 0);
+}
+
+static void test_overrun_and_torque(void **st)
+{
+    (void)st;
+    add_servo(1, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    float q[1] = {0};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    assert_false(stride_dxl_cycle_start(&bus, q, NULL)); /* still busy: refused, not queued */
+    assert_int_equal(stride_dxl_get_stats(&bus)->overruns, 1);
+    run(100000);
+    stride_dxl_set_torque(&bus, true);
+    run(100000);
+    assert_int_equal(S[0].reg[64], 1);
+}
+
+static void test_bad_configuration(void **st)
+{
+    (void)st;
+    add_cfg(1, 1020, 1, 0.0f, 0);
+    stride_dxl_servo_config dup = {1, 1020, 1, 0.0f, 0.0f, 0.0f, 0, 0.0f};
+    assert_false(stride_dxl_config_add(&cfg, &dup));
+    stride_dxl_servo_config bad_dir = {2, 1020, 0, 0.0f, 0.0f, 0.0f, 0, 0.0f};
+    assert_false(stride_dxl_config_add(&cfg, &bad_dir));
+    stride_dxl_servo_config xl_current = {3, 1060, 1, 0.0f, 0.0f, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION, 0.0f};
+    assert_true(stride_dxl_config_add(&cfg, &xl_current));
+    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, 1000000};
+    stride_hal_clock clk = {clock_now, NULL};
+    int bad = 0;
+    assert_false(stride_dxl_init(&bus, &cfg, &hal, &clk, &bad)); /* XL430 has no current mode */
+    assert_int_equal(bad, 1);
+    cfg.servo[1].model_number = 4242;
+    assert_false(stride_dxl_init(&bus, &cfg, &hal, &clk, &bad)); /* unknown model */
+    assert_int_equal(bad, 1);
+}
+
+static void test_cycle_bytes_reference_robot(void **st)
+{
+    (void)st;
+    for (int i = 0; i < 21; i++)
+        add_cfg((uint8_t)(i + 1), 1020, 1, 0.0f, 0);
+    assert_int_equal(stride_dxl_cycle_bytes(&cfg), 119 + 35 + 302);
+    assert_int_equal(stride_dxl_wire_us(2000000, 456), 2280);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_boot_configures, setup),
+        cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
+        cmocka_unit_test_setup(test_cycle_units, setup),
+        cmocka_unit_test_setup(test_timeout_from_baud_and_length, setup),
+        cmocka_unit_test_setup(test_alert_reads_hardware_error_and_reboot_clears, setup),
+        cmocka_unit_test_setup(test_overrun_and_torque, setup),
+        cmocka_unit_test_setup(test_bad_configuration, setup),
+        cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
