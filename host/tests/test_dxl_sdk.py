@@ -282,3 +282,13 @@ def test_motion_follows_profile_velocity(sdk):
         time.sleep(0.005)
     assert 40 <= peak <= 51                                   # moving, never above the profile velocity
     assert math.isclose(50 * 0.229 * 2 * math.pi / 60, 1.199, rel_tol=1e-3)
+
+
+def test_clear_multi_turn(mock, sdk):
+    port, ph = sdk
+    ok(ph.write1ByteTxRx(port, 1, 11, 4))                    # extended position
+    mock.control(f"pose 1 {3 * 2 * math.pi + 0.5}")          # three turns and a bit
+    assert ok(ph.read4ByteTxRx(port, 1, 132)) > 3 * 4096
+    ok(ph.clearMultiTurn(port, 1))
+    pos = ok(ph.read4ByteTxRx(port, 1, 132))
+    assert abs(pos - (2048 + 0.5 / (2 * math.pi) * 4096)) <= 1

@@ -202,7 +202,10 @@ class Bus:
         if inst == Inst.CLEAR:
             if params != CLEAR_MULTI_TURN:
                 return Err.DATA_RANGE, b""
-            return s.clear_multi_turn(), b""
+            err = s.clear_multi_turn()
+            if not err:
+                self.set_position(s.id, s.state.position)  # the backend keeps the state too
+            return err, b""
         return Err.INSTRUCTION, b""
 
     def _apply_id_change(self, s: EmulatedServo, addr: int, data: bytes, old_id: int) -> None:
