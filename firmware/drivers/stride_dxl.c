@@ -16,11 +16,11 @@ enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
 
 /* boot steps */
-enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_SRL, B_END };
+enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_INDIRECT, B_SRL, B_END };
 /* cycle steps */
 enum { C_WRITE_POS = 0, C_WRITE_CUR, C_READ, C_READ_RETRY, C_HW, C_END };
 /* reboot steps */
-enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_SRL, R_END };
+enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_INDIRECT, R_SRL, R_END };
 
 /* ---- configuration ----------------------------------------------------------------------- */
 
@@ -34,6 +34,7 @@ void stride_dxl_config_defaults(stride_dxl_config *cfg)
     cfg->reply_margin_us = 300;
     cfg->reboot_timeout_us = 1000000;
     cfg->read_mode = STRIDE_DXL_READ_AUTO;
+    cfg->sequence_check = true;
 }
 
 bool stride_dxl_config_add(stride_dxl_config *cfg, const stride_dxl_servo_config *s)
@@ -69,11 +70,12 @@ uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
     for (uint32_t i = 0; i < n; i++)
         if (cfg->servo[i].operating_mode == STRIDE_DXL_MODE_CURRENT_POSITION)
             n_cur++;
-    uint32_t bytes = 14u + 5u * n;                  /* SYNC_WRITE Goal Position */
+    uint32_t tag = cfg->sequence_check ? 1u : 0u;
+    uint32_t bytes = 14u + (5u + tag) * n;          /* SYNC_WRITE Goal Position (+ tag) */
     if (n_cur)
         bytes += 14u + 3u * n_cur;                  /* SYNC_WRITE Goal Current */
     bytes += 14u + n;                               /* FAST_SYNC_READ instruction */
-    bytes += 8u + n * (FEEDBACK_LEN + 4u);          /* its one reply */
+    bytes += 8u + n * (FEEDBACK_LEN + tag + 4u);    /* its one reply */
     return bytes;
 }
 
@@ -199,7 +201,7 @@ static void status_seen(stride_dxl_bus *b, int i, uint8_t err)
         b->alert_mask |= BIT(i);
 }
 
-static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n);
+static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n);
 
 static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
 {
@@ -219,8 +221,8 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             if (parts[k].id != b->cfg.servo[i].id)
                 break;
             status_seen(b, i, parts[k].error);
-            t->got_mask |= BIT(k);
-            job_reply(b, i, parts[k].error, parts[k].data, t->expect_len[k]);
+            if (job_reply(b, i, parts[k].error, parts[k].data, t->expect_len[k]))
+                t->got_mask |= BIT(k);
         }
         if (t->got_mask != (uint32_t)(BIT(t->n_expect) - 1u))
             t->failed = true;
@@ -234,9 +236,10 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
         bool size_ok = p->n_params == t->expect_len[k] || ((p->error & 0x7Fu) && p->n_params == 0);
         if (!(t->got_mask & BIT(k)) && b->cfg.servo[i].id == p->id && size_ok) {
             status_seen(b, i, p->error);
+            /* an error reply carries no data; hand over what came. Refused (stale): keep waiting */
+            if (!job_reply(b, i, p->error, p->params, p->n_params))
+                return;
             t->got_mask |= BIT(k);
-            /* an error reply carries no data; hand over what came */
-            job_reply(b, i, p->error, p->params, p->n_params);
             if (t->got_mask == (uint32_t)(BIT(t->n_expect) - 1u))
                 t->phase = PH_DONE;
             return;
@@ -356,7 +359,7 @@ static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
     b->cycle_got |= BIT(i);
 }
 
-static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n)
+static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n)
 {
     stride_dxl_servo_status *s = &b->servo[i];
     uint8_t e = err & 0x7Fu;
@@ -391,6 +394,12 @@ static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data
                 if (data[0])
                     s->fault |= STRIDE_DXL_FAULT_HARDWARE;
             }
+        } else if (!e && b->cfg.sequence_check && n >= STRIDE_DXL_SEQ_READ_LEN) {
+            if (data[0] != b->seq) {
+                b->stats.stale_replies++;
+                return false;
+            }
+            feedback(b, i, &data[1]);
         } else if (!e && n >= FEEDBACK_LEN) {
             feedback(b, i, data);
         }
@@ -398,6 +407,7 @@ static void job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data
     default:
         break;
     }
+    return true;
 }
 
 static bool expects_write_reply(const stride_dxl_bus *b, int i) { return b->srl[i] >= 2; }
@@ -412,7 +422,7 @@ static void txn_one(stride_dxl_bus *b, int i, uint8_t inst, const uint8_t *param
 
 static void write_reg(stride_dxl_bus *b, int i, uint16_t addr, const uint8_t *data, size_t n)
 {
-    uint8_t p[2 + 8];
+    uint8_t p[2 + 32];
     stride_dxl_put16(p, addr);
     memcpy(&p[2], data, n);
     txn_one(b, i, STRIDE_DXL_WRITE, p, 2 + n, expects_write_reply(b, i), 0);
@@ -471,6 +481,21 @@ static bool config_step(stride_dxl_bus *b, int i, uint8_t step)
         int32_t v = clamp_i32((int32_t)lroundf(c->current_limit / m->amp_per_count), 0, m->current_limit_max);
         stride_dxl_put16(d, (uint16_t)v);
         write_reg(b, i, STRIDE_DXL_ADDR_CURRENT_LIMIT, d, 2);
+        return true;
+    }
+    case B_INDIRECT: {
+        if (!b->cfg.sequence_check)
+            return false;
+        /* Indirect Address 1..4 -> Goal Position, 5 stays on itself (the tag byte),
+         * 6..15 -> Present Current/Load .. Present Position */
+        uint8_t map[30];
+        for (int k = 0; k < 15; k++) {
+            uint16_t target = k < 4 ? (uint16_t)(STRIDE_DXL_ADDR_GOAL_POSITION + k)
+                            : k == 4 ? (uint16_t)(STRIDE_DXL_INDIRECT_DATA + 4)
+                                     : (uint16_t)(m->feedback_addr + (k - 5));
+            stride_dxl_put16(&map[2 * k], target);
+        }
+        write_reg(b, i, STRIDE_DXL_INDIRECT_ADDR, map, sizeof map);
         return true;
     }
     case B_SRL:
@@ -596,9 +621,12 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     size_t n = 0;
     bool bulk = mode == STRIDE_DXL_READ_BULK || mode == STRIDE_DXL_READ_FAST_BULK;
     bool fast = mode == STRIDE_DXL_READ_FAST_SYNC || mode == STRIDE_DXL_READ_FAST_BULK;
+    bool seq = b->cfg.sequence_check;
+    uint16_t sync_addr = seq ? STRIDE_DXL_SEQ_READ_ADDR : FEEDBACK_ADDR;
+    uint16_t sync_len = seq ? STRIDE_DXL_SEQ_READ_LEN : FEEDBACK_LEN;
     if (!bulk) {
-        stride_dxl_put16(&p[0], FEEDBACK_ADDR);
-        stride_dxl_put16(&p[2], FEEDBACK_LEN);
+        stride_dxl_put16(&p[0], sync_addr);
+        stride_dxl_put16(&p[2], sync_len);
         n = 4;
     }
     for (int i = 0; i < b->cfg.n_servos; i++) {
@@ -606,8 +634,8 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
             continue;
         p[n++] = b->cfg.servo[i].id;
         if (bulk) {
-            stride_dxl_put16(&p[n], b->model[i]->feedback_addr);
-            stride_dxl_put16(&p[n + 2], b->model[i]->feedback_len);
+            stride_dxl_put16(&p[n], seq ? STRIDE_DXL_SEQ_READ_ADDR : b->model[i]->feedback_addr);
+            stride_dxl_put16(&p[n + 2], seq ? STRIDE_DXL_SEQ_READ_LEN : b->model[i]->feedback_len);
             n += 4;
         }
     }
@@ -616,7 +644,7 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     txn_new(b, STRIDE_DXL_BROADCAST_ID, inst, p, n, fast ? RP_FAST : RP_EACH);
     for (int i = 0; i < b->cfg.n_servos; i++)
         if (mask & BIT(i))
-            txn_expect(b, i, bulk ? b->model[i]->feedback_len : FEEDBACK_LEN);
+            txn_expect(b, i, seq ? STRIDE_DXL_SEQ_READ_LEN : (bulk ? b->model[i]->feedback_len : FEEDBACK_LEN));
 }
 
 static void cycle_issue(stride_dxl_bus *b)
@@ -625,14 +653,17 @@ static void cycle_issue(stride_dxl_bus *b)
     for (;;) {
         switch (b->step) {
         case C_WRITE_POS: {
-            uint8_t p[4 + 5 * STRIDE_DXL_MAX_SERVOS];
-            stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_GOAL_POSITION);
-            stride_dxl_put16(&p[2], 4);
+            uint8_t p[4 + 6 * STRIDE_DXL_MAX_SERVOS];
+            bool seq = b->cfg.sequence_check;
+            stride_dxl_put16(&p[0], seq ? STRIDE_DXL_INDIRECT_DATA : STRIDE_DXL_ADDR_GOAL_POSITION);
+            stride_dxl_put16(&p[2], seq ? STRIDE_DXL_SEQ_WRITE_LEN : 4);
             size_t k = 4;
             for (int i = 0; i < n; i++) {
                 p[k] = b->cfg.servo[i].id;
                 stride_dxl_put32(&p[k + 1], (uint32_t)b->goal_ticks[i]);
                 k += 5;
+                if (seq)
+                    p[k++] = b->seq;
             }
             txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
             return;
@@ -661,7 +692,7 @@ static void cycle_issue(stride_dxl_bus *b)
             return;
         }
         case C_READ_RETRY:
-            return; /* issued by cycle_done */
+            break; /* issued by cycle_done when needed; reached here only to move past it */
         case C_HW:
             /* read Hardware Error Status of servos that raised the Alert bit, one by one */
             while (b->index < n) {
@@ -691,7 +722,7 @@ static void cycle_issue(stride_dxl_bus *b)
                     s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
                 }
             }
-            if ((b->cycle_got & expected) == expected)
+            if (expected && (b->cycle_got & expected) == expected)
                 b->stats.cycles++;
             else
                 b->stats.cycles_partial++;
@@ -755,6 +786,7 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
     bus->index = 0;
     bus->cycle_got = 0;
     bus->read_tries = 0;
+    bus->seq++;
     bus->cycle_t0 = now_us(bus);
     cycle_issue(bus);
     return true;
@@ -776,6 +808,12 @@ static void reboot_issue(stride_dxl_bus *b)
     case R_READ_STATE:
         b->srl[i] = 2; /* RAM is back at its power-up values */
         config_step(b, i, B_READ_STATE);
+        return;
+    case R_INDIRECT:
+        if (!config_step(b, i, B_INDIRECT)) {
+            b->step = R_SRL;
+            config_step(b, i, B_SRL);
+        }
         return;
     case R_SRL:
         config_step(b, i, B_SRL);
@@ -816,6 +854,7 @@ static void reboot_done(stride_dxl_bus *b)
         }
         break;
     case R_READ_STATE:
+    case R_INDIRECT:
     case R_SRL:
         if (t->failed && t->tries < b->cfg.max_retries) {
             txn_restart(b);

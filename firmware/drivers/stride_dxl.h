@@ -25,6 +25,12 @@
 #define STRIDE_DXL_MAX_SERVOS 32
 #define STRIDE_DXL_TX_BUF 512u
 
+/* Defaults that follow from the bus budget (docs/servo-bus.md, `make bench`): the reference
+ * robot's 21 servos take about 500 bytes a tick, so 2 Mbps carries a 200 Hz loop with the
+ * bus under 60 % busy; 500 Hz needs 4 Mbps (about 85 % busy, 80 % without the sequence tag). */
+#define STRIDE_DXL_DEFAULT_BAUD 2000000u
+#define STRIDE_DXL_DEFAULT_RATE_HZ 200u
+
 /* ---- configuration (filled by the firmware main, e.g. from the robot model) -------------- */
 
 typedef struct {
@@ -56,7 +62,22 @@ typedef struct {
                                     adapters, OS scheduling (default 300; a PTY mock needs ms) */
     uint32_t reboot_timeout_us;  /* how long a rebooted servo may take to answer pings again (default 1 s) */
     stride_dxl_read_mode read_mode;
+    bool sequence_check;         /* tag each cycle (default on): see below */
 } stride_dxl_config;
+
+/* Sequence check. Protocol 2.0 carries no sequence number, so a reply that comes later than
+ * its timeout could pass for the reply to the next identical request, and a lost SYNC_WRITE
+ * goes unnoticed. With sequence_check the boot maps, through the X series' indirect
+ * addresses, a write window (Indirect Data 1..5 = Goal Position, then a plain tag byte) and
+ * a read window (Indirect Data 5..15 = the tag, Present Current/Load, Velocity, Position).
+ * Each cycle writes goal + a new tag with one SYNC_WRITE and reads tag + feedback with one
+ * FAST_SYNC_READ: feedback whose tag is not this cycle's (a late reply, or a servo that
+ * missed the write) is refused and counted as stale. Costs one byte per servo each way. */
+#define STRIDE_DXL_INDIRECT_ADDR 168u  /* Indirect Address 1 */
+#define STRIDE_DXL_INDIRECT_DATA 224u  /* Indirect Data 1 */
+#define STRIDE_DXL_SEQ_WRITE_LEN 5u    /* goal position (4) + tag */
+#define STRIDE_DXL_SEQ_READ_ADDR (STRIDE_DXL_INDIRECT_DATA + 4u) /* the tag */
+#define STRIDE_DXL_SEQ_READ_LEN 11u    /* tag + current/load (2) + velocity (4) + position (4) */
 
 /* Defaults for every field; n_servos = 0. */
 void stride_dxl_config_defaults(stride_dxl_config *cfg);
@@ -107,6 +128,7 @@ typedef struct {
     uint32_t timeouts;      /* transactions that ran out of time (before retries) */
     uint32_t retries;
     uint32_t stray_packets; /* well-formed packets nobody was waiting for (late, wrong ID, echo) */
+    uint32_t stale_replies; /* feedback refused by the sequence check (late reply or lost write) */
     uint32_t cycles;        /* cycles completed (all expected feedback arrived) */
     uint32_t cycles_partial;/* cycles that ended with some feedback missing */
     uint32_t overruns;      /* stride_dxl_cycle_start() refused because the bus was busy */
@@ -159,6 +181,7 @@ typedef struct {
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
     uint8_t read_tries;                       /* retries of this cycle's read */
+    uint8_t seq;                              /* tag of the cycle in flight */
     bool torque_on;
     /* goals of the cycle in flight, servo units */
     int32_t goal_ticks[STRIDE_DXL_MAX_SERVOS];

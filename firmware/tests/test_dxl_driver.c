@@ -57,7 +57,25 @@ typedef struct {
     uint16_t model;
     uint8_t reg[700];
     bool silent;
+    bool deaf_to_sync_write;  /* misses every SYNC_WRITE (a lost packet) */
 } fake_servo;
+
+/* X-series indirect addressing: Indirect Data k (224 + k - 1) stands for the address held
+ * in Indirect Address k (168 + 2 (k - 1)); by default each one stands for itself */
+static uint16_t resolve(const fake_servo *s, uint16_t a)
+{
+    return (a >= 224 && a < 252) ? stride_dxl_get16(&s->reg[168 + 2 * (a - 224)]) : a;
+}
+static void reg_read(const fake_servo *s, uint16_t a, uint16_t n, uint8_t *out)
+{
+    for (uint16_t k = 0; k < n; k++)
+        out[k] = s->reg[resolve(s, (uint16_t)(a + k))];
+}
+static void reg_write(fake_servo *s, uint16_t a, const uint8_t *d, uint16_t n)
+{
+    for (uint16_t k = 0; k < n; k++)
+        s->reg[resolve(s, (uint16_t)(a + k))] = d[k];
+}
 
 static fake_servo S[4];
 static int n_fake;
@@ -82,6 +100,8 @@ static fake_servo *servo_by_id(uint8_t id)
 static void power_on(fake_servo *s)
 {
     s->reg[64] = 0; s->reg[68] = 2; s->reg[70] = 0;
+    for (int k = 0; k < 28; k++)
+        stride_dxl_put16(&s->reg[168 + 2 * k], (uint16_t)(224 + k));
 }
 
 static void add_servo(uint8_t id, uint16_t model)
@@ -114,7 +134,7 @@ static void serve(void)
                 uint16_t a = stride_dxl_get16(p), l = stride_dxl_get16(&p[2]);
                 for (size_t k = 4; k + 1u + l <= ipkt.n_params; k += 1u + l) {
                     fake_servo *s = servo_by_id(p[k]);
-                    if (s) memcpy(&s->reg[a], &p[k + 1], l);
+                    if (s && !s->deaf_to_sync_write) reg_write(s, a, &p[k + 1], l);
                 }
             } else if (ipkt.inst == STRIDE_DXL_FAST_SYNC_READ || ipkt.inst == STRIDE_DXL_SYNC_READ) {
                 uint16_t a = stride_dxl_get16(p), l = stride_dxl_get16(&p[2]);
@@ -122,7 +142,11 @@ static void serve(void)
                 if (ipkt.inst == STRIDE_DXL_SYNC_READ) {
                     for (size_t k = 0; k < n; k++) {
                         fake_servo *s = servo_by_id(p[4 + k]);
-                        if (s && !s->silent) put_status(s->id, alert(s), &s->reg[a], l);
+                        uint8_t data[64];
+                        if (s && !s->silent) {
+                            reg_read(s, a, l, data);
+                            put_status(s->id, alert(s), data, l);
+                        }
                     }
                 } else {
                     uint8_t *o = &U.rx[U.rx_len];
@@ -136,7 +160,7 @@ static void serve(void)
                         if (!s || s->silent) { broken = true; break; }
                         o[k++] = alert(s);
                         o[k++] = s->id;
-                        memcpy(&o[k], &s->reg[a], l);
+                        reg_read(s, a, l, &o[k]);
                         k += l;
                         stride_dxl_put16(&o[k], stride_dxl_crc16(0, o, k));
                         k += 2;
@@ -156,11 +180,14 @@ static void serve(void)
             put_status(s->id, alert(s), r, 3);
             break;
         }
-        case STRIDE_DXL_READ:
-            put_status(s->id, alert(s), &s->reg[stride_dxl_get16(p)], stride_dxl_get16(&p[2]));
+        case STRIDE_DXL_READ: {
+            uint8_t data[64];
+            reg_read(s, stride_dxl_get16(p), stride_dxl_get16(&p[2]), data);
+            put_status(s->id, alert(s), data, stride_dxl_get16(&p[2]));
             break;
+        }
         case STRIDE_DXL_WRITE:
-            memcpy(&s->reg[stride_dxl_get16(p)], &p[2], ipkt.n_params - 2u);
+            reg_write(s, stride_dxl_get16(p), &p[2], (uint16_t)(ipkt.n_params - 2u));
             if (all) put_status(s->id, alert(s), NULL, 0);
             break;
         case STRIDE_DXL_REBOOT:
@@ -324,9 +351,9 @@ static void test_timeout_from_baud_and_length(void **st)
     float q[2] = {0};
     assert_true(stride_dxl_cycle_start(&bus, q, NULL));
     /* the SYNC_WRITE goes out with no reply; then FAST_SYNC_READ (14 + 2 bytes). Its reply:
-     * 8 + 2 * (10 + 4) = 36 bytes, +4 stuffing slack; Return Delay Time 0. */
-    uint32_t expect = stride_dxl_wire_us(1000000, 16) + 100 + stride_dxl_wire_us(1000000, 36 + 4);
-    assert_int_equal(expect, 160 + 100 + 400);
+     * 8 + 2 * (1 + 10 + 4) = 38 bytes (tag, feedback), +4 stuffing slack; Return Delay Time 0. */
+    uint32_t expect = stride_dxl_wire_us(1000000, 16) + 100 + stride_dxl_wire_us(1000000, 38 + 4);
+    assert_int_equal(expect, 160 + 100 + 420);
     int packets_before;
     stride_dxl_poll(&bus);                      /* sends SYNC_WRITE and FAST_SYNC_READ at once */
     uint32_t t_start = fake_now;
@@ -370,6 +397,23 @@ static void test_timeout_from_baud_and_length(void **st)
     assert_true(stride_dxl_reboot(&bus, 1));
     run(10000000);
     assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+}
+
+static void test_all_silent_never_hangs(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    S[0].silent = S[1].silent = true;
+    float q[2] = {0};
+    for (int k = 0; k < 8; k++) {       /* past the point where every servo is faulted */
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        assert_true(run(100000) < 100000);
+    }
+    assert_int_equal(stride_dxl_fault_mask(&bus), 3);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_FAULT);
 }
 
 static void test_alert_reads_hardware_error_and_reboot_clears(void **st)
@@ -437,8 +481,57 @@ static void test_cycle_bytes_reference_robot(void **st)
     (void)st;
     for (int i = 0; i < 21; i++)
         add_cfg((uint8_t)(i + 1), 1020, 1, 0.0f, 0);
+    assert_int_equal(stride_dxl_cycle_bytes(&cfg), 140 + 35 + 323); /* with the sequence tag */
+    cfg.sequence_check = false;
     assert_int_equal(stride_dxl_cycle_bytes(&cfg), 119 + 35 + 302);
     assert_int_equal(stride_dxl_wire_us(2000000, 456), 2280);
+}
+
+static void test_sequence_check_refuses_stale_feedback(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    /* boot mapped the windows: goal position + tag, tag + feedback */
+    assert_int_equal(stride_dxl_get16(&S[0].reg[168]), 116);
+    assert_int_equal(stride_dxl_get16(&S[0].reg[176]), 228);
+    assert_int_equal(stride_dxl_get16(&S[0].reg[178]), 126);
+    float q[2] = {0.1f, 0.2f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 1);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[1].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[1], 0.2f));
+    /* servo 2 misses the write: its feedback carries last cycle's tag and is refused */
+    S[1].deaf_to_sync_write = true;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    const stride_dxl_stats *s = stride_dxl_get_stats(&bus);
+    assert_int_equal(s->cycles_partial, 1);
+    assert_int_equal(s->stale_replies, 2);        /* the fast reply's part and the retry's */
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 1);
+    assert_int_equal(stride_dxl_servo(&bus, 0)->missed, 0);
+    S[1].deaf_to_sync_write = false;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 0);
+}
+
+static void test_without_sequence_check(void **st)
+{
+    (void)st;
+    add_servo(1, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0);
+    cfg.sequence_check = false;
+    setup_bus(2000000);
+    booted();
+    assert_int_equal(stride_dxl_get16(&S[0].reg[168]), 224);  /* indirect map untouched */
+    float q[1] = {0.3f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 1);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[0], 0.3f));
 }
 
 int main(void)
@@ -448,10 +541,13 @@ int main(void)
         cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
         cmocka_unit_test_setup(test_cycle_units, setup),
         cmocka_unit_test_setup(test_timeout_from_baud_and_length, setup),
+        cmocka_unit_test_setup(test_all_silent_never_hangs, setup),
         cmocka_unit_test_setup(test_alert_reads_hardware_error_and_reboot_clears, setup),
         cmocka_unit_test_setup(test_overrun_and_torque, setup),
         cmocka_unit_test_setup(test_bad_configuration, setup),
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
+        cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
+        cmocka_unit_test_setup(test_without_sequence_check, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

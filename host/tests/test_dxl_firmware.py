@@ -171,8 +171,11 @@ def test_latency_within_and_beyond_the_timeout(robot):
     mock.control("fault latency 80")                        # every reply misses its timeout
     probe.cmd("clear-stats")
     f = probe.fields("cycles 8")
-    assert int(f["timeouts"]) >= 8 and int(f["retries"]) >= 1 and int(f["partial"]) >= 1
-    assert int(f["stray"]) > 0                              # late replies were recognised and dropped
+    assert int(f["timeouts"]) >= 8 and int(f["retries"]) >= 1 and f["partial"] == "8"
+    # late replies were refused: by the sequence tag when they came inside a later window
+    # (they carry an old tag), as stray packets when they came between transactions
+    assert int(f["stale"]) > 0 and int(f["stray"]) > 0
+    assert f["state"] == "fault" and f["faults"] == "0x001fffff"   # all 21 stopped answering in time
     mock.control("fault latency 0")
     for i in range(21):                                     # whoever was flagged comes back after a reboot
         assert probe.cmd(f"reboot {i}").startswith(f"REBOOT {i} ")

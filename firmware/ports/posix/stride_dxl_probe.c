@@ -57,10 +57,11 @@ static void print_stats(const char *tag)
     const stride_dxl_stats *st = stride_dxl_get_stats(&bus);
     uint32_t n = st->cycles + st->cycles_partial;
     printf("%s state=%s cycles=%u partial=%u tx=%u rx=%u tx_bytes=%u rx_bytes=%u crc=%u timeouts=%u retries=%u "
-           "stray=%u overruns=%u rtt_avg_us=%u rtt_max_us=%u",
+           "stray=%u stale=%u overruns=%u rtt_avg_us=%u rtt_max_us=%u",
            tag, stride_dxl_state_str(stride_dxl_get_state(&bus)), (unsigned)st->cycles, (unsigned)st->cycles_partial,
            (unsigned)st->tx_packets, (unsigned)st->rx_packets, (unsigned)st->tx_bytes, (unsigned)st->rx_bytes,
            (unsigned)st->crc_errors, (unsigned)st->timeouts, (unsigned)st->retries, (unsigned)st->stray_packets,
+           (unsigned)st->stale_replies,
            (unsigned)st->overruns, (unsigned)(n ? st->rtt_sum_us / n : 0), (unsigned)st->rtt_max_us);
     print_faults();
     printf("\n");

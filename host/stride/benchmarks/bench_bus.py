@@ -35,10 +35,12 @@ class Tick:
         return self.sync_write + self.current_write + self.read_instruction + self.read_reply
 
 
-def tick_bytes(n: int, n_current: int = 0) -> Tick:
-    """Bytes of one tick (no stuffing): SYNC_WRITE Goal Position, optionally SYNC_WRITE
-    Goal Current for n_current servos, FAST_SYNC_READ and its single reply."""
-    return Tick(14 + 5 * n, (14 + 3 * n_current) if n_current else 0, 14 + n, 8 + n * (FEEDBACK_LEN + 4))
+def tick_bytes(n: int, n_current: int = 0, tag: bool = True) -> Tick:
+    """Bytes of one tick (no stuffing), as the firmware driver sends them: SYNC_WRITE Goal
+    Position (+ the sequence tag), optionally SYNC_WRITE Goal Current for n_current servos,
+    FAST_SYNC_READ and its single reply (tag + feedback per servo)."""
+    t = 1 if tag else 0
+    return Tick(14 + (5 + t) * n, (14 + 3 * n_current) if n_current else 0, 14 + n, 8 + n * (FEEDBACK_LEN + t + 4))
 
 
 def tick_time_us(t: Tick, n: int, baud: int, servo_latency_us: float = SERVO_LATENCY_US) -> float:
@@ -66,10 +68,11 @@ def run() -> None:
     servos = load_servo_map(REF)
     n = len(servos)
     n_current = sum(1 for s in servos if s.model != "xl430-w250")
-    plain, with_current = tick_bytes(n), tick_bytes(n, n_current)
+    plain, with_current, untagged = tick_bytes(n), tick_bytes(n, n_current), tick_bytes(n, tag=False)
     print(f"reference robot: {n} servos ({', '.join(sorted({s.model for s in servos}))})")
     print(f"bytes per tick, position only: {plain.total} = SYNC_WRITE {plain.sync_write} + FAST_SYNC_READ "
-          f"{plain.read_instruction} + reply {plain.read_reply}")
+          f"{plain.read_instruction} + reply {plain.read_reply} (with the driver's sequence tag; "
+          f"{untagged.total} without)")
     print(f"bytes per tick, plus Goal Current for the {n_current} current-sensing servos: {with_current.total}")
     print(f"assumed: {SERVO_LATENCY_US:.0f} us per servo reply, {TURNAROUND_US:.0f} us turnaround per packet, "
           f"bus busy at most {UTILISATION:.0%} of a tick")
@@ -95,4 +98,6 @@ def run() -> None:
               "(a floor of the measured column; a real bus has no such cost)")
     for rate, baud in ((200, 2_000_000), (500, 4_000_000)):
         busy = tick_time_us(plain, n, baud) * rate / 1e6
-        print(f"default check: {rate} Hz at {baud // 1_000_000} Mbps keeps the bus {busy:.0%} busy")
+        busy0 = tick_time_us(untagged, n, baud) * rate / 1e6
+        print(f"default check: {rate} Hz at {baud // 1_000_000} Mbps keeps the bus {busy:.0%} busy "
+              f"({busy0:.0%} without the sequence tag)")
