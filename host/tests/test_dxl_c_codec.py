@@ -1,0 +1,104 @@
+"""The firmware's C codec (through libstride.so) held against the host codec on random
+packets: the same bytes on the wire, the same packets out of the same noisy stream, and the
+same unit conversion as the mock uses."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from stride import native
+from stride.dxl import protocol as P
+from stride.dxl.control_table import POSITION_CENTRE, POSITION_UNIT
+
+
+@pytest.fixture(scope="module")
+def lib():
+    L = native.lib()
+    L.stride_bind_dxl_sizeof_decoder.restype = ctypes.c_size_t
+    L.stride_bind_dxl_crc16.restype = ctypes.c_uint16
+    L.stride_bind_dxl_crc16.argtypes = [ctypes.c_char_p, ctypes.c_size_t]
+    L.stride_bind_dxl_encode.restype = ctypes.c_size_t
+    L.stride_bind_dxl_encode.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_uint8, ctypes.c_uint8,
+                                         ctypes.c_char_p, ctypes.c_size_t]
+    L.stride_bind_dxl_decoder_push.restype = ctypes.c_size_t
+    L.stride_bind_dxl_decoder_push.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]
+    L.stride_bind_dxl_decoder_next.argtypes = [ctypes.c_void_p] + [ctypes.POINTER(ctypes.c_uint8)] * 3 + [
+        ctypes.c_void_p, ctypes.c_size_t, ctypes.POINTER(ctypes.c_size_t)]
+    L.stride_bind_dxl_decoder_crc_errors.restype = ctypes.c_uint32
+    L.stride_bind_dxl_joint_to_ticks.restype = ctypes.c_int32
+    L.stride_bind_dxl_joint_to_ticks.argtypes = [ctypes.c_int, ctypes.c_float, ctypes.c_float]
+    L.stride_bind_dxl_ticks_to_joint.restype = ctypes.c_float
+    L.stride_bind_dxl_ticks_to_joint.argtypes = [ctypes.c_int, ctypes.c_float, ctypes.c_int32]
+    return L
+
+
+def c_encode(lib, dxl_id, inst, params):
+    out = ctypes.create_string_buffer(2048)
+    n = lib.stride_bind_dxl_encode(out, len(out), dxl_id, inst, bytes(params), len(params))
+    return out.raw[:n]
+
+
+def c_decode_all(lib, stream: bytes):
+    dec = ctypes.create_string_buffer(lib.stride_bind_dxl_sizeof_decoder())
+    lib.stride_bind_dxl_decoder_init(dec)
+    found = []
+    params = ctypes.create_string_buffer(1024)
+    i, e, k, n = ctypes.c_uint8(), ctypes.c_uint8(), ctypes.c_uint8(), ctypes.c_size_t()
+    off = 0
+    while True:
+        off += lib.stride_bind_dxl_decoder_push(dec, stream[off:], len(stream) - off)
+        got = False
+        while lib.stride_bind_dxl_decoder_next(dec, ctypes.byref(i), ctypes.byref(k), ctypes.byref(e), params,
+                                               len(params), ctypes.byref(n)):
+            found.append((i.value, k.value, e.value, params.raw[:n.value]))
+            got = True
+        if off >= len(stream) and not got:
+            return found, lib.stride_bind_dxl_decoder_crc_errors(dec)
+
+
+def test_crc_check_value(lib):
+    assert lib.stride_bind_dxl_crc16(b"123456789", 9) == 0xFEE8
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.integers(0, 0xFE), st.sampled_from([int(x) for x in P.Inst if x != P.Inst.STATUS]),
+       st.binary(max_size=80))
+def test_encoders_agree(lib, dxl_id, inst, params):
+    assert c_encode(lib, dxl_id, inst, params) == P.instruction(dxl_id, inst, params)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.lists(st.tuples(st.integers(0, 252), st.integers(0, 255), st.binary(max_size=40)), min_size=1, max_size=4),
+       st.binary(max_size=30), st.integers(0, 2**32 - 1))
+def test_decoders_agree_on_noisy_streams(lib, packets, noise, seed):
+    import random
+
+    rng = random.Random(seed)
+    stream = bytearray(noise)
+    for dxl_id, err, body in packets:
+        pkt = bytearray(P.status(dxl_id, err, body))
+        if rng.random() < 0.2:                                   # some corrupted
+            pkt[rng.randrange(len(pkt))] ^= 0x40
+        if rng.random() < 0.2:                                   # some cut short
+            pkt = pkt[: rng.randrange(1, len(pkt))]
+        stream += pkt + bytes(rng.randrange(3))
+    d = P.Decoder()
+    d.feed(bytes(stream))
+    py = [(p.id, p.inst, p.error or 0, p.params) for p in d.packets()]
+    c, _ = c_decode_all(lib, bytes(stream))
+    assert c == py
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.sampled_from([1, -1]), st.floats(-1.0, 1.0), st.floats(-3.0, 3.0))
+def test_unit_conversion_matches_the_mock(lib, direction, offset, q):
+    ticks = lib.stride_bind_dxl_joint_to_ticks(direction, offset, q)
+    angle = direction * q + offset
+    assert abs(ticks - (POSITION_CENTRE + angle / POSITION_UNIT)) <= 0.5 + 1e-3
+    back = lib.stride_bind_dxl_ticks_to_joint(direction, offset, ticks)
+    assert math.isclose(back, q, abs_tol=POSITION_UNIT)
