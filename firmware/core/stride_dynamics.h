@@ -1,0 +1,115 @@
+/* stride_dynamics: the inverse dynamics of one control tick (Ko & Badler's method on a
+ * robot): recursive Newton-Euler over the model tree, O(n), with the loads and external
+ * forces of a stride_payload; the ground reaction the motion requires, entering through the
+ * stance foot (single support) or split between the feet by weight share (double support);
+ * the dynamic and the static (same pose held still) torque of every joint; the ZMP and the
+ * balance vector. float32, no malloc, no recursion; everything per tick lives in stride_dyn.
+ *
+ * Contract of one tick (the caller owns kin and the inputs of dyn):
+ *   1. kin: base pose and q set, stride_kin_forward() run (body poses current).
+ *   2. dyn->qd, dyn->qdd: joint velocities and accelerations (e.g. stride_deriv_gen_push).
+ *   3. dyn->base: root (pelvis) angular velocity, origin velocity, angular acceleration and
+ *      classical origin acceleration, world axes, gravity NOT included. For a robot on the
+ *      ground they must agree with the stance foot being fixed; stride_dyn_base_from_stance()
+ *      computes them so from qd, qdd (or difference the root pose, stride_deriv_gen_push).
+ *   4. dyn->support, and dyn->zmp_plan[side] (the planned ZMP of each foot on its sole,
+ *      world; stride_dyn_plan_soles() puts them at the sole centres).
+ *   5. stride_dyn_bodies(m, payload, dyn)   effective mass, com and inertia per body
+ *      stride_dyn_rnea(m, kin, payload, dyn) joint torques of the free tree and the
+ *                                            required root wrench (dynamic and static)
+ *      stride_dyn_ground(m, kin, dyn)        shares, foot wrenches, stance-rooted torques, ZMP
+ *      stride_dyn_balance(m, kin, dyn)       balance vectors about the planned ZMP points
+ *   or stride_dyn_tick(m, kin, payload, dyn), which runs the four in order.
+ * Signs: tau[j] is the torque the joint's servo applies to its child body (the URDF child,
+ * away from the pelvis) about the joint axis, whichever foot is the root; wrenches are what
+ * the ground applies to the robot. */
+#ifndef STRIDE_DYNAMICS_H
+#define STRIDE_DYNAMICS_H
+
+#include <stdint.h>
+#include "stride_deriv.h"
+#include "stride_kinematics.h"
+#include "stride_loads.h"
+#include "stride_support.h"
+
+#define STRIDE_GRAVITY 9.81f
+
+/* A force and a moment in world axes; the moment's reference point is stated where used. */
+typedef struct {
+    stride_vec3 f, n;
+} stride_wrench;
+
+typedef struct {
+    /* ---- inputs, set by the caller each tick ---- */
+    float qd[STRIDE_MAX_JOINTS];
+    float qdd[STRIDE_MAX_JOINTS];
+    stride_base_motion base;
+    stride_support support;
+    stride_vec3 zmp_plan[2];         /* planned ZMP per foot (the fake joint), world */
+    stride_vec3 gravity;             /* world, set to (0, 0, -9.81) by stride_dyn_init */
+
+    /* ---- effective inertials, stride_dyn_bodies (model + loads) ---- */
+    float mass[STRIDE_MAX_BODIES];
+    stride_vec3 com[STRIDE_MAX_BODIES];       /* body frame */
+    float inertia[STRIDE_MAX_BODIES][6];      /* about com, body axes: Ixx Iyy Izz Ixy Ixz Iyz */
+    float total_mass;
+
+    /* ---- outputs ---- */
+    float tau[STRIDE_MAX_JOINTS];             /* dynamic joint torque, N.m */
+    float tau_static[STRIDE_MAX_JOINTS];      /* same pose held still (gravity, loads, forces) */
+    stride_wrench ground;                     /* required total ground wrench, moment about the world origin */
+    stride_wrench ground_static;
+    stride_wrench foot[2];                    /* share of each foot (moment about the world origin) */
+    float share[2];                           /* weight share of each foot, sum 1 (0 when NONE) */
+    stride_vec3 com_world;                    /* whole-body centre of mass, loads included */
+    float floor_z;                            /* height of the floor the ZMP is taken on */
+    float zmp[2];                             /* x, y on the floor (valid when zmp_valid) */
+    uint8_t zmp_valid;                        /* 0 when the required vertical force is ~0 or pulls */
+    float zmp_margin;                         /* distance inside (>0) / outside (<0) the support polygon */
+    stride_vec3 balance;                      /* balance vector b (N.m): weighted over the feet */
+    stride_vec3 balance_foot[2];              /* moment of each foot's wrench about its planned ZMP */
+
+    /* ---- scratch of the passes (kept for the ground stage and for inspection) ---- */
+    stride_vec3 axis[STRIDE_MAX_JOINTS];      /* joint axes, world */
+    stride_vec3 r[STRIDE_MAX_BODIES];         /* body origins relative to the root origin, world axes */
+    stride_vec3 w[STRIDE_MAX_BODIES], dw[STRIDE_MAX_BODIES], acc[STRIDE_MAX_BODIES];
+    stride_vec3 f[STRIDE_MAX_BODIES], n[STRIDE_MAX_BODIES];   /* subtree wrench, moment about root origin */
+    stride_vec3 fs[STRIDE_MAX_BODIES], ns[STRIDE_MAX_BODIES]; /* the same, static */
+} stride_dyn;
+
+/* Zero everything, gravity (0, 0, -9.81), support BOTH. */
+void stride_dyn_init(stride_dyn *dyn);
+
+/* Root motion that keeps the stance foot's sole fixed in the world (zero twist and zero
+ * acceleration) given kin (forward run), dyn->qd and dyn->qdd. Writes dyn->base. */
+void stride_dyn_base_from_stance(const stride_model *m, const stride_kin *kin, int side, stride_dyn *dyn);
+
+/* Planned ZMP of each foot at its sole centre (a default until the gait plans them). */
+void stride_dyn_plan_soles(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
+
+/* Effective mass, centre of mass and inertia of every body: model plus active loads
+ * (parallel axis theorem). payload may be NULL. */
+void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, stride_dyn *dyn);
+
+/* Outward pass (velocities, accelerations) and inward pass (forces, torques) with the
+ * root free: tau and tau_static of a tree hanging from the root, and the wrench the
+ * environment must apply to make that motion (dyn->ground, ground_static, whole robot).
+ * External forces of payload (may be NULL) act on their bodies. */
+void stride_dyn_rnea(const stride_model *m, const stride_kin *kin, const stride_payload *payload, stride_dyn *dyn);
+
+/* Support: shares from the centre of mass, each foot's ground wrench, the torques of the
+ * supporting legs re-rooted at their feet (the ground wrench enters there), the ZMP of
+ * the total wrench and its margin in the support polygon. NONE leaves the torques of the
+ * free tree (nothing pushes back). */
+void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
+
+/* Balance vector: moment of each foot's ground wrench about its planned ZMP
+ * (balance_foot), and b = sum over feet of share * (moment of the total wrench about that
+ * foot's planned ZMP), i.e. the total wrench's moment about the share-weighted planned ZMP.
+ * b = 0 when the real ZMP is the planned one and nothing twists about z. */
+void stride_dyn_balance(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
+
+/* The four stages in order. */
+void stride_dyn_tick(const stride_model *m, const stride_kin *kin, const stride_payload *payload, stride_dyn *dyn);
+
+#endif
