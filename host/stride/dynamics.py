@@ -231,8 +231,13 @@ def derivatives_series(t: np.ndarray, q: np.ndarray, base12: np.ndarray, central
         raise ValueError("at least 3 samples are needed for the 3-point stencils")
     h = np.diff(np.asarray(t, dtype=np.float64))  # steps in double, then float32
     ha, hp = f32(h)
-    qa, qp = f32(q)
-    ba, bp = f32(base12)
+    # Derivatives ignore constant offsets: removing the first sample in double keeps the
+    # float32 stencil from amplifying the rounding of large absolute positions.
+    q = np.asarray(q, dtype=np.float64)
+    qa, qp = f32(q - q[0])
+    b = np.array(base12, dtype=np.float64)
+    b[:, 9:12] -= b[0, 9:12]
+    ba, bp = f32(b)
     qd, qdp = f32(np.zeros((T, n)))
     qdd, qddp = f32(np.zeros((T, n)))
     mo, mop = f32(np.zeros((T, 12)))

@@ -144,3 +144,48 @@ def tol(ref: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["REF_DIR", "make_variant", "Model", "random_state", "random_base", "tol", "shutil"]
+
+
+def sway_motion(m: Model, T: int, dt: float, amp_y: float = 0.02, freq: float = 0.5, height: float | None = None,
+                lift: tuple[int, float, float] | None = None, arm_amp: float = 0.0):
+    """A standing sway on a floor at z = 0: the pelvis moves sideways (amp_y sin 2 pi f t)
+    and the leg IK keeps both soles flat where they stand. lift = (side, t0, t1) raises that
+    foot smoothly by 2 cm between t0 and t1. Returns t, base R list, base p list, q (T x n)."""
+    if height is None:
+        height = m.robot.gait["pelvis_height"]
+    sole0 = [m.core.leg_fk(s, np.zeros(6)) for s in (0, 1)]
+    feet = [np.array([sole0[s][1][0], sole0[s][1][1], 0.0]) for s in (0, 1)]
+    t = np.arange(T) * dt
+    Rs, ps, qs = [], [], []
+    for tk in t:
+        p = np.array([0.0, amp_y * np.sin(2 * np.pi * freq * tk), height])
+        q = np.zeros(m.n)
+        for s in (0, 1):
+            target = feet[s].copy()
+            if lift is not None and lift[0] == s and lift[1] < tk < lift[2]:
+                target[2] += 0.02 * np.sin(np.pi * (tk - lift[1]) / (lift[2] - lift[1])) ** 2
+            status, q6 = m.core.leg_ik(s, np.eye(3), target - p)
+            assert status == "ok", (tk, status)
+            q[m.core.legs[s]] = q6
+        for arm in m.core.arms:
+            if arm:
+                q[arm[0]] = arm_amp * np.sin(2 * np.pi * freq * tk)
+        Rs.append(np.eye(3))
+        ps.append(p)
+        qs.append(q)
+    return t, Rs, ps, np.array(qs)
+
+
+def write_motion_csv(path: Path, m: Model, t, Rs, ps, q, contact=None) -> Path:
+    cols = ["t", "base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz"] + m.names
+    if contact is not None:
+        cols += ["contact_left", "contact_right"]
+    lines = [",".join(cols)]
+    for k in range(len(t)):
+        quat = pin.Quaternion(Rs[k]).coeffs()  # x y z w
+        vals = [t[k], *ps[k], quat[3], quat[0], quat[1], quat[2], *q[k]]
+        if contact is not None:
+            vals += list(contact[k])
+        lines.append(",".join(repr(float(v)) for v in vals))
+    path.write_text("\n".join(lines) + "\n")
+    return path
