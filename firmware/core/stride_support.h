@@ -30,10 +30,12 @@ void stride_sole_corners(const stride_model *m, const stride_kin *kin, int side,
 float stride_sole_distance(const stride_model *m, const stride_kin *kin, int side, float x, float y);
 
 /* Weight share of each foot, share[0] + share[1] = 1 while anything supports (both 0 for
- * NONE). Single support gives 1 to the stance foot. In double support a foot whose sole
- * lies under the centre of mass carries everything, and between the soles the share goes
- * inversely to the distance to each sole: share_left = d_right / (d_left + d_right). That is
- * continuous in the centre of mass, so lifting a foot that carries nothing changes nothing. */
+ * NONE). Single support gives 1 to the stance foot. In double support the centre of mass
+ * is projected on the floor line from the right sole centre to the left one: over (or
+ * beyond) a sole that foot carries everything; between the soles' inner edges the share
+ * goes linearly from one foot to the other. That is continuous in the centre of mass, so
+ * lifting or setting down a foot that carries nothing changes no torque. Soles that
+ * overlap along the line (tandem stance) interpolate between the sole centres instead. */
 void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_support s, stride_vec3 com,
                            float share[2]);
 

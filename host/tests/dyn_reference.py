@@ -163,7 +163,7 @@ def sway_motion(m: Model, T: int, dt: float, amp_y: float = 0.02, freq: float = 
         for s in (0, 1):
             target = feet[s].copy()
             if lift is not None and lift[0] == s and lift[1] < tk < lift[2]:
-                target[2] += 0.02 * np.sin(np.pi * (tk - lift[1]) / (lift[2] - lift[1])) ** 2
+                target[2] += 0.02 * np.sin(np.pi * (tk - lift[1]) / (lift[2] - lift[1])) ** 4  # smooth acceleration
             status, q6 = m.core.leg_ik(s, np.eye(3), target - p)
             assert status == "ok", (tk, status)
             q[m.core.legs[s]] = q6

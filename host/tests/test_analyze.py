@@ -90,7 +90,7 @@ def test_sway_with_a_lifted_foot_matches_pinocchio(ref: Model, tmp_path: Path, c
         zmp = np.array([(-nmo[1]) / f[2], nmo[0] / f[2]])  # floor at z = 0
         assert abs(float(row["zmp_x"]) - zmp[0]) < 2e-4 and abs(float(row["zmp_y"]) - zmp[1]) < 2e-4
         # contact inferred from the raised foot (2 cm peak, 5 mm threshold)
-        rise = 0.02 * np.sin(np.pi * (t[r] - 0.5) / 0.6) ** 2 if 0.5 < t[r] < 1.1 else 0.0
+        rise = 0.02 * np.sin(np.pi * (t[r] - 0.5) / 0.6) ** 4 if 0.5 < t[r] < 1.1 else 0.0
         if abs(rise - 0.005) > 1e-4:  # away from the threshold itself
             assert row["support"] == ("left" if rise > 0.005 else "both"), (r, t[r], row["support"])
         if row["support"] == "left":
