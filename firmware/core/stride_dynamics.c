@@ -125,46 +125,155 @@ void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, str
     dyn->total_mass = total;
 }
 
-void stride_dyn_rnea(const stride_model *m, const stride_kin *kin, const stride_payload *payload, stride_dyn *dyn)
+/* Scalar 3-vector helpers on float[3]: kept apart from stride_vec3 by value, whose
+ * packing into SSE registers cost more than the arithmetic in the passes below. */
+#define V3(v) float v[3]
+static inline void ld3(float o[3], stride_vec3 v) { o[0] = v.x; o[1] = v.y; o[2] = v.z; }
+static inline void st3(stride_vec3 *o, const float v[3]) { o->x = v[0]; o->y = v[1]; o->z = v[2]; }
+static inline void cross3(float o[3], const float a[3], const float b[3])
 {
-    const v3 p0 = kin->body[0].p;
-    const v3 up = vscl(dyn->gravity, -1.0f); /* gravity as an upward acceleration of the root */
-    v3 mc = {0, 0, 0};
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+static inline void mul3(float o[3], const float R[9], const float v[3]) /* o = R v */
+{
+    o[0] = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
+    o[1] = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
+    o[2] = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
+}
+static inline void mul3t(float o[3], const float R[9], const float v[3]) /* o = R^T v */
+{
+    o[0] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
+    o[1] = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
+    o[2] = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
+}
+static inline void imul3(float o[3], const float I[6], const float v[3])
+{
+    o[0] = I[0] * v[0] + I[3] * v[1] + I[4] * v[2];
+    o[1] = I[3] * v[0] + I[1] * v[1] + I[5] * v[2];
+    o[2] = I[4] * v[0] + I[5] * v[1] + I[2] * v[2];
+}
+
+/* World axis of joint j for the child rotation R: a column of R when the axis is a
+ * coordinate axis (the usual case), R * axis otherwise. */
+static inline void joint_axis(float a[3], const float R[9], const stride_vec3 ax)
+{
+    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) { a[0] = R[0]; a[1] = R[3]; a[2] = R[6]; }
+    else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) { a[0] = R[1]; a[1] = R[4]; a[2] = R[7]; }
+    else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) { a[0] = R[2]; a[1] = R[5]; a[2] = R[8]; }
+    else {
+        float v[3];
+        ld3(v, ax);
+        mul3(a, R, v);
+    }
+}
+
+void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict kin,
+                     const stride_payload *restrict payload, stride_dyn *restrict dyn)
+{
+    V3(p0);
+    V3(up);
+    ld3(p0, kin->body[0].p);
+    ld3(up, dyn->gravity);
+    up[0] = -up[0];
+    up[1] = -up[1];
+    up[2] = -up[2]; /* gravity as an upward acceleration of the root */
+    float mc[3] = {0, 0, 0};
     const int nb = m->n_bodies;
     for (int i = 0; i < nb; i++) {
-        const stride_mat3 *R = &kin->body[i].R;
+        const float *R = kin->body[i].R.m;
+        V3(w);
+        V3(dw);
+        V3(acc);
+        V3(ri);
         if (i == 0) {
-            dyn->r[0] = stride_v3(0, 0, 0);
-            dyn->w[0] = dyn->base.omega;
-            dyn->dw[0] = dyn->base.alpha;
-            dyn->acc[0] = vadd(dyn->base.a, up);
+            ri[0] = ri[1] = ri[2] = 0.0f;
+            ld3(w, dyn->base.omega);
+            ld3(dw, dyn->base.alpha);
+            ld3(acc, dyn->base.a);
+            acc[0] += up[0];
+            acc[1] += up[1];
+            acc[2] += up[2];
         } else {
             /* outward: the joint point is fixed on the parent, the axis turns with qd */
             const int j = i - 1, p = m->joints[j].parent;
-            const v3 a = mapply(R, m->joints[j].axis);
-            const v3 ri = vsub(kin->body[i].p, p0), d = vsub(ri, dyn->r[p]);
-            const v3 wp = dyn->w[p], dwp = dyn->dw[p], wq = vscl(a, dyn->qd[j]);
-            dyn->axis[j] = a;
-            dyn->r[i] = ri;
-            dyn->w[i] = vadd(wp, wq);
-            dyn->dw[i] = vadd(vadd(dwp, vscl(a, dyn->qdd[j])), vcross(wp, wq));
-            dyn->acc[i] = vadd(dyn->acc[p], vadd(vcross(dwp, d), vcross(wp, vcross(wp, d))));
+            V3(a);
+            V3(wp);
+            V3(dwp);
+            V3(rp);
+            V3(d);
+            V3(t);
+            V3(u);
+            joint_axis(a, R, m->joints[j].axis);
+            ld3(wp, dyn->w[p]);
+            ld3(dwp, dyn->dw[p]);
+            ld3(rp, dyn->r[p]);
+            ld3(acc, dyn->acc[p]);
+            const float qd = dyn->qd[j], qdd = dyn->qdd[j];
+            ld3(ri, kin->body[i].p);
+            for (int k = 0; k < 3; k++) {
+                ri[k] -= p0[k];
+                d[k] = ri[k] - rp[k];
+                w[k] = wp[k] + a[k] * qd;
+            }
+            /* dw = dwp + a qdd + wp x (a qd) */
+            cross3(t, wp, a);
+            for (int k = 0; k < 3; k++) dw[k] = dwp[k] + a[k] * qdd + t[k] * qd;
+            /* acc = accp + dwp x d + wp x (wp x d) */
+            cross3(t, wp, d);
+            cross3(u, wp, t);
+            cross3(t, dwp, d);
+            for (int k = 0; k < 3; k++) acc[k] += t[k] + u[k];
+            st3(&dyn->axis[j], a);
         }
+        st3(&dyn->r[i], ri);
+        st3(&dyn->w[i], w);
+        st3(&dyn->dw[i], dw);
+        st3(&dyn->acc[i], acc);
         /* Newton-Euler of the body about its centre of mass; inertia in body axes */
-        const v3 w = dyn->w[i], dw = dyn->dw[i];
-        const v3 dl = mapply(R, dyn->com[i]), c = vadd(dyn->r[i], dl);
-        const v3 ac = vadd(dyn->acc[i], vadd(vcross(dw, dl), vcross(w, vcross(w, dl))));
+        V3(cl);
+        V3(dl);
+        V3(c);
+        V3(t);
+        V3(u);
+        V3(F);
+        V3(Fs);
+        ld3(cl, dyn->com[i]);
+        mul3(dl, R, cl);
         const float mass = dyn->mass[i];
-        const v3 F = vscl(ac, mass), Fs = vscl(up, mass);
-        const v3 wl = mapply_t(R, w), dwl = mapply_t(R, dw);
-        const v3 Nl = vadd(iapply(dyn->inertia[i], dwl), vcross(wl, iapply(dyn->inertia[i], wl)));
-        dyn->f[i] = F;
-        dyn->n[i] = vadd(mapply(R, Nl), vcross(c, F));
-        dyn->fs[i] = Fs;
-        dyn->ns[i] = vcross(c, Fs);
-        mc = vadd(mc, vscl(c, mass));
+        cross3(t, w, dl);
+        cross3(u, w, t);
+        cross3(t, dw, dl);
+        for (int k = 0; k < 3; k++) {
+            c[k] = ri[k] + dl[k];
+            F[k] = mass * (acc[k] + t[k] + u[k]);
+            Fs[k] = mass * up[k];
+            mc[k] += mass * c[k];
+        }
+        V3(wl);
+        V3(dwl);
+        V3(Iw);
+        V3(Nl);
+        V3(N);
+        const float *I = dyn->inertia[i];
+        mul3t(wl, R, w);
+        mul3t(dwl, R, dw);
+        imul3(Iw, I, wl);
+        imul3(Nl, I, dwl);
+        cross3(t, wl, Iw);
+        for (int k = 0; k < 3; k++) Nl[k] += t[k];
+        mul3(N, R, Nl);
+        cross3(t, c, F);
+        cross3(u, c, Fs);
+        for (int k = 0; k < 3; k++) N[k] += t[k];
+        st3(&dyn->f[i], F);
+        st3(&dyn->n[i], N);
+        st3(&dyn->fs[i], Fs);
+        st3(&dyn->ns[i], u);
     }
-    dyn->com_world = vadd(p0, vscl(mc, 1.0f / dyn->total_mass));
+    const float inv_m = 1.0f / dyn->total_mass;
+    dyn->com_world = stride_v3(p0[0] + mc[0] * inv_m, p0[1] + mc[1] * inv_m, p0[2] + mc[2] * inv_m);
     if (payload) {
         /* an external force moved to the body's reference point with its extra moment */
         for (int s = 0; s < STRIDE_MAX_FORCES; s++) {
@@ -184,18 +293,40 @@ void stride_dyn_rnea(const stride_model *m, const stride_kin *kin, const stride_
     /* inward: children before parents (parent index < child index) */
     for (int i = nb - 1; i >= 1; i--) {
         const int j = i - 1, p = m->joints[j].parent;
-        const v3 a = dyn->axis[j], ri = dyn->r[i];
-        dyn->tau[j] = vdot(a, vsub(dyn->n[i], vcross(ri, dyn->f[i])));
-        dyn->tau_static[j] = vdot(a, vsub(dyn->ns[i], vcross(ri, dyn->fs[i])));
-        dyn->f[p] = vadd(dyn->f[p], dyn->f[i]);
-        dyn->n[p] = vadd(dyn->n[p], dyn->n[i]);
-        dyn->fs[p] = vadd(dyn->fs[p], dyn->fs[i]);
-        dyn->ns[p] = vadd(dyn->ns[p], dyn->ns[i]);
+        V3(a);
+        V3(r);
+        V3(f);
+        V3(n);
+        V3(fs);
+        V3(ns);
+        V3(t);
+        ld3(a, dyn->axis[j]);
+        ld3(r, dyn->r[i]);
+        ld3(f, dyn->f[i]);
+        ld3(n, dyn->n[i]);
+        ld3(fs, dyn->fs[i]);
+        ld3(ns, dyn->ns[i]);
+        cross3(t, r, f);
+        dyn->tau[j] = a[0] * (n[0] - t[0]) + a[1] * (n[1] - t[1]) + a[2] * (n[2] - t[2]);
+        cross3(t, r, fs);
+        dyn->tau_static[j] = a[0] * (ns[0] - t[0]) + a[1] * (ns[1] - t[1]) + a[2] * (ns[2] - t[2]);
+        dyn->f[p].x += f[0];
+        dyn->f[p].y += f[1];
+        dyn->f[p].z += f[2];
+        dyn->n[p].x += n[0];
+        dyn->n[p].y += n[1];
+        dyn->n[p].z += n[2];
+        dyn->fs[p].x += fs[0];
+        dyn->fs[p].y += fs[1];
+        dyn->fs[p].z += fs[2];
+        dyn->ns[p].x += ns[0];
+        dyn->ns[p].y += ns[1];
+        dyn->ns[p].z += ns[2];
     }
     dyn->ground.f = dyn->f[0];
-    dyn->ground.n = vadd(dyn->n[0], vcross(p0, dyn->f[0]));
+    dyn->ground.n = vadd(dyn->n[0], vcross(kin->body[0].p, dyn->f[0]));
     dyn->ground_static.f = dyn->fs[0];
-    dyn->ground_static.n = vadd(dyn->ns[0], vcross(p0, dyn->fs[0]));
+    dyn->ground_static.n = vadd(dyn->ns[0], vcross(kin->body[0].p, dyn->fs[0]));
 }
 
 void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)

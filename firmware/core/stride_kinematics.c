@@ -10,19 +10,51 @@
 
 static const float STRIDE_PI = 3.14159265358979f;
 
-static stride_pose joint_pose(const stride_joint *j, float q)
+/* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
+ * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
+ * their short forms: an origin without rotation skips one product, and a coordinate axis
+ * turns the last product into a rotation of two columns. */
+static void child_pose(const stride_pose *P, const stride_joint *j, float q, stride_pose *B)
 {
-    stride_pose rot = {stride_m3_axis_angle(j->axis, q), {0, 0, 0}};
-    return stride_pose_mul(&j->origin, &rot);
+    const float *pr = P->R.m, *o = j->origin.R.m;
+    float A[9];
+    if (o[0] == 1.0f && o[4] == 1.0f && o[8] == 1.0f) { /* unit diagonal: the identity */
+        memcpy(A, pr, sizeof A);
+    } else {
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++)
+                A[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
+    }
+    const stride_vec3 op = j->origin.p, ax = j->axis;
+    B->p.x = pr[0] * op.x + pr[1] * op.y + pr[2] * op.z + P->p.x;
+    B->p.y = pr[3] * op.x + pr[4] * op.y + pr[5] * op.z + P->p.y;
+    B->p.z = pr[6] * op.x + pr[7] * op.y + pr[8] * op.z + P->p.z;
+    const float c = cosf(q), s = sinf(q);
+    float *R = B->R.m;
+    int k0, k1; /* the two columns a coordinate-axis rotation mixes: k1 = k0 rotated by +q */
+    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) { k0 = 1; k1 = 2; }
+    else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) { k0 = 2; k1 = 0; }
+    else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) { k0 = 0; k1 = 1; }
+    else {
+        const stride_mat3 Am = {{A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8]}};
+        const stride_mat3 rot = stride_m3_axis_angle(ax, q);
+        B->R = stride_m3_mul(&Am, &rot);
+        return;
+    }
+    const int kk = 3 - k0 - k1; /* the axis column stays */
+    for (int r = 0; r < 3; r++) {
+        const float a0 = A[3 * r + k0], a1 = A[3 * r + k1];
+        R[3 * r + kk] = A[3 * r + kk];
+        R[3 * r + k0] = c * a0 + s * a1;
+        R[3 * r + k1] = c * a1 - s * a0;
+    }
 }
 
 void stride_kin_forward(const stride_model *m, stride_kin *kin)
 {
     kin->body[0] = kin->base;
-    for (int j = 0; j < m->n_joints; j++) {
-        stride_pose local = joint_pose(&m->joints[j], kin->q[j]);
-        kin->body[j + 1] = stride_pose_mul(&kin->body[m->joints[j].parent], &local);
-    }
+    for (int j = 0; j < m->n_joints; j++)
+        child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1]);
 }
 
 void stride_kin_com(const stride_model *m, stride_kin *kin)
