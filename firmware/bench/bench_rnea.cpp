@@ -6,6 +6,7 @@
 //
 //   bench_rnea time [calls]      ns per call, medians of 7 rounds, side by side
 //   bench_rnea count-ours N      N calls of ours only (for callgrind --toggle-collect)
+//   bench_rnea count-tick N      N full dynamics ticks (kinematics, passes, ground, balance)
 //   bench_rnea count-pin N       N calls of Pinocchio (double) only
 //   bench_rnea stack             stack painted and measured around one full dynamics tick
 // Built by host/stride/benchmarks/bench_dynamics.py (make bench).
@@ -163,6 +164,10 @@ extern "C" __attribute__((noinline)) void bench_ours_batch(int n)
 {
     for (int i = 0; i < n; i++) ours_fk_rnea(S[i % NSTATES]);
 }
+extern "C" __attribute__((noinline)) void bench_tick_batch(int n)
+{
+    for (int i = 0; i < n; i++) ours_tick(S[i % NSTATES]);
+}
 static pin::Model *PM;
 static pin::Data *PD;
 static pin::ModelTpl<float> *FM;
@@ -237,6 +242,10 @@ int main(int argc, char **argv)
     const int calls = argc > 2 ? atoi(argv[2]) : 200000;
     if (!strcmp(mode, "count-ours")) {
         bench_ours_batch(calls);
+        return 0;
+    }
+    if (!strcmp(mode, "count-tick")) {
+        bench_tick_batch(calls);
         return 0;
     }
     if (!strcmp(mode, "count-pin")) {
