@@ -22,7 +22,7 @@ REF_DIR = REPO_ROOT / "models" / "ref_biped"
 
 def make_variant(dst: Path) -> Path:
     """A legs-only biped: longer legs (x1.25), heavier links (x1.4), the torso welded to the
-    pelvis (no waist), no arms, a pitched knee origin and an off-diagonal thigh inertia."""
+    pelvis (no waist), no arms, a pitched knee origin, a reversed ankle-roll axis and an off-diagonal thigh inertia."""
     dst.mkdir(parents=True, exist_ok=True)
     tree = ET.parse(REF_DIR / "robot.urdf")
     robot = tree.getroot()
@@ -59,6 +59,8 @@ def make_variant(dst: Path) -> Path:
             o.set("xyz", f"{x} {y} {z * 1.25}")
         if name.endswith("knee"):
             o.set("rpy", "0 0.1 0")
+        if name == "r_ankle_roll":  # an axis against its coordinate axis: the general path
+            j.find("axis").set("xyz", "-1 0 0")
     tree.write(dst / "robot.urdf")
     doc = yaml.safe_load((REF_DIR / "robot.yaml").read_text())
     doc["name"] = "variant_biped"
