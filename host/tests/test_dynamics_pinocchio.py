@@ -20,8 +20,8 @@ def ref() -> Model:
 
 
 @pytest.fixture(scope="module")
-def variant(tmp_path_factory) -> Model:
-    return Model(make_variant(tmp_path_factory.mktemp("variant")))
+def legs_only(tmp_path_factory) -> Model:
+    return Model(make_variant(tmp_path_factory.mktemp("legs_only")))
 
 
 def random_payload(m: Model, rng: np.random.Generator):
@@ -111,9 +111,16 @@ def test_single_support_torques_match_pinocchio(ref: Model, with_payload: bool) 
 
 
 @pytest.mark.parametrize("with_payload", [False, True], ids=["bare", "loads_forces"])
-def test_variant_model_matches_pinocchio(variant: Model, with_payload: bool) -> None:
-    assert variant.n == 12 and variant.core.waist == [-1, -1, -1]
-    check_single_support(variant, 300, 21 + with_payload, with_payload)
+def test_legs_only_model_matches_pinocchio(legs_only: Model, with_payload: bool) -> None:
+    assert legs_only.n == 12 and legs_only.core.waist == [-1, -1, -1]
+    check_single_support(legs_only, 300, 21 + with_payload, with_payload)
+
+
+def test_foundation_variants_match_pinocchio(variant) -> None:
+    """The shared variant models (conftest: other lengths and masses, no arms, no waist,
+    a flipped knee axis, a knee offset), with loads and forces."""
+    robot, _ = variant
+    check_single_support(Model(robot.path), 150, 31, True)
 
 
 def test_static_torque_is_rnea_at_rest(ref: Model) -> None:

@@ -59,7 +59,7 @@ def quat_to_R(w: float, x: float, y: float, z: float) -> np.ndarray:
 
 def read_motion(path: Path, joint_names: list[str]) -> Motion:
     """Parse and check the motion CSV; any problem raises UserError naming row and column.
-    Rows are counted from 1 for the first data row (the file line is one more)."""
+    Rows are counted from 1 for the first data row; the file line is given too."""
     try:
         f = path.open(newline="")
     except OSError as exc:
@@ -87,36 +87,39 @@ def read_motion(path: Path, joint_names: list[str]) -> Motion:
             raise UserError(f"{path}: header: '{missing}' missing (give both contact columns or neither)")
         col = {name: i for i, name in enumerate(header)}
         rows: list[list[float]] = []
-        for r, rec in enumerate(reader, start=1):
+        lines: list[int] = []
+        for rec in reader:
             if not rec or all(not x.strip() for x in rec):
                 continue
+            r, ln = len(rows) + 1, reader.line_num
             if len(rec) != len(header):
-                raise UserError(f"{path}: row {r} (line {r + 1}): {len(rec)} fields, the header has {len(header)}")
+                raise UserError(f"{path}: row {r} (line {ln}): {len(rec)} fields, the header has {len(header)}")
             vals = []
             for c, x in enumerate(rec):
                 try:
                     v = float(x)
                 except ValueError:
-                    raise UserError(f"{path}: row {r} (line {r + 1}), column '{header[c]}': "
+                    raise UserError(f"{path}: row {r} (line {ln}), column '{header[c]}': "
                                     f"'{x.strip()}' is not a number") from None
                 if not math.isfinite(v):
-                    raise UserError(f"{path}: row {r} (line {r + 1}), column '{header[c]}': "
+                    raise UserError(f"{path}: row {r} (line {ln}), column '{header[c]}': "
                                     f"'{x.strip()}' is not a finite number")
                 vals.append(v)
             rows.append(vals)
+            lines.append(ln)
     if len(rows) < 3:
         raise UserError(f"{path}: {len(rows)} data rows; at least 3 are needed for velocities and accelerations")
     a = np.array(rows, dtype=np.float64)
     t = a[:, col["t"]]
     for r in range(1, len(t)):
         if not t[r] > t[r - 1]:
-            raise UserError(f"{path}: row {r + 1} (line {r + 2}), column 't': {t[r]:g} is not after the "
+            raise UserError(f"{path}: row {r + 1} (line {lines[r]}), column 't': {t[r]:g} is not after the "
                             f"previous row's {t[r - 1]:g} (time must increase strictly)")
     quat = a[:, [col[c] for c in BASE_COLS[3:]]]
     norms = np.linalg.norm(quat, axis=1)
     for r, nq in enumerate(norms):
         if abs(nq - 1.0) > QUAT_TOL:
-            raise UserError(f"{path}: row {r + 1} (line {r + 2}), columns 'base_qw'..'base_qz': quaternion "
+            raise UserError(f"{path}: row {r + 1} (line {lines[r]}), columns 'base_qw'..'base_qz': quaternion "
                             f"norm {nq:.4g} is not 1 (within {QUAT_TOL:g})")
     quat /= norms[:, None]
     R = np.array([quat_to_R(*qq) for qq in quat])
@@ -126,7 +129,7 @@ def read_motion(path: Path, joint_names: list[str]) -> Motion:
         for r, row in enumerate(contact):
             for s in range(2):
                 if row[s] not in (0.0, 1.0):
-                    raise UserError(f"{path}: row {r + 1} (line {r + 2}), column '{CONTACT_COLS[s]}': "
+                    raise UserError(f"{path}: row {r + 1} (line {lines[r]}), column '{CONTACT_COLS[s]}': "
                                     f"{row[s]:g} is not 0 or 1")
     q = a[:, [col[j] for j in joint_names]]
     return Motion(t, a[:, [col[c] for c in BASE_COLS[:3]]], R, q, contact)
