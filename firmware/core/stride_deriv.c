@@ -158,7 +158,8 @@ void stride_deriv_meas_push(stride_deriv_meas *d, const int32_t *ticks, float *q
         float a1 = 0.0f, a2 = 0.0f;
         for (int k = 1; k < N; k++) { /* k = 0 contributes x_0 = 0 */
             const int idx = (d->head - k + STRIDE_DERIV_FIT_MAX) % STRIDE_DERIV_FIT_MAX;
-            const float x = (float)(d->ticks[idx][j] - now); /* integer difference, exact */
+            /* integer difference, exact; modulo 2^32 so a wrapped counter still differences */
+            const float x = (float)(int32_t)((uint32_t)d->ticks[idx][j] - (uint32_t)now);
             a1 += u1[k] * x;
             a2 += u2[k] * x;
         }

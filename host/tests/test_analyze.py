@@ -135,14 +135,18 @@ def test_contact_columns_and_violations_in_summary(tmp_path: Path, capsys) -> No
     m = Model(folder)
     T = 40
     t, Rs, ps, q = sway_motion(m, T, DT, amp_y=0.01, freq=1.0)
-    contact = np.array([[1, 1] if k < 20 else [1, 0] for k in range(T)])
+    contact = np.array([[1, 1] if k < 20 else ([1, 0] if k < 36 else [0, 0]) for k in range(T)])
     motion = write_motion_csv(tmp_path / "m.csv", m, t, Rs, ps, q, contact=contact)
     out = tmp_path / "r.csv"
     rc, stdout, err = run_cli(["--model", str(folder), "--motion", str(motion), "--out", str(out), "--json"], capsys)
     assert rc == 0, err
     s = json.loads(stdout)
     _, rows = read_out(out)
-    assert [r["support"] for r in rows] == ["both"] * 20 + ["left"] * 20
+    assert [r["support"] for r in rows] == ["both"] * 20 + ["left"] * 16 + ["none"] * 4
+    assert s["support_frames"] == {"left": 16, "right": 0, "both": 20, "none": 4}
+    # nothing supports: no ZMP, and the torques are those of the robot hanging free
+    assert all(r["zmp_x"] == "nan" and r["zmp_y"] == "nan" for r in rows[36:])
+    assert all(r["zmp_x"] != "nan" for r in rows[:36])
     knee = [int(r["violation:l_knee"]) for r in rows]
     assert s["violation_frames"] == sum(knee) > 0 and list(s["violations"]) == ["l_knee"]
     assert s["contact"] == "given"
