@@ -92,3 +92,51 @@ def test_torques_continuous_across_support_changes(ref: Model) -> None:
     for k in changes:
         around = max(steps[k - 3:k - 1].max(), steps[k + 1:k + 3].max())
         assert steps[k - 1] <= 2.0 * around + 1e-4, (k, steps[k - 3:k + 3])
+
+
+def _hull(pts: np.ndarray) -> np.ndarray:
+    """Andrew's monotone chain, counter-clockwise (an independent restatement)."""
+    pts = sorted(map(tuple, pts))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def test_support_polygon_of_turned_feet(ref: Model) -> None:
+    """A foot turned out (hip yaw) and pushed forward: the hull of both soles' corners."""
+    R, p, q = stand(ref)
+    q = q.copy()
+    q[ref.core.legs[1][0]] = -0.4
+    q[ref.core.legs[0][2]] -= 0.2
+    _, _, soles = ref.core.fk(R, p, q)
+    corners = []
+    for side, name in ((0, "left"), (1, "right")):
+        Rs, ps = soles[side]
+        s = ref.robot.soles[name]
+        for x in (-s.length / 2, s.length / 2):
+            for y in (-s.width / 2, s.width / 2):
+                corners.append((ps + Rs @ np.array([x, y, 0.0]))[:2])
+    want = _hull(np.array(corners))
+    got = ref.dyn.support_polygon(R, p, q, "both")
+    assert len(got) == len(want) >= 6
+    # same vertices (up to where the cycle starts), counter-clockwise
+    k = int(np.argmin(np.linalg.norm(want - got[0], axis=1)))
+    assert np.allclose(np.roll(want, -k, axis=0), got, atol=1e-5)
+    # the ZMP of the robot standing still is inside; its margin is the distance to the nearest edge
+    res = ref.dyn.tick(R, p, q, support="both")
+    dists = []
+    for i in range(len(want)):
+        e = want[(i + 1) % len(want)] - want[i]
+        v = res.zmp - want[i]
+        dists.append((e[0] * v[1] - e[1] * v[0]) / np.linalg.norm(e))
+    assert min(dists) > 0 and abs(res.zmp_margin - min(dists)) < 1e-5
