@@ -162,3 +162,35 @@ def test_double_support_split_matches_pinocchio(ref: Model) -> None:
         assert np.abs(tau[:6]).max() < 1e-6 * max(1.0, np.abs(ground).max())
         assert np.all(np.abs(res.tau - tau[ref.iv]) <= tol(tau[ref.iv]))
         assert np.allclose(res.foot.sum(axis=0), res.ground, atol=1e-4)
+
+
+def test_balance_vector_is_the_moment_about_the_planned_zmp(ref: Model) -> None:
+    """Single support: b = moment of Pinocchio's required ground wrench about the planned
+    ZMP (the fake joint); it has no horizontal part when the plan is the real ZMP. Double
+    support: the share-weighted average over the two feet's planned points."""
+    rng = np.random.default_rng(9)
+    for k in range(200):
+        R, p, q, qd, qdd = random_state(ref, rng)
+        side = k % 2
+        base = ref.dyn.base_from_stance(R, p, q, qd, qdd, side)
+        qp, vp, ap = ref.pin_state(R, p, q, qd, qdd, base)
+        ground = ref.base_world_wrench(pin.rnea(ref.pin, ref.data, qp, vp, ap), R, p)
+        f, n = ground[:3], ground[3:]
+        _, _, soles = ref.core.fk(R, p, q)
+        plan = [soles[s][1] + soles[s][0] @ np.array([rng.uniform(-0.04, 0.04), rng.uniform(-0.02, 0.02), 0.0])
+                for s in (0, 1)]
+        support = ("left", "right")[side]
+        res = ref.dyn.tick(R, p, q, qd, qdd, base=base, support=support, zmp_plan=np.array(plan))
+        b = n - np.cross(plan[side], f)
+        assert np.allclose(res.balance, b, atol=tol(b).max()), (res.balance, b)
+        assert np.allclose(res.balance_foot[side], b, atol=tol(b).max()) and np.allclose(res.balance_foot[1 - side], 0)
+        if res.zmp_valid:
+            at_zmp = np.array([res.zmp[0], res.zmp[1], res.floor_z])
+            planned = np.array(plan)
+            planned[side] = at_zmp
+            res2 = ref.dyn.tick(R, p, q, qd, qdd, base=base, support=support, zmp_plan=planned)
+            assert np.abs(res2.balance[:2]).max() < 2e-3 * max(1.0, np.abs(n).max())
+            assert abs(res2.balance[2] - (n - np.cross(at_zmp, f))[2]) < 2e-3
+        both = ref.dyn.tick(R, p, q, qd, qdd, base=base, support="both", zmp_plan=np.array(plan))
+        want = sum(both.share[s] * (n - np.cross(plan[s], f)) for s in (0, 1))
+        assert np.allclose(both.balance, want, atol=tol(want).max())
