@@ -100,7 +100,8 @@ void stride_dyn_rnea(const stride_model *m, const stride_kin *kin, const stride_
 /* Support: shares from the centre of mass, each foot's ground wrench, the torques of the
  * supporting legs re-rooted at their feet (the ground wrench enters there), the ZMP of
  * the total wrench and its margin in the support polygon. NONE leaves the torques of the
- * free tree (nothing pushes back). */
+ * free tree (nothing pushes back). It corrects tau in place: run it once per
+ * stride_dyn_rnea. */
 void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
 
 /* Balance vector: moment of each foot's ground wrench about its planned ZMP
