@@ -820,7 +820,8 @@ static void reboot_issue(stride_dxl_bus *b)
         return;
     default:
         b->job = STRIDE_DXL_JOB_NONE;
-        finish_state(b);
+        if (b->state != STRIDE_DXL_BOOT_FAILED) /* after a failed boot, only a new boot makes it ready */
+            finish_state(b);
         return;
     }
 }
@@ -875,7 +876,9 @@ static void reboot_done(stride_dxl_bus *b)
 
 static void start_pending(stride_dxl_bus *b)
 {
-    if (b->state != STRIDE_DXL_READY && b->state != STRIDE_DXL_FAULT)
+    bool running = b->state == STRIDE_DXL_READY || b->state == STRIDE_DXL_FAULT;
+    /* a reboot may also clear a hardware error that failed the boot (boot again after it) */
+    if (!running && !(b->state == STRIDE_DXL_BOOT_FAILED && b->reboot_mask))
         return;
     if (b->reboot_mask) {
         int i = 0;
@@ -886,7 +889,7 @@ static void start_pending(stride_dxl_bus *b)
         b->step = R_REBOOT;
         b->index = (uint8_t)i;
         reboot_issue(b);
-    } else if (b->torque_request >= 0) {
+    } else if (running && b->torque_request >= 0) {
         uint8_t p[4 + 2 * STRIDE_DXL_MAX_SERVOS];
         stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_TORQUE_ENABLE);
         stride_dxl_put16(&p[2], 1);

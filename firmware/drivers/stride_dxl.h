@@ -213,7 +213,8 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
 void stride_dxl_set_torque(stride_dxl_bus *bus, bool on);
 
 /* Queue a REBOOT of servo index i (clears its hardware error and faults once it answers and
- * is configured again). Returns false for a bad index. */
+ * is configured again). Returns false for a bad index. Also allowed after a failed boot
+ * (a servo that reported a hardware error): the state stays BOOT_FAILED, boot again. */
 bool stride_dxl_reboot(stride_dxl_bus *bus, int i);
 
 bool stride_dxl_busy(const stride_dxl_bus *bus);

@@ -439,6 +439,25 @@ static void test_alert_reads_hardware_error_and_reboot_clears(void **st)
     assert_int_equal(S[1].reg[70], 0);
 }
 
+static void test_hardware_error_at_boot(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1120);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1120, 1, 0.0f, 0);
+    setup_bus(2000000);
+    S[1].reg[70] = STRIDE_DXL_HW_VOLTAGE;
+    stride_dxl_boot(&bus);
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_BOOT_FAILED);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, STRIDE_DXL_FAULT_HARDWARE);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->hw_error, STRIDE_DXL_HW_VOLTAGE);
+    assert_true(stride_dxl_reboot(&bus, 1));
+    run(1000000);
+    assert_int_equal(S[1].reg[70], 0);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_BOOT_FAILED); /* until booted again */
+    booted();
+}
+
 static void test_overrun_and_torque(void **st)
 {
     (void)st;
@@ -543,6 +562,7 @@ int main(void)
         cmocka_unit_test_setup(test_timeout_from_baud_and_length, setup),
         cmocka_unit_test_setup(test_all_silent_never_hangs, setup),
         cmocka_unit_test_setup(test_alert_reads_hardware_error_and_reboot_clears, setup),
+        cmocka_unit_test_setup(test_hardware_error_at_boot, setup),
         cmocka_unit_test_setup(test_overrun_and_torque, setup),
         cmocka_unit_test_setup(test_bad_configuration, setup),
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),

@@ -175,6 +175,15 @@ def test_instruction_and_crc_errors():
     assert r.error == P.Err.INSTRUCTION                        # ACTION without REG_WRITE
 
 
+def test_backend_option():
+    from stride.cli import build_parser
+    from stride.commands.mock_servos import build_bus
+    from stride.dxl.motion import FirstOrderServo
+
+    args = build_parser().parse_args(["mock-servos", "--ids", "1-2", "--backend", "stride.dxl.motion:FirstOrderServo"])
+    assert isinstance(build_bus(args).backend, FirstOrderServo)
+
+
 def test_cli_errors(capsys, tmp_path):
     assert main(["mock-servos"]) == 2
     assert "give either --model PATH or --ids RANGE" in capsys.readouterr().err
@@ -187,3 +196,7 @@ def test_cli_errors(capsys, tmp_path):
     assert "servos.b: id 1 already used by a" in capsys.readouterr().err
     assert main(["mock-servos", "--model", str(tmp_path / "nowhere")]) == 2
     assert "not found" in capsys.readouterr().err
+    assert main(["mock-servos", "--ids", "1", "--backend", "stride.dxl.faults:Faults"]) == 2
+    assert "did not give a stride.dxl.motion.MotionBackend" in capsys.readouterr().err
+    assert main(["mock-servos", "--ids", "1", "--backend", "nowhere:Thing"]) == 2
+    assert "No module named 'nowhere'" in capsys.readouterr().err

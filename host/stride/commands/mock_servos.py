@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the fault injection")
     p.add_argument("--return-delay", type=int, default=None,
                    help="Return Delay Time register of every servo at power-up (2 us units; e-manual default 250)")
+    p.add_argument("--backend", default=None, metavar="MODULE:NAME",
+                   help="motion backend: a MotionBackend class or factory to import (default: "
+                        "stride.dxl.motion:FirstOrderServo, a first-order position loop)")
     p.add_argument("--pace-baud", type=int, default=0, metavar="BAUD",
                    help="emulate the wire at this rate (delay replies by their transmission time; benchmarks)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
@@ -56,15 +59,35 @@ def build_bus(args: argparse.Namespace):
                 raise ValueError(f"--return-delay {args.return_delay} is outside 0..254")
             for s in servos:
                 s.set("Return Delay Time", args.return_delay)
-        bus = Bus(servos, faults=faults)
+        bus = Bus(servos, backend=load_backend(args.backend) if args.backend else None, faults=faults)
         for item in args.hw_error:
             sid, _, kind = item.partition(":")
             if not kind:
                 raise ValueError(f"--hw-error '{item}' must be ID:KIND")
             bus.raise_hardware_error(int(sid), kind)
     except (ValueError, KeyError, FileNotFoundError) as exc:
-        raise UserError(str(exc).strip("'\"")) from exc
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        raise UserError(str(msg)) from exc
     return bus
+
+
+def load_backend(spec: str):
+    """Import MODULE:NAME and call it (no arguments) for the motion backend."""
+    import importlib
+
+    from ..dxl.motion import MotionBackend
+
+    module, _, name = spec.partition(":")
+    if not module or not name:
+        raise ValueError(f"--backend '{spec}' must be MODULE:NAME")
+    try:
+        factory = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"--backend '{spec}': {exc}") from None
+    backend = factory()
+    if not isinstance(backend, MotionBackend):
+        raise ValueError(f"--backend '{spec}' did not give a stride.dxl.motion.MotionBackend")
+    return backend
 
 
 def run(args: argparse.Namespace) -> int:

@@ -115,7 +115,7 @@ def _expected(args: argparse.Namespace):
     try:
         return load_servo_map(args.model)
     except (ValueError, FileNotFoundError, KeyError) as exc:
-        raise UserError(str(exc)) from None
+        raise UserError(str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
