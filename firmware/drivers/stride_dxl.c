@@ -18,7 +18,7 @@ enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
 /* boot steps */
 enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_INDIRECT, B_SRL, B_END };
 /* cycle steps */
-enum { C_WRITE_POS = 0, C_WRITE_CUR, C_READ, C_READ_RETRY, C_HW, C_END };
+enum { C_WRITE_POS = 0, C_WRITE_CUR, C_WRITE_PWM, C_READ, C_READ_RETRY, C_HW, C_END };
 /* reboot steps */
 enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_INDIRECT, R_SRL, R_END };
 
@@ -66,14 +66,19 @@ static bool same_layout(const stride_dxl_model_info *const *model, int n)
 
 uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
 {
-    uint32_t n = cfg->n_servos, n_cur = 0;
-    for (uint32_t i = 0; i < n; i++)
+    uint32_t n = cfg->n_servos, n_cur = 0, n_pwm = 0;
+    for (uint32_t i = 0; i < n; i++) {
         if (cfg->servo[i].operating_mode == STRIDE_DXL_MODE_CURRENT_POSITION)
             n_cur++;
+        if (cfg->servo[i].operating_mode == STRIDE_DXL_MODE_PWM)
+            n_pwm++;
+    }
     uint32_t tag = cfg->sequence_check ? 1u : 0u;
     uint32_t bytes = 14u + (5u + tag) * n;          /* SYNC_WRITE Goal Position (+ tag) */
     if (n_cur)
         bytes += 14u + 3u * n_cur;                  /* SYNC_WRITE Goal Current */
+    if (n_pwm)
+        bytes += 14u + 3u * n_pwm;                  /* SYNC_WRITE Goal PWM */
     bytes += 14u + n;                               /* FAST_SYNC_READ instruction */
     bytes += 8u + n * (FEEDBACK_LEN + tag + 4u);    /* its one reply */
     return bytes;
@@ -109,7 +114,7 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
             dup = dup || cfg->servo[j].id == s->id;
         if (!m || dup || s->id > STRIDE_DXL_MAX_ID || (s->direction != 1 && s->direction != -1) || mode > 31 ||
             !(m->mode_mask & BIT(mode)) || !(mode == STRIDE_DXL_MODE_POSITION || mode == STRIDE_DXL_MODE_CURRENT_POSITION ||
-                                            mode == STRIDE_DXL_MODE_EXT_POSITION)) {
+                                            mode == STRIDE_DXL_MODE_EXT_POSITION || mode == STRIDE_DXL_MODE_PWM)) {
             if (bad_index)
                 *bad_index = i;
             return false;
@@ -668,13 +673,18 @@ static void cycle_issue(stride_dxl_bus *b)
             txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
             return;
         }
-        case C_WRITE_CUR: {
+        case C_WRITE_CUR:
+        case C_WRITE_PWM: {
+            /* Goal Current of current-based position servos, Goal PWM of PWM servos: only
+             * when the controller gave efforts (otherwise what the servos hold stays) */
+            bool pwm = b->step == C_WRITE_PWM;
+            uint8_t mode = pwm ? STRIDE_DXL_MODE_PWM : STRIDE_DXL_MODE_CURRENT_POSITION;
             uint8_t p[4 + 3 * STRIDE_DXL_MAX_SERVOS];
-            stride_dxl_put16(&p[0], STRIDE_DXL_ADDR_GOAL_CURRENT);
+            stride_dxl_put16(&p[0], pwm ? STRIDE_DXL_ADDR_GOAL_PWM : STRIDE_DXL_ADDR_GOAL_CURRENT);
             stride_dxl_put16(&p[2], 2);
             size_t k = 4;
-            for (int i = 0; i < n; i++)
-                if (b->cfg.servo[i].operating_mode == STRIDE_DXL_MODE_CURRENT_POSITION) {
+            for (int i = 0; i < n && b->write_effort; i++)
+                if (b->cfg.servo[i].operating_mode == mode) {
                     p[k] = b->cfg.servo[i].id;
                     stride_dxl_put16(&p[k + 1], (uint16_t)b->goal_current[i]);
                     k += 3;
@@ -761,7 +771,7 @@ static void cycle_done(stride_dxl_bus *b)
     cycle_issue(b);
 }
 
-bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *current_goal)
+bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal)
 {
     if ((bus->state != STRIDE_DXL_READY && bus->state != STRIDE_DXL_FAULT) || bus->job != STRIDE_DXL_JOB_NONE) {
         bus->stats.overruns++;
@@ -773,14 +783,17 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
         if (c->q_min < c->q_max)
             q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
         bus->goal_ticks[i] = stride_dxl_joint_to_ticks(c, q);
-        if (current_goal && bus->model[i]->has_current) {
+        bus->goal_current[i] = 0;
+        if (effort_goal && c->operating_mode == STRIDE_DXL_MODE_PWM) {
+            int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] * (float)STRIDE_DXL_PWM_MAX);
+            bus->goal_current[i] = (int16_t)clamp_i32(v, -STRIDE_DXL_PWM_MAX, STRIDE_DXL_PWM_MAX);
+        } else if (effort_goal && bus->model[i]->has_current) {
             int32_t lim = bus->model[i]->current_limit_max;
-            int32_t v = (int32_t)lroundf((float)c->direction * current_goal[i] / bus->model[i]->amp_per_count);
+            int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] / bus->model[i]->amp_per_count);
             bus->goal_current[i] = (int16_t)clamp_i32(v, -lim, lim);
-        } else {
-            bus->goal_current[i] = 0;
         }
     }
+    bus->write_effort = effort_goal != NULL;
     bus->job = STRIDE_DXL_JOB_CYCLE;
     bus->step = C_WRITE_POS;
     bus->index = 0;

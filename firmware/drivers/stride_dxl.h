@@ -39,7 +39,7 @@ typedef struct {
     int8_t direction;       /* +1 or -1: servo angle = direction * q + offset */
     float offset;           /* rad */
     float q_min, q_max;     /* joint limits, rad, written as Min/Max Position Limit; q_min >= q_max: leave */
-    uint8_t operating_mode; /* STRIDE_DXL_MODE_POSITION (default) or _CURRENT_POSITION */
+    uint8_t operating_mode; /* STRIDE_DXL_MODE_POSITION (default), _EXT_POSITION, _CURRENT_POSITION or _PWM */
     float current_limit;    /* A, written as Current Limit where the model has one; 0: leave */
 } stride_dxl_servo_config;
 
@@ -185,7 +185,8 @@ typedef struct {
     bool torque_on;
     /* goals of the cycle in flight, servo units */
     int32_t goal_ticks[STRIDE_DXL_MAX_SERVOS];
-    int16_t goal_current[STRIDE_DXL_MAX_SERVOS];
+    int16_t goal_current[STRIDE_DXL_MAX_SERVOS]; /* Goal Current or Goal PWM, register units */
+    bool write_effort;                        /* efforts given this cycle */
 } stride_dxl_bus;
 
 /* Check the configuration and take the UART and clock (copied). Returns false, leaving the
@@ -203,11 +204,13 @@ void stride_dxl_boot(stride_dxl_bus *bus);
 bool stride_dxl_poll(stride_dxl_bus *bus);
 
 /* Start one control cycle: goal positions (rad, joint frame, one per configured servo, in
- * configuration order) and, for current-based position servos, goal currents (A; may be
- * NULL). Returns false and counts an overrun when the bus is still busy with the previous
- * cycle or another job, or when it is not READY / FAULT. Feedback is in the servo status
- * once stride_dxl_poll() reports the cycle done. Servos in a NO_REPLY fault are left out. */
-bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *current_goal);
+ * configuration order) and efforts (may be NULL: then no effort is written and the servos
+ * keep what they hold): goal current in A (joint frame) for current-based position servos,
+ * duty -1..1 for PWM servos (Goal PWM, 885 = 100 %), ignored for the others. Returns false
+ * and counts an overrun when the bus is still busy with the previous cycle or another job,
+ * or when it is not READY / FAULT. Feedback is in the servo status once stride_dxl_poll()
+ * reports the cycle done. Servos in a NO_REPLY fault are left out of the reads. */
+bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal);
 
 /* Queue a torque on/off for every servo (one SYNC_WRITE); done by the next polls. */
 void stride_dxl_set_torque(stride_dxl_bus *bus, bool on);
@@ -228,7 +231,7 @@ const char *stride_dxl_state_str(stride_dxl_state s);
 /* Wire time of n bytes at the bus's baud, us (8N1: 10 bits per byte), rounded up. */
 uint32_t stride_dxl_wire_us(uint32_t baud, uint32_t n_bytes);
 /* Bytes on the wire of one cycle for this configuration (instructions and replies, no
- * stuffing): the figure behind the bus timing budget. */
+ * stuffing), efforts written: the figure behind the bus timing budget. */
 uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg);
 
 /* Unit conversion (exposed for tests and the host bindings). */

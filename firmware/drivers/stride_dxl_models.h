@@ -40,6 +40,7 @@ enum stride_dxl_addr {
 #define STRIDE_DXL_RAD_PER_TICK (6.28318530718f / 4096.0f)
 #define STRIDE_DXL_RADS_PER_VEL (0.229f * 6.28318530718f / 60.0f)
 #define STRIDE_DXL_LOAD_PER_COUNT 0.001f  /* Present Load: 0.1 % of the maximum */
+#define STRIDE_DXL_PWM_MAX 885            /* Goal PWM at 100 % (0.113 % a count) */
 
 typedef struct {
     uint16_t model_number;

@@ -337,6 +337,30 @@ static void test_cycle_units(void **st)
     assert_true(stride_dxl_servo(&bus, 0)->valid);
 }
 
+static void test_efforts_only_when_given_and_pwm(void **st)
+{
+    (void)st;
+    add_servo(1, 1120); add_servo(2, 1060);
+    add_cfg(1, 1120, 1, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION); add_cfg(2, 1060, -1, 0.0f, STRIDE_DXL_MODE_PWM);
+    setup_bus(2000000);
+    booted();
+    assert_int_equal(S[1].reg[11], 16);
+    stride_dxl_put16(&S[0].reg[102], 777);  /* what the servo holds */
+    float q[2] = {0.0f, 0.0f}, e[2] = {1.0f, 0.5f};
+    int tx0 = U.tx_packets_seen;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(U.tx_packets_seen - tx0, 2);           /* goal position and the read only */
+    assert_int_equal(stride_dxl_get16(&S[0].reg[102]), 777);
+    tx0 = U.tx_packets_seen;
+    assert_true(stride_dxl_cycle_start(&bus, q, e));
+    run(100000);
+    assert_int_equal(U.tx_packets_seen - tx0, 4);           /* + Goal Current, + Goal PWM */
+    assert_int_equal(stride_dxl_get16(&S[0].reg[102]), 372); /* 1 A / 2.69 mA */
+    assert_int_equal((int16_t)stride_dxl_get16(&S[1].reg[100]), -443); /* 50 % reversed */
+    assert_int_equal(stride_dxl_cycle_bytes(&cfg), 14 + 12 + 17 + 17 + 16 + 8 + 30);
+}
+
 static void test_timeout_from_baud_and_length(void **st)
 {
     (void)st;
@@ -559,6 +583,7 @@ int main(void)
         cmocka_unit_test_setup(test_boot_configures, setup),
         cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
         cmocka_unit_test_setup(test_cycle_units, setup),
+        cmocka_unit_test_setup(test_efforts_only_when_given_and_pwm, setup),
         cmocka_unit_test_setup(test_timeout_from_baud_and_length, setup),
         cmocka_unit_test_setup(test_all_silent_never_hangs, setup),
         cmocka_unit_test_setup(test_alert_reads_hardware_error_and_reboot_clears, setup),
