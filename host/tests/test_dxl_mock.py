@@ -200,3 +200,27 @@ def test_cli_errors(capsys, tmp_path):
     assert "did not give a stride.dxl.motion.MotionBackend" in capsys.readouterr().err
     assert main(["mock-servos", "--ids", "1", "--backend", "nowhere:Thing"]) == 2
     assert "No module named 'nowhere'" in capsys.readouterr().err
+
+
+def test_indirect_data_inherits_the_target_field():
+    bus, clock = make()
+    # Indirect Address 1..4 -> Goal Position (116..119), 5 -> LED (65), 6 -> Present Position (132)
+    targets = [116, 117, 118, 119, 65, 132]
+    for k, t in enumerate(targets):
+        write(bus, 1, 168 + 2 * k, t, 2)
+    write(bus, 1, 224, 2048 + 300, 4)                       # four indirect bytes = one Goal Position
+    assert read(bus, 1, 116, 4) == 2048 + 300
+    (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(224, P.le(5, 2)))
+    assert r.error == P.Err.DATA_LENGTH                      # half a Goal Position
+    write(bus, 1, 48, 3000, 4)                               # Max Position Limit
+    (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(224, P.le(3500, 4)))
+    assert r.error == P.Err.DATA_LIMIT                       # the limit applies through the indirect byte
+    (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(228, bytes((2,))))
+    assert r.error == P.Err.DATA_RANGE                       # LED is 0..1
+    (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(229, bytes((0,))))
+    assert r.error == P.Err.ACCESS                           # Present Position is read-only
+    write(bus, 1, 228, 1, 1)
+    assert read(bus, 1, 65, 1) == 1
+    assert read(bus, 1, 229, 1) == read(bus, 1, 132, 1)
+    (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(168, P.le(20, 2)))
+    assert r.error == P.Err.DATA_RANGE                       # EEPROM cannot be mapped

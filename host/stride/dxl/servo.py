@@ -135,10 +135,35 @@ class EmulatedServo:
                 out[i] = self.mem[tgt]
         return Err.NONE, bytes(out)
 
+    def _segments(self, addr: int, data: bytes) -> list[tuple[int, bytes]]:
+        """The write as it lands: direct bytes as they are, Indirect Data bytes moved to the
+        addresses their Indirect Address holds, runs of consecutive targets kept together
+        (an indirect byte that stands for itself, the default, stays a plain byte)."""
+        segs: list[tuple[int, bytearray]] = []
+        for i, b in enumerate(data):
+            a = addr + i
+            tgt = _indirect_target(a, self.mem)
+            t = a if tgt is None or not 64 <= tgt < ct.TABLE_SIZE else tgt
+            indirect_self = tgt is not None and t == a
+            if segs and segs[-1][0] + len(segs[-1][1]) == t and not indirect_self and \
+                    _indirect_target(segs[-1][0], self.mem) is None:
+                segs[-1][1].append(b)
+            else:
+                segs.append((t, bytearray((b,))))
+        return [(a, bytes(d)) for a, d in segs]
+
     def check_write(self, addr: int, data: bytes) -> int:
-        """Validate a WRITE without applying it: the first error number, or 0."""
+        """Validate a WRITE without applying it: the first error number, or 0. Indirect Data
+        takes the size, range and access of the address it stands for (e-manual)."""
         if not data or addr < 0 or addr + len(data) > ct.TABLE_SIZE:
             return Err.ACCESS
+        for seg_addr, seg in self._segments(addr, data):
+            err = self._check_direct(seg_addr, seg)
+            if err:
+                return err
+        return Err.NONE
+
+    def _check_direct(self, addr: int, data: bytes) -> int:
         end = addr + len(data)
         a = addr
         torque = self.get("Torque Enable")
@@ -191,15 +216,13 @@ class EmulatedServo:
 
     def apply_write(self, addr: int, data: bytes) -> None:
         was_torque = self.get("Torque Enable")
-        for i, b in enumerate(data):
-            tgt = _indirect_target(addr + i, self.mem)
-            self.mem[addr + i] = b
-            if tgt is not None and 64 <= tgt < ct.TABLE_SIZE:
-                self.mem[tgt] = b
-        if not was_torque and self.get("Torque Enable"):
-            # the servo holds where it is until a goal arrives with the same write
-            if not (addr <= 116 < addr + len(data)):
-                self.set("Goal Position", self.get("Present Position"))
+        goal_written = False
+        for seg_addr, seg in self._segments(addr, data):
+            self.mem[seg_addr:seg_addr + len(seg)] = seg
+            goal_written = goal_written or seg_addr <= 116 < seg_addr + len(seg)
+        if not was_torque and self.get("Torque Enable") and not goal_written:
+            # the servo holds where it is until a goal arrives
+            self.set("Goal Position", self.get("Present Position"))
 
     def reg_write(self, addr: int, data: bytes) -> int:
         err = self.check_write(addr, data)
