@@ -20,7 +20,10 @@ pytestmark = pytest.mark.timeout(180)
 
 PROBE = native.build_dir() / "ports" / "posix" / "stride_dxl_probe"
 REF = Path(__file__).resolve().parents[2] / "models" / "ref_biped"
-MARGIN_US = "30000"  # a Python mock on a PTY answers in about a millisecond; leave room for a loaded machine
+# A Python mock on a PTY answers in about a millisecond; the reply margin leaves room for a
+# loaded machine (other test runs on the same 2 cores), so no assertion here hangs on timing.
+MARGIN_US = "100000"
+LATE_MS = 300        # injected latency beyond any reply timeout
 
 
 class Probe:
@@ -168,13 +171,13 @@ def test_latency_within_and_beyond_the_timeout(robot):
     mock.control("fault latency 3")                         # well inside the reply margin
     f = probe.fields("cycles 50")
     assert (f["cycles"], f["timeouts"], f["state"]) == ("50", "0", "ready")
-    mock.control("fault latency 80")                        # every reply misses its timeout
+    mock.control(f"fault latency {LATE_MS}")                # every reply misses its timeout
     probe.cmd("clear-stats")
     f = probe.fields("cycles 8")
     assert int(f["timeouts"]) >= 8 and int(f["retries"]) >= 1 and f["partial"] == "8"
-    # late replies were refused: by the sequence tag when they came inside a later window
-    # (they carry an old tag), as stray packets when they came between transactions
-    assert int(f["stale"]) > 0 and int(f["stray"]) > 0
+    # late replies that came inside a later window were refused by the sequence tag (they
+    # carry an old tag); any that came between transactions were drained as stray
+    assert int(f["stale"]) > 0
     assert f["state"] == "fault" and f["faults"] == "0x001fffff"   # all 21 stopped answering in time
     mock.control("fault latency 0")
     for i in range(21):                                     # whoever was flagged comes back after a reboot

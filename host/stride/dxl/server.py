@@ -5,6 +5,8 @@ Single-threaded: one selector over the serial side and stdin."""
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import os
 import selectors
 import socket
@@ -12,7 +14,6 @@ import sys
 import termios
 import time
 import tty
-from collections import deque
 from typing import TextIO
 
 from .bus import Bus
@@ -94,9 +95,9 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
           out: TextIO = sys.stdout, max_seconds: float | None = None, pace_baud: int = 0) -> None:
     """Run until stdin closes (when control is given), or forever / max_seconds.
 
-    Replies are scheduled, not slept for: each is due its delay (Return Delay Time plus
-    injected latency) after the request, or after the reply before it, so the bus keeps
-    listening while replies wait, as servos do. With pace_baud, the wire is emulated too:
+    Replies are scheduled, not slept for: each is due its delay (Return Delay Time, plus
+    the injected latency for the first) after the reply before it in the same request, so
+    the bus keeps listening while replies wait, as servos do. With pace_baud, the wire is emulated too:
     a request counts as received one wire time (10 bits per byte) after its bytes came,
     and each reply is handed over when its last byte would have arrived at that rate."""
     sel = selectors.DefaultSelector()
@@ -112,7 +113,8 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
     print(transport.banner(), file=out, flush=True)
     t_end = None if max_seconds is None else time.monotonic() + max_seconds
     ctl_buf = b""
-    pending: deque[tuple[float, bytes]] = deque()
+    pending: list[tuple[float, int, bytes]] = []  # heap by due time
+    order = itertools.count()
     try:
         while t_end is None or time.monotonic() < t_end:
             timeout = 0.2
@@ -120,7 +122,7 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
                 wait = pending[0][0] - time.perf_counter()
                 if wait <= 0.0005:
                     _spin_until(pending[0][0])
-                    transport.write(pending.popleft()[1])
+                    transport.write(heapq.heappop(pending)[2])
                     continue
                 timeout = min(timeout, wait - 0.0005)
             for key, _ in sel.select(timeout=timeout):
@@ -131,11 +133,13 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
                         if pace_baud:
                             t += 10.0 * len(data) / pace_baud
                             _spin_until(t)
+                        # the replies to one request follow each other; replies to different
+                        # requests are not queued behind each other (a late one is just late)
                         for reply in bus.receive(data):
-                            t = max(t, pending[-1][0] if pending else t) + reply.delay
+                            t += reply.delay
                             if pace_baud:
                                 t += 10.0 * len(reply.data) / pace_baud
-                            pending.append((t, reply.data))
+                            heapq.heappush(pending, (t, next(order), reply.data))
                 elif key.data == "accept":
                     conn, _ = transport.listener.accept()
                     conn.setblocking(True)
@@ -144,7 +148,7 @@ def serve(bus: Bus, transport: PtyTransport | TcpTransport, control: TextIO | No
                         sel.unregister(transport.conn)
                         transport.conn.close()
                     transport.conn = conn
-                    pending.clear()
+                    pending.clear()  # a new client does not get the old one's replies
                     sel.register(conn, selectors.EVENT_READ, "serial")
                 elif key.data == "control":
                     chunk = os.read(control.fileno(), 4096)  # type: ignore[union-attr]
