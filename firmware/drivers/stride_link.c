@@ -33,6 +33,7 @@ void stride_link_init(stride_link *l, uint8_t node, stride_params *params, uint8
 {
     memset(l, 0, sizeof *l);
     l->node = node & 0x0Fu;
+    l->protocol = STRIDE_LINK_PROTOCOL_VERSION;
     l->params = params;
     l->n_joints = n_joints;
     l->n_bodies = n_bodies;
@@ -528,7 +529,7 @@ int stride_link_send_heartbeat(stride_link *l, const stride_link_heartbeat *hb, 
 {
     struct M(heartbeat_t) m = {
         .state = hb->state, .host_ok = (uint8_t)!stride_link_host_lost(l, now_ms), .torque_on = hb->torque_on ? 1u : 0u,
-        .protocol = STRIDE_LINK_PROTOCOL_VERSION, .errors = hb->errors, .queue_depth = hb->queue_depth,
+        .protocol = l->protocol, .errors = hb->errors, .queue_depth = hb->queue_depth,
         .step_count = hb->step_count, .worst_ratio = ENC_U8(heartbeat, worst_ratio, hb->worst_ratio),
     };
     PACK(heartbeat, STRIDE_MSG_HEARTBEAT);

@@ -66,6 +66,20 @@ typedef enum {
     STRIDE_STATE_WALKING = 3, STRIDE_STATE_STOPPING = 4, STRIDE_STATE_FAULT = 5
 } stride_board_state;
 
+/* Error bits of the Heartbeat (latched until ClearErrors). */
+typedef enum {
+    STRIDE_ERR_ESTOP = 1u << 0,       /* emergency stop received */
+    STRIDE_ERR_HOST_LOST = 1u << 1,   /* host heartbeat lost while active */
+    STRIDE_ERR_SERVO = 1u << 2,       /* a servo reported a hardware error */
+    STRIDE_ERR_BUS = 1u << 3,         /* servo bus timeouts or CRC errors */
+    STRIDE_ERR_STRENGTH = 1u << 4,    /* strength violations remained after comfort control */
+    STRIDE_ERR_BALANCE = 1u << 5,     /* balance lost (ZMP left the support polygon) */
+    STRIDE_ERR_OVERRUN = 1u << 6,     /* a control tick missed its deadline */
+    STRIDE_ERR_VOLTAGE = 1u << 7,     /* supply voltage out of range */
+    STRIDE_ERR_TEMPERATURE = 1u << 8, /* a servo is too hot */
+    STRIDE_ERR_IK = 1u << 9           /* a pose was unreachable */
+} stride_error_bit;
+
 typedef enum { STRIDE_FOOT_LEFT = 0, STRIDE_FOOT_RIGHT = 1, STRIDE_FOOT_AUTO = 2 } stride_foot;
 
 typedef enum {
@@ -142,6 +156,7 @@ typedef struct {
 
 typedef struct {
     uint8_t node;                       /* 1..15 */
+    uint8_t protocol;                   /* advertised version: STRIDE_LINK_PROTOCOL_VERSION */
     uint8_t n_joints, n_bodies;         /* index limits for Load/Force links (0: no check) */
     stride_params *params;              /* shared with the controller */
     stride_link_deframer rx;
