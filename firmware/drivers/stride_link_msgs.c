@@ -865,14 +865,12 @@ float stride_link_msgs_footprint_timing_duration_decode(uint16_t value)
 
 bool stride_link_msgs_footprint_timing_duration_is_in_range(uint16_t value)
 {
-    (void)value;
-
-    return (true);
+    return (value <= 10000u);
 }
 
 bool stride_link_msgs_footprint_timing_duration_is_in_phys_range(float value)
 {
-    return ((value >= 0.0f) && (value <= 65.535f));
+    return ((value >= 0.0f) && (value <= 10.0f));
 }
 
 uint16_t stride_link_msgs_footprint_timing_clearance_encode(float value)
@@ -887,14 +885,12 @@ float stride_link_msgs_footprint_timing_clearance_decode(uint16_t value)
 
 bool stride_link_msgs_footprint_timing_clearance_is_in_range(uint16_t value)
 {
-    (void)value;
-
-    return (true);
+    return (value <= 2000u);
 }
 
 bool stride_link_msgs_footprint_timing_clearance_is_in_phys_range(float value)
 {
-    return ((value >= 0.0f) && (value <= 6.5535f));
+    return ((value >= 0.0f) && (value <= 0.2f));
 }
 
 uint16_t stride_link_msgs_footprint_timing_double_support_encode(float value)
@@ -909,14 +905,12 @@ float stride_link_msgs_footprint_timing_double_support_decode(uint16_t value)
 
 bool stride_link_msgs_footprint_timing_double_support_is_in_range(uint16_t value)
 {
-    (void)value;
-
-    return (true);
+    return (value <= 5000u);
 }
 
 bool stride_link_msgs_footprint_timing_double_support_is_in_phys_range(float value)
 {
-    return ((value >= 0.0f) && (value <= 65.535f));
+    return ((value >= 0.0f) && (value <= 5.0f));
 }
 
 int stride_link_msgs_walk_to_pack(
@@ -1769,14 +1763,12 @@ float stride_link_msgs_load_mass_decode(uint16_t value)
 
 bool stride_link_msgs_load_mass_is_in_range(uint16_t value)
 {
-    (void)value;
-
-    return (true);
+    return (value <= 50000u);
 }
 
 bool stride_link_msgs_load_mass_is_in_phys_range(float value)
 {
-    return ((value >= 0.0f) && (value <= 65.535f));
+    return ((value >= 0.0f) && (value <= 50.0f));
 }
 
 int stride_link_msgs_load_offset_pack(

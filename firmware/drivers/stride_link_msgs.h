@@ -583,7 +583,7 @@ struct stride_link_msgs_footprint_timing_t {
     /**
      * step duration
      *
-     * Range: 0..65535 (0..65.535 s)
+     * Range: 0..10000 (0..10 s)
      * Scale: 0.001
      * Offset: 0
      */
@@ -592,7 +592,7 @@ struct stride_link_msgs_footprint_timing_t {
     /**
      * swing foot clearance
      *
-     * Range: 0..65535 (0..6.5535 m)
+     * Range: 0..2000 (0..0.2 m)
      * Scale: 0.0001
      * Offset: 0
      */
@@ -601,7 +601,7 @@ struct stride_link_msgs_footprint_timing_t {
     /**
      * double support time
      *
-     * Range: 0..65535 (0..65.535 s)
+     * Range: 0..5000 (0..5 s)
      * Scale: 0.001
      * Offset: 0
      */
@@ -856,7 +856,7 @@ struct stride_link_msgs_load_t {
     uint8_t link;
 
     /**
-     * Range: 0..65535 (0..65.535 kg)
+     * Range: 0..50000 (0..50 kg)
      * Scale: 0.001
      * Offset: 0
      */
