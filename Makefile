@@ -7,7 +7,7 @@ BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test test-c test-py demo bench clean models
+.PHONY: all setup build test test-c test-py demo bench clean models link-codegen
 
 all: build
 
@@ -37,6 +37,10 @@ bench: build
 # Regenerate the committed model tables from models/*/ (a test checks they are current).
 models: setup
 	@for d in models/*/; do $(VENV)/bin/stride model compile $$d || exit 1; done
+
+# Regenerate the firmware's link codec from firmware/protocol/stride.dbc (a test checks it is current).
+link-codegen: setup
+	@$(VENV)/bin/stride link codegen
 
 clean:
 	rm -rf build out

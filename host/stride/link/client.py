@@ -60,6 +60,7 @@ class LinkClient:
         self._reader = threading.Thread(target=self._read_loop, name="stride-link-reader", daemon=True)
         self._reader.start()
         self._hb_period = heartbeat_period
+        self.heartbeat_enabled = True  # tests pause it to exercise the board's watchdog
         self._hb_thread = None
         if heartbeat_period > 0:
             self._hb_thread = threading.Thread(target=self._heartbeat_loop, name="stride-link-heartbeat", daemon=True)
@@ -149,6 +150,8 @@ class LinkClient:
         n = 0
         while not self._stop.wait(self._hb_period):
             n = (n + 1) & 0xFF
+            if not self.heartbeat_enabled:
+                continue
             try:
                 self.send("HostHeartbeat", seq=n, protocol=cat.PROTOCOL_VERSION)
             except Exception:

@@ -1,0 +1,229 @@
+"""`stride console --link LINK`: an interactive console to a board. Command history
+(readline, kept in ~/.stride_history), tab completion of commands, parameter names and
+choices, `help` for every command with units, the board's status (state, step count,
+queue depth, worst torque ratio, errors) in the prompt and live with `watch`, events
+(footprints done, strength violations, state changes, late refusals) printed as they come,
+results and refusals in words. Reads commands from stdin when it is not a terminal."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import queue
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import TextIO
+
+from ..link import catalogue as cat
+from ..link import params as ptable
+from ..link.client import LinkClient, LinkError, Refused
+from ..link.operations import BY_NAME, OPERATIONS, status_line
+from ..link.session import add_link_args, connect, report
+
+
+class _Usage(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # type: ignore[override]
+        raise _Usage(f"{self.prog}: {message}")
+
+    def exit(self, status: int = 0, message: str | None = None):  # type: ignore[override]
+        raise _Usage(message or "")
+
+
+EXTRA = {
+    "help": "help [COMMAND]: list the commands, or one command's arguments with units",
+    "watch": "watch [SECONDS]: live status line until Ctrl-C (or SECONDS)",
+    "quit": "quit (or exit, Ctrl-D): leave the console",
+}
+
+
+class Console:
+    def __init__(self, client: LinkClient, out: TextIO = sys.stdout) -> None:
+        self.client = client
+        self.out = out
+        self.events: queue.Queue[str] = queue.Queue()
+        self._last_state: str | None = None
+        self.parser = _Parser(prog="", add_help=False)
+        sub = self.parser.add_subparsers(dest="op", parser_class=_Parser)
+        self.subparsers: dict[str, argparse.ArgumentParser] = {}
+        for op in OPERATIONS:
+            p = sub.add_parser(op.name, help=op.help, description=op.help, prog=op.name, add_help=False)
+            op.add_args(p)
+            self.subparsers[op.name] = p
+        client.subscribe(self._on_message)
+
+    # ---- events from the reader thread ----
+    def _on_message(self, msg: cat.Decoded, t: float) -> None:
+        s = msg.signals
+        if msg.name == "FootprintDone":
+            outcome = cat.choices("FootprintDone", "outcome").get(int(s["outcome"]), "?")
+            self.events.put(f"footprint {int(s['seq'])} {outcome}: {cat.choices('FootprintDone', 'foot').get(int(s['foot']))} "
+                            f"x={s['x']:.3f} m y={s['y']:.3f} m heading={s['heading']:.3f} rad")
+        elif msg.name == "StrengthViolation":
+            self.events.put(f"strength violation: joint {int(s['joint'])} exceeded by {s['excess']:.3f} N.m "
+                            f"in step {int(s['step'])} ({int(s['count'])} ticks)")
+        elif msg.name == "Heartbeat":
+            state = cat.state_name(int(s["state"]))
+            if self._last_state is not None and state != self._last_state:
+                self.events.put(f"state: {self._last_state} -> {state}")
+            self._last_state = state
+        elif msg.name == "Ack" and int(s["result"]) != 0 and (int(s["cmd"]), int(s["seq"])) not in self.client._waiters:
+            self.events.put(f"{cat.type_name(int(s['cmd']))} (seq {int(s['seq'])}) refused: {cat.result_words(int(s['result']))}")
+
+    def flush_events(self) -> None:
+        while True:
+            try:
+                print(self.events.get_nowait(), file=self.out)
+            except queue.Empty:
+                return
+
+    # ---- commands ----
+    def help_text(self, topic: str | None = None) -> str:
+        if topic:
+            if topic in self.subparsers:
+                return self.subparsers[topic].format_help().rstrip()
+            if topic in EXTRA:
+                return EXTRA[topic]
+            return f"no command '{topic}' (try `help`)"
+        rows = [f"  {op.name:<13s} {op.help}" for op in OPERATIONS]
+        rows += [f"  {k:<13s} {v.split(': ', 1)[-1]}" for k, v in EXTRA.items()]
+        return "commands (help COMMAND for arguments and units):\n" + "\n".join(rows)
+
+    def execute(self, line: str) -> bool:
+        """Run one command line; False when the console should end."""
+        try:
+            words = shlex.split(line)
+        except ValueError as exc:
+            print(f"cannot parse: {exc}", file=self.out)
+            return True
+        if not words:
+            return True
+        head = words[0]
+        if head in ("quit", "exit"):
+            return False
+        if head in ("help", "?"):
+            print(self.help_text(words[1] if len(words) > 1 else None), file=self.out)
+            return True
+        if head == "watch":
+            self.watch(float(words[1]) if len(words) > 1 else None)
+            return True
+        if head not in BY_NAME:
+            print(f"unknown command '{head}' (try `help`)", file=self.out)
+            return True
+        try:
+            args = self.parser.parse_args(words)
+        except _Usage as exc:
+            print(str(exc).strip() or self.help_text(head), file=self.out)
+            return True
+        try:
+            print(BY_NAME[head].run(self.client, args), file=self.out)
+        except Refused as exc:
+            print(f"refused: {exc}", file=self.out)
+        except LinkError as exc:
+            print(f"no answer: {exc}", file=self.out)
+        except (ValueError, KeyError) as exc:
+            print(f"error: {exc}", file=self.out)
+        return True
+
+    def watch(self, seconds: float | None) -> None:
+        end = None if seconds is None else time.monotonic() + seconds
+        try:
+            while end is None or time.monotonic() < end:
+                self.out.write("\r\033[K" + status_line(self.client))
+                self.out.flush()
+                time.sleep(0.1)
+        except KeyboardInterrupt:
+            pass
+        self.out.write("\n")
+
+    def prompt(self) -> str:
+        return f"[{status_line(self.client)}]\nstride> "
+
+    # ---- completion ----
+    def complete(self, text: str, state: int) -> str | None:
+        import readline
+
+        words = readline.get_line_buffer()[:readline.get_begidx()].split()
+        if not words:
+            options = [op.name for op in OPERATIONS] + list(EXTRA)
+        elif words[0] == "param" and len(words) == 1:
+            options = [p.name for p in ptable.table()]
+        elif words[0] == "help" and len(words) == 1:
+            options = [op.name for op in OPERATIONS] + list(EXTRA)
+        elif words[-1] == "--foot":
+            options = ["left", "right", "auto"]
+        elif words[0] == "torque":
+            options = ["on", "off"]
+        elif words[0] in self.subparsers:
+            options = [o for a in self.subparsers[words[0]]._actions for o in a.option_strings]
+        else:
+            options = []
+        matches = [o + " " for o in options if o.startswith(text)]
+        return matches[state] if state < len(matches) else None
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("console", help="interactive command console to a board over a link",
+                       description=__doc__.split("\n\n")[0])
+    add_link_args(p)
+    p.add_argument("--history", default=str(Path.home() / ".stride_history"), help="readline history file")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        client = connect(args.link, args.timeout)
+    except LinkError as exc:
+        return report("stride console", exc)
+    console = Console(client)
+    interactive = sys.stdin.isatty()
+    try:
+        if interactive:
+            _interactive(console, args.history)
+        else:
+            for line in sys.stdin:
+                console.flush_events()
+                if not console.execute(line):
+                    break
+            console.flush_events()
+    finally:
+        client.close()
+    return 0
+
+
+def _interactive(console: Console, history: str) -> None:
+    import readline
+
+    try:
+        readline.read_history_file(history)
+    except OSError:
+        pass
+    readline.set_completer(console.complete)
+    readline.set_completer_delims(" \t")
+    readline.parse_and_bind("tab: complete")
+    print(f"stride console: {console.client.transport.description}, node {console.client.node}, protocol "
+          f"{cat.PROTOCOL_VERSION}. `help` lists the commands, Ctrl-D leaves.")
+    try:
+        while True:
+            console.flush_events()
+            try:
+                line = input(console.prompt())
+            except EOFError:
+                print()
+                break
+            except KeyboardInterrupt:
+                print()
+                continue
+            if not console.execute(line):
+                break
+    finally:
+        try:
+            readline.set_history_length(1000)
+            readline.write_history_file(os.path.expanduser(history))
+        except OSError:
+            pass
