@@ -97,6 +97,8 @@ static void format_frame(stride_posix_link *p, const stride_can_frame *f)
     p->out_len += k;
 }
 
+static void slcan_drain(stride_posix_link *p, stride_link *l);
+
 int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
 {
     if (!stride_posix_stream_ready(p)) {
@@ -114,6 +116,7 @@ int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_m
                 if (c == '\r') {
                     command(p, l, now_ms);
                     p->line_len = 0;
+                    slcan_drain(p, l); /* answer as we go: a burst cannot overrun the ring */
                 } else if (c == '\n') {
                     continue;
                 } else if (p->line_len < (int)sizeof p->line) {
@@ -132,6 +135,12 @@ int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_m
         if (n < 0 && errno == EINTR) continue;
         break;
     }
+    slcan_drain(p, l);
+    return 0;
+}
+
+static void slcan_drain(stride_posix_link *p, stride_link *l)
+{
     for (;;) {
         if (p->out_pos >= p->out_len) {
             stride_can_frame f;
@@ -148,5 +157,4 @@ int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_m
         if (w < 0 && errno == EINTR) continue;
         break;
     }
-    return 0;
 }

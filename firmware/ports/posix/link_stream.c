@@ -144,17 +144,34 @@ static void discard_tx(stride_link *l)
     }
 }
 
+static void framed_drain(stride_posix_link *p, stride_link *l)
+{
+    const uint8_t *out;
+    size_t len;
+    while ((len = stride_link_tx_serial_peek(l, &out)) > 0) {
+        ssize_t w = write(p->fd, out, len);
+        if (w > 0) {
+            stride_link_tx_serial_consume(l, (size_t)w);
+            continue;
+        }
+        if (w < 0 && errno == EINTR) continue;
+        if (w < 0 && (errno == EPIPE || errno == ECONNRESET) && p->listen_fd >= 0) stride_posix_stream_drop(p);
+        break; /* the OS buffer is full: the ring holds the rest until the next poll */
+    }
+}
+
 static int framed_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
 {
     if (!stride_posix_stream_ready(p)) {
         discard_tx(l); /* nobody to talk to */
         return 0;
     }
-    uint8_t buf[512];
+    uint8_t buf[256];
     for (;;) {
         ssize_t n = read(p->fd, buf, sizeof buf);
         if (n > 0) {
             stride_link_rx_bytes(l, buf, (size_t)n, now_ms);
+            framed_drain(p, l); /* answers go out as they are made: a burst cannot overrun the ring */
             continue;
         }
         if (n == 0 && p->listen_fd >= 0) {
@@ -171,18 +188,7 @@ static int framed_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
         }
         break;
     }
-    const uint8_t *out;
-    size_t len;
-    while ((len = stride_link_tx_serial_peek(l, &out)) > 0) {
-        ssize_t w = write(p->fd, out, len);
-        if (w > 0) {
-            stride_link_tx_serial_consume(l, (size_t)w);
-            continue;
-        }
-        if (w < 0 && errno == EINTR) continue;
-        if (w < 0 && (errno == EPIPE || errno == ECONNRESET) && p->listen_fd >= 0) stride_posix_stream_drop(p);
-        break; /* the OS buffer is full: the ring holds the rest until the next tick */
-    }
+    if (p->fd >= 0) framed_drain(p, l);
     return 0;
 }
 
