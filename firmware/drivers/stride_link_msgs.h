@@ -401,7 +401,7 @@ struct stride_link_msgs_stop_t {
  */
 struct stride_link_msgs_host_heartbeat_t {
     /**
-     * command sequence number, echoed in the Ack
+     * counter, incremented per heartbeat
      *
      * Range: 0..255 (0..255 -)
      * Scale: 1

@@ -292,3 +292,17 @@ def test_generated_codec_is_current_and_reproducible():
         committed = (codegen.OUT_DIR / name).read_text()
         assert committed == text, f"{name} is stale: run `make link-codegen`"
         assert not re.search(r"\d\d:\d\d:\d\d", text)
+
+
+def test_protocol_doc_covers_the_catalogue():
+    doc = (REPO_ROOT / "docs" / "protocol.md").read_text()
+    for m in cat.database().messages:
+        assert f"#### {m.name} — type 0x{m.frame_id >> 4:02X}" in doc, m.name
+        for s in m.signals:
+            assert f"| {s.name} | {s.start}..{s.start + s.length - 1} |" in doc, (m.name, s.name)
+    for code, name in cat.choices("Ack", "result").items():
+        assert f"| {code} | {name} |" in doc
+    for p in params.table():
+        assert f"| {p.id} | {p.name} | {p.unit} | {p.min:g} | {p.max:g} | {p.default:g} |" in doc
+    for bit, name in cat.ERROR_BITS.items():
+        assert f"| {bit} | {name} |" in doc
