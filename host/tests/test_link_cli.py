@@ -129,3 +129,27 @@ def test_link_spec_parsing():
 def test_codegen_command_check():
     r = stride("link", "codegen", "--check")
     assert r.returncode == 0, r.stdout
+
+
+def test_console_completion_and_help(monkeypatch):
+    import readline
+
+    from stride.commands.console import Console
+
+    class FakeClient:
+        def subscribe(self, fn):
+            pass
+
+    con = Console(FakeClient())
+    for line, text, want in (("", "wa", ["walk-to ", "watch "]), ("param ", "rate_b", ["rate_balance "]),
+                             ("step 0.1 0 --foot ", "l", ["left "]), ("torque ", "o", ["on ", "off "]),
+                             ("step 1 2 ", "--d", ["--duration ", "--double-support "])):
+        monkeypatch.setattr(readline, "get_line_buffer", lambda line=line: line + text)
+        monkeypatch.setattr(readline, "get_begidx", lambda line=line: len(line))
+        got = []
+        while (m := con.complete(text, len(got))) is not None:
+            got.append(m)
+        assert got == want, line
+    for op in ("walk-to", "step", "path", "velocity", "load", "force", "param"):
+        text = con.help_text(op)
+        assert "usage:" in text and ("(m" in text or "(rad" in text or "unit" in text or "(kg" in text), op
