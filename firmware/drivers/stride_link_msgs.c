@@ -116,13 +116,15 @@ static inline uint32_t unpack_right_shift_u32(
     return (uint32_t)((uint32_t)(value & mask) >> shift);
 }
 
-static uint64_t cantools_unsigned_from_double(double value)
+static uint32_t cantools_unsigned_from_float(float value)
 {
-    if (value < 0) {
-        return 0;
+    /* stride: float32 (cantools emits a double argument and a 64-bit result, pulling
+       double-precision soft-float into a Cortex-M4F image) */
+    if (value < 0.0f) {
+        return 0u;
     }
 
-    return (uint64_t)value;
+    return (uint32_t)value;
 }
 
 int stride_link_msgs_estop_pack(
@@ -166,7 +168,7 @@ int stride_link_msgs_estop_init(struct stride_link_msgs_estop_t *msg_p)
 
 uint8_t stride_link_msgs_estop_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_estop_seq_decode(uint8_t value)
@@ -227,7 +229,7 @@ int stride_link_msgs_stop_init(struct stride_link_msgs_stop_t *msg_p)
 
 uint8_t stride_link_msgs_stop_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_stop_seq_decode(uint8_t value)
@@ -290,7 +292,7 @@ int stride_link_msgs_host_heartbeat_init(struct stride_link_msgs_host_heartbeat_
 
 uint8_t stride_link_msgs_host_heartbeat_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_host_heartbeat_seq_decode(uint8_t value)
@@ -312,7 +314,7 @@ bool stride_link_msgs_host_heartbeat_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_host_heartbeat_protocol_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_host_heartbeat_protocol_decode(uint8_t value)
@@ -375,7 +377,7 @@ int stride_link_msgs_torque_init(struct stride_link_msgs_torque_t *msg_p)
 
 uint8_t stride_link_msgs_torque_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_torque_seq_decode(uint8_t value)
@@ -397,7 +399,7 @@ bool stride_link_msgs_torque_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_torque_enable_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_torque_enable_decode(uint8_t value)
@@ -460,7 +462,7 @@ int stride_link_msgs_clear_errors_init(struct stride_link_msgs_clear_errors_t *m
 
 uint8_t stride_link_msgs_clear_errors_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_clear_errors_seq_decode(uint8_t value)
@@ -482,7 +484,7 @@ bool stride_link_msgs_clear_errors_seq_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_clear_errors_mask_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_clear_errors_mask_decode(uint16_t value)
@@ -545,7 +547,7 @@ int stride_link_msgs_posture_init(struct stride_link_msgs_posture_t *msg_p)
 
 uint8_t stride_link_msgs_posture_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_posture_seq_decode(uint8_t value)
@@ -567,7 +569,7 @@ bool stride_link_msgs_posture_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_posture_posture_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_posture_posture_decode(uint8_t value)
@@ -656,7 +658,7 @@ int stride_link_msgs_footprint_init(struct stride_link_msgs_footprint_t *msg_p)
 
 uint8_t stride_link_msgs_footprint_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_seq_decode(uint8_t value)
@@ -678,7 +680,7 @@ bool stride_link_msgs_footprint_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_footprint_foot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_foot_decode(uint8_t value)
@@ -698,7 +700,7 @@ bool stride_link_msgs_footprint_foot_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_footprint_frame_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_frame_decode(uint8_t value)
@@ -833,7 +835,7 @@ int stride_link_msgs_footprint_timing_init(struct stride_link_msgs_footprint_tim
 
 uint8_t stride_link_msgs_footprint_timing_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_timing_seq_decode(uint8_t value)
@@ -855,7 +857,7 @@ bool stride_link_msgs_footprint_timing_seq_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_footprint_timing_duration_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value / 0.001f)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.001f)));
 }
 
 float stride_link_msgs_footprint_timing_duration_decode(uint16_t value)
@@ -875,7 +877,7 @@ bool stride_link_msgs_footprint_timing_duration_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_footprint_timing_clearance_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value / 0.0001f)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.0001f)));
 }
 
 float stride_link_msgs_footprint_timing_clearance_decode(uint16_t value)
@@ -895,7 +897,7 @@ bool stride_link_msgs_footprint_timing_clearance_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_footprint_timing_double_support_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value / 0.001f)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.001f)));
 }
 
 float stride_link_msgs_footprint_timing_double_support_decode(uint16_t value)
@@ -982,7 +984,7 @@ int stride_link_msgs_walk_to_init(struct stride_link_msgs_walk_to_t *msg_p)
 
 uint8_t stride_link_msgs_walk_to_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_walk_to_seq_decode(uint8_t value)
@@ -1004,7 +1006,7 @@ bool stride_link_msgs_walk_to_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_walk_to_frame_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_walk_to_frame_decode(uint8_t value)
@@ -1153,7 +1155,7 @@ int stride_link_msgs_walk_velocity_init(struct stride_link_msgs_walk_velocity_t 
 
 uint8_t stride_link_msgs_walk_velocity_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_walk_velocity_seq_decode(uint8_t value)
@@ -1290,7 +1292,7 @@ int stride_link_msgs_path_begin_init(struct stride_link_msgs_path_begin_t *msg_p
 
 uint8_t stride_link_msgs_path_begin_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_begin_seq_decode(uint8_t value)
@@ -1312,7 +1314,7 @@ bool stride_link_msgs_path_begin_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_path_begin_count_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_begin_count_decode(uint8_t value)
@@ -1332,7 +1334,7 @@ bool stride_link_msgs_path_begin_count_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_path_begin_frame_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_begin_frame_decode(uint8_t value)
@@ -1352,7 +1354,7 @@ bool stride_link_msgs_path_begin_frame_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_path_begin_has_yaw_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_begin_has_yaw_decode(uint8_t value)
@@ -1451,7 +1453,7 @@ int stride_link_msgs_path_point_init(struct stride_link_msgs_path_point_t *msg_p
 
 uint8_t stride_link_msgs_path_point_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_point_seq_decode(uint8_t value)
@@ -1473,7 +1475,7 @@ bool stride_link_msgs_path_point_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_path_point_index_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_point_index_decode(uint8_t value)
@@ -1578,7 +1580,7 @@ int stride_link_msgs_path_commit_init(struct stride_link_msgs_path_commit_t *msg
 
 uint8_t stride_link_msgs_path_commit_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_commit_seq_decode(uint8_t value)
@@ -1600,7 +1602,7 @@ bool stride_link_msgs_path_commit_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_path_commit_count_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_path_commit_count_decode(uint8_t value)
@@ -1669,7 +1671,7 @@ int stride_link_msgs_load_init(struct stride_link_msgs_load_t *msg_p)
 
 uint8_t stride_link_msgs_load_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_seq_decode(uint8_t value)
@@ -1691,7 +1693,7 @@ bool stride_link_msgs_load_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_load_slot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_slot_decode(uint8_t value)
@@ -1711,7 +1713,7 @@ bool stride_link_msgs_load_slot_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_load_attach_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_attach_decode(uint8_t value)
@@ -1731,7 +1733,7 @@ bool stride_link_msgs_load_attach_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_load_link_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_link_decode(uint8_t value)
@@ -1753,7 +1755,7 @@ bool stride_link_msgs_load_link_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_load_mass_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value / 0.001f)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.001f)));
 }
 
 float stride_link_msgs_load_mass_decode(uint16_t value)
@@ -1840,7 +1842,7 @@ int stride_link_msgs_load_offset_init(struct stride_link_msgs_load_offset_t *msg
 
 uint8_t stride_link_msgs_load_offset_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_offset_seq_decode(uint8_t value)
@@ -1862,7 +1864,7 @@ bool stride_link_msgs_load_offset_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_load_offset_slot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_load_offset_slot_decode(uint8_t value)
@@ -2017,7 +2019,7 @@ int stride_link_msgs_force_init(struct stride_link_msgs_force_t *msg_p)
 
 uint8_t stride_link_msgs_force_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_seq_decode(uint8_t value)
@@ -2039,7 +2041,7 @@ bool stride_link_msgs_force_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_force_slot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_slot_decode(uint8_t value)
@@ -2059,7 +2061,7 @@ bool stride_link_msgs_force_slot_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_force_set_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_set_decode(uint8_t value)
@@ -2214,7 +2216,7 @@ int stride_link_msgs_force_point_init(struct stride_link_msgs_force_point_t *msg
 
 uint8_t stride_link_msgs_force_point_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_point_seq_decode(uint8_t value)
@@ -2236,7 +2238,7 @@ bool stride_link_msgs_force_point_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_force_point_slot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_point_slot_decode(uint8_t value)
@@ -2256,7 +2258,7 @@ bool stride_link_msgs_force_point_slot_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_force_point_link_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_force_point_link_decode(uint8_t value)
@@ -2385,7 +2387,7 @@ int stride_link_msgs_param_get_init(struct stride_link_msgs_param_get_t *msg_p)
 
 uint8_t stride_link_msgs_param_get_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_get_seq_decode(uint8_t value)
@@ -2407,7 +2409,7 @@ bool stride_link_msgs_param_get_seq_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_param_get_id_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_get_id_decode(uint16_t value)
@@ -2486,7 +2488,7 @@ int stride_link_msgs_param_set_init(struct stride_link_msgs_param_set_t *msg_p)
 
 uint8_t stride_link_msgs_param_set_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_set_seq_decode(uint8_t value)
@@ -2508,7 +2510,7 @@ bool stride_link_msgs_param_set_seq_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_param_set_id_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_set_id_decode(uint16_t value)
@@ -2603,7 +2605,7 @@ int stride_link_msgs_ack_init(struct stride_link_msgs_ack_t *msg_p)
 
 uint8_t stride_link_msgs_ack_cmd_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_ack_cmd_decode(uint8_t value)
@@ -2625,7 +2627,7 @@ bool stride_link_msgs_ack_cmd_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_ack_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_ack_seq_decode(uint8_t value)
@@ -2647,7 +2649,7 @@ bool stride_link_msgs_ack_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_ack_result_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_ack_result_decode(uint8_t value)
@@ -2669,7 +2671,7 @@ bool stride_link_msgs_ack_result_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_ack_detail_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_ack_detail_decode(uint16_t value)
@@ -2691,7 +2693,7 @@ bool stride_link_msgs_ack_detail_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_ack_queue_free_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_ack_queue_free_decode(uint8_t value)
@@ -2770,7 +2772,7 @@ int stride_link_msgs_heartbeat_init(struct stride_link_msgs_heartbeat_t *msg_p)
 
 uint8_t stride_link_msgs_heartbeat_state_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_state_decode(uint8_t value)
@@ -2790,7 +2792,7 @@ bool stride_link_msgs_heartbeat_state_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_heartbeat_host_ok_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_host_ok_decode(uint8_t value)
@@ -2810,7 +2812,7 @@ bool stride_link_msgs_heartbeat_host_ok_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_heartbeat_torque_on_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_torque_on_decode(uint8_t value)
@@ -2830,7 +2832,7 @@ bool stride_link_msgs_heartbeat_torque_on_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_heartbeat_protocol_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_protocol_decode(uint8_t value)
@@ -2852,7 +2854,7 @@ bool stride_link_msgs_heartbeat_protocol_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_heartbeat_errors_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_errors_decode(uint16_t value)
@@ -2874,7 +2876,7 @@ bool stride_link_msgs_heartbeat_errors_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_heartbeat_queue_depth_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_queue_depth_decode(uint8_t value)
@@ -2896,7 +2898,7 @@ bool stride_link_msgs_heartbeat_queue_depth_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_heartbeat_step_count_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_heartbeat_step_count_decode(uint16_t value)
@@ -2918,7 +2920,7 @@ bool stride_link_msgs_heartbeat_step_count_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_heartbeat_worst_ratio_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value / 0.01f)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value / 0.01f)));
 }
 
 float stride_link_msgs_heartbeat_worst_ratio_decode(uint8_t value)
@@ -2997,7 +2999,7 @@ int stride_link_msgs_param_value_init(struct stride_link_msgs_param_value_t *msg
 
 uint8_t stride_link_msgs_param_value_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_value_seq_decode(uint8_t value)
@@ -3019,7 +3021,7 @@ bool stride_link_msgs_param_value_seq_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_param_value_id_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_param_value_id_decode(uint16_t value)
@@ -3134,7 +3136,7 @@ int stride_link_msgs_footprint_done_init(struct stride_link_msgs_footprint_done_
 
 uint8_t stride_link_msgs_footprint_done_seq_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_done_seq_decode(uint8_t value)
@@ -3156,7 +3158,7 @@ bool stride_link_msgs_footprint_done_seq_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_footprint_done_foot_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_done_foot_decode(uint8_t value)
@@ -3176,7 +3178,7 @@ bool stride_link_msgs_footprint_done_foot_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_footprint_done_outcome_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_footprint_done_outcome_decode(uint8_t value)
@@ -3327,7 +3329,7 @@ int stride_link_msgs_balance_init(struct stride_link_msgs_balance_t *msg_p)
 
 uint8_t stride_link_msgs_balance_leg_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_balance_leg_decode(uint8_t value)
@@ -3347,7 +3349,7 @@ bool stride_link_msgs_balance_leg_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_balance_support_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_balance_support_decode(uint8_t value)
@@ -3498,7 +3500,7 @@ int stride_link_msgs_reaction_init(struct stride_link_msgs_reaction_t *msg_p)
 
 uint8_t stride_link_msgs_reaction_leg_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_reaction_leg_decode(uint8_t value)
@@ -3643,7 +3645,7 @@ int stride_link_msgs_joint_torque_init(struct stride_link_msgs_joint_torque_t *m
 
 uint8_t stride_link_msgs_joint_torque_joint_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_joint_torque_joint_decode(uint8_t value)
@@ -3709,7 +3711,7 @@ bool stride_link_msgs_joint_torque_static_torque_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_joint_torque_ratio_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value / 0.01f)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value / 0.01f)));
 }
 
 float stride_link_msgs_joint_torque_ratio_decode(uint8_t value)
@@ -3788,7 +3790,7 @@ int stride_link_msgs_joint_strength_init(struct stride_link_msgs_joint_strength_
 
 uint8_t stride_link_msgs_joint_strength_joint_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_joint_strength_joint_decode(uint8_t value)
@@ -3909,7 +3911,7 @@ int stride_link_msgs_strength_violation_init(struct stride_link_msgs_strength_vi
 
 uint8_t stride_link_msgs_strength_violation_joint_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_strength_violation_joint_decode(uint8_t value)
@@ -3931,7 +3933,7 @@ bool stride_link_msgs_strength_violation_joint_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_strength_violation_step_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_strength_violation_step_decode(uint16_t value)
@@ -3975,7 +3977,7 @@ bool stride_link_msgs_strength_violation_excess_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_strength_violation_count_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_strength_violation_count_decode(uint8_t value)
@@ -4054,7 +4056,7 @@ int stride_link_msgs_servo_status_init(struct stride_link_msgs_servo_status_t *m
 
 uint8_t stride_link_msgs_servo_status_joint_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_servo_status_joint_decode(uint8_t value)
@@ -4076,7 +4078,7 @@ bool stride_link_msgs_servo_status_joint_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_servo_status_servo_id_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_servo_status_servo_id_decode(uint8_t value)
@@ -4098,7 +4100,7 @@ bool stride_link_msgs_servo_status_servo_id_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_servo_status_hw_error_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_servo_status_hw_error_decode(uint8_t value)
@@ -4120,7 +4122,7 @@ bool stride_link_msgs_servo_status_hw_error_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_servo_status_temperature_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_servo_status_temperature_decode(uint8_t value)
@@ -4142,7 +4144,7 @@ bool stride_link_msgs_servo_status_temperature_is_in_phys_range(float value)
 
 uint8_t stride_link_msgs_servo_status_voltage_encode(float value)
 {
-    return (uint8_t)(cantools_unsigned_from_double(roundf(value / 0.1f)));
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value / 0.1f)));
 }
 
 float stride_link_msgs_servo_status_voltage_decode(uint8_t value)
@@ -4239,7 +4241,7 @@ int stride_link_msgs_bus_stats_init(struct stride_link_msgs_bus_stats_t *msg_p)
 
 uint16_t stride_link_msgs_bus_stats_packets_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_bus_stats_packets_decode(uint16_t value)
@@ -4261,7 +4263,7 @@ bool stride_link_msgs_bus_stats_packets_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_bus_stats_ok_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_bus_stats_ok_decode(uint16_t value)
@@ -4283,7 +4285,7 @@ bool stride_link_msgs_bus_stats_ok_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_bus_stats_timeouts_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_bus_stats_timeouts_decode(uint16_t value)
@@ -4305,7 +4307,7 @@ bool stride_link_msgs_bus_stats_timeouts_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_bus_stats_crc_errors_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_bus_stats_crc_errors_decode(uint16_t value)
@@ -4380,7 +4382,7 @@ int stride_link_msgs_link_stats_init(struct stride_link_msgs_link_stats_t *msg_p
 
 uint16_t stride_link_msgs_link_stats_frames_ok_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats_frames_ok_decode(uint16_t value)
@@ -4402,7 +4404,7 @@ bool stride_link_msgs_link_stats_frames_ok_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats_bad_crc_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats_bad_crc_decode(uint16_t value)
@@ -4424,7 +4426,7 @@ bool stride_link_msgs_link_stats_bad_crc_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats_malformed_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats_malformed_decode(uint16_t value)
@@ -4446,7 +4448,7 @@ bool stride_link_msgs_link_stats_malformed_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats_unknown_id_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats_unknown_id_decode(uint16_t value)
@@ -4521,7 +4523,7 @@ int stride_link_msgs_link_stats2_init(struct stride_link_msgs_link_stats2_t *msg
 
 uint16_t stride_link_msgs_link_stats2_refused_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats2_refused_decode(uint16_t value)
@@ -4543,7 +4545,7 @@ bool stride_link_msgs_link_stats2_refused_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats2_tx_overruns_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats2_tx_overruns_decode(uint16_t value)
@@ -4565,7 +4567,7 @@ bool stride_link_msgs_link_stats2_tx_overruns_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats2_queue_full_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats2_queue_full_decode(uint16_t value)
@@ -4587,7 +4589,7 @@ bool stride_link_msgs_link_stats2_queue_full_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_link_stats2_bad_length_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_link_stats2_bad_length_decode(uint16_t value)
@@ -4658,7 +4660,7 @@ int stride_link_msgs_tick_stats_init(struct stride_link_msgs_tick_stats_t *msg_p
 
 uint16_t stride_link_msgs_tick_stats_compute_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_tick_stats_compute_decode(uint16_t value)
@@ -4680,7 +4682,7 @@ bool stride_link_msgs_tick_stats_compute_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_tick_stats_compute_max_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_tick_stats_compute_max_decode(uint16_t value)
@@ -4702,7 +4704,7 @@ bool stride_link_msgs_tick_stats_compute_max_is_in_phys_range(float value)
 
 uint16_t stride_link_msgs_tick_stats_overruns_encode(float value)
 {
-    return (uint16_t)(cantools_unsigned_from_double(roundf(value)));
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
 }
 
 float stride_link_msgs_tick_stats_overruns_decode(uint16_t value)

@@ -306,3 +306,48 @@ def test_protocol_doc_covers_the_catalogue():
         assert f"| {p.id} | {p.name} | {p.unit} | {p.min:g} | {p.max:g} | {p.default:g} |" in doc
     for bit, name in cat.ERROR_BITS.items():
         assert f"| {bit} | {name} |" in doc
+
+
+def test_codec_is_float32_only():
+    for name in ("stride_link_msgs.c", "stride_link_msgs.h"):
+        text = (codegen.OUT_DIR / name).read_text()
+        assert not re.search(r"\bdouble\s+\w+\s*[,)]|\(double\)|int64_t", text), name
+
+
+ARM_MAIN = r"""
+#include "stride_link.h"
+static stride_link l; static stride_params p;
+void _exit(int c) { (void)c; for (;;) {} }
+int main(void) {
+    stride_params_init(&p, 0); stride_link_init(&l, 1, &p, 21, 22);
+    static const uint8_t b[16] = {0, 2, 0x81, 3, 8, 7, 2, 100, 2, 50, 1, 1, 3, 0x33, 0xf3, 0};
+    stride_link_rx_bytes(&l, b, sizeof b, 0);
+    stride_link_cmd c; while (stride_link_pop(&l, &c)) stride_link_ack(&l, &c, STRIDE_RESULT_OK, 0);
+    return (int)stride_link_host_lost(&l, 100);
+}
+"""
+
+
+def test_cortex_m4f_image_links_no_double_soft_float(tmp_path):
+    """The whole endpoint and codec, kept without --gc-sections, cross-built for a Cortex-M4F:
+    no double-precision helper from libgcc may be linked (skipped without the toolchain)."""
+    import shutil
+    import subprocess
+
+    gcc = shutil.which("arm-none-eabi-gcc")
+    if gcc is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    main = tmp_path / "main.c"
+    main.write_text(ARM_MAIN)
+    fw = REPO_ROOT / "firmware"
+    srcs = [main] + [fw / "drivers" / f for f in ("stride_link.c", "stride_link_frame.c", "stride_link_msgs.c")] + \
+        [fw / "core" / f for f in ("stride_params.c", "stride_model.c", "stride_math.c")]
+    elf = tmp_path / "a.elf"
+    subprocess.run([gcc, "-std=c11", "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+                    "-fno-math-errno", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wdouble-promotion",
+                    f"-I{fw / 'core'}", f"-I{fw / 'drivers'}", *map(str, srcs), "--specs=nosys.specs", "-lm",
+                    "-o", str(elf)], check=True, capture_output=True)
+    syms = subprocess.run([shutil.which("arm-none-eabi-nm") or "nm", str(elf)], check=True, capture_output=True,
+                          text=True).stdout.split()
+    doubles = [s for s in syms if re.match(r"__aeabi_(d\w+|[fil]2d|ui2d|ul2d|f2[ui]?lz)$|__\w+df[23i]$", s)]
+    assert doubles == []
