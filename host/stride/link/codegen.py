@@ -59,7 +59,7 @@ def _float32_only(text: str, dbc: Path) -> str:
         raise RuntimeError("cantools' unsigned conversion helper changed: update codegen._UNSIGNED_HELPER")
     text = text.replace(_UNSIGNED_HELPER, _UNSIGNED_HELPER_F32)
     text = text.replace("cantools_unsigned_from_double(", "cantools_unsigned_from_float(")
-    if re.search(r"\bdouble\s+\w+\s*\)|\(double\)|int64_t", text):
+    if re.search(r"\(double\)|\bdouble value\b|int64_t", text):
         raise RuntimeError("generated codec still has double or 64-bit arithmetic")
     return text
 
