@@ -33,6 +33,16 @@ def state(c: LinkClient) -> str:
     return c.status().get("state", "")
 
 
+def wait_state(c: LinkClient, want: str, timeout: float = 3.0) -> None:
+    """Wait for a heartbeat with that state among those received from now on (a heartbeat
+    already held may predate the last command's effect)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cat.state_name(c.wait_heartbeat(timeout)["state"]) == want:
+            return
+    raise AssertionError(f"board never reported state {want}; last {state(c)}")
+
+
 class Recorder:
     def __init__(self, c: LinkClient) -> None:
         self.msgs: list[cat.Decoded] = []
@@ -57,29 +67,29 @@ def test_every_command_and_telemetry(transport):
     with board() as b, client(b, transport) as c:
         rec = Recorder(c)
         assert c.check_version() == cat.PROTOCOL_VERSION
-        for name, hz in (("rate_balance", 50), ("rate_torque", 20), ("rate_servo", 20), ("rate_stats", 20),
-                         ("rate_heartbeat", 50)):
+        for name, hz in (("rate_balance", 25), ("rate_torque", 10), ("rate_servo", 5), ("rate_stats", 10),
+                         ("rate_heartbeat", 25)):
             assert c.param_set(name, hz) == hz
         assert c.param_set("step_duration", 0.2) == pytest.approx(0.2)
         assert c.param_get("alpha") == pytest.approx(0.0002)
         c.torque(True)
         c.posture(True)
-        wait_for(lambda: state(c) == "standing")
+        wait_state(c, "standing")
         c.load(1, 5, 3.0, (0.01, 0.0, 0.05))
         c.force(0, 1, (5.0, 0.0, 0.0), (0.0, 0.0, 0.1))
         c.force(0, set=False)
         c.footprint(0.05, 0.04, 0.0, "left", duration=0.25, clearance=0.03)
         seq = c._seq
         c.footprint(0.10, -0.04, 0.1, "right", relative=False)
-        wait_for(lambda: state(c) == "walking")
+        wait_state(c, "walking")
         done = wait_for(lambda: [m for m in rec.of("FootprintDone") if m["seq"] == seq])[0]
         assert done["foot"] == 0 and done["x"] == pytest.approx(0.05) and done["y"] == pytest.approx(0.04)
-        wait_for(lambda: state(c) == "standing")
+        wait_state(c, "standing")
         c.walk_to(1.0, 0.5, 0.3)
         c.path([(0.1 * i, 0.02 * i * i) for i in range(10)], yaw=0.5)
         c.velocity(0.1, 0.0, 0.2)
         c.stop()
-        wait_for(lambda: state(c) == "standing")
+        wait_state(c, "standing")
         c.posture(False)
         c.torque(False)
         c.clear_errors()
@@ -90,8 +100,8 @@ def test_every_command_and_telemetry(transport):
         assert {m["leg"] for m in rec.of("Balance")} == {0, 1}
         assert all(m["fz"] > 0 for m in rec.of("Reaction"))
         assert all(m["result"] == 0 for m in rec.of("Ack"))
-        stats = rec.of("LinkStats")[-1]
-        assert stats["bad_crc"] == 0 and stats["malformed"] == 0 and stats["frames_ok"] > 20
+        stats = wait_for(lambda: [m for m in rec.of("LinkStats") if m["frames_ok"] > 20])[-1]
+        assert stats["bad_crc"] == 0 and stats["malformed"] == 0
         assert rec.of("StrengthViolation")[0]["excess"] == pytest.approx(0.5, abs=0.01)  # 3 kg on the stand-in
         hb = c.wait_heartbeat()
         assert hb["host_ok"] == 1 and cat.state_name(hb["state"]) == "idle"
@@ -182,18 +192,18 @@ def test_watchdog_loss_and_recovery():
         c.torque(True)
         c.posture(True)
         c.velocity(0.1)
-        wait_for(lambda: state(c) == "walking")
+        wait_state(c, "walking")
         c.heartbeat_enabled = False
         hb = wait_for(lambda: c.heartbeat if c.heartbeat["host_ok"] == 0 else None)
         assert "host_lost" in cat.error_names(hb["errors"])
-        wait_for(lambda: state(c) == "standing")  # finished the step, stood in double support
+        wait_state(c, "standing")  # finished the step, stood in double support
         c.heartbeat_enabled = True
         wait_for(lambda: c.heartbeat["host_ok"] == 1)
         time.sleep(0.5)
         assert state(c) == "standing"  # no automatic resumption
         assert not any(cat.state_name(m["state"]) == "walking" for m in rec.of("Heartbeat")[-10:])
         c.velocity(0.1)
-        wait_for(lambda: state(c) == "walking")
+        wait_state(c, "walking")
         c.clear_errors(1 << 1)
         wait_for(lambda: "host_lost" not in c.status()["errors"])
 
@@ -211,7 +221,7 @@ def test_estop_ahead_of_queued_commands(transport):
         hb = wait_for(lambda: c.heartbeat if c.heartbeat["torque_on"] == 0 else None)
         assert cat.state_name(hb["state"]) == "fault" and hb["queue_depth"] == 0
         c.clear_errors()
-        wait_for(lambda: state(c) == "idle")
+        wait_state(c, "idle")
     assert "ESTOP seq=" in b.close()
 
 
