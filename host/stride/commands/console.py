@@ -183,6 +183,10 @@ def run(args: argparse.Namespace) -> int:
     console = Console(client)
     interactive = sys.stdin.isatty()
     try:
+        client.wait_heartbeat(1.0)  # one sent after our first host heartbeat: host_ok is current
+    except LinkError:
+        pass
+    try:
         if interactive:
             _interactive(console, args.history)
         else:
