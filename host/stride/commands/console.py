@@ -1,7 +1,7 @@
 """`stride console --link LINK`: an interactive console to a board. Command history
 (readline, kept in ~/.stride_history), tab completion of commands, parameter names and
 choices, `help` for every command with units, the board's status (state, step count,
-queue depth, worst torque ratio, errors) in the prompt and live with `watch`, events
+queue depth, worst torque ratio, errors) above the prompt, redrawn live, events
 (footprints done, strength violations, state changes, late refusals) printed as they come,
 results and refusals in words. Reads commands from stdin when it is not a terminal."""
 
@@ -12,6 +12,7 @@ import os
 import queue
 import shlex
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import TextIO
@@ -142,7 +143,7 @@ class Console:
         self.out.write("\n")
 
     def prompt(self) -> str:
-        return f"[{status_line(self.client)}]\nstride> "
+        return f"[{status_line(self.client)}]\nstride> "  # _live_status redraws it in place
 
     # ---- completion ----
     def complete(self, text: str, state: int) -> str | None:
@@ -212,22 +213,58 @@ def _interactive(console: Console, history: str) -> None:
     readline.parse_and_bind("tab: complete")
     print(f"stride console: {console.client.transport.description}, node {console.client.node}, protocol "
           f"{cat.PROTOCOL_VERSION}. `help` lists the commands, Ctrl-D leaves.")
+    stop = threading.Event()
+    waiting = threading.Event()  # set while input() waits, so the live line may redraw
+    live = threading.Thread(target=_live_status, args=(console, waiting, stop), daemon=True)
+    live.start()
     try:
         while True:
             console.flush_events()
             try:
+                waiting.set()
                 line = input(console.prompt())
+                waiting.clear()
             except EOFError:
+                waiting.clear()
                 print()
                 break
             except KeyboardInterrupt:
+                waiting.clear()
                 print()
                 continue
             if not console.execute(line):
                 break
     finally:
+        stop.set()
+        live.join(timeout=1.0)
         try:
             readline.set_history_length(1000)
             readline.write_history_file(os.path.expanduser(history))
         except OSError:
             pass
+
+
+def _live_status(console: Console, waiting: threading.Event, stop: threading.Event) -> None:
+    """While the prompt waits for input, print events as they come and redraw the status
+    line when it changes, keeping what the user has typed so far."""
+    import readline
+
+    shown = status_line(console.client)
+    while not stop.wait(0.2):
+        if not waiting.is_set():
+            continue
+        now = status_line(console.client)
+        events = []
+        while True:
+            try:
+                events.append(console.events.get_nowait())
+            except queue.Empty:
+                break
+        if now == shown and not events:
+            continue
+        shown = now
+        # the prompt is "[status]\nstride> ": rewrite both lines below any events
+        text = "\r\033[K\033[1A\r\033[K" + "".join(e + "\n" for e in events)
+        text += f"[{now}]\nstride> " + readline.get_line_buffer()
+        console.out.write(text)
+        console.out.flush()
