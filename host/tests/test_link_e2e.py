@@ -173,6 +173,10 @@ def test_garbage_interleaved_with_commands_over_serial():
             value = round(0.3 + 0.4 * i / n_cmds, 4)
             c.send("ParamSet", seq=seq, id=52, value=value)  # step_duration
             sent.append(seq)
+            # a real client keeps few commands in flight; on a loaded machine a burst of 200
+            # could outrun the reader and the board's transmit ring (acks dropped, counted)
+            if i % 8 == 7:
+                wait_for(lambda: len([a for a in rec.of("Ack") if a["cmd"] == 0x15]) >= i + 1, timeout=10)
         done = wait_for(lambda: len([a for a in rec.of("Ack") if a["cmd"] == 0x15]) >= n_cmds, timeout=10)
         acks = [a for a in rec.of("Ack") if a["cmd"] == 0x15]
         assert [a["seq"] for a in acks] == sent and all(a["result"] == 0 for a in acks) and done
