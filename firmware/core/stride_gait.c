@@ -1,0 +1,1042 @@
+/* stride_gait: footprint-driven kinematic locomotion generator (see stride_gait.h). */
+#include "stride_gait.h"
+#include <math.h>
+#include <string.h>
+
+static const float PI_F = 3.14159265358979f;
+
+/* ---------------------------------------------------------------- parameters */
+
+const stride_gait_param_info stride_gait_param_table[STRIDE_GP_COUNT] = {
+    {"pelvis_x", "m", STRIDE_GP_KIND_MICRO, "pelvis translation forward (t_pelvis x)"},
+    {"pelvis_y", "m", STRIDE_GP_KIND_MICRO, "pelvis translation left (t_pelvis y)"},
+    {"pelvis_z", "m", STRIDE_GP_KIND_MICRO, "pelvis translation up (t_pelvis z)"},
+    {"pelvis_roll", "rad", STRIDE_GP_KIND_MICRO, "pelvis rotation about x (r_pelvis)"},
+    {"pelvis_pitch", "rad", STRIDE_GP_KIND_MICRO, "pelvis rotation about y, + leans forward"},
+    {"pelvis_yaw", "rad", STRIDE_GP_KIND_MICRO, "pelvis rotation about z"},
+    {"torso_roll", "rad", STRIDE_GP_KIND_MICRO, "torso rotation about x relative to the pelvis (r_torso)"},
+    {"torso_pitch", "rad", STRIDE_GP_KIND_MICRO, "torso rotation about y, + bends forward"},
+    {"torso_yaw", "rad", STRIDE_GP_KIND_MICRO, "torso rotation about z"},
+    {"step_length", "m", STRIDE_GP_KIND_META, "forward distance between the feet after a step"},
+    {"foot_angle", "rad", STRIDE_GP_KIND_META, "peak swing-foot pitch (toe-off, then heel-first)"},
+    {"step_width", "m", STRIDE_GP_KIND_META, "lateral distance between the sole centres"},
+    {"step_duration", "s", STRIDE_GP_KIND_TIMING, "one step, double plus single support"},
+    {"double_support", "1", STRIDE_GP_KIND_TIMING, "share of a step with both feet down"},
+    {"foot_clearance", "m", STRIDE_GP_KIND_TIMING, "swing-foot lift at mid-swing"},
+    {"pelvis_height", "m", STRIDE_GP_KIND_STYLE, "pelvis origin above the soles"},
+    {"sway", "1", STRIDE_GP_KIND_STYLE, "share of the way the pelvis sways over the stance sole"},
+    {"style_pelvis_x", "m", STRIDE_GP_KIND_STYLE, "constant pelvis offset forward (crouch: negative)"},
+    {"style_torso_pitch", "rad", STRIDE_GP_KIND_STYLE, "constant torso bend forward"},
+    {"torso_flex", "rad", STRIDE_GP_KIND_STYLE, "rhythmic torso flexion amplitude, twice per stride"},
+    {"torso_twist", "rad", STRIDE_GP_KIND_STYLE, "rhythmic torso twist amplitude, once per stride"},
+};
+
+static float standing_height(const stride_model *m) { return -m->leg_geom[0].sole0.p.z; }
+
+void stride_gait_param_range(const stride_model *m, int id, float *lo, float *hi)
+{
+    float H = standing_height(m);
+    stride_step_limits lim;
+    stride_step_limits_from_model(m, &lim);
+    float a = 0.0f, b = 0.0f;
+    switch (id) {
+    case STRIDE_GP_PELVIS_X: a = -0.06f * H; b = 0.06f * H; break;
+    case STRIDE_GP_PELVIS_Y: a = -0.12f * H; b = 0.12f * H; break;
+    case STRIDE_GP_PELVIS_Z: a = -0.2f * H; b = 0.1f * H; break;
+    case STRIDE_GP_PELVIS_ROLL: case STRIDE_GP_PELVIS_PITCH: case STRIDE_GP_PELVIS_YAW: a = -0.35f; b = 0.35f; break;
+    case STRIDE_GP_TORSO_ROLL: case STRIDE_GP_TORSO_PITCH: case STRIDE_GP_TORSO_YAW: a = -0.6f; b = 0.6f; break;
+    case STRIDE_GP_STEP_LENGTH: a = 0.0f; b = m->gait.max_step_length; break;
+    case STRIDE_GP_FOOT_ANGLE: a = 0.0f; b = 0.5f; break;
+    case STRIDE_GP_STEP_WIDTH: a = lim.min_lateral; b = lim.max_lateral; break;
+    case STRIDE_GP_STEP_DURATION: a = fmaxf(0.2f, 8.0f / m->gait.control_rate_hz); b = 4.0f; break;
+    case STRIDE_GP_DOUBLE_SUPPORT: a = 0.05f; b = 0.8f; break;
+    case STRIDE_GP_CLEARANCE: a = 0.01f * H; b = 0.3f * H; break;
+    case STRIDE_GP_PELVIS_HEIGHT: a = 0.5f * H; b = 0.99f * H; break;
+    case STRIDE_GP_SWAY: a = 0.0f; b = 1.2f; break;
+    case STRIDE_GP_STYLE_PELVIS_X: a = -0.4f * H; b = 0.4f * H; break;
+    case STRIDE_GP_STYLE_TORSO_PITCH: a = -0.3f; b = 0.8f; break;
+    case STRIDE_GP_TORSO_FLEX: case STRIDE_GP_TORSO_TWIST: a = 0.0f; b = 0.3f; break;
+    default: break;
+    }
+    *lo = a;
+    *hi = b;
+}
+
+static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+void stride_gait_params_default(const stride_model *m, stride_gait_params *p)
+{
+    memset(p, 0, sizeof *p);
+    const stride_gait_defaults *d = &m->gait;
+    p->v[STRIDE_GP_STEP_LENGTH] = d->step_length;
+    p->v[STRIDE_GP_FOOT_ANGLE] = 0.1f;
+    p->v[STRIDE_GP_STEP_WIDTH] = d->step_width;
+    p->v[STRIDE_GP_STEP_DURATION] = d->step_duration;
+    p->v[STRIDE_GP_DOUBLE_SUPPORT] = d->double_support;
+    p->v[STRIDE_GP_CLEARANCE] = d->foot_clearance;
+    p->v[STRIDE_GP_PELVIS_HEIGHT] = d->pelvis_height;
+    p->v[STRIDE_GP_SWAY] = 0.8f;
+    for (int i = 0; i < STRIDE_GP_COUNT; i++) {
+        float lo, hi;
+        stride_gait_param_range(m, i, &lo, &hi);
+        p->v[i] = clampf(p->v[i], lo, hi);
+    }
+}
+
+int stride_gait_param_set(const stride_model *m, stride_gait_params *p, int id, float value)
+{
+    if (id < 0 || id >= STRIDE_GP_COUNT) return -1;
+    if (!isfinite(value)) return -2;
+    float lo, hi;
+    stride_gait_param_range(m, id, &lo, &hi);
+    if (value < lo || value > hi) return -3;
+    p->v[id] = value;
+    return 0;
+}
+
+int stride_gait_param_find(const char *name)
+{
+    for (int i = 0; i < STRIDE_GP_COUNT; i++)
+        if (strcmp(stride_gait_param_table[i].name, name) == 0) return i;
+    return -1;
+}
+
+const char *stride_primitive_name(int p)
+{
+    static const char *names[STRIDE_PRIM_COUNT] = {"none", "curved_first", "curved_later", "curved_ending", "forward",
+                                                   "backward", "lateral_left", "lateral_right", "turn", "settle"};
+    return (p >= 0 && p < STRIDE_PRIM_COUNT) ? names[p] : "unknown";
+}
+
+/* ---------------------------------------------------------------- small helpers */
+
+static float s5(float x) /* quintic smoothstep: zero velocity and acceleration at both ends */
+{
+    x = clampf(x, 0.0f, 1.0f);
+    return x * x * x * (x * (6.0f * x - 15.0f) + 10.0f);
+}
+
+static stride_mat3 rotz(float a) { return stride_m3_axis_angle(stride_v3(0, 0, 1), a); }
+
+static stride_pose floor_to_pose(const stride_floor_pose *f)
+{
+    stride_pose p = {rotz(f->yaw), {f->x, f->y, 0.0f}};
+    return p;
+}
+
+stride_floor_pose stride_floor_of_pose(const stride_pose *pose)
+{
+    stride_floor_pose f = {pose->p.x, pose->p.y, atan2f(pose->R.m[3], pose->R.m[0])};
+    return f;
+}
+
+static void emit(stride_gait *g, int kind, int status, const stride_footprint *fp, int prim,
+                 const stride_floor_pose *req, const stride_floor_pose *ach)
+{
+    if (g->ev_count >= STRIDE_GAIT_EVENT_DEPTH) {
+        g->ev_dropped++;
+        return;
+    }
+    stride_gait_event *e = &g->ev[(g->ev_head + g->ev_count) % STRIDE_GAIT_EVENT_DEPTH];
+    memset(e, 0, sizeof *e);
+    e->kind = (uint8_t)kind;
+    e->status = (uint8_t)status;
+    e->primitive = (uint8_t)prim;
+    e->foot = fp ? fp->foot : -1;
+    e->seq = fp ? fp->seq : 0;
+    e->step_index = g->steps_done;
+    e->tick = g->tick;
+    if (req) e->requested = *req;
+    else if (fp) { e->requested.x = fp->x; e->requested.y = fp->y; e->requested.yaw = fp->yaw; }
+    if (ach) e->achieved = *ach;
+    g->ev_count++;
+}
+
+int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev)
+{
+    if (g->ev_count == 0) return 0;
+    if (ev) *ev = g->ev[g->ev_head];
+    g->ev_head = (uint16_t)((g->ev_head + 1) % STRIDE_GAIT_EVENT_DEPTH);
+    g->ev_count--;
+    return 1;
+}
+
+/* ---------------------------------------------------------------- pose composition */
+
+typedef struct {
+    float x, y, yaw, z;   /* pelvis on its nominal path */
+    float sx, tp;         /* style: pelvis x offset, torso pitch */
+    float flex, twist;    /* rhythmic torso terms */
+} pelvis_nom;
+
+/* Base pose and joint targets for a nominal pelvis, micro parameters scaled by `scale`, and
+ * the two world sole poses. Returns the first leg IK failure, or STRIDE_IK_OK. */
+static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, const float *micro, float scale,
+                                const stride_pose soles[2], float q[STRIDE_MAX_JOINTS], stride_pose *base_out)
+{
+    float roll = scale * micro[STRIDE_GP_PELVIS_ROLL];
+    float pitch = scale * micro[STRIDE_GP_PELVIS_PITCH];
+    float yaw = pn->yaw + scale * micro[STRIDE_GP_PELVIS_YAW];
+    /* torso relative to the pelvis: waist joints where they exist, otherwise the pelvis
+     * itself turns (the hips carry it) */
+    float torso[3] = {scale * micro[STRIDE_GP_TORSO_YAW] + pn->twist, scale * micro[STRIDE_GP_TORSO_ROLL],
+                      scale * micro[STRIDE_GP_TORSO_PITCH] + pn->tp + pn->flex}; /* waist order: yaw, roll, pitch */
+    float waist_q[STRIDE_WAIST_DOF] = {0, 0, 0};
+    for (int k = 0; k < STRIDE_WAIST_DOF; k++) {
+        int j = m->waist[k];
+        if (j >= 0) {
+            waist_q[k] = clampf(torso[k], m->joints[j].lower, m->joints[j].upper);
+        } else if (k == STRIDE_WAIST_YAW) {
+            yaw += torso[k];
+        } else if (k == STRIDE_WAIST_ROLL) {
+            roll += torso[k];
+        } else {
+            pitch += torso[k];
+        }
+    }
+    stride_pose base;
+    base.R = stride_m3_rpy(roll, pitch, yaw);
+    float c = cosf(pn->yaw), s = sinf(pn->yaw);
+    float ox = pn->sx + scale * micro[STRIDE_GP_PELVIS_X], oy = scale * micro[STRIDE_GP_PELVIS_Y];
+    base.p = stride_v3(pn->x + c * ox - s * oy, pn->y + s * ox + c * oy, pn->z + scale * micro[STRIDE_GP_PELVIS_Z]);
+    stride_pose inv = stride_pose_inv(&base);
+    float leg_q[2][STRIDE_LEG_DOF];
+    for (int side = 0; side < 2; side++) {
+        stride_pose local = stride_pose_mul(&inv, &soles[side]);
+        stride_ik_status st = stride_leg_ik(m, side, &local, leg_q[side]);
+        if (st != STRIDE_IK_OK) return st;
+    }
+    for (int j = 0; j < m->n_joints; j++) q[j] = m->joints[j].q_rest;
+    for (int side = 0; side < 2; side++)
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q[m->leg[side][k]] = leg_q[side][k];
+    for (int k = 0; k < STRIDE_WAIST_DOF; k++)
+        if (m->waist[k] >= 0) q[m->waist[k]] = waist_q[k];
+    /* arms (and anything else) hold their rest pose, kept inside the limits */
+    for (int j = 0; j < m->n_joints; j++) q[j] = clampf(q[j], m->joints[j].lower, m->joints[j].upper);
+    *base_out = base;
+    return STRIDE_IK_OK;
+}
+
+/* ---------------------------------------------------------------- step trajectories */
+
+static float sway_shape(float phi, float ds)
+{
+    float a = clampf(0.5f * ds + 0.15f, 0.2f, 0.45f);
+    if (phi < a) return s5(phi / a);
+    if (phi > 1.0f - a) return s5((1.0f - phi) / a);
+    return 1.0f;
+}
+
+static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
+{
+    float t = clampf(phi, 0.0f, 1.0f), t2 = t * t, t3 = t2 * t;
+    float h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
+    float P[3];
+    for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
+    float lx = -sinf(P[2]), ly = cosf(P[2]);
+    float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
+    float b = sp->sway * sway_shape(t, sp->ds) * e;
+    o->x = P[0] + b * lx;
+    o->y = P[1] + b * ly;
+    o->yaw = P[2];
+    float u = s5(t);
+    o->z = sp->z0 + u * (sp->z1 - sp->z0);
+    o->sx = sp->sx0 + u * (sp->sx1 - sp->sx0);
+    o->tp = sp->tp0 + u * (sp->tp1 - sp->tp0);
+    o->flex = sp->flex * 0.5f * (1.0f - cosf(2.0f * PI_F * t));
+    /* torso turns against the swinging leg; the sign flips every step and sin(pi t) is 0 at
+     * both ends, so the twist is continuous with continuous rate across steps */
+    o->twist = sp->twist * sinf(PI_F * t) * (sp->swing == STRIDE_RIGHT ? -1.0f : 1.0f);
+}
+
+static float swing_phase(const stride_step_plan *sp, float phi)
+{
+    return clampf((phi - 0.5f * sp->ds) / (1.0f - sp->ds), 0.0f, 1.0f);
+}
+
+static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp, float phi)
+{
+    float ps = swing_phase(sp, phi);
+    if (ps <= 0.0f) return floor_to_pose(&sp->from);
+    if (ps >= 1.0f) return floor_to_pose(&sp->to);
+    float u = s5(ps);
+    float x = sp->from.x + u * (sp->to.x - sp->from.x);
+    float y = sp->from.y + u * (sp->to.y - sp->from.y);
+    float yaw = sp->from.yaw + u * stride_wrap_angle(sp->to.yaw - sp->from.yaw);
+    float w = ps * (1.0f - ps);
+    float z = sp->clearance * 64.0f * w * w * w;
+    float th = 2.0f * PI_F * ps;
+    float pitch = sp->foot_angle * sinf(th) * (1.0f - cosf(th)) * (0.5f / 0.649519f);
+    /* toe-down turns about the toe, heel-first about the heel, so the sole never dips */
+    float half = 0.5f * m->sole[(int)sp->swing].length;
+    stride_vec3 pivot = stride_v3(pitch > 0.0f ? half : -half, 0.0f, 0.0f);
+    stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), pitch);
+    stride_mat3 Rz = rotz(yaw);
+    stride_vec3 local = stride_v3_sub(pivot, stride_m3_apply(&Ry, pivot));
+    stride_vec3 off = stride_m3_apply(&Rz, local);
+    stride_pose p;
+    p.R = stride_m3_mul(&Rz, &Ry);
+    p.p = stride_v3(x + off.x, y + off.y, z + off.z);
+    return p;
+}
+
+static void eval_soles(const stride_model *m, const stride_step_plan *sp, float phi, stride_pose soles[2])
+{
+    int sw = sp->swing;
+    soles[1 - sw] = floor_to_pose(&sp->stance);
+    soles[sw] = eval_swing(m, sp, phi);
+}
+
+static stride_vec3 eval_zmp(const stride_model *m, const stride_step_plan *sp, float phi)
+{
+    float c = cosf(sp->stance.yaw), s = sinf(sp->stance.yaw);
+    float a = 0.3f * m->sole[1 - sp->swing].length;
+    float k0 = 0.0f, k1 = 0.0f; /* heel -> toe for forward progress */
+    switch (sp->primitive) {
+    case STRIDE_PRIM_CURVED_FIRST: case STRIDE_PRIM_CURVED_LATER: case STRIDE_PRIM_CURVED_ENDING: case STRIDE_PRIM_FORWARD:
+        k0 = -a; k1 = a; break;
+    case STRIDE_PRIM_BACKWARD:
+        k0 = a; k1 = -a; break;
+    default: break;
+    }
+    float zs[2] = {sp->stance.x + k0 * c, sp->stance.y + k0 * s};
+    float ze[2] = {sp->stance.x + k1 * c, sp->stance.y + k1 * s};
+    float h = 0.5f * sp->ds, x, y;
+    if (sp->primitive == STRIDE_PRIM_SETTLE) {
+        float u = s5(phi);
+        x = sp->p0[0] + u * (sp->p1[0] - sp->p0[0]);
+        y = sp->p0[1] + u * (sp->p1[1] - sp->p0[1]);
+    } else if (phi < h) {
+        float u = phi / h;
+        x = sp->p0[0] + u * (zs[0] - sp->p0[0]);
+        y = sp->p0[1] + u * (zs[1] - sp->p0[1]);
+    } else if (phi > 1.0f - h) {
+        float u = (phi - (1.0f - h)) / h;
+        x = ze[0] + u * (sp->p1[0] - ze[0]);
+        y = ze[1] + u * (sp->p1[1] - ze[1]);
+    } else {
+        float u = swing_phase(sp, phi);
+        x = zs[0] + u * (ze[0] - zs[0]);
+        y = zs[1] + u * (ze[1] - zs[1]);
+    }
+    return stride_v3(x, y, 0.0f);
+}
+
+/* ---------------------------------------------------------------- step planning */
+
+static int resolve_foot(int foot, int last)
+{
+    if (foot == STRIDE_FOOT_LEFT || foot == STRIDE_FOOT_RIGHT) return foot;
+    if (foot == STRIDE_FOOT_AUTO) return (last == STRIDE_LEFT || last == STRIDE_RIGHT) ? 1 - last : STRIDE_LEFT;
+    return -1;
+}
+
+static float step_T(const stride_model *m, const stride_gait_params *p, const stride_footprint *fp, int32_t *n_out)
+{
+    float T = fp && fp->duration > 0.0f ? fp->duration : p->v[STRIDE_GP_STEP_DURATION];
+    /* whole ticks: the step ends exactly on a tick, so results never depend on machine speed */
+    int32_t n = (int32_t)lroundf(T * m->gait.control_rate_hz);
+    if (n < 4) n = 4;
+    if (n_out) *n_out = n;
+    return (float)n / m->gait.control_rate_hz;
+}
+
+static int classify(const stride_model *m, const stride_step_plan *sp, int moving_in, int moving_out)
+{
+    float c = cosf(sp->p0[2]), s = sinf(sp->p0[2]);
+    float ax = c * (sp->p1[0] - sp->p0[0]) + s * (sp->p1[1] - sp->p0[1]);
+    float ay = -s * (sp->p1[0] - sp->p0[0]) + c * (sp->p1[1] - sp->p0[1]);
+    float dyaw = fabsf(stride_wrap_angle(sp->to.yaw - sp->from.yaw));
+    float eps = 0.075f * m->gait.step_length + 1e-4f; /* half a "small" step, in mid-pose advance */
+    int rhythmic = moving_in || moving_out;
+    if (fabsf(ax) < eps && fabsf(ay) < eps) {
+        if (dyaw > 0.02f) return STRIDE_PRIM_TURN;
+        return moving_in ? STRIDE_PRIM_CURVED_ENDING : STRIDE_PRIM_FORWARD;
+    }
+    if (ax >= fabsf(ay)) {
+        if (!rhythmic) return STRIDE_PRIM_FORWARD;
+        if (!moving_in) return STRIDE_PRIM_CURVED_FIRST;
+        return moving_out ? STRIDE_PRIM_CURVED_LATER : STRIDE_PRIM_CURVED_ENDING;
+    }
+    if (-ax >= fabsf(ay)) return STRIDE_PRIM_BACKWARD;
+    return ay > 0.0f ? STRIDE_PRIM_LATERAL_LEFT : STRIDE_PRIM_LATERAL_RIGHT;
+}
+
+static float prim_foot_angle(int prim)
+{
+    switch (prim) {
+    case STRIDE_PRIM_CURVED_FIRST: case STRIDE_PRIM_CURVED_LATER: case STRIDE_PRIM_CURVED_ENDING: return 1.0f;
+    case STRIDE_PRIM_FORWARD: return 0.5f; /* "more static": less foot angle change */
+    default: return 0.0f;
+    }
+}
+
+static int prim_rhythmic(int prim)
+{
+    return prim == STRIDE_PRIM_CURVED_FIRST || prim == STRIDE_PRIM_CURVED_LATER || prim == STRIDE_PRIM_CURVED_ENDING;
+}
+
+/* Plan a step of foot `side` from `from` to fp (stance `stance`), starting with the pelvis at
+ * pel/vel and the style values `style`; `next` (may be NULL) is the footprint after it. */
+static void build_plan(const stride_model *m, const stride_gait_params *p, const stride_footprint *fp, int side,
+                       const stride_floor_pose *from, const stride_floor_pose *stance, const float pel[3],
+                       const float vel[3], const float style[3], const stride_footprint *next, int next_side,
+                       stride_step_plan *sp)
+{
+    memset(sp, 0, sizeof *sp);
+    sp->fp = *fp;
+    sp->fp.foot = (int8_t)side;
+    sp->swing = (int8_t)side;
+    sp->from = *from;
+    sp->stance = *stance;
+    sp->to.x = fp->x;
+    sp->to.y = fp->y;
+    sp->to.yaw = stride_wrap_angle(fp->yaw);
+    sp->T = step_T(m, p, fp, &sp->n_ticks);
+    sp->ds = p->v[STRIDE_GP_DOUBLE_SUPPORT];
+    sp->clearance = fp->clearance > 0.0f ? fp->clearance : p->v[STRIDE_GP_CLEARANCE];
+    sp->sway = p->v[STRIDE_GP_SWAY];
+    for (int k = 0; k < 3; k++) {
+        sp->p0[k] = pel[k];
+        sp->v0[k] = vel[k];
+    }
+    stride_floor_pose m1 = stride_floor_mid(stance, &sp->to);
+    sp->p1[0] = m1.x;
+    sp->p1[1] = m1.y;
+    sp->p1[2] = pel[2] + stride_wrap_angle(m1.yaw - pel[2]);
+    int moving_out = 0;
+    if (next && next_side >= 0) {
+        /* Catmull-Rom rate through this step's end: continuous pelvis velocity into the next */
+        stride_floor_pose nt = {next->x, next->y, next->yaw};
+        const stride_floor_pose *other = next_side == side ? stance : &sp->to;
+        stride_floor_pose m2 = stride_floor_mid(other, &nt);
+        float T2 = step_T(m, p, next, NULL);
+        float m2yaw = sp->p1[2] + stride_wrap_angle(m2.yaw - sp->p1[2]);
+        sp->v1[0] = (m2.x - pel[0]) / (sp->T + T2);
+        sp->v1[1] = (m2.y - pel[1]) / (sp->T + T2);
+        sp->v1[2] = (m2yaw - pel[2]) / (sp->T + T2);
+        moving_out = 1;
+    }
+    int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) > 1e-6f;
+    sp->primitive = (uint8_t)classify(m, sp, moving_in, moving_out);
+    sp->foot_angle = p->v[STRIDE_GP_FOOT_ANGLE] * prim_foot_angle(sp->primitive);
+    sp->z0 = style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
+    sp->sx0 = style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
+    sp->tp0 = style[2]; sp->tp1 = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    if (prim_rhythmic(sp->primitive)) {
+        sp->flex = p->v[STRIDE_GP_TORSO_FLEX];
+        sp->twist = p->v[STRIDE_GP_TORSO_TWIST];
+    }
+}
+
+/* Pelvis comes to rest over both (planted) feet: no foot moves. */
+static void build_settle(const stride_model *m, const stride_gait *g, const stride_gait_params *p, stride_step_plan *sp)
+{
+    memset(sp, 0, sizeof *sp);
+    int sw = g->last_foot == STRIDE_LEFT ? STRIDE_RIGHT : STRIDE_LEFT;
+    sp->swing = (int8_t)sw;
+    sp->from = sp->to = g->feet[sw];
+    sp->stance = g->feet[1 - sw];
+    sp->fp.seq = STRIDE_SEQ_INTERNAL;
+    sp->fp.foot = (int8_t)sw;
+    sp->fp.x = sp->to.x; sp->fp.y = sp->to.y; sp->fp.yaw = sp->to.yaw;
+    int32_t n = (int32_t)lroundf(0.5f * p->v[STRIDE_GP_STEP_DURATION] * m->gait.control_rate_hz);
+    sp->n_ticks = n < 4 ? 4 : n;
+    sp->T = (float)sp->n_ticks / m->gait.control_rate_hz;
+    sp->ds = 1.0f;
+    sp->primitive = STRIDE_PRIM_SETTLE;
+    stride_floor_pose mid = stride_floor_mid(&g->feet[0], &g->feet[1]);
+    for (int k = 0; k < 3; k++) {
+        sp->p0[k] = g->pel[k];
+        sp->v0[k] = g->vel[k];
+    }
+    sp->p1[0] = mid.x; sp->p1[1] = mid.y;
+    sp->p1[2] = g->pel[2] + stride_wrap_angle(mid.yaw - g->pel[2]);
+    sp->z0 = g->style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
+    sp->sx0 = g->style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
+    sp->tp0 = g->style[2]; sp->tp1 = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+}
+
+static const float ZERO_MICRO[STRIDE_GP_COUNT];
+
+/* Sample the planned step through the leg IK with the micro parameters at zero. */
+static stride_fp_status check_plan(const stride_model *m, const stride_step_plan *sp)
+{
+    for (int i = 0; i <= STRIDE_GAIT_CHECK_SAMPLES; i++) {
+        float phi = (float)i / (float)STRIDE_GAIT_CHECK_SAMPLES;
+        pelvis_nom pn;
+        stride_pose soles[2], base;
+        float q[STRIDE_MAX_JOINTS];
+        eval_pelvis(sp, phi, &pn);
+        eval_soles(m, sp, phi, soles);
+        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base);
+        if (st == STRIDE_IK_LIMITS) return STRIDE_FP_LIMITS;
+        if (st != STRIDE_IK_OK) return STRIDE_FP_UNREACHABLE;
+    }
+    return STRIDE_FP_OK;
+}
+
+stride_fp_status stride_gait_check_step(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
+                                        int side, const stride_floor_pose *stance, const stride_floor_pose *from,
+                                        const stride_footprint *to)
+{
+    if (side != STRIDE_LEFT && side != STRIDE_RIGHT) return STRIDE_FP_BAD_NUMBER;
+    stride_floor_pose t = {to->x, to->y, to->yaw};
+    stride_step_limits lim = g->lim;
+    stride_fp_status st = stride_footprint_check(m, &lim, side, stance, from, &t);
+    if (st != STRIDE_FP_OK) return st;
+    stride_floor_pose mid = stride_floor_mid(from, stance);
+    float pel[3] = {mid.x, mid.y, mid.yaw}, vel[3] = {0, 0, 0};
+    float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
+    stride_step_plan sp;
+    build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, &sp);
+    return check_plan(m, &sp);
+}
+
+/* ---------------------------------------------------------------- set-up and requests */
+
+static void standing_nom(const stride_gait *g, pelvis_nom *pn)
+{
+    stride_floor_pose mid = stride_floor_mid(&g->feet[0], &g->feet[1]);
+    memset(pn, 0, sizeof *pn);
+    pn->x = mid.x;
+    pn->y = mid.y;
+    pn->yaw = g->pel[2] + stride_wrap_angle(mid.yaw - g->pel[2]);
+    pn->z = g->style[0];
+    pn->sx = g->style[1];
+    pn->tp = g->style[2];
+}
+
+/* Base pose that puts the soles of joint pose q on the floor about `origin`. */
+static stride_pose anchor_base(const stride_model *m, const float *q, const stride_floor_pose *origin)
+{
+    float ql[STRIDE_LEG_DOF], qr[STRIDE_LEG_DOF];
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+        ql[k] = q[m->leg[0][k]];
+        qr[k] = q[m->leg[1][k]];
+    }
+    stride_pose sl = stride_leg_fk(m, STRIDE_LEFT, ql), sr = stride_leg_fk(m, STRIDE_RIGHT, qr);
+    float yl = atan2f(sl.R.m[3], sl.R.m[0]), yr = atan2f(sr.R.m[3], sr.R.m[0]);
+    stride_mat3 Rz = rotz(origin->yaw - 0.5f * stride_wrap_angle(yr - yl));
+    stride_mat3 Rt = stride_m3_transpose(&sl.R);
+    stride_pose base;
+    base.R = stride_m3_mul(&Rz, &Rt); /* left sole level */
+    stride_vec3 mid = stride_v3_scale(stride_v3_add(sl.p, sr.p), 0.5f);
+    stride_vec3 wm = stride_m3_apply(&base.R, mid);
+    base.p = stride_v3(origin->x - wm.x, origin->y - wm.y, -wm.z);
+    return base;
+}
+
+static void reset_common(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)
+{
+    memset(g, 0, sizeof *g);
+    stride_step_limits_from_model(m, &g->lim);
+    g->H = standing_height(m);
+    g->origin = *origin;
+    g->origin.yaw = stride_wrap_angle(origin->yaw);
+    g->last_foot = g->planned_last_foot = -1;
+    stride_fp_queue_clear(&g->queue);
+    stride_path_clear(&g->path);
+    g->style[0] = p->v[STRIDE_GP_PELVIS_HEIGHT];
+    g->style[1] = p->v[STRIDE_GP_STYLE_PELVIS_X];
+    g->style[2] = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    g->pel[0] = g->origin.x;
+    g->pel[1] = g->origin.y;
+    g->pel[2] = g->origin.yaw;
+}
+
+static void standing_feet(const stride_gait *g, const stride_gait_params *p, stride_floor_pose feet[2])
+{
+    float w = fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    for (int s = 0; s < 2; s++) {
+        stride_floor_pose off = {0.0f, (s == STRIDE_LEFT ? 0.5f : -0.5f) * w, 0.0f};
+        feet[s] = stride_floor_compose(&g->origin, &off);
+    }
+}
+
+void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)
+{
+    reset_common(m, g, p, origin);
+    g->mode = STRIDE_GAIT_REST;
+    for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+    g->base = anchor_base(m, g->q, &g->origin);
+    for (int s = 0; s < 2; s++) {
+        float q6[STRIDE_LEG_DOF];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[s][k]];
+        stride_pose local = stride_leg_fk(m, s, q6);
+        stride_pose w = stride_pose_mul(&g->base, &local);
+        g->feet[s] = g->planned[s] = stride_floor_of_pose(&w);
+    }
+}
+
+/* Standing pose for the current feet and params; 0 when the IK cannot reach it. */
+static int standing_pose(const stride_model *m, const stride_gait *g, const stride_gait_params *p, float scale,
+                         float q[STRIDE_MAX_JOINTS], stride_pose *base)
+{
+    pelvis_nom pn;
+    standing_nom(g, &pn);
+    stride_pose soles[2] = {floor_to_pose(&g->feet[0]), floor_to_pose(&g->feet[1])};
+    return compose(m, &pn, p->v, scale, soles, q, base) == STRIDE_IK_OK;
+}
+
+void stride_gait_init_standing(const stride_model *m, stride_gait *g, const stride_gait_params *p,
+                               const stride_floor_pose *origin)
+{
+    reset_common(m, g, p, origin);
+    g->mode = STRIDE_GAIT_STANDING;
+    standing_feet(g, p, g->feet);
+    g->planned[0] = g->feet[0];
+    g->planned[1] = g->feet[1];
+    for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+    if (!standing_pose(m, g, p, 1.0f, g->q, &g->base)) standing_pose(m, g, p, 0.0f, g->q, &g->base);
+}
+
+static int32_t transition_ticks(const stride_model *m, const float *a, const float *b)
+{
+    /* a quintic's peak rate is 1.875 x the mean: keep it under a third of each joint's limit */
+    float T = 1.0f;
+    for (int j = 0; j < m->n_joints; j++) {
+        float v = m->joints[j].vel_limit > 0.0f ? m->joints[j].vel_limit : 1.0f;
+        float t = 1.875f * fabsf(b[j] - a[j]) / (0.33f * v);
+        if (t > T) T = t;
+    }
+    return (int32_t)ceilf(T * m->gait.control_rate_hz);
+}
+
+int stride_gait_stand_up(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    if (g->mode != STRIDE_GAIT_REST) return 0;
+    stride_floor_pose rest_feet[2] = {g->feet[0], g->feet[1]};
+    g->origin = stride_floor_mid(&rest_feet[0], &rest_feet[1]);
+    standing_feet(g, p, g->feet);
+    float q[STRIDE_MAX_JOINTS];
+    stride_pose base;
+    g->style[0] = p->v[STRIDE_GP_PELVIS_HEIGHT];
+    g->style[1] = p->v[STRIDE_GP_STYLE_PELVIS_X];
+    g->style[2] = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    if (!standing_pose(m, g, p, 0.0f, q, &base)) {
+        g->feet[0] = rest_feet[0];
+        g->feet[1] = rest_feet[1];
+        return 0;
+    }
+    g->planned[0] = g->feet[0];
+    g->planned[1] = g->feet[1];
+    memcpy(g->tr_from, g->q, sizeof g->tr_from);
+    g->tr_ticks = transition_ticks(m, g->tr_from, q);
+    g->tr_tick = 0;
+    g->pel[0] = g->origin.x; g->pel[1] = g->origin.y; g->pel[2] = g->origin.yaw;
+    g->mode = STRIDE_GAIT_STANDING_UP;
+    return 1;
+}
+
+int stride_gait_sit_down(const stride_model *m, stride_gait *g)
+{
+    if (g->mode != STRIDE_GAIT_STANDING || g->queue.count > 0 || stride_path_active(&g->path)) return 0;
+    float rest[STRIDE_MAX_JOINTS];
+    for (int j = 0; j < m->n_joints; j++) rest[j] = m->joints[j].q_rest;
+    memcpy(g->tr_from, g->q, sizeof g->tr_from);
+    g->tr_ticks = transition_ticks(m, g->tr_from, rest);
+    g->tr_tick = 0;
+    g->origin = stride_floor_mid(&g->feet[0], &g->feet[1]);
+    g->mode = STRIDE_GAIT_SITTING_DOWN;
+    return 1;
+}
+
+static int can_take_steps(const stride_gait *g)
+{
+    return g->mode == STRIDE_GAIT_STANDING || g->mode == STRIDE_GAIT_WALKING;
+}
+
+static stride_fp_status check_durations(const stride_model *m, const stride_footprint *fp)
+{
+    float lo, hi;
+    if (!isfinite(fp->duration) || !isfinite(fp->clearance)) return STRIDE_FP_BAD_NUMBER;
+    stride_gait_param_range(m, STRIDE_GP_STEP_DURATION, &lo, &hi);
+    if (fp->duration != 0.0f && (fp->duration < lo || fp->duration > hi)) return STRIDE_FP_BAD_NUMBER;
+    stride_gait_param_range(m, STRIDE_GP_CLEARANCE, &lo, &hi);
+    if (fp->clearance != 0.0f && (fp->clearance < lo || fp->clearance > hi)) return STRIDE_FP_BAD_NUMBER;
+    return STRIDE_FP_OK;
+}
+
+/* Check against where the feet will be and append; the queue is untouched on refusal. */
+static stride_fp_status accept(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_footprint *fp)
+{
+    if (!can_take_steps(g) || g->stop_requested) return STRIDE_FP_NOT_WALKING;
+    if (stride_fp_queue_free(&g->queue) <= 0) return STRIDE_FP_QUEUE_FULL;
+    int side = resolve_foot(fp->foot, g->planned_last_foot);
+    if (side < 0) return STRIDE_FP_BAD_NUMBER;
+    stride_fp_status st = check_durations(m, fp);
+    if (st != STRIDE_FP_OK) return st;
+    st = stride_gait_check_step(m, g, p, side, &g->planned[1 - side], &g->planned[side], fp);
+    if (st != STRIDE_FP_OK) return st;
+    stride_footprint f = *fp;
+    f.foot = (int8_t)side;
+    f.yaw = stride_wrap_angle(f.yaw);
+    stride_fp_queue_push(&g->queue, &f);
+    g->planned[side].x = f.x;
+    g->planned[side].y = f.y;
+    g->planned[side].yaw = f.yaw;
+    g->planned_last_foot = (int8_t)side;
+    return STRIDE_FP_OK;
+}
+
+stride_fp_status stride_gait_push(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_footprint *fp)
+{
+    return accept(m, g, p, fp);
+}
+
+static stride_floor_pose planned_mid(const stride_gait *g) { return stride_floor_mid(&g->planned[0], &g->planned[1]); }
+
+stride_fp_status stride_gait_walk_to(const stride_model *m, stride_gait *g, const stride_gait_params *p,
+                                     const stride_floor_pose *goal, uint32_t seq_base)
+{
+    (void)m;
+    if (!can_take_steps(g) || g->stop_requested) return STRIDE_FP_NOT_WALKING;
+    stride_floor_pose start = planned_mid(g);
+    stride_fp_status st = stride_path_walk_to(&g->path, &start, goal, p->v[STRIDE_GP_STEP_LENGTH]);
+    g->path_seq = seq_base;
+    g->path_shrink = 0;
+    return st;
+}
+
+stride_fp_status stride_gait_follow_path(const stride_model *m, stride_gait *g, const stride_gait_params *p,
+                                         const float (*pts)[2], int n, uint32_t seq_base)
+{
+    (void)m; (void)p;
+    if (!can_take_steps(g) || g->stop_requested) return STRIDE_FP_NOT_WALKING;
+    stride_floor_pose start = planned_mid(g);
+    stride_fp_status st = stride_path_spline(&g->path, &start, pts, n);
+    g->path_seq = seq_base;
+    g->path_shrink = 0;
+    return st;
+}
+
+stride_fp_status stride_gait_walk_velocity(const stride_model *m, stride_gait *g, const stride_gait_params *p,
+                                           float vx, float vy, float wz, uint32_t seq_base)
+{
+    (void)m; (void)p;
+    if (!can_take_steps(g) || g->stop_requested) return STRIDE_FP_NOT_WALKING;
+    stride_fp_status st = stride_path_velocity(&g->path, vx, vy, wz);
+    g->path_seq = seq_base;
+    g->path_shrink = 0;
+    return st;
+}
+
+static void replan_chain(stride_gait *g)
+{
+    g->planned[0] = g->feet[0];
+    g->planned[1] = g->feet[1];
+    g->planned_last_foot = g->last_foot;
+    if (g->in_step) {
+        g->planned[(int)g->step.swing] = g->step.to;
+        if (g->step.primitive != STRIDE_PRIM_SETTLE) g->planned_last_foot = g->step.swing;
+    }
+    for (int i = 0; i < g->queue.count; i++) { /* bounded by the queue depth */
+        const stride_footprint *f = stride_fp_queue_peek(&g->queue, i);
+        g->planned[(int)f->foot].x = f->x;
+        g->planned[(int)f->foot].y = f->y;
+        g->planned[(int)f->foot].yaw = f->yaw;
+        g->planned_last_foot = f->foot;
+    }
+}
+
+void stride_gait_stop(stride_gait *g)
+{
+    stride_footprint f;
+    while (stride_fp_queue_pop(&g->queue, &f)) emit(g, STRIDE_EV_CANCELLED, STRIDE_FP_CANCELLED, &f, STRIDE_PRIM_NONE, NULL, NULL);
+    stride_path_clear(&g->path);
+    if (g->mode == STRIDE_GAIT_WALKING) g->stop_requested = 1;
+    replan_chain(g);
+}
+
+int stride_gait_idle(const stride_gait *g)
+{
+    return (g->mode == STRIDE_GAIT_STANDING || g->mode == STRIDE_GAIT_REST) && g->queue.count == 0 &&
+           !stride_path_active(&g->path) && !g->in_step && !g->stop_requested;
+}
+
+/* ---------------------------------------------------------------- per tick */
+
+/* One planner candidate per tick, while fewer than two footprints wait. */
+static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    if (!stride_path_active(&g->path) || !can_take_steps(g) || g->stop_requested) return;
+    if (g->queue.count >= 2) return;
+    stride_path_params pp = {p->v[STRIDE_GP_STEP_LENGTH], p->v[STRIDE_GP_STEP_WIDTH], p->v[STRIDE_GP_STEP_DURATION]};
+    stride_footprint fp;
+    if (!stride_path_next(m, &g->path, &g->lim, &pp, g->planned, g->planned_last_foot, g->path_shrink, &fp)) {
+        emit(g, STRIDE_EV_PLAN_DONE, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+        g->path.mode = STRIDE_PATH_IDLE;
+        return;
+    }
+    fp.seq = g->path_seq;
+    stride_fp_status st = accept(m, g, p, &fp);
+    if (st == STRIDE_FP_OK) {
+        stride_path_commit(&g->path);
+        g->path_seq++;
+        g->path_shrink = 0;
+        return;
+    }
+    g->path_status = (uint8_t)st;
+    if (++g->path_shrink > STRIDE_PATH_MAX_SHRINK) {
+        emit(g, STRIDE_EV_PLAN_FAILED, st, &fp, STRIDE_PRIM_NONE, NULL, NULL);
+        stride_path_clear(&g->path);
+    }
+}
+
+static int feet_side_by_side(const stride_gait *g, float w)
+{
+    stride_floor_pose rel = stride_floor_relative(&g->feet[1], &g->feet[0]); /* left in right's frame */
+    return fabsf(rel.x) < 1e-4f && fabsf(rel.yaw) < 1e-4f && fabsf(rel.y - w) < 1e-4f;
+}
+
+static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_footprint *fp,
+                    int side, const stride_footprint *next, int next_side, int *budget, stride_fp_status *why)
+{
+    stride_step_plan sp;
+    stride_floor_pose t = {fp->x, fp->y, fp->yaw};
+    *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
+    if (*why != STRIDE_FP_OK) return 0;
+    /* with the next footprint (continuous pelvis velocity), else ending at rest */
+    for (int variant = next ? 0 : 1; variant < 2; variant++) {
+        if (*budget <= 0) return -1;
+        (*budget)--;
+        build_plan(m, p, fp, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
+                   variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
+        *why = check_plan(m, &sp);
+        if (*why == STRIDE_FP_OK) {
+            g->step = sp;
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Choose and plan the next step (or a settle); 0 when there is nothing to do. */
+static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    int budget = STRIDE_GAIT_VALIDATE_BUDGET;
+    int moving = fabsf(g->vel[0]) + fabsf(g->vel[1]) + fabsf(g->vel[2]) > 1e-6f;
+    float w = fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    if (g->stop_requested) {
+        g->stop_requested = 0;
+        if (!feet_side_by_side(g, w)) {
+            /* closing step: the other foot comes beside the one that landed last */
+            int lf = g->last_foot >= 0 ? g->last_foot : STRIDE_LEFT;
+            for (int attempt = 0; attempt < 2; attempt++) {
+                int c = attempt == 0 ? 1 - lf : lf;
+                stride_floor_pose off = {0.0f, (c == STRIDE_LEFT ? 1.0f : -1.0f) * w, 0.0f};
+                stride_floor_pose t = stride_floor_compose(&g->feet[1 - c], &off);
+                stride_footprint fp = {STRIDE_SEQ_INTERNAL, (int8_t)c, t.x, t.y, t.yaw, 0.0f, 0.0f};
+                stride_fp_status why;
+                if (try_plan(m, g, p, &fp, c, NULL, -1, &budget, &why) == 1) goto started;
+            }
+        }
+        if (!moving) return 0;
+        build_settle(m, g, p, &g->step);
+        goto started;
+    }
+    while (g->queue.count > 0) {
+        stride_footprint fp = *stride_fp_queue_peek(&g->queue, 0);
+        int side = fp.foot;
+        const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
+        int next_side = next ? next->foot : -1;
+        stride_fp_status why;
+        int r = try_plan(m, g, p, &fp, side, next, next_side, &budget, &why);
+        if (r == 1) {
+            stride_fp_queue_pop(&g->queue, NULL);
+            goto started;
+        }
+        if (r < 0) break; /* out of checks this tick */
+        stride_fp_queue_pop(&g->queue, NULL);
+        emit(g, STRIDE_EV_REJECTED, why, &fp, STRIDE_PRIM_NONE, NULL, NULL);
+        replan_chain(g);
+    }
+    if (!moving) return 0;
+    build_settle(m, g, p, &g->step);
+started:
+    g->in_step = 1;
+    g->step_tick = 0;
+    return 1;
+}
+
+static void micro_clamped(const stride_model *m, const stride_gait_params *p, float out[STRIDE_GP_COUNT])
+{
+    memset(out, 0, sizeof(float) * STRIDE_GP_COUNT);
+    for (int i = 0; i < STRIDE_GP_N_MICRO; i++) {
+        float lo, hi;
+        stride_gait_param_range(m, i, &lo, &hi);
+        out[i] = isfinite(p->v[i]) ? clampf(p->v[i], lo, hi) : 0.0f;
+    }
+}
+
+/* Targets for this tick with as much of the micro parameters as the IK allows. */
+static void solve_tick(const stride_model *m, stride_gait *g, const float *micro, const pelvis_nom *pn,
+                       const stride_pose soles[2], stride_gait_out *out)
+{
+    static const float scales[4] = {1.0f, 0.5f, 0.25f, 0.0f};
+    float q[STRIDE_MAX_JOINTS];
+    stride_pose base;
+    for (int i = 0; i < 4; i++) {
+        if (compose(m, pn, micro, scales[i], soles, q, &base) == STRIDE_IK_OK) {
+            memcpy(g->q, q, sizeof(float) * (size_t)m->n_joints);
+            g->base = base;
+            out->micro_scale = scales[i];
+            return;
+        }
+    }
+    out->micro_scale = 0.0f;
+    emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+}
+
+static void slew_style(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    float dt = 1.0f / m->gait.control_rate_hz;
+    float rate[3] = {0.1f * g->H, 0.1f * g->H, 0.3f};
+    float want[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
+    for (int k = 0; k < 3; k++) g->style[k] += clampf(want[k] - g->style[k], -rate[k] * dt, rate[k] * dt);
+}
+
+static void finish_step(const stride_model *m, stride_gait *g)
+{
+    stride_step_plan *sp = &g->step;
+    if (sp->primitive != STRIDE_PRIM_SETTLE) {
+        int sw = sp->swing;
+        float q6[STRIDE_LEG_DOF];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[sw][k]];
+        stride_pose local = stride_leg_fk(m, sw, q6);
+        stride_pose world = stride_pose_mul(&g->base, &local);
+        stride_floor_pose ach = stride_floor_of_pose(&world);
+        emit(g, STRIDE_EV_STEP_DONE, STRIDE_FP_OK, &sp->fp, sp->primitive, &sp->to, &ach);
+        g->feet[sw] = sp->to;
+        g->last_foot = (int8_t)sw;
+        g->steps_done++;
+    }
+    for (int k = 0; k < 3; k++) {
+        g->pel[k] = sp->p1[k];
+        g->vel[k] = sp->v1[k];
+    }
+    g->pel[2] = stride_wrap_angle(g->pel[2]);
+    g->style[0] = sp->z1;
+    g->style[1] = sp->sx1;
+    g->style[2] = sp->tp1;
+    g->in_step = 0;
+}
+
+static void fill_out(const stride_model *m, const stride_gait *g, stride_gait_out *out)
+{
+    memcpy(out->q, g->q, sizeof(float) * (size_t)m->n_joints);
+    out->base = g->base;
+    for (int s = 0; s < 2; s++) {
+        float q6[STRIDE_LEG_DOF];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[s][k]];
+        stride_pose local = stride_leg_fk(m, s, q6);
+        out->sole[s] = stride_pose_mul(&g->base, &local);
+    }
+    out->mode = g->mode;
+    out->step_index = g->steps_done;
+    out->tick = g->tick;
+    out->events = g->ev_count;
+}
+
+void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out)
+{
+    g->tick++;
+    out->support = STRIDE_SUPPORT_BOTH;
+    out->primitive = STRIDE_PRIM_NONE;
+    out->swing = -1;
+    out->phase = 0.0f;
+    out->micro_scale = 1.0f;
+    float micro[STRIDE_GP_COUNT];
+    micro_clamped(m, p, micro);
+    plan_tick(m, g, p);
+
+    if (g->mode == STRIDE_GAIT_REST) {
+        for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+        g->base = anchor_base(m, g->q, &g->origin);
+        out->zmp = stride_v3(g->origin.x, g->origin.y, 0.0f);
+        out->micro_scale = 0.0f;
+        fill_out(m, g, out);
+        return;
+    }
+    if (g->mode == STRIDE_GAIT_STANDING_UP || g->mode == STRIDE_GAIT_SITTING_DOWN) {
+        float target[STRIDE_MAX_JOINTS];
+        stride_pose base;
+        g->tr_tick++;
+        float u = s5((float)g->tr_tick / (float)g->tr_ticks);
+        if (g->mode == STRIDE_GAIT_STANDING_UP) {
+            /* toward the standing pose with the micro parameters as they are now */
+            if (!standing_pose(m, g, p, 1.0f, target, &base)) standing_pose(m, g, p, 0.0f, target, &base);
+        } else {
+            for (int j = 0; j < m->n_joints; j++) target[j] = m->joints[j].q_rest;
+            u = s5((float)g->tr_tick / (float)g->tr_ticks);
+        }
+        for (int j = 0; j < m->n_joints; j++) g->q[j] = g->tr_from[j] + u * (target[j] - g->tr_from[j]);
+        g->base = anchor_base(m, g->q, &g->origin);
+        out->zmp = stride_v3(g->origin.x, g->origin.y, 0.0f);
+        out->micro_scale = u;
+        if (g->tr_tick >= g->tr_ticks) {
+            if (g->mode == STRIDE_GAIT_STANDING_UP) {
+                g->mode = STRIDE_GAIT_STANDING;
+                emit(g, STRIDE_EV_STOOD_UP, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+            } else {
+                g->mode = STRIDE_GAIT_REST;
+                for (int s = 0; s < 2; s++) {
+                    stride_floor_pose f;
+                    float q6[STRIDE_LEG_DOF];
+                    for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[s][k]];
+                    stride_pose local = stride_leg_fk(m, s, q6);
+                    stride_pose wpose = stride_pose_mul(&g->base, &local);
+                    f = stride_floor_of_pose(&wpose);
+                    g->feet[s] = g->planned[s] = f;
+                }
+                g->last_foot = g->planned_last_foot = -1;
+                emit(g, STRIDE_EV_AT_REST, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+            }
+        }
+        fill_out(m, g, out);
+        return;
+    }
+
+    if (!g->in_step) {
+        /* while a request is being planned, wait for a second footprint so the first step
+         * already knows where the walk goes (one tick at most) */
+        int wait = g->mode == STRIDE_GAIT_STANDING && stride_path_active(&g->path) && g->queue.count < 2;
+        if (!wait && (g->queue.count > 0 || g->stop_requested || g->mode == STRIDE_GAIT_WALKING)) {
+            if (begin_step(m, g, p)) g->mode = STRIDE_GAIT_WALKING;
+            else g->mode = STRIDE_GAIT_STANDING;
+        }
+    }
+
+    if (!g->in_step) { /* standing */
+        g->mode = STRIDE_GAIT_STANDING;
+        slew_style(m, g, p);
+        pelvis_nom pn;
+        standing_nom(g, &pn);
+        g->pel[0] = pn.x; g->pel[1] = pn.y; g->pel[2] = stride_wrap_angle(pn.yaw);
+        g->vel[0] = g->vel[1] = g->vel[2] = 0.0f;
+        stride_pose soles[2] = {floor_to_pose(&g->feet[0]), floor_to_pose(&g->feet[1])};
+        solve_tick(m, g, micro, &pn, soles, out);
+        out->zmp = stride_v3(pn.x, pn.y, 0.0f);
+        fill_out(m, g, out);
+        return;
+    }
+
+    stride_step_plan *sp = &g->step;
+    g->step_tick++;
+    float phi = (float)g->step_tick / (float)sp->n_ticks;
+    pelvis_nom pn;
+    stride_pose soles[2];
+    eval_pelvis(sp, phi, &pn);
+    eval_soles(m, sp, phi, soles);
+    solve_tick(m, g, micro, &pn, soles, out);
+    out->zmp = eval_zmp(m, sp, phi);
+    out->phase = phi;
+    out->primitive = sp->primitive;
+    out->swing = sp->primitive == STRIDE_PRIM_SETTLE ? -1 : sp->swing;
+    float ps = swing_phase(sp, phi);
+    if (sp->primitive != STRIDE_PRIM_SETTLE && ps > 0.0f && ps < 1.0f)
+        out->support = sp->swing == STRIDE_LEFT ? STRIDE_SUPPORT_RIGHT : STRIDE_SUPPORT_LEFT;
+    if (g->step_tick >= sp->n_ticks) finish_step(m, g);
+    fill_out(m, g, out);
+}
