@@ -267,9 +267,10 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
     float z = sp->clearance * 64.0f * w * w * w;
     float th = 2.0f * PI_F * ps;
     float pitch = sp->foot_angle * sinf(th) * (1.0f - cosf(th)) * (0.5f / 0.649519f);
-    /* toe-down turns about the toe, heel-first about the heel, so the sole never dips */
+    /* toe-down early turns about the toe, heel-first late about the heel, so the sole never
+     * dips; the pivot slides smoothly from toe to heel so the foot's velocity stays continuous */
     float half = 0.5f * m->sole[(int)sp->swing].length;
-    stride_vec3 pivot = stride_v3(pitch > 0.0f ? half : -half, 0.0f, 0.0f);
+    stride_vec3 pivot = stride_v3(half * cosf(PI_F * ps), 0.0f, 0.0f);
     stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), pitch);
     stride_mat3 Rz = rotz(yaw);
     stride_vec3 local = stride_v3_sub(pivot, stride_m3_apply(&Ry, pivot));
@@ -459,9 +460,12 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
 
 static const float ZERO_MICRO[STRIDE_GP_COUNT];
 
-/* Sample the planned step through the leg IK with the micro parameters at zero. */
-static stride_fp_status check_plan(const stride_model *m, const stride_step_plan *sp)
+/* Sample the planned step through the leg IK with the micro parameters at zero. Also
+ * estimates the largest joint speed over its limit (ratio) from the samples. */
+static stride_fp_status check_plan(const stride_model *m, const stride_step_plan *sp, float *speed_ratio)
 {
+    float prev[STRIDE_MAX_JOINTS], ratio = 0.0f;
+    float dt = sp->T / (float)STRIDE_GAIT_CHECK_SAMPLES;
     for (int i = 0; i <= STRIDE_GAIT_CHECK_SAMPLES; i++) {
         float phi = (float)i / (float)STRIDE_GAIT_CHECK_SAMPLES;
         pelvis_nom pn;
@@ -472,7 +476,18 @@ static stride_fp_status check_plan(const stride_model *m, const stride_step_plan
         stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base);
         if (st == STRIDE_IK_LIMITS) return STRIDE_FP_LIMITS;
         if (st != STRIDE_IK_OK) return STRIDE_FP_UNREACHABLE;
+        if (i > 0) {
+            for (int side = 0; side < 2; side++)
+                for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+                    int j = m->leg[side][k];
+                    float v = m->joints[j].vel_limit > 0.0f ? m->joints[j].vel_limit : 1e9f;
+                    float r = fabsf(q[j] - prev[j]) / (dt * v);
+                    if (r > ratio) ratio = r;
+                }
+        }
+        memcpy(prev, q, sizeof(float) * (size_t)m->n_joints);
     }
+    if (speed_ratio) *speed_ratio = ratio;
     return STRIDE_FP_OK;
 }
 
@@ -490,7 +505,7 @@ stride_fp_status stride_gait_check_step(const stride_model *m, const stride_gait
     float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
     stride_step_plan sp;
     build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, &sp);
-    return check_plan(m, &sp);
+    return check_plan(m, &sp, NULL);
 }
 
 /* ---------------------------------------------------------------- set-up and requests */
@@ -799,14 +814,21 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
     if (*why != STRIDE_FP_OK) return 0;
     /* with the next footprint (continuous pelvis velocity), else ending at rest */
     for (int variant = next ? 0 : 1; variant < 2; variant++) {
-        if (*budget <= 0) return -1;
-        (*budget)--;
-        build_plan(m, p, fp, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
-                   variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
-        *why = check_plan(m, &sp);
-        if (*why == STRIDE_FP_OK) {
-            g->step = sp;
-            return 1;
+        stride_footprint f = *fp;
+        for (int pass = 0; pass < 2; pass++) {
+            if (*budget <= 0) return -1;
+            (*budget)--;
+            float ratio = 0.0f;
+            build_plan(m, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
+                       variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
+            *why = check_plan(m, &sp, &ratio);
+            if (*why != STRIDE_FP_OK) break;
+            if (ratio <= STRIDE_GAIT_SPEED_SHARE || pass == 1) {
+                g->step = sp;
+                return 1;
+            }
+            /* too fast for the servos: the same step, slower (the estimate is linear in 1/T) */
+            f.duration = sp.T * ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
         }
     }
     return 0;

@@ -8,7 +8,7 @@
  *
  * Cost per tick is bounded and independent of path length: one step evaluation, two leg IKs
  * (four retries with the micro parameters backed off), and at step boundaries or when a
- * footprint is planned at most STRIDE_GAIT_VALIDATE_BUDGET checks of a step, each
+ * footprint is planned at most STRIDE_GAIT_VALIDATE_BUDGET + 1 checks of a step, each
  * STRIDE_GAIT_CHECK_SAMPLES + 1 sampled poses x 2 leg IKs. */
 #ifndef STRIDE_GAIT_H
 #define STRIDE_GAIT_H
@@ -19,7 +19,8 @@
 
 #define STRIDE_GAIT_EVENT_DEPTH 32
 #define STRIDE_GAIT_CHECK_SAMPLES 16   /* poses sampled along a step before it is accepted */
-#define STRIDE_GAIT_VALIDATE_BUDGET 3
+#define STRIDE_GAIT_VALIDATE_BUDGET 4
+#define STRIDE_GAIT_SPEED_SHARE 0.85f  /* steps are slowed so sampled joint speeds stay under this share of the limit */
 #define STRIDE_SEQ_INTERNAL 0xFFFFFFFFu /* sequence number of steps the generator adds itself */
 
 /* The control parameters. The first 12 are the paper's: micro (read every tick) and meta

@@ -111,6 +111,7 @@ class Gait:
         self.info = self._param_info()
         self.params = self.default_params()
         self.rate = self._rate()
+        self._pending: list[Event] = []
         o, op = f32(origin)
         pa, pp = f32(self.params)
         self.lib.stride_bind_gait_init(model.ptr, self.ptr, pp, op, int(standing))
@@ -207,15 +208,35 @@ class Gait:
         self.lib.stride_bind_gait_feet(self.ptr, fp)
         return f.reshape(4, 3).astype(np.float64)
 
-    def run(self, n: int, until_idle: int = 0) -> Ticks:
-        """Advance up to n ticks (stop after `until_idle` idle ticks in a row when > 0)."""
+    def run(self, n: int, until_idle: int = 0, chunk: int = 16) -> Ticks:
+        """Advance up to n ticks (stop after `until_idle` idle ticks in a row when > 0).
+        Events are drained every `chunk` ticks (fewer than the C event FIFO's depth can
+        arrive in that time) and kept for events()."""
         w = self.lib.stride_bind_gait_row_width(self.model.ptr)
         rows, rp = f32(np.zeros(n * w))
         pa, pp = self._pp()
-        done = self.lib.stride_bind_gait_run(self.model.ptr, self.ptr, pp, n, until_idle, rp)
+        done, idle = 0, 0
+        while done < n:
+            k = min(chunk, n - done)
+            ptr = C.cast(C.addressof(rp.contents) + 4 * done * w, _F)
+            got = self.lib.stride_bind_gait_run(self.model.ptr, self.ptr, pp, k, 0, ptr)
+            self._pending.extend(self._drain())
+            for i in range(got):
+                idle = idle + 1 if (until_idle and self._idle_row(rows, done + i, w)) else 0
+                if until_idle and idle >= until_idle:
+                    return Ticks(rows.reshape(n, w)[:done + i + 1].astype(np.float64), self.model.n_joints, self.rate, 0)
+            done += got
         return Ticks(rows.reshape(n, w)[:done].astype(np.float64), self.model.n_joints, self.rate, 0)
 
+    def _idle_row(self, rows: np.ndarray, i: int, w: int) -> bool:
+        # idle is judged after the chunk ran; good enough to cut a tail of standing ticks
+        return self.idle and int(rows[i * w + self.model.n_joints + 36 + 1]) == 2
+
     def events(self) -> list[Event]:
+        out, self._pending = self._pending + self._drain(), []
+        return out
+
+    def _drain(self) -> list[Event]:
         out = []
         iv = (C.c_longlong * 7)()
         fv, fp = f32(np.zeros(6))
