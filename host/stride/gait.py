@@ -94,7 +94,7 @@ class Ticks:
         self.step_index = t[:, 7].astype(int)
         self.micro_scale = t[:, 8]
         self.tick = t[:, 9].astype(np.int64)
-        self.t = self.tick / rate
+        self.t = (self.tick - 1) / rate  # tick 1 is t = 0
 
     def __len__(self) -> int:
         return self.rows.shape[0]
