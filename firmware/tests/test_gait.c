@@ -1,0 +1,406 @@
+/* Gait generator on the default (reference) model: footprints reached exactly whatever the
+ * micro parameters do, joint targets inside the limits and continuous, the stance sole
+ * planted, rejection reasons (geometry and IK), stand-up / sit-down, stop, mixed sequences
+ * without stopping, torso to the waist, the parameter table. */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <math.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "stride_gait.h"
+
+static stride_model model;
+static stride_gait gait;   /* large: static, not on the stack */
+
+static int setup(void **state)
+{
+    (void)state;
+    stride_model_result r = stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len);
+    return r.status == STRIDE_MODEL_OK ? 0 : -1;
+}
+
+typedef struct {
+    int steps, rejected, cancelled, ik_hold, standing_ticks_while_busy;
+    float max_pos_err, max_yaw_err, max_speed_ratio, max_dd;
+    int prim_seen[STRIDE_PRIM_COUNT];
+} run_stats;
+
+static float q_prev[STRIDE_MAX_JOINTS], q_prev2[STRIDE_MAX_JOINTS];
+
+static void drain(stride_gait *g, run_stats *rs)
+{
+    stride_gait_event e;
+    while (stride_gait_pop_event(g, &e)) {
+        switch (e.kind) {
+        case STRIDE_EV_STEP_DONE: {
+            rs->steps++;
+            float dx = e.achieved.x - e.requested.x, dy = e.achieved.y - e.requested.y;
+            float pe = sqrtf(dx * dx + dy * dy), ye = fabsf(stride_wrap_angle(e.achieved.yaw - e.requested.yaw));
+            if (pe > rs->max_pos_err) rs->max_pos_err = pe;
+            if (ye > rs->max_yaw_err) rs->max_yaw_err = ye;
+            if (e.primitive < STRIDE_PRIM_COUNT) rs->prim_seen[e.primitive]++;
+            break;
+        }
+        case STRIDE_EV_REJECTED: rs->rejected++; break;
+        case STRIDE_EV_CANCELLED: rs->cancelled++; break;
+        case STRIDE_EV_IK_HOLD: rs->ik_hold++; break;
+        default: break;
+        }
+    }
+}
+
+/* One tick with the per-tick invariants checked. */
+static void tick_checked(stride_gait *g, const stride_gait_params *p, stride_gait_out *o, run_stats *rs, int first)
+{
+    stride_gait_tick(&model, g, p, o);
+    float dt = 1.0f / model.gait.control_rate_hz;
+    for (int j = 0; j < model.n_joints; j++) {
+        const stride_joint *jt = &model.joints[j];
+        assert_true(isfinite(o->q[j]));
+        assert_true(o->q[j] >= jt->lower - 1e-6f && o->q[j] <= jt->upper + 1e-6f);
+        if (!first) {
+            float r = fabsf(o->q[j] - q_prev[j]) / (dt * jt->vel_limit);
+            if (r > rs->max_speed_ratio) rs->max_speed_ratio = r;
+            float dd = fabsf(o->q[j] - 2.0f * q_prev[j] + q_prev2[j]) / (dt * dt);
+            if (dd > rs->max_dd) rs->max_dd = dd;
+        }
+    }
+    memcpy(q_prev2, first ? o->q : q_prev, sizeof q_prev);
+    memcpy(q_prev, o->q, sizeof q_prev);
+    /* a supporting sole is on the floor, flat */
+    for (int s = 0; s < 2; s++) {
+        if (o->support & (1 << s)) {
+            assert_float_equal(o->sole[s].p.z, 0.0f, 1e-4f);
+            assert_float_equal(o->sole[s].R.m[8], 1.0f, 1e-4f);
+        } else {
+            assert_true(o->sole[s].p.z > -1e-4f); /* a swing sole never goes under the floor */
+        }
+    }
+    assert_true(o->support >= 1 && o->support <= 3);
+    assert_true(o->phase >= 0.0f && o->phase <= 1.0f);
+}
+
+static int run_until_idle(stride_gait *g, const stride_gait_params *p, run_stats *rs, int max_ticks)
+{
+    stride_gait_out o;
+    int t = 0, first = 1;
+    while (t < max_ticks) {
+        tick_checked(g, p, &o, rs, first);
+        first = 0;
+        drain(g, rs);
+        t++;
+        if (stride_gait_idle(g)) break;
+    }
+    assert_true(t < max_ticks);
+    return t;
+}
+
+static void assert_side_by_side(const stride_gait *g, float w)
+{
+    stride_floor_pose rel = stride_floor_relative(&g->feet[1], &g->feet[0]);
+    assert_float_equal(rel.x, 0.0f, 1e-3f);
+    assert_float_equal(rel.y, w, 1e-3f);
+    assert_float_equal(rel.yaw, 0.0f, 1e-3f);
+}
+
+static const float DEG05 = 0.5f * 3.14159265f / 180.0f;
+
+static void test_walk_to_exact(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0}, goal = {0.6f, 0.2f, 0.5f};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    run_stats rs = {0};
+    run_until_idle(&gait, &p, &rs, 100000);
+    assert_true(rs.steps > 10);
+    assert_int_equal(rs.rejected + rs.ik_hold, 0);
+    assert_true(rs.max_pos_err < 1e-3f);
+    assert_true(rs.max_yaw_err < DEG05);
+    assert_true(rs.max_speed_ratio <= 1.0f); /* steps were slowed to the servos' speed */
+    stride_floor_pose mid = stride_floor_mid(&gait.feet[0], &gait.feet[1]);
+    assert_float_equal(mid.x, goal.x, 1e-3f);
+    assert_float_equal(mid.y, goal.y, 1e-3f);
+    assert_float_equal(stride_wrap_angle(mid.yaw - goal.yaw), 0.0f, DEG05);
+    assert_side_by_side(&gait, p.v[STRIDE_GP_STEP_WIDTH]);
+}
+
+/* Explicit footprints, run once with the micro parameters still and once with them
+ * moving: the same footprints are reached, the pelvis path differs. */
+static void test_micro_parameters_do_not_move_footprints(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    float w = p.v[STRIDE_GP_STEP_WIDTH], L = p.v[STRIDE_GP_STEP_LENGTH];
+    stride_floor_pose ach[2][8];
+    float base_diff = 0.0f;
+    stride_vec3 base0[4000];
+    for (int pass = 0; pass < 2; pass++) {
+        stride_floor_pose o = {0, 0, 0};
+        stride_gait_init_standing(&model, &gait, &p, &o);
+        for (int k = 0; k < 8; k++) {
+            stride_footprint fp = {(uint32_t)k, STRIDE_FOOT_AUTO, L * (float)(k + 1), (k % 2 == 0 ? 0.5f : -0.5f) * w, 0, 0, 0};
+            if (k == 7) fp.x = L * 7.0f;
+            assert_int_equal(stride_gait_push(&model, &gait, &p, &fp), STRIDE_FP_OK);
+        }
+        int n = 0, t = 0;
+        stride_gait_out out;
+        while (!stride_gait_idle(&gait) && t < 4000) {
+            stride_gait_params pt = p;
+            if (pass == 1) { /* smooth, starting from zero, within the ranges */
+                float s = sinf(2.0f * 3.14159265f * 0.7f * (float)t / model.gait.control_rate_hz);
+                float lo, hi;
+                for (int i = 0; i < STRIDE_GP_N_MICRO; i++) {
+                    stride_gait_param_range(&model, i, &lo, &hi);
+                    pt.v[i] = 0.3f * hi * s * (i % 2 ? 1.0f : -1.0f);
+                }
+            }
+            stride_gait_tick(&model, &gait, &pt, &out);
+            if (pass == 0) base0[t] = out.base.p;
+            else base_diff = fmaxf(base_diff, stride_v3_norm(stride_v3_sub(out.base.p, base0[t])));
+            for (int j = 0; j < model.n_joints; j++)
+                assert_true(out.q[j] >= model.joints[j].lower - 1e-6f && out.q[j] <= model.joints[j].upper + 1e-6f);
+            stride_gait_event e;
+            while (stride_gait_pop_event(&gait, &e)) {
+                assert_int_not_equal(e.kind, STRIDE_EV_IK_HOLD);
+                if (e.kind == STRIDE_EV_STEP_DONE) {
+                    assert_int_equal(e.seq, (uint32_t)n);
+                    ach[pass][n++] = e.achieved;
+                }
+            }
+            t++;
+        }
+        assert_int_equal(n, 8);
+    }
+    assert_true(base_diff > 0.005f); /* the micro parameters did act */
+    for (int k = 0; k < 8; k++) {
+        assert_float_equal(ach[1][k].x, ach[0][k].x, 1e-3f);
+        assert_float_equal(ach[1][k].y, ach[0][k].y, 1e-3f);
+        assert_float_equal(ach[1][k].yaw, ach[0][k].yaw, DEG05);
+        assert_float_equal(ach[0][k].x, L * (float)(k == 7 ? 7 : k + 1), 1e-3f);
+    }
+}
+
+static void test_rejections(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float w = p.v[STRIDE_GP_STEP_WIDTH];
+    stride_footprint far = {1, STRIDE_FOOT_LEFT, 0.5f, 0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &far), STRIDE_FP_TOO_FAR);
+    stride_footprint cross = {2, STRIDE_FOOT_LEFT, 0.03f, -0.06f, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &cross), STRIDE_FP_CROSSING);
+    stride_footprint nan = {3, STRIDE_FOOT_LEFT, NAN, 0, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &nan), STRIDE_FP_BAD_NUMBER);
+    stride_footprint badfoot = {3, 7, 0.0f, 0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &badfoot), STRIDE_FP_BAD_NUMBER);
+    stride_footprint baddur = {3, STRIDE_FOOT_LEFT, 0.02f, 0.5f * w, 0, 0.01f, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &baddur), STRIDE_FP_BAD_NUMBER);
+    /* geometrically fine, but the leg cannot reach the longest step with the pelvis held high */
+    stride_gait_params hi = p;
+    float lo_h, hi_h;
+    stride_gait_param_range(&model, STRIDE_GP_PELVIS_HEIGHT, &lo_h, &hi_h);
+    hi.v[STRIDE_GP_PELVIS_HEIGHT] = hi_h * 0.997f;
+    stride_footprint longstep = {4, STRIDE_FOOT_LEFT, model.gait.max_step_length, 0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &hi, &longstep), STRIDE_FP_UNREACHABLE);
+    /* deep crouch: the knee would have to bend past its limit */
+    stride_gait_params low = p;
+    low.v[STRIDE_GP_PELVIS_HEIGHT] = lo_h * 1.05f;
+    stride_footprint small = {5, STRIDE_FOOT_LEFT, 0.02f, 0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &low, &small), STRIDE_FP_LIMITS);
+    assert_int_equal(gait.queue.count, 0); /* nothing refused was queued */
+    /* the queue refuses when full and keeps what it has */
+    int accepted = 0;
+    for (int k = 0; k < STRIDE_FP_QUEUE_DEPTH + 4; k++) {
+        stride_footprint fp = {(uint32_t)(10 + k), STRIDE_FOOT_AUTO, 0.0f, (k % 2 == 0 ? 0.5f : -0.5f) * w, 0, 0, 0};
+        stride_fp_status st = stride_gait_push(&model, &gait, &p, &fp);
+        if (k < STRIDE_FP_QUEUE_DEPTH) assert_int_equal(st, STRIDE_FP_OK), accepted++;
+        else assert_int_equal(st, STRIDE_FP_QUEUE_FULL);
+    }
+    assert_int_equal(gait.queue.count, accepted);
+    run_stats rs = {0};
+    run_until_idle(&gait, &p, &rs, 100000);
+    assert_int_equal(rs.steps, accepted);
+}
+
+static void test_stand_up_and_sit_down(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0.1f, -0.2f, 0.3f};
+    stride_gait_init(&model, &gait, &p, &o);
+    stride_gait_out out;
+    run_stats rs = {0};
+    tick_checked(&gait, &p, &out, &rs, 1);
+    for (int j = 0; j < model.n_joints; j++) assert_float_equal(out.q[j], model.joints[j].q_rest, 1e-6f);
+    assert_int_equal(out.mode, STRIDE_GAIT_REST);
+    assert_true(stride_gait_stand_up(&model, &gait, &p));
+    int t = 0;
+    while (gait.mode != STRIDE_GAIT_STANDING && t < 20000) {
+        tick_checked(&gait, &p, &out, &rs, 0);
+        t++;
+    }
+    assert_int_equal(gait.mode, STRIDE_GAIT_STANDING);
+    assert_true(rs.max_speed_ratio < 0.5f); /* a gentle transition */
+    assert_true(out.base.p.z > 0.9f * p.v[STRIDE_GP_PELVIS_HEIGHT]);
+    /* walk a little, then sit back down to exactly the rest pose */
+    stride_floor_pose goal = {0.2f, -0.2f, 0.3f};
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 0), STRIDE_FP_OK);
+    run_until_idle(&gait, &p, &rs, 100000);
+    assert_true(stride_gait_sit_down(&model, &gait));
+    t = 0;
+    while (gait.mode != STRIDE_GAIT_REST && t < 20000) {
+        tick_checked(&gait, &p, &out, &rs, 0);
+        t++;
+    }
+    for (int j = 0; j < model.n_joints; j++) assert_float_equal(out.q[j], model.joints[j].q_rest, 1e-5f);
+    assert_true(rs.max_speed_ratio <= 1.0f);
+    drain(&gait, &rs);
+}
+
+static void test_stop_ends_side_by_side(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    assert_int_equal(stride_gait_walk_velocity(&model, &gait, &p, 0.08f, 0.01f, 0.3f, 0), STRIDE_FP_OK);
+    stride_gait_out out;
+    run_stats rs = {0};
+    for (int t = 0; t < 730; t++) { /* mid-step */
+        tick_checked(&gait, &p, &out, &rs, t == 0);
+        drain(&gait, &rs);
+    }
+    assert_int_equal(gait.mode, STRIDE_GAIT_WALKING);
+    assert_true(gait.in_step);
+    stride_gait_stop(&gait);
+    run_until_idle(&gait, &p, &rs, 100000);
+    assert_true(rs.cancelled >= 1);
+    assert_side_by_side(&gait, p.v[STRIDE_GP_STEP_WIDTH]);
+    assert_int_equal(gait.mode, STRIDE_GAIT_STANDING);
+}
+
+/* forward, lateral, turn, backward in one queue: no standing still in between */
+static void test_mixed_sequence_without_stopping(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float w = p.v[STRIDE_GP_STEP_WIDTH], L = p.v[STRIDE_GP_STEP_LENGTH];
+    stride_floor_pose mids[] = {{L, 0, 0}, {L, 0.4f * w, 0}, {L, 0.4f * w, 0.15f}, {0.3f * L, 0.4f * w, 0.15f}};
+    uint32_t seq = 0;
+    for (int k = 0; k < 4; k++)
+        for (int f = 0; f < 2; f++) {
+            stride_floor_pose off = {0, (f == 0 ? 0.5f : -0.5f) * w, 0};
+            stride_floor_pose t = stride_floor_compose(&mids[k], &off);
+            stride_footprint fp = {seq++, (int8_t)f, t.x, t.y, t.yaw, 0, 0};
+            if (k == 1) fp.foot = (int8_t)f; /* sideways left: the left foot leads */
+            assert_int_equal(stride_gait_push(&model, &gait, &p, &fp), STRIDE_FP_OK);
+        }
+    run_stats rs = {0};
+    stride_gait_out out;
+    int t = 0, busy = 1, standing_mid = 0;
+    while (busy && t < 100000) {
+        tick_checked(&gait, &p, &out, &rs, t == 0);
+        drain(&gait, &rs);
+        if (rs.steps > 0 && rs.steps < 8 && out.mode == STRIDE_GAIT_STANDING) standing_mid++;
+        busy = !stride_gait_idle(&gait);
+        t++;
+    }
+    assert_int_equal(rs.steps, 8);
+    assert_int_equal(standing_mid, 0);
+    assert_true(rs.max_pos_err < 1e-3f);
+    assert_true(rs.prim_seen[STRIDE_PRIM_CURVED_FIRST] + rs.prim_seen[STRIDE_PRIM_FORWARD] >= 1);
+    assert_true(rs.prim_seen[STRIDE_PRIM_LATERAL_LEFT] >= 1);
+    assert_true(rs.prim_seen[STRIDE_PRIM_TURN] >= 1);
+    assert_true(rs.prim_seen[STRIDE_PRIM_BACKWARD] >= 1);
+}
+
+static void test_torso_to_waist_and_crouch(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    stride_gait_out out;
+    p.v[STRIDE_GP_TORSO_PITCH] = 0.2f;
+    p.v[STRIDE_GP_TORSO_YAW] = -0.1f;
+    stride_gait_tick(&model, &gait, &p, &out);
+    assert_true(model.waist[STRIDE_WAIST_PITCH] >= 0);
+    assert_float_equal(out.q[model.waist[STRIDE_WAIST_PITCH]], 0.2f, 1e-6f);
+    assert_float_equal(out.q[model.waist[STRIDE_WAIST_YAW]], -0.1f, 1e-6f);
+    assert_float_equal(out.base.R.m[8], 1.0f, 1e-6f); /* the pelvis stays level: the waist took it */
+    /* crouched walk: pelvis lowered and back, torso bent 30 degrees */
+    stride_gait_params c;
+    stride_gait_params_default(&model, &c);
+    float H = -model.leg_geom[0].sole0.p.z;
+    c.v[STRIDE_GP_PELVIS_HEIGHT] = 0.8f * H;
+    c.v[STRIDE_GP_STYLE_PELVIS_X] = -0.1f * H;
+    c.v[STRIDE_GP_STYLE_TORSO_PITCH] = 0.5236f;
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    stride_floor_pose goal = {0.3f, 0, 0};
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &c, &goal, 0), STRIDE_FP_OK);
+    run_stats rs = {0};
+    run_until_idle(&gait, &c, &rs, 100000);
+    assert_true(rs.steps >= 6);
+    assert_int_equal(rs.rejected + rs.ik_hold, 0);
+    stride_gait_tick(&model, &gait, &c, &out);
+    assert_float_equal(out.q[model.waist[STRIDE_WAIST_PITCH]], 0.5236f, 1e-5f);
+    assert_float_equal(out.base.p.z, 0.8f * H, 1e-5f);
+}
+
+static void test_param_table(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    for (int i = 0; i < STRIDE_GP_COUNT; i++) {
+        float lo, hi;
+        stride_gait_param_range(&model, i, &lo, &hi);
+        assert_true(lo < hi);
+        assert_true(p.v[i] >= lo && p.v[i] <= hi);
+        assert_non_null(stride_gait_param_table[i].name);
+        assert_int_equal(stride_gait_param_find(stride_gait_param_table[i].name), i);
+        assert_int_equal(stride_gait_param_set(&model, &p, i, hi + 1.0f), -3);
+        assert_int_equal(stride_gait_param_set(&model, &p, i, NAN), -2);
+        assert_int_equal(stride_gait_param_set(&model, &p, i, 0.5f * (lo + hi)), 0);
+    }
+    int micro = 0, meta = 0;
+    for (int i = 0; i < STRIDE_GP_COUNT; i++) {
+        micro += stride_gait_param_table[i].kind == STRIDE_GP_KIND_MICRO;
+        meta += stride_gait_param_table[i].kind == STRIDE_GP_KIND_META;
+    }
+    assert_int_equal(micro, 9); /* the paper's 12: 9 micro + 3 meta */
+    assert_int_equal(meta, 3);
+    assert_int_equal(stride_gait_param_set(&model, &p, STRIDE_GP_COUNT, 0.0f), -1);
+    assert_int_equal(stride_gait_param_find("no_such"), -1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_walk_to_exact),
+        cmocka_unit_test(test_micro_parameters_do_not_move_footprints),
+        cmocka_unit_test(test_rejections),
+        cmocka_unit_test(test_stand_up_and_sit_down),
+        cmocka_unit_test(test_stop_ends_side_by_side),
+        cmocka_unit_test(test_mixed_sequence_without_stopping),
+        cmocka_unit_test(test_torso_to_waist_and_crouch),
+        cmocka_unit_test(test_param_table),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
