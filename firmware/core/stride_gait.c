@@ -558,6 +558,7 @@ static void reset_common(const stride_model *m, stride_gait *g, const stride_gai
     g->pel[0] = g->origin.x;
     g->pel[1] = g->origin.y;
     g->pel[2] = g->origin.yaw;
+    g->micro_share = 1.0f;
 }
 
 static void standing_feet(const stride_gait *g, const stride_gait_params *p, stride_floor_pose feet[2])
@@ -892,23 +893,48 @@ static void micro_clamped(const stride_model *m, const stride_gait_params *p, fl
     }
 }
 
-/* Targets for this tick with as much of the micro parameters as the IK allows. */
+/* Targets for this tick with as much of the micro parameters as the IK allows. The share
+ * applied is a state: it ramps back up at a bounded rate, and when the IK cannot reach a pose
+ * it drops only to the largest share found feasible by bisection (bounded: 1 + MICRO_BISECT
+ * tries), so a pose near the edge of the workspace does not make the targets jump. */
+#define MICRO_BISECT 5
+#define MICRO_RAMP_S 0.25f
 static void solve_tick(const stride_model *m, stride_gait *g, const float *micro, const pelvis_nom *pn,
                        const stride_pose soles[2], stride_gait_out *out)
 {
-    static const float scales[4] = {1.0f, 0.5f, 0.25f, 0.0f};
     float q[STRIDE_MAX_JOINTS];
     stride_pose base;
-    for (int i = 0; i < 4; i++) {
-        if (compose(m, pn, micro, scales[i], soles, q, &base) == STRIDE_IK_OK) {
-            memcpy(g->q, q, sizeof(float) * (size_t)m->n_joints);
-            g->base = base;
-            out->micro_scale = scales[i];
-            return;
+    float s = fminf(1.0f, g->micro_share + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
+    if (compose(m, pn, micro, s, soles, q, &base) != STRIDE_IK_OK) {
+        float lo = 0.0f, hi = s;
+        int have = 0;
+        for (int i = 0; i < MICRO_BISECT; i++) {
+            float mid = 0.5f * (lo + hi);
+            float qt[STRIDE_MAX_JOINTS];
+            stride_pose bt;
+            if (compose(m, pn, micro, mid, soles, qt, &bt) == STRIDE_IK_OK) {
+                lo = mid;
+                memcpy(q, qt, sizeof(float) * (size_t)m->n_joints);
+                base = bt;
+                have = 1;
+            } else {
+                hi = mid;
+            }
         }
+        if (!have) { /* the nominal pose itself (validated when the step was accepted) */
+            if (compose(m, pn, micro, 0.0f, soles, q, &base) != STRIDE_IK_OK) {
+                out->micro_scale = 0.0f;
+                g->micro_share = 0.0f;
+                emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+                return;
+            }
+        }
+        s = lo;
     }
-    out->micro_scale = 0.0f;
-    emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+    memcpy(g->q, q, sizeof(float) * (size_t)m->n_joints);
+    g->base = base;
+    g->micro_share = s;
+    out->micro_scale = s;
 }
 
 static void slew_style(const stride_model *m, stride_gait *g, const stride_gait_params *p)

@@ -7,7 +7,7 @@
  * stride_path, one candidate per tick. Everything is scaled from the model.
  *
  * Cost per tick is bounded and independent of path length: one step evaluation, two leg IKs
- * (four retries with the micro parameters backed off), and at step boundaries or when a
+ * (at most six more pairs when the micro parameters must be backed off), and at step boundaries or when a
  * footprint is planned at most STRIDE_GAIT_VALIDATE_BUDGET + 1 checks of a step, each
  * STRIDE_GAIT_CHECK_SAMPLES + 1 sampled poses x 2 leg IKs. */
 #ifndef STRIDE_GAIT_H
@@ -170,7 +170,7 @@ typedef struct {
     uint16_t ev_head, ev_count;
     uint32_t ev_dropped;
     uint32_t steps_done;
-    uint8_t was_moving;            /* last step ended with pelvis velocity */
+    float micro_share;             /* share of the micro parameters applied last tick */
 } stride_gait;
 
 /* Start at rest (joints at q_rest) on the floor at `origin` (mid-point between the soles). */
