@@ -215,22 +215,16 @@ class Gait:
         w = self.lib.stride_bind_gait_row_width(self.model.ptr)
         rows, rp = f32(np.zeros(n * w))
         pa, pp = self._pp()
-        done, idle = 0, 0
+        done = 0
         while done < n:
             k = min(chunk, n - done)
             ptr = C.cast(C.addressof(rp.contents) + 4 * done * w, _F)
-            got = self.lib.stride_bind_gait_run(self.model.ptr, self.ptr, pp, k, 0, ptr)
+            got = self.lib.stride_bind_gait_run(self.model.ptr, self.ptr, pp, k, until_idle, ptr)
             self._pending.extend(self._drain())
-            for i in range(got):
-                idle = idle + 1 if (until_idle and self._idle_row(rows, done + i, w)) else 0
-                if until_idle and idle >= until_idle:
-                    return Ticks(rows.reshape(n, w)[:done + i + 1].astype(np.float64), self.model.n_joints, self.rate, 0)
             done += got
+            if got < k:  # idle for `until_idle` ticks in a row (counted within one chunk)
+                break
         return Ticks(rows.reshape(n, w)[:done].astype(np.float64), self.model.n_joints, self.rate, 0)
-
-    def _idle_row(self, rows: np.ndarray, i: int, w: int) -> bool:
-        # idle is judged after the chunk ran; good enough to cut a tail of standing ticks
-        return self.idle and int(rows[i * w + self.model.n_joints + 36 + 1]) == 2
 
     def events(self) -> list[Event]:
         out, self._pending = self._pending + self._drain(), []
