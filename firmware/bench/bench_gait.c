@@ -1,0 +1,139 @@
+/* bench_gait: timing driver for the gait generator alone (no I/O in the measured loops).
+ *   bench_gait ticks N   - N control ticks of a velocity walk (planning included), then
+ *                          prints ns per tick (mean) and the slowest tick (step starts)
+ *   bench_gait push N    - N explicit footprints checked and queued (geometry + the step
+ *                          sampled through the leg IK): ns per footprint
+ *   bench_gait path N    - N footprints from the path planner alone: ns per footprint
+ * Instruction counts come from running it under callgrind with two values of N. */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "stride_gait.h"
+
+static stride_model model;
+static stride_gait gait;
+
+static double now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static volatile float sink;
+#define MAX_SAMPLES 200000
+static double tick_ns[MAX_SAMPLES];
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static void bench_ticks(long n)
+{
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float v = p.v[STRIDE_GP_STEP_LENGTH] / p.v[STRIDE_GP_STEP_DURATION];
+    stride_gait_walk_velocity(&model, &gait, &p, 0.8f * v, 0.0f, 0.1f, 0);
+    stride_gait_out out;
+    double worst = 0.0, t0 = now_ns();
+    for (long i = 0; i < n; i++) {
+        double a = now_ns();
+        stride_gait_tick(&model, &gait, &p, &out);
+        double d = now_ns() - a;
+        if (d > worst) worst = d;
+        if (i < MAX_SAMPLES) tick_ns[i] = d;
+        stride_gait_event e;
+        while (stride_gait_pop_event(&gait, &e)) sink += e.achieved.x;
+        sink += out.q[0];
+    }
+    double total = now_ns() - t0;
+    long m = n < MAX_SAMPLES ? n : MAX_SAMPLES;
+    qsort(tick_ns, (size_t)m, sizeof(double), cmp_double);
+    printf("ticks %ld\nns_per_tick %.1f\nmedian_tick_ns %.0f\np99_tick_ns %.0f\nworst_tick_ns %.0f\nsteps %u\n", n,
+           total / (double)n, tick_ns[m / 2], tick_ns[(m * 99) / 100], worst, gait.steps_done);
+}
+
+static void bench_push(long n)
+{
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    float L = p.v[STRIDE_GP_STEP_LENGTH], w = p.v[STRIDE_GP_STEP_WIDTH];
+    stride_floor_pose o = {0, 0, 0};
+    double total = 0.0;
+    long done = 0, k = 0;
+    while (done < n) {
+        stride_gait_init_standing(&model, &gait, &p, &o);
+        for (k = 0; k < STRIDE_FP_QUEUE_DEPTH && done < n; k++, done++) {
+            stride_footprint fp = {(uint32_t)k, STRIDE_FOOT_AUTO, L * (float)(k + 1), (k % 2 == 0 ? 0.5f : -0.5f) * w, 0, 0, 0};
+            double a = now_ns();
+            stride_fp_status st = stride_gait_push(&model, &gait, &p, &fp);
+            total += now_ns() - a;
+            if (st != STRIDE_FP_OK) {
+                fprintf(stderr, "push refused: %s\n", stride_fp_status_str(st));
+                exit(1);
+            }
+        }
+    }
+    printf("footprints %ld\nns_per_footprint_push %.1f\n", n, total / (double)n);
+}
+
+static void bench_path(long n)
+{
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_step_limits lim;
+    stride_step_limits_from_model(&model, &lim);
+    stride_path_params pp = {p.v[STRIDE_GP_STEP_LENGTH], p.v[STRIDE_GP_STEP_WIDTH], p.v[STRIDE_GP_STEP_DURATION]};
+    static stride_path pl;
+    float pts[10][2];
+    for (int i = 0; i < 10; i++) {
+        pts[i][0] = 0.3f * (float)i;
+        pts[i][1] = (i % 2) ? 0.2f : 0.0f;
+    }
+    double total = 0.0;
+    long done = 0;
+    while (done < n) {
+        stride_floor_pose feet[2] = {{0, 0.5f * pp.step_width, 0}, {0, -0.5f * pp.step_width, 0}}, o = {0, 0, 0};
+        stride_path_spline(&pl, &o, (const float(*)[2])pts, 10);
+        int last = -1;
+        stride_footprint fp;
+        while (done < n) {
+            double a = now_ns();
+            int got = stride_path_next(&model, &pl, &lim, &pp, feet, last, 0, &fp);
+            if (got) stride_path_commit(&pl);
+            total += now_ns() - a;
+            if (!got) break;
+            feet[(int)fp.foot] = (stride_floor_pose){fp.x, fp.y, fp.yaw};
+            last = fp.foot;
+            done++;
+        }
+    }
+    printf("footprints %ld\nns_per_footprint_path %.1f\n", n, total / (double)n);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 3) {
+        fprintf(stderr, "usage: bench_gait ticks|push|path N\n");
+        return 2;
+    }
+    stride_model_result r = stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len);
+    if (r.status != STRIDE_MODEL_OK) {
+        fprintf(stderr, "model: %s\n", stride_model_status_str(r.status));
+        return 1;
+    }
+    long n = strtol(argv[2], NULL, 10);
+    if (n <= 0) return 2;
+    if (strcmp(argv[1], "ticks") == 0) bench_ticks(n);
+    else if (strcmp(argv[1], "push") == 0) bench_push(n);
+    else if (strcmp(argv[1], "path") == 0) bench_path(n);
+    else return 2;
+    return 0;
+}
