@@ -56,8 +56,8 @@ static void bench_ticks(long n)
     double total = now_ns() - t0;
     long m = n < MAX_SAMPLES ? n : MAX_SAMPLES;
     qsort(tick_ns, (size_t)m, sizeof(double), cmp_double);
-    printf("ticks %ld\nns_per_tick %.1f\nmedian_tick_ns %.0f\np99_tick_ns %.0f\nworst_tick_ns %.0f\nsteps %u\n", n,
-           total / (double)n, tick_ns[m / 2], tick_ns[(m * 99) / 100], worst, gait.steps_done);
+    printf("ticks %ld\nns_per_tick %.1f\nmedian_tick_ns %.0f\np99_tick_ns %.0f\nworst_tick_ns %.0f\nsteps %u\nsync_checks %u\n", n,
+           total / (double)n, tick_ns[m / 2], tick_ns[(m * 99) / 100], worst, gait.steps_done, gait.sync_checks);
 }
 
 static void bench_push(long n)

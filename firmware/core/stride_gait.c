@@ -773,29 +773,203 @@ int stride_gait_idle(const stride_gait *g)
 
 /* ---------------------------------------------------------------- per tick */
 
-/* One planner candidate per tick, while fewer than two footprints wait. */
-static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+/* ---------------------------------------------------------------- checks spread over ticks */
+
+static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[3], float style[3])
 {
-    if (!stride_path_active(&g->path) || !can_take_steps(g) || g->stop_requested) return;
-    if (g->queue.count >= 2) return;
-    stride_path_params pp = {p->v[STRIDE_GP_STEP_LENGTH], p->v[STRIDE_GP_STEP_WIDTH], p->v[STRIDE_GP_STEP_DURATION]};
-    stride_footprint fp;
-    if (!stride_path_next(m, &g->path, &g->lim, &pp, g->planned, g->planned_last_foot, g->path_shrink, &fp)) {
-        emit(g, STRIDE_EV_PLAN_DONE, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
-        g->path.mode = STRIDE_PATH_IDLE;
+    feet[0] = g->feet[0];
+    feet[1] = g->feet[1];
+    for (int k = 0; k < 3; k++) {
+        pel[k] = g->pel[k];
+        vel[k] = g->vel[k];
+        style[k] = g->style[k];
+    }
+    if (g->in_step) { /* where the current step will leave things (finish_step) */
+        const stride_step_plan *sp = &g->step;
+        feet[(int)sp->swing] = sp->to;
+        for (int k = 0; k < 3; k++) {
+            pel[k] = sp->p1[k];
+            vel[k] = sp->v1[k];
+        }
+        pel[2] = stride_wrap_angle(pel[2]);
+        style[0] = sp->z1;
+        style[1] = sp->sx1;
+        style[2] = sp->tp1;
+    }
+}
+
+static int job_matches(const stride_step_job *j, const stride_gait *g, const stride_gait_params *p)
+{
+    stride_floor_pose feet[2];
+    float pel[3], vel[3], style[3];
+    plan_inputs(g, feet, pel, vel, style);
+    const stride_footprint *head = stride_fp_queue_peek(&g->queue, 0);
+    const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
+    if (!head || memcmp(head, &j->head, sizeof *head) != 0) return 0;
+    if ((next != NULL) != (j->has_next != 0)) return 0;
+    if (next && memcmp(next, &j->next, sizeof *next) != 0) return 0;
+    return memcmp(feet, j->feet, sizeof feet) == 0 && memcmp(pel, j->pel, sizeof pel) == 0 &&
+           memcmp(vel, j->vel, sizeof vel) == 0 && memcmp(style, j->style, sizeof style) == 0 &&
+           memcmp(p->v + STRIDE_GP_N_MICRO, j->pv + STRIDE_GP_N_MICRO,
+                  sizeof(float) * (STRIDE_GP_COUNT - STRIDE_GP_N_MICRO)) == 0;
+}
+
+static void job_build(const stride_model *m, stride_step_job *j, const stride_gait_params *p)
+{
+    stride_footprint f = j->head;
+    int side = f.foot;
+    if (j->pass == 1) f.duration = j->plan.T * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
+    int with_next = j->variant == 0 && j->has_next;
+    build_plan(m, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
+               with_next ? &j->next : NULL, with_next ? j->next.foot : -1, &j->plan);
+    j->sample = 0;
+    j->ratio = 0.0f;
+}
+
+/* Start checking the queue head as the next step, from where the feet and pelvis will be. */
+static void job_start_next(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    stride_step_job *j = &g->job;
+    memset(j, 0, sizeof *j);
+    const stride_footprint *head = stride_fp_queue_peek(&g->queue, 0);
+    if (!head) return;
+    const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
+    j->active = 1;
+    j->kind = 0;
+    j->head = *head;
+    j->has_next = next != NULL;
+    if (next) j->next = *next;
+    plan_inputs(g, j->feet, j->pel, j->vel, j->style);
+    memcpy(j->pv, p->v, sizeof j->pv);
+    j->variant = j->has_next ? 0 : 1;
+    stride_floor_pose t = {head->x, head->y, head->yaw};
+    stride_fp_status st = stride_footprint_check(m, &g->lim, head->foot, &j->feet[1 - head->foot], &j->feet[(int)head->foot], &t);
+    if (st != STRIDE_FP_OK) {
+        j->done = 1;
+        j->status = (uint8_t)st;
         return;
     }
-    fp.seq = g->path_seq;
-    stride_fp_status st = accept(m, g, p, &fp);
-    if (st == STRIDE_FP_OK) {
+    job_build(m, j, p);
+}
+
+/* Advance a job by up to `n` samples; the plan it ends with is checked whole. */
+static void job_advance(const stride_model *m, stride_step_job *j, const stride_gait_params *p, int n)
+{
+    while (j->active && !j->done && n-- > 0) {
+        stride_step_plan *sp = &j->plan;
+        float phi = (float)j->sample / (float)STRIDE_GAIT_CHECK_SAMPLES;
+        pelvis_nom pn;
+        stride_pose soles[2], base;
+        float q[STRIDE_MAX_JOINTS];
+        eval_pelvis(sp, phi, &pn);
+        eval_soles(m, sp, phi, soles);
+        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base);
+        if (st != STRIDE_IK_OK) {
+            if (j->kind == 0 && j->variant == 0) { /* try ending the step at rest instead */
+                j->variant = 1;
+                j->pass = 0;
+                job_build(m, j, p);
+                continue;
+            }
+            j->done = 1;
+            j->status = (uint8_t)(st == STRIDE_IK_LIMITS ? STRIDE_FP_LIMITS : STRIDE_FP_UNREACHABLE);
+            return;
+        }
+        float dt = sp->T / (float)STRIDE_GAIT_CHECK_SAMPLES;
+        for (int side = 0; side < 2; side++)
+            for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+                const stride_joint *jt = &m->joints[m->leg[side][k]];
+                float qk = q[m->leg[side][k]];
+                if (j->sample > 0 && jt->vel_limit > 0.0f) {
+                    float r = fabsf(qk - j->prev[side][k]) / (dt * jt->vel_limit);
+                    if (r > j->ratio) j->ratio = r;
+                }
+                j->prev[side][k] = qk;
+            }
+        if (++j->sample > STRIDE_GAIT_CHECK_SAMPLES) {
+            if (j->kind == 0 && j->pass == 0 && j->ratio > STRIDE_GAIT_SPEED_SHARE) {
+                j->pass = 1; /* the same step, slower */
+                job_build(m, j, p);
+                continue;
+            }
+            j->done = 1;
+            j->status = STRIDE_FP_OK;
+        }
+    }
+}
+
+static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    if (g->queue.count == 0 || g->stop_requested || !can_take_steps(g)) {
+        g->job.active = 0;
+        return;
+    }
+    if (!g->job.active || !job_matches(&g->job, g, p)) job_start_next(m, g, p);
+    job_advance(m, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK);
+}
+
+/* The planner: one candidate at a time, while fewer than two footprints wait; its check
+ * (geometry at once, then the step sampled through the leg IK) advances a few samples per
+ * tick like the next-step check. */
+static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    stride_step_job *j = &g->pjob;
+    if (!stride_path_active(&g->path) || !can_take_steps(g) || g->stop_requested) {
+        j->active = 0;
+        return;
+    }
+    if (g->queue.count >= 2 || stride_fp_queue_free(&g->queue) <= 0) return;
+    if (j->active && memcmp(j->feet, g->planned, sizeof j->feet) != 0) j->active = 0; /* an explicit push came between */
+    if (!j->active) {
+        stride_path_params pp = {p->v[STRIDE_GP_STEP_LENGTH], p->v[STRIDE_GP_STEP_WIDTH], p->v[STRIDE_GP_STEP_DURATION]};
+        stride_footprint fp;
+        if (!stride_path_next(m, &g->path, &g->lim, &pp, g->planned, g->planned_last_foot, g->path_shrink, &fp)) {
+            emit(g, STRIDE_EV_PLAN_DONE, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+            g->path.mode = STRIDE_PATH_IDLE;
+            return;
+        }
+        fp.seq = g->path_seq;
+        fp.yaw = stride_wrap_angle(fp.yaw);
+        stride_floor_pose t = {fp.x, fp.y, fp.yaw};
+        int side = fp.foot;
+        stride_fp_status st = stride_footprint_check(m, &g->lim, side, &g->planned[1 - side], &g->planned[side], &t);
+        memset(j, 0, sizeof *j);
+        j->kind = 1;
+        j->head = fp;
+        j->feet[0] = g->planned[0];
+        j->feet[1] = g->planned[1];
+        if (st != STRIDE_FP_OK) {
+            j->active = j->done = 1;
+            j->status = (uint8_t)st;
+        } else {
+            stride_floor_pose mid = stride_floor_mid(&g->planned[side], &g->planned[1 - side]);
+            j->pel[0] = mid.x; j->pel[1] = mid.y; j->pel[2] = mid.yaw;
+            j->style[0] = p->v[STRIDE_GP_PELVIS_HEIGHT];
+            j->style[1] = p->v[STRIDE_GP_STYLE_PELVIS_X];
+            j->style[2] = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+            j->variant = 1;
+            j->active = 1;
+            job_build(m, j, p);
+        }
+    }
+    job_advance(m, j, p, STRIDE_GAIT_SAMPLES_PER_TICK);
+    if (!j->done) return;
+    j->active = 0;
+    if (j->status == STRIDE_FP_OK) {
+        stride_footprint f = j->head;
+        stride_fp_queue_push(&g->queue, &f);
+        g->planned[(int)f.foot].x = f.x;
+        g->planned[(int)f.foot].y = f.y;
+        g->planned[(int)f.foot].yaw = f.yaw;
+        g->planned_last_foot = f.foot;
         stride_path_commit(&g->path);
         g->path_seq++;
         g->path_shrink = 0;
         return;
     }
-    g->path_status = (uint8_t)st;
+    g->path_status = j->status;
     if (++g->path_shrink > STRIDE_PATH_MAX_SHRINK) {
-        emit(g, STRIDE_EV_PLAN_FAILED, st, &fp, STRIDE_PRIM_NONE, NULL, NULL);
+        emit(g, STRIDE_EV_PLAN_FAILED, j->status, &j->head, STRIDE_PRIM_NONE, NULL, NULL);
         stride_path_clear(&g->path);
     }
 }
@@ -819,6 +993,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
         for (int pass = 0; pass < 2; pass++) {
             if (*budget <= 0) return -1;
             (*budget)--;
+            g->sync_checks++;
             float ratio = 0.0f;
             build_plan(m, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
                        variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
@@ -859,7 +1034,22 @@ static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_p
         build_settle(m, g, p, &g->step);
         goto started;
     }
-    while (g->queue.count > 0) {
+    if (g->queue.count > 0 && g->job.active && g->job.done && job_matches(&g->job, g, p)) {
+        /* checked ahead, a few samples per tick */
+        stride_footprint fp = *stride_fp_queue_peek(&g->queue, 0);
+        g->job.active = 0;
+        stride_fp_queue_pop(&g->queue, NULL);
+        if (g->job.status == STRIDE_FP_OK) {
+            g->step = g->job.plan;
+            goto started;
+        }
+        emit(g, STRIDE_EV_REJECTED, g->job.status, &fp, STRIDE_PRIM_NONE, NULL, NULL);
+        replan_chain(g);
+        if (!moving) return 0;
+        build_settle(m, g, p, &g->step);
+        goto started;
+    }
+    while (g->queue.count > 0) { /* nothing checked ahead (a late footprint): check now, bounded */
         stride_footprint fp = *stride_fp_queue_peek(&g->queue, 0);
         int side = fp.foot;
         const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
@@ -998,6 +1188,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
     float micro[STRIDE_GP_COUNT];
     micro_clamped(m, p, micro);
     plan_tick(m, g, p);
+    job_tick(m, g, p);
 
     if (g->mode == STRIDE_GAIT_REST) {
         for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
@@ -1050,6 +1241,10 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
         /* while a request is being planned, wait for a second footprint so the first step
          * already knows where the walk goes (one tick at most) */
         int wait = g->mode == STRIDE_GAIT_STANDING && stride_path_active(&g->path) && g->queue.count < 2;
+        /* standing, there is time: start once the step has been checked ahead */
+        if (g->mode == STRIDE_GAIT_STANDING && g->queue.count > 0 && !g->stop_requested &&
+            !(g->job.active && g->job.done && job_matches(&g->job, g, p)))
+            wait = 1;
         if (!wait && (g->queue.count > 0 || g->stop_requested || g->mode == STRIDE_GAIT_WALKING)) {
             if (begin_step(m, g, p)) g->mode = STRIDE_GAIT_WALKING;
             else g->mode = STRIDE_GAIT_STANDING;

@@ -19,7 +19,8 @@
 
 #define STRIDE_GAIT_EVENT_DEPTH 32
 #define STRIDE_GAIT_CHECK_SAMPLES 16   /* poses sampled along a step before it is accepted */
-#define STRIDE_GAIT_VALIDATE_BUDGET 4
+#define STRIDE_GAIT_VALIDATE_BUDGET 4     /* whole-step checks allowed in one tick when nothing was checked ahead */
+#define STRIDE_GAIT_SAMPLES_PER_TICK 3    /* samples a check job advances per tick (each: 2 leg IKs) */
 #define STRIDE_GAIT_SPEED_SHARE 0.85f  /* steps are slowed so sampled joint speeds stay under this share of the limit */
 #define STRIDE_SEQ_INTERNAL 0xFFFFFFFFu /* sequence number of steps the generator adds itself */
 
@@ -122,6 +123,24 @@ typedef struct {
     float flex, twist;
 } stride_step_plan;
 
+/* A step being checked a few samples per tick (so no tick carries a whole check):
+ * the next step while the current one runs, or a planner candidate. */
+typedef struct {
+    uint8_t active, done, status;   /* status: stride_fp_status once done */
+    uint8_t kind;                   /* 0: next step (variants), 1: planner candidate (rest to rest) */
+    uint8_t variant, pass;          /* next step: 0 = into the footprint after it, 1 = ending at rest; pass 1 = slowed */
+    int16_t sample;
+    float ratio;
+    float prev[2][STRIDE_LEG_DOF];
+    stride_step_plan plan;
+    /* the inputs the result holds for */
+    stride_floor_pose feet[2];
+    float pel[3], vel[3], style[3];
+    float pv[STRIDE_GP_COUNT];
+    stride_footprint head, next;
+    int8_t has_next, last_foot;
+} stride_step_job;
+
 typedef struct {
     float q[STRIDE_MAX_JOINTS];   /* joint targets, rad, inside the limits */
     stride_pose base;             /* pelvis (root body) in the world */
@@ -171,6 +190,9 @@ typedef struct {
     uint32_t ev_dropped;
     uint32_t steps_done;
     float micro_share;             /* share of the micro parameters applied last tick */
+    stride_step_job job;           /* the next step, checked ahead */
+    stride_step_job pjob;          /* the planner's candidate */
+    uint32_t sync_checks;          /* whole-step checks a tick had to do at once (nothing checked ahead) */
 } stride_gait;
 
 /* Start at rest (joints at q_rest) on the floor at `origin` (mid-point between the soles). */

@@ -123,6 +123,8 @@ static void test_walk_to_exact(void **state)
     assert_true(rs.max_pos_err < 1e-3f);
     assert_true(rs.max_yaw_err < DEG05);
     assert_true(rs.max_speed_ratio <= 1.0f); /* steps were slowed to the servos' speed */
+    /* every step was checked ahead, a few samples per tick: no tick did a whole check */
+    assert_int_equal(gait.sync_checks, 0);
     stride_floor_pose mid = stride_floor_mid(&gait.feet[0], &gait.feet[1]);
     assert_float_equal(mid.x, goal.x, 1e-3f);
     assert_float_equal(mid.y, goal.y, 1e-3f);
