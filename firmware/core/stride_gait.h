@@ -18,10 +18,10 @@
 #include "stride_path.h"
 
 #define STRIDE_GAIT_EVENT_DEPTH 32
-#define STRIDE_GAIT_CHECK_SAMPLES 16   /* poses sampled along a step before it is accepted */
+#define STRIDE_GAIT_CHECK_SAMPLES 24   /* poses sampled along a step before it is accepted */
 #define STRIDE_GAIT_VALIDATE_BUDGET 4     /* whole-step checks allowed in one tick when nothing was checked ahead */
 #define STRIDE_GAIT_SAMPLES_PER_TICK 3    /* samples a check job advances per tick (each: 2 leg IKs) */
-#define STRIDE_GAIT_SPEED_SHARE 0.85f  /* steps are slowed so sampled joint speeds stay under this share of the limit */
+#define STRIDE_GAIT_SPEED_SHARE 0.8f  /* steps are slowed so sampled joint speeds stay under this share of the limit */
 #define STRIDE_SEQ_INTERNAL 0xFFFFFFFFu /* sequence number of steps the generator adds itself */
 
 /* The control parameters. The first 12 are the paper's: micro (read every tick) and meta

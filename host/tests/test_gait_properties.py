@@ -78,10 +78,13 @@ def check_motion(rb: Robot, g: Gait, r, speed_margin: float = 1.0) -> None:
     """Limits, continuity (speed within the servo limit, bounded acceleration), planted soles."""
     assert np.all(r.q >= rb.lower - 1e-6) and np.all(r.q <= rb.upper + 1e-6), "joint target beyond a limit"
     dq = np.diff(r.q, axis=0) * g.rate
-    # steps are slowed to 85 % of the servo speed; slow micro-parameter motion adds a little
+    # steps are slowed to 80 % of the servo speed; slow micro-parameter motion adds a little
     assert np.all(np.abs(dq) <= rb.vel * speed_margin), f"joint speed {np.max(np.abs(dq) / rb.vel):.3f} x limit"
-    ddq = np.diff(r.q, n=2, axis=0) * g.rate ** 2
-    assert np.max(np.abs(ddq)) < 250.0, f"joint acceleration {np.max(np.abs(ddq)):.0f} rad/s^2"
+    # continuity: within one tick no joint's speed changes by more than 40 % of its limit
+    # (a jump in a target would show as a velocity step of that size)
+    ddq = np.abs(np.diff(r.q, n=2, axis=0)) * g.rate ** 2
+    bound = 0.4 * rb.vel * g.rate
+    assert np.all(ddq <= bound), f"joint acceleration {np.max(ddq / bound):.2f} x the continuity bound"
     for s, sole in ((0, r.sole_left), (1, r.sole_right)):
         down = (r.support & (1 << s)) != 0
         assert np.all(np.abs(sole[down, 11]) < 1e-4), "supporting sole off the floor"

@@ -88,8 +88,7 @@ def run() -> None:
     rnea = _pinocchio_rnea_ns()
     print(f"gait tick (ref_biped, velocity walk, {int(ticks['steps'])} steps in {int(ticks['ticks'])} ticks):")
     print(f"  ns per tick      {ticks['ns_per_tick']:10.0f}   median {ticks['median_tick_ns']:.0f}, "
-          f"99th percentile {ticks['p99_tick_ns']:.0f}, slowest {worst:.0f} (a step start: the step is sampled "
-          f"through the leg IK)")
+          f"99th percentile {ticks['p99_tick_ns']:.0f}, slowest {worst:.0f}; whole-step checks done inside a tick: {int(ticks['sync_checks'])}")
     print(f"  ns per footprint {push['ns_per_footprint_push']:10.0f}   (explicit push: geometry + "
           f"step sampled through the leg IK)")
     print(f"  ns per footprint {path['ns_per_footprint_path']:10.0f}   (path planner alone)")
