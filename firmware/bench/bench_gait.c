@@ -24,6 +24,17 @@ static double now_ns(void)
 }
 
 static volatile float sink;
+
+/* Linked with -Wl,--wrap=stride_leg_ik: count the leg IK solves (the dominant cost) per tick,
+ * a deterministic measure of the worst tick that wall-clock time on a shared machine is not. */
+static long ik_calls;
+stride_ik_status __real_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF]);
+stride_ik_status __wrap_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF]);
+stride_ik_status __wrap_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF])
+{
+    ik_calls++;
+    return __real_stride_leg_ik(m, side, sole, q_out);
+}
 #define MAX_SAMPLES 200000
 static double tick_ns[MAX_SAMPLES];
 
@@ -43,10 +54,15 @@ static void bench_ticks(long n)
     stride_gait_walk_velocity(&model, &gait, &p, 0.8f * v, 0.0f, 0.1f, 0);
     stride_gait_out out;
     double worst = 0.0, t0 = now_ns();
+    long ik_max = 0, ik_total = 0;
     for (long i = 0; i < n; i++) {
+        long ik0 = ik_calls;
         double a = now_ns();
         stride_gait_tick(&model, &gait, &p, &out);
         double d = now_ns() - a;
+        long ik = ik_calls - ik0;
+        ik_total += ik;
+        if (ik > ik_max) ik_max = ik;
         if (d > worst) worst = d;
         if (i < MAX_SAMPLES) tick_ns[i] = d;
         stride_gait_event e;
@@ -56,8 +72,9 @@ static void bench_ticks(long n)
     double total = now_ns() - t0;
     long m = n < MAX_SAMPLES ? n : MAX_SAMPLES;
     qsort(tick_ns, (size_t)m, sizeof(double), cmp_double);
-    printf("ticks %ld\nns_per_tick %.1f\nmedian_tick_ns %.0f\np99_tick_ns %.0f\nworst_tick_ns %.0f\nsteps %u\nsync_checks %u\n", n,
-           total / (double)n, tick_ns[m / 2], tick_ns[(m * 99) / 100], worst, gait.steps_done, gait.sync_checks);
+    printf("ticks %ld\nns_per_tick %.1f\nmedian_tick_ns %.0f\np99_tick_ns %.0f\nworst_tick_ns %.0f\nsteps %u\nsync_checks %u\nik_per_tick %.2f\nik_max_per_tick %ld\n", n,
+           total / (double)n, tick_ns[m / 2], tick_ns[(m * 99) / 100], worst, gait.steps_done, gait.sync_checks,
+           (double)ik_total / (double)n, ik_max);
 }
 
 static void bench_push(long n)
@@ -67,7 +84,8 @@ static void bench_push(long n)
     float L = p.v[STRIDE_GP_STEP_LENGTH], w = p.v[STRIDE_GP_STEP_WIDTH];
     stride_floor_pose o = {0, 0, 0};
     double total = 0.0;
-    long done = 0, k = 0;
+    long done = 0, k = 0, push_ik = 0;
+    long ik0 = ik_calls;
     while (done < n) {
         stride_gait_init_standing(&model, &gait, &p, &o);
         for (k = 0; k < STRIDE_FP_QUEUE_DEPTH && done < n; k++, done++) {
@@ -75,13 +93,15 @@ static void bench_push(long n)
             double a = now_ns();
             stride_fp_status st = stride_gait_push(&model, &gait, &p, &fp);
             total += now_ns() - a;
+            push_ik++;
             if (st != STRIDE_FP_OK) {
                 fprintf(stderr, "push refused: %s\n", stride_fp_status_str(st));
                 exit(1);
             }
         }
     }
-    printf("footprints %ld\nns_per_footprint_push %.1f\n", n, total / (double)n);
+    printf("footprints %ld\nns_per_footprint_push %.1f\nik_per_push %.1f\n", n, total / (double)n,
+           (double)(ik_calls - ik0) / (double)push_ik);
 }
 
 static void bench_path(long n)

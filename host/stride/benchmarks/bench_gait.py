@@ -31,7 +31,8 @@ def _build() -> Path:
     if not exe.exists() or exe.stat().st_mtime < newest:
         exe.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run(["gcc", "-std=c11", "-O3", "-DNDEBUG", "-fno-math-errno", "-Wall", "-Wextra", "-Werror",
-                        "-I", str(REPO_ROOT / "firmware" / "core"), str(src), *map(str, libs), "-lm", "-o", str(exe)],
+                        "-I", str(REPO_ROOT / "firmware" / "core"), str(src), *map(str, libs), "-lm",
+                        "-Wl,--wrap=stride_leg_ik", "-o", str(exe)],
                        check=True)
     return exe
 
@@ -95,11 +96,16 @@ def run() -> None:
     if rnea is not None:
         print(f"  Pinocchio RNEA (Python call, free-flyer ref_biped) {rnea:.0f} ns per call; "
               f"gait tick / RNEA = {ticks['ns_per_tick'] / rnea:.2f}")
+    print(f"  leg IK solves per tick: mean {ticks['ik_per_tick']:.1f}, most in one tick {int(ticks['ik_max_per_tick'])}; "
+          f"per footprint push {push['ik_per_push']:.0f}")
     if shutil.which("valgrind"):
         ipt = _per_item_instructions(exe, "ticks", 400, 1400)
         ipf = _per_item_instructions(exe, "push", 32, 96)
         ipp = _per_item_instructions(exe, "path", 200, 600)
+        per_ik = ipf / push["ik_per_push"]
         print(f"  instructions per tick {ipt:10.0f}   per footprint push {ipf:10.0f}   per planned footprint {ipp:8.0f}"
               "   (callgrind, x86-64 -O3)")
+        print(f"  worst tick, estimated: {ticks['ik_max_per_tick']:.0f} IK x ~{per_ik:.0f} instructions each "
+              f"= ~{ticks['ik_max_per_tick'] * per_ik:.0f} instructions")
     else:
         print("  valgrind not found: instruction counts skipped")
