@@ -25,16 +25,9 @@ static double now_ns(void)
 
 static volatile float sink;
 
-/* Linked with -Wl,--wrap=stride_leg_ik: count the leg IK solves (the dominant cost) per tick,
- * a deterministic measure of the worst tick that wall-clock time on a shared machine is not. */
-static long ik_calls;
-stride_ik_status __real_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF]);
-stride_ik_status __wrap_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF]);
-stride_ik_status __wrap_stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF])
-{
-    ik_calls++;
-    return __real_stride_leg_ik(m, side, sole, q_out);
-}
+/* The generator counts its leg IK solves (the dominant cost): a deterministic measure of the
+ * worst tick, which wall-clock time on a shared machine is not. */
+#define ik_calls ((long)gait.ik_solves)
 #define MAX_SAMPLES 200000
 static double tick_ns[MAX_SAMPLES];
 
@@ -84,10 +77,10 @@ static void bench_push(long n)
     float L = p.v[STRIDE_GP_STEP_LENGTH], w = p.v[STRIDE_GP_STEP_WIDTH];
     stride_floor_pose o = {0, 0, 0};
     double total = 0.0;
-    long done = 0, k = 0, push_ik = 0;
-    long ik0 = ik_calls;
+    long done = 0, k = 0, push_ik = 0, ik_sum = 0;
     while (done < n) {
         stride_gait_init_standing(&model, &gait, &p, &o);
+        long ik0 = ik_calls; /* the counter lives in the generator: re-initialised each batch */
         for (k = 0; k < STRIDE_FP_QUEUE_DEPTH && done < n; k++, done++) {
             stride_footprint fp = {(uint32_t)k, STRIDE_FOOT_AUTO, L * (float)(k + 1), (k % 2 == 0 ? 0.5f : -0.5f) * w, 0, 0, 0};
             double a = now_ns();
@@ -99,9 +92,10 @@ static void bench_push(long n)
                 exit(1);
             }
         }
+        ik_sum += ik_calls - ik0;
     }
     printf("footprints %ld\nns_per_footprint_push %.1f\nik_per_push %.1f\n", n, total / (double)n,
-           (double)(ik_calls - ik0) / (double)push_ik);
+           (double)ik_sum / (double)push_ik);
 }
 
 static void bench_path(long n)

@@ -172,7 +172,8 @@ typedef struct {
 /* Base pose and joint targets for a nominal pelvis, micro parameters scaled by `scale`, and
  * the two world sole poses. Returns the first leg IK failure, or STRIDE_IK_OK. */
 static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, const float *micro, float scale,
-                                const stride_pose soles[2], float q[STRIDE_MAX_JOINTS], stride_pose *base_out)
+                                const stride_pose soles[2], float q[STRIDE_MAX_JOINTS], stride_pose *base_out,
+                                uint32_t *ik_count)
 {
     float roll = scale * micro[STRIDE_GP_PELVIS_ROLL];
     float pitch = scale * micro[STRIDE_GP_PELVIS_PITCH];
@@ -203,6 +204,7 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
     float leg_q[2][STRIDE_LEG_DOF];
     for (int side = 0; side < 2; side++) {
         stride_pose local = stride_pose_mul(&inv, &soles[side]);
+        (*ik_count)++;
         stride_ik_status st = stride_leg_ik(m, side, &local, leg_q[side]);
         if (st != STRIDE_IK_OK) return st;
     }
@@ -462,7 +464,8 @@ static const float ZERO_MICRO[STRIDE_GP_COUNT];
 
 /* Sample the planned step through the leg IK with the micro parameters at zero. Also
  * estimates the largest joint speed over its limit (ratio) from the samples. */
-static stride_fp_status check_plan(const stride_model *m, const stride_step_plan *sp, float *speed_ratio)
+static stride_fp_status check_plan(const stride_model *m, const stride_step_plan *sp, float *speed_ratio,
+                                   uint32_t *ik_count)
 {
     float prev[STRIDE_MAX_JOINTS], ratio = 0.0f;
     float dt = sp->T / (float)STRIDE_GAIT_CHECK_SAMPLES;
@@ -473,7 +476,7 @@ static stride_fp_status check_plan(const stride_model *m, const stride_step_plan
         float q[STRIDE_MAX_JOINTS];
         eval_pelvis(sp, phi, &pn);
         eval_soles(m, sp, phi, soles);
-        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base);
+        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base, ik_count);
         if (st == STRIDE_IK_LIMITS) return STRIDE_FP_LIMITS;
         if (st != STRIDE_IK_OK) return STRIDE_FP_UNREACHABLE;
         if (i > 0) {
@@ -491,9 +494,9 @@ static stride_fp_status check_plan(const stride_model *m, const stride_step_plan
     return STRIDE_FP_OK;
 }
 
-stride_fp_status stride_gait_check_step(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
-                                        int side, const stride_floor_pose *stance, const stride_floor_pose *from,
-                                        const stride_footprint *to)
+static stride_fp_status check_step_counted(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
+                                           int side, const stride_floor_pose *stance, const stride_floor_pose *from,
+                                           const stride_footprint *to, uint32_t *ik_count)
 {
     if (side != STRIDE_LEFT && side != STRIDE_RIGHT) return STRIDE_FP_BAD_NUMBER;
     stride_floor_pose t = {to->x, to->y, to->yaw};
@@ -505,7 +508,15 @@ stride_fp_status stride_gait_check_step(const stride_model *m, const stride_gait
     float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
     stride_step_plan sp;
     build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, &sp);
-    return check_plan(m, &sp, NULL);
+    return check_plan(m, &sp, NULL, ik_count);
+}
+
+stride_fp_status stride_gait_check_step(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
+                                        int side, const stride_floor_pose *stance, const stride_floor_pose *from,
+                                        const stride_footprint *to)
+{
+    uint32_t n = 0;
+    return check_step_counted(m, g, p, side, stance, from, to, &n);
 }
 
 /* ---------------------------------------------------------------- set-up and requests */
@@ -586,13 +597,13 @@ void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_p
 }
 
 /* Standing pose for the current feet and params; 0 when the IK cannot reach it. */
-static int standing_pose(const stride_model *m, const stride_gait *g, const stride_gait_params *p, float scale,
+static int standing_pose(const stride_model *m, stride_gait *g, const stride_gait_params *p, float scale,
                          float q[STRIDE_MAX_JOINTS], stride_pose *base)
 {
     pelvis_nom pn;
     standing_nom(g, &pn);
     stride_pose soles[2] = {floor_to_pose(&g->feet[0]), floor_to_pose(&g->feet[1])};
-    return compose(m, &pn, p->v, scale, soles, q, base) == STRIDE_IK_OK;
+    return compose(m, &pn, p->v, scale, soles, q, base, &g->ik_solves) == STRIDE_IK_OK;
 }
 
 void stride_gait_init_standing(const stride_model *m, stride_gait *g, const stride_gait_params *p,
@@ -683,7 +694,7 @@ static stride_fp_status accept(const stride_model *m, stride_gait *g, const stri
     if (side < 0) return STRIDE_FP_BAD_NUMBER;
     stride_fp_status st = check_durations(m, fp);
     if (st != STRIDE_FP_OK) return st;
-    st = stride_gait_check_step(m, g, p, side, &g->planned[1 - side], &g->planned[side], fp);
+    st = check_step_counted(m, g, p, side, &g->planned[1 - side], &g->planned[side], fp, &g->ik_solves);
     if (st != STRIDE_FP_OK) return st;
     stride_footprint f = *fp;
     f.foot = (int8_t)side;
@@ -853,7 +864,7 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
 }
 
 /* Advance a job by up to `n` samples; the plan it ends with is checked whole. */
-static void job_advance(const stride_model *m, stride_step_job *j, const stride_gait_params *p, int n)
+static void job_advance(const stride_model *m, stride_step_job *j, const stride_gait_params *p, int n, uint32_t *ik_count)
 {
     while (j->active && !j->done && n-- > 0) {
         stride_step_plan *sp = &j->plan;
@@ -863,7 +874,7 @@ static void job_advance(const stride_model *m, stride_step_job *j, const stride_
         float q[STRIDE_MAX_JOINTS];
         eval_pelvis(sp, phi, &pn);
         eval_soles(m, sp, phi, soles);
-        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base);
+        stride_ik_status st = compose(m, &pn, ZERO_MICRO, 0.0f, soles, q, &base, ik_count);
         if (st != STRIDE_IK_OK) {
             if (j->kind == 0 && j->variant == 0) { /* try ending the step at rest instead */
                 j->variant = 1;
@@ -905,7 +916,7 @@ static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_pa
         return;
     }
     if (!g->job.active || !job_matches(&g->job, g, p)) job_start_next(m, g, p);
-    job_advance(m, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK);
+    job_advance(m, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
 }
 
 /* The planner: one candidate at a time, while fewer than two footprints wait; its check
@@ -952,7 +963,7 @@ static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_p
             job_build(m, j, p);
         }
     }
-    job_advance(m, j, p, STRIDE_GAIT_SAMPLES_PER_TICK);
+    job_advance(m, j, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
     if (!j->done) return;
     j->active = 0;
     if (j->status == STRIDE_FP_OK) {
@@ -997,7 +1008,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
             float ratio = 0.0f;
             build_plan(m, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
                        variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
-            *why = check_plan(m, &sp, &ratio);
+            *why = check_plan(m, &sp, &ratio, &g->ik_solves);
             if (*why != STRIDE_FP_OK) break;
             if (ratio <= STRIDE_GAIT_SPEED_SHARE || pass == 1) {
                 g->step = sp;
@@ -1095,14 +1106,14 @@ static void solve_tick(const stride_model *m, stride_gait *g, const float *micro
     float q[STRIDE_MAX_JOINTS];
     stride_pose base;
     float s = fminf(1.0f, g->micro_share + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
-    if (compose(m, pn, micro, s, soles, q, &base) != STRIDE_IK_OK) {
+    if (compose(m, pn, micro, s, soles, q, &base, &g->ik_solves) != STRIDE_IK_OK) {
         float lo = 0.0f, hi = s;
         int have = 0;
         for (int i = 0; i < MICRO_BISECT; i++) {
             float mid = 0.5f * (lo + hi);
             float qt[STRIDE_MAX_JOINTS];
             stride_pose bt;
-            if (compose(m, pn, micro, mid, soles, qt, &bt) == STRIDE_IK_OK) {
+            if (compose(m, pn, micro, mid, soles, qt, &bt, &g->ik_solves) == STRIDE_IK_OK) {
                 lo = mid;
                 memcpy(q, qt, sizeof(float) * (size_t)m->n_joints);
                 base = bt;
@@ -1112,7 +1123,7 @@ static void solve_tick(const stride_model *m, stride_gait *g, const float *micro
             }
         }
         if (!have) { /* the nominal pose itself (validated when the step was accepted) */
-            if (compose(m, pn, micro, 0.0f, soles, q, &base) != STRIDE_IK_OK) {
+            if (compose(m, pn, micro, 0.0f, soles, q, &base, &g->ik_solves) != STRIDE_IK_OK) {
                 out->micro_scale = 0.0f;
                 g->micro_share = 0.0f;
                 emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);

@@ -193,6 +193,7 @@ typedef struct {
     stride_step_job job;           /* the next step, checked ahead */
     stride_step_job pjob;          /* the planner's candidate */
     uint32_t sync_checks;          /* whole-step checks a tick had to do at once (nothing checked ahead) */
+    uint32_t ik_solves;            /* leg IK solves so far (ticks and pushes): the dominant cost, for budgets */
 } stride_gait;
 
 /* Start at rest (joints at q_rest) on the floor at `origin` (mid-point between the soles). */

@@ -272,3 +272,14 @@ def test_variant_has_no_waist_torso_goes_to_pelvis(robots):
     f = g.feet()
     for s in range(2):
         assert np.hypot(*(soles[s][:2] - f[s, :2])) < MM  # the feet did not move
+
+
+def test_shared_variant_models(variant):
+    """The foundation's variant robots (longer/shorter legs, no arms, no waist, a mirrored
+    knee axis, a knee offset): footprints, a path and a velocity walk with a stop."""
+    robot, _ = variant
+    rbs = {"v": Robot(robot.path)}
+    test_random_footprint_sequences(rbs, "v", 7)
+    test_random_paths(rbs, "v", 7)
+    test_velocity_walk_then_stop(rbs, "v", 7)
+    test_straight_path_equals_straight_walk(rbs, "v")

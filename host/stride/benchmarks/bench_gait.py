@@ -4,56 +4,21 @@ footprint planned (explicit push with its checks; path planner alone); instructi
 per tick and per footprint from callgrind. Printed beside Pinocchio's RNEA on the same
 model (the inverse-dynamics reference, one call per tick), as a ratio.
 
-Builds firmware/bench/bench_gait.c here against the host build's static libraries."""
+The driver is firmware/bench/bench_gait.c (built by `make build`)."""
 
 from __future__ import annotations
 
-import re
-import shutil
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..native import REPO_ROOT, build_dir
-
-
-def _build() -> Path:
-    b = build_dir()
-    exe = b / "bench" / "bench_gait"
-    src = REPO_ROOT / "firmware" / "bench" / "bench_gait.c"
-    libs = [b / "libstride_model_default.a", b / "libstride_core.a"]
-    for lib in libs:
-        if not lib.exists():
-            raise FileNotFoundError(f"{lib} missing: run `make build` first")
-    newest = max(p.stat().st_mtime for p in [src, *libs])
-    if not exe.exists() or exe.stat().st_mtime < newest:
-        exe.parent.mkdir(parents=True, exist_ok=True)
-        subprocess.run(["gcc", "-std=c11", "-O3", "-DNDEBUG", "-fno-math-errno", "-Wall", "-Wextra", "-Werror",
-                        "-I", str(REPO_ROOT / "firmware" / "core"), str(src), *map(str, libs), "-lm",
-                        "-Wl,--wrap=stride_leg_ik", "-o", str(exe)],
-                       check=True)
-    return exe
+from ..benchtools import bench_exe, instructions_per_call, run_figures
+from ..native import REPO_ROOT
 
 
 def _run(exe: Path, mode: str, n: int) -> dict[str, float]:
-    out = subprocess.run([str(exe), mode, str(n)], check=True, capture_output=True, text=True).stdout
-    return {k: float(v) for k, v in (line.split() for line in out.splitlines())}
-
-
-def _instructions(exe: Path, mode: str, n: int) -> int:
-    r = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", str(exe), mode, str(n)],
-                       capture_output=True, text=True, check=True)
-    m = re.search(r"Collected\s*:\s*(\d+)", r.stderr)
-    if not m:
-        raise RuntimeError("callgrind printed no instruction count")
-    return int(m.group(1))
-
-
-def _per_item_instructions(exe: Path, mode: str, n1: int, n2: int) -> float:
-    """Difference of two runs, so start-up and model loading cancel out."""
-    return (_instructions(exe, mode, n2) - _instructions(exe, mode, n1)) / (n2 - n1)
+    return run_figures([str(exe), mode, str(n)])
 
 
 def _pinocchio_rnea_ns() -> float | None:
@@ -80,7 +45,7 @@ def _pinocchio_rnea_ns() -> float | None:
 
 
 def run() -> None:
-    exe = _build()
+    exe = bench_exe("bench_gait")
     runs = [_run(exe, "ticks", 20000) for _ in range(3)]
     ticks = min(runs, key=lambda d: d["ns_per_tick"])
     worst = min(r["worst_tick_ns"] for r in runs)
@@ -98,13 +63,13 @@ def run() -> None:
               f"gait tick / RNEA = {ticks['ns_per_tick'] / rnea:.2f}")
     print(f"  leg IK solves per tick: mean {ticks['ik_per_tick']:.1f}, most in one tick {int(ticks['ik_max_per_tick'])}; "
           f"per footprint push {push['ik_per_push']:.0f}")
-    if shutil.which("valgrind"):
-        ipt = _per_item_instructions(exe, "ticks", 400, 1400)
-        ipf = _per_item_instructions(exe, "push", 32, 96)
-        ipp = _per_item_instructions(exe, "path", 200, 600)
+    ipt = instructions_per_call(exe, ["ticks", "400"], ["ticks", "1400"], 1000)
+    ipf = instructions_per_call(exe, ["push", "32"], ["push", "96"], 64)
+    ipp = instructions_per_call(exe, ["path", "200"], ["path", "600"], 400)
+    if ipt is not None and ipf is not None and ipp is not None:
         per_ik = ipf / push["ik_per_push"]
         print(f"  instructions per tick {ipt:10.0f}   per footprint push {ipf:10.0f}   per planned footprint {ipp:8.0f}"
-              "   (callgrind, x86-64 -O3)")
+              "   (callgrind, x86-64 host build)")
         print(f"  worst tick, estimated: {ticks['ik_max_per_tick']:.0f} IK x ~{per_ik:.0f} instructions each "
               f"= ~{ticks['ik_max_per_tick'] * per_ik:.0f} instructions")
     else:
