@@ -80,6 +80,20 @@ static void tick_checked(stride_gait *g, const stride_gait_params *p, stride_gai
         }
     }
     assert_true(o->support >= 1 && o->support <= 3);
+    /* in single support the planned ZMP lies on the stance sole */
+    if (o->support == STRIDE_SUPPORT_LEFT || o->support == STRIDE_SUPPORT_RIGHT) {
+        int st = o->support == STRIDE_SUPPORT_LEFT ? STRIDE_LEFT : STRIDE_RIGHT;
+        stride_vec3 d = stride_v3_sub(o->zmp, o->sole[st].p);
+        stride_vec3 local = stride_m3_apply_t(&o->sole[st].R, d);
+        assert_true(fabsf(local.x) <= 0.5f * model.sole[st].length + 1e-5f);
+        assert_true(fabsf(local.y) <= 0.5f * model.sole[st].width + 1e-5f);
+    }
+    /* arms (and every joint that is neither leg nor waist) hold the rest pose */
+    for (int s = 0; s < 2; s++)
+        for (int k = 0; k < STRIDE_MAX_ARM_JOINTS; k++) {
+            int j = model.arm[s][k];
+            if (j >= 0) assert_float_equal(o->q[j], model.joints[j].q_rest, 1e-6f);
+        }
     assert_true(o->phase >= 0.0f && o->phase <= 1.0f);
 }
 
@@ -365,6 +379,47 @@ static void test_torso_to_waist_and_crouch(void **state)
     assert_float_equal(out.base.p.z, 0.8f * H, 1e-5f);
 }
 
+/* rhythmic torso flexion twice per stride, twist once per stride, on the waist joints */
+static void test_rhythmic_torso(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    p.v[STRIDE_GP_TORSO_FLEX] = 0.1f;
+    p.v[STRIDE_GP_TORSO_TWIST] = 0.08f;
+    stride_floor_pose o = {0, 0, 0}, goal = {0.8f, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 0), STRIDE_FP_OK);
+    int jp = model.waist[STRIDE_WAIST_PITCH], jy = model.waist[STRIDE_WAIST_YAW];
+    float pmax = 0.0f, ymin = 0.0f, ymax = 0.0f;
+    int t = 0, flex_peaks = 0, steps_rhythmic = 0;
+    stride_gait_out out;
+    run_stats rs = {0};
+    while (!stride_gait_idle(&gait) && t < 100000) {
+        tick_checked(&gait, &p, &out, &rs, t == 0);
+        drain(&gait, &rs);
+        float pitch = out.q[jp];
+        if (out.primitive == STRIDE_PRIM_CURVED_LATER) {
+            if (pitch > pmax) pmax = pitch;
+            if (out.q[jy] < ymin) ymin = out.q[jy];
+            if (out.q[jy] > ymax) ymax = out.q[jy];
+            if (fabsf(out.phase - 0.5f) < 0.5f / (float)gait.step.n_ticks + 1e-6f) {
+                flex_peaks++; /* mid-step: flexion at its peak, twist at its extreme */
+                assert_float_equal(pitch, 0.1f, 2e-3f);
+                assert_float_equal(fabsf(out.q[jy]), 0.08f, 2e-3f);
+            }
+            if (out.phase >= 1.0f) steps_rhythmic++;
+        }
+        t++;
+    }
+    assert_true(steps_rhythmic >= 6);
+    assert_true(flex_peaks >= 6);
+    assert_float_equal(pmax, 0.1f, 2e-3f);
+    assert_float_equal(ymax, 0.08f, 2e-3f);  /* once each way per stride */
+    assert_float_equal(ymin, -0.08f, 2e-3f);
+    assert_float_equal(out.q[jp], 0.0f, 1e-6f); /* standing again: no rhythm */
+}
+
 static void test_param_table(void **state)
 {
     (void)state;
@@ -402,6 +457,7 @@ int main(void)
         cmocka_unit_test(test_stop_ends_side_by_side),
         cmocka_unit_test(test_mixed_sequence_without_stopping),
         cmocka_unit_test(test_torso_to_waist_and_crouch),
+        cmocka_unit_test(test_rhythmic_torso),
         cmocka_unit_test(test_param_table),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
