@@ -253,6 +253,7 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
 
 static float swing_phase(const stride_step_plan *sp, float phi)
 {
+    if (sp->ds >= 1.0f) return 0.0f; /* a settle: no swing at all */
     return clampf((phi - 0.5f * sp->ds) / (1.0f - sp->ds), 0.0f, 1.0f);
 }
 

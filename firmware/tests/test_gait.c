@@ -307,6 +307,47 @@ static void test_stop_ends_side_by_side(void **state)
     assert_int_equal(gait.mode, STRIDE_GAIT_STANDING);
 }
 
+/* stopping while moving with the feet already side by side: the pelvis settles over both
+ * feet (no foot moves), continuously, then stands */
+static void test_stop_with_feet_together_settles(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float w = p.v[STRIDE_GP_STEP_WIDTH], L = p.v[STRIDE_GP_STEP_LENGTH];
+    stride_footprint f[3] = {{0, STRIDE_FOOT_LEFT, L, 0.5f * w, 0, 0, 0},
+                             {1, STRIDE_FOOT_RIGHT, L, -0.5f * w, 0, 0, 0},
+                             {2, STRIDE_FOOT_LEFT, 2.0f * L, 0.5f * w, 0, 0, 0}};
+    for (int k = 0; k < 3; k++) assert_int_equal(stride_gait_push(&model, &gait, &p, &f[k]), STRIDE_FP_OK);
+    stride_gait_out out;
+    run_stats rs = {0};
+    int t = 0, settle_ticks = 0;
+    while (rs.steps < 1 || !gait.in_step) { /* into the second step */
+        tick_checked(&gait, &p, &out, &rs, t == 0);
+        drain(&gait, &rs);
+        t++;
+    }
+    stride_gait_stop(&gait);
+    while (!stride_gait_idle(&gait) && t < 20000) {
+        tick_checked(&gait, &p, &out, &rs, 0);
+        drain(&gait, &rs);
+        if (out.primitive == STRIDE_PRIM_SETTLE) {
+            settle_ticks++;
+            assert_int_equal(out.support, STRIDE_SUPPORT_BOTH);
+        }
+        t++;
+    }
+    assert_int_equal(rs.steps, 2);
+    assert_int_equal(rs.cancelled, 1);
+    assert_int_equal(rs.ik_hold, 0);
+    assert_true(settle_ticks > 0);
+    assert_true(rs.max_speed_ratio <= 1.0f);
+    assert_side_by_side(&gait, w);
+    assert_float_equal(out.base.p.x, L, 1e-4f); /* at rest over the middle of the feet */
+}
+
 /* forward, lateral, turn, backward in one queue: no standing still in between */
 static void test_mixed_sequence_without_stopping(void **state)
 {
@@ -455,6 +496,7 @@ int main(void)
         cmocka_unit_test(test_rejections),
         cmocka_unit_test(test_stand_up_and_sit_down),
         cmocka_unit_test(test_stop_ends_side_by_side),
+        cmocka_unit_test(test_stop_with_feet_together_settles),
         cmocka_unit_test(test_mixed_sequence_without_stopping),
         cmocka_unit_test(test_torso_to_waist_and_crouch),
         cmocka_unit_test(test_rhythmic_torso),
