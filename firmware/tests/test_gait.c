@@ -348,6 +348,52 @@ static void test_stop_with_feet_together_settles(void **state)
     assert_float_equal(out.base.p.x, L, 1e-4f); /* at rest over the middle of the feet */
 }
 
+/* A footprint accepted with one set of parameters but infeasible with the ones in force when
+ * it is due is refused then (REJECTED with the reason), and the walk settles safely. */
+static void test_rejected_when_due(void **state)
+{
+    (void)state;
+    stride_gait_params p, high;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float w = p.v[STRIDE_GP_STEP_WIDTH], Lmax = model.gait.max_step_length;
+    stride_footprint a = {0, STRIDE_FOOT_LEFT, 0.01f, 0.5f * w, 0, 0, 0};
+    stride_footprint b = {1, STRIDE_FOOT_RIGHT, 0.01f + Lmax, -0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &a), STRIDE_FP_OK);
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &b), STRIDE_FP_OK);
+    high = p;
+    float lo, hi;
+    stride_gait_param_range(&model, STRIDE_GP_PELVIS_HEIGHT, &lo, &hi);
+    high.v[STRIDE_GP_PELVIS_HEIGHT] = hi * 0.997f; /* the long step is out of reach this high */
+    stride_gait_event e;
+    stride_gait_out out;
+    int t = 0, done = 0, rejected = 0, settle = 0;
+    run_stats rs = {0};
+    while (t < 20000 && !(t > 10 && stride_gait_idle(&gait))) {
+        tick_checked(&gait, &high, &out, &rs, t == 0);
+        if (out.primitive == STRIDE_PRIM_SETTLE) settle++;
+        while (stride_gait_pop_event(&gait, &e)) {
+            assert_int_not_equal(e.kind, STRIDE_EV_IK_HOLD);
+            if (e.kind == STRIDE_EV_STEP_DONE) { assert_int_equal(e.seq, 0); done++; }
+            if (e.kind == STRIDE_EV_REJECTED) {
+                assert_int_equal(e.seq, 1);
+                assert_int_equal(e.status, STRIDE_FP_UNREACHABLE);
+                rejected++;
+            }
+        }
+        t++;
+    }
+    assert_int_equal(done, 1);
+    assert_int_equal(rejected, 1);
+    assert_true(rs.max_speed_ratio <= 1.0f);
+    assert_true(settle > 0); /* it was moving into the refused step */
+    /* the chain was re-planned from the real feet: a new footprint is checked against them */
+    stride_footprint c = {2, STRIDE_FOOT_AUTO, 0.01f, -0.5f * w, 0, 0, 0};
+    assert_int_equal(stride_gait_push(&model, &gait, &p, &c), STRIDE_FP_OK);
+    assert_int_equal(gait.queue.item[gait.queue.head].foot, STRIDE_RIGHT);
+}
+
 /* forward, lateral, turn, backward in one queue: no standing still in between */
 static void test_mixed_sequence_without_stopping(void **state)
 {
@@ -497,6 +543,7 @@ int main(void)
         cmocka_unit_test(test_stand_up_and_sit_down),
         cmocka_unit_test(test_stop_ends_side_by_side),
         cmocka_unit_test(test_stop_with_feet_together_settles),
+        cmocka_unit_test(test_rejected_when_due),
         cmocka_unit_test(test_mixed_sequence_without_stopping),
         cmocka_unit_test(test_torso_to_waist_and_crouch),
         cmocka_unit_test(test_rhythmic_torso),
