@@ -24,7 +24,7 @@ const stride_gait_param_info stride_gait_param_table[STRIDE_GP_COUNT] = {
     {"double_support", "1", STRIDE_GP_KIND_TIMING, "share of a step with both feet down"},
     {"foot_clearance", "m", STRIDE_GP_KIND_TIMING, "swing-foot lift at mid-swing"},
     {"pelvis_height", "m", STRIDE_GP_KIND_STYLE, "pelvis origin above the soles"},
-    {"sway", "1", STRIDE_GP_KIND_STYLE, "share of the way the pelvis sways over the stance sole"},
+    {"sway", "1", STRIDE_GP_KIND_STYLE, "lateral sway; 1 puts a point-mass ZMP on the stance sole at mid-step"},
     {"style_pelvis_x", "m", STRIDE_GP_KIND_STYLE, "constant pelvis offset forward (crouch: negative)"},
     {"style_torso_pitch", "rad", STRIDE_GP_KIND_STYLE, "constant torso bend forward"},
     {"torso_flex", "rad", STRIDE_GP_KIND_STYLE, "rhythmic torso flexion amplitude, twice per stride"},
@@ -52,7 +52,7 @@ void stride_gait_param_range(const stride_model *m, int id, float *lo, float *hi
     case STRIDE_GP_DOUBLE_SUPPORT: a = 0.05f; b = 0.8f; break;
     case STRIDE_GP_CLEARANCE: a = 0.01f * H; b = 0.3f * H; break;
     case STRIDE_GP_PELVIS_HEIGHT: a = 0.5f * H; b = 0.99f * H; break;
-    case STRIDE_GP_SWAY: a = 0.0f; b = 1.2f; break;
+    case STRIDE_GP_SWAY: a = 0.0f; b = 1.5f; break;
     case STRIDE_GP_STYLE_PELVIS_X: a = -0.4f * H; b = 0.4f * H; break;
     case STRIDE_GP_STYLE_TORSO_PITCH: a = -0.3f; b = 0.8f; break;
     case STRIDE_GP_TORSO_FLEX: case STRIDE_GP_TORSO_TWIST: a = 0.0f; b = 0.3f; break;
@@ -75,7 +75,7 @@ void stride_gait_params_default(const stride_model *m, stride_gait_params *p)
     p->v[STRIDE_GP_DOUBLE_SUPPORT] = d->double_support;
     p->v[STRIDE_GP_CLEARANCE] = d->foot_clearance;
     p->v[STRIDE_GP_PELVIS_HEIGHT] = d->pelvis_height;
-    p->v[STRIDE_GP_SWAY] = 0.8f;
+    p->v[STRIDE_GP_SWAY] = 1.0f;
     for (int i = 0; i < STRIDE_GP_COUNT; i++) {
         float lo, hi;
         stride_gait_param_range(m, i, &lo, &hi);
@@ -221,12 +221,28 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
 
 /* ---------------------------------------------------------------- step trajectories */
 
-static float sway_shape(float phi, float ds)
+/* Lateral sway profile over a step (1 = the peak, over the stance sole). Inside a walk it is
+ * sin(pi t), its sign alternating with the stance side, so position and rate are continuous
+ * across steps (a sinusoid of one stride's period), peaking at mid-swing. A walk's first step
+ * is half a base step longer: the weight shift rises from rest (sin^2) to the peak at mid-swing,
+ * then falls as in the walk; the last step mirrors it; a lone step does both. */
+enum { SWAY_LONE = 0, SWAY_FIRST, SWAY_LATER, SWAY_ENDING };
+static float sway_shape(float t, int kind)
 {
-    float a = clampf(0.5f * ds + 0.15f, 0.2f, 0.45f);
-    if (phi < a) return s5(phi / a);
-    if (phi > 1.0f - a) return s5((1.0f - phi) / a);
-    return 1.0f;
+    const float h = 0.5f * PI_F;
+    switch (kind) {
+    case SWAY_LATER: return sinf(PI_F * t);
+    case SWAY_FIRST: { /* peak at 2/3 */
+        if (t <= 2.0f / 3.0f) { float s = sinf(h * t * 1.5f); return s * s; }
+        return cosf(h * (t - 2.0f / 3.0f) * 3.0f);
+    }
+    case SWAY_ENDING: { /* peak at 1/3 */
+        if (t <= 1.0f / 3.0f) return sinf(h * t * 3.0f);
+        float c = cosf(h * (t - 1.0f / 3.0f) * 1.5f);
+        return c * c;
+    }
+    default: { float s = sinf(PI_F * t); return s * s; }
+    }
 }
 
 static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
@@ -237,7 +253,7 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
     float lx = -sinf(P[2]), ly = cosf(P[2]);
     float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
-    float b = sp->sway * sway_shape(t, sp->ds) * e;
+    float b = sp->sway * sway_shape(t, sp->sway_kind) * e;
     o->x = P[0] + b * lx;
     o->y = P[1] + b * ly;
     o->yaw = P[2];
@@ -253,8 +269,9 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
 
 static float swing_phase(const stride_step_plan *sp, float phi)
 {
-    if (sp->ds >= 1.0f) return 0.0f; /* a settle: no swing at all */
-    return clampf((phi - 0.5f * sp->ds) / (1.0f - sp->ds), 0.0f, 1.0f);
+    float ss = 1.0f - sp->ds0 - sp->ds1;
+    if (ss <= 0.0f) return 0.0f; /* a settle: no swing at all */
+    return clampf((phi - sp->ds0) / ss, 0.0f, 1.0f);
 }
 
 static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp, float phi)
@@ -305,17 +322,17 @@ static stride_vec3 eval_zmp(const stride_model *m, const stride_step_plan *sp, f
     }
     float zs[2] = {sp->stance.x + k0 * c, sp->stance.y + k0 * s};
     float ze[2] = {sp->stance.x + k1 * c, sp->stance.y + k1 * s};
-    float h = 0.5f * sp->ds, x, y;
+    float h0 = sp->ds0, h1 = sp->ds1, x, y;
     if (sp->primitive == STRIDE_PRIM_SETTLE) {
         float u = s5(phi);
         x = sp->p0[0] + u * (sp->p1[0] - sp->p0[0]);
         y = sp->p0[1] + u * (sp->p1[1] - sp->p0[1]);
-    } else if (phi < h) {
-        float u = phi / h;
+    } else if (phi < h0) {
+        float u = phi / h0;
         x = sp->p0[0] + u * (zs[0] - sp->p0[0]);
         y = sp->p0[1] + u * (zs[1] - sp->p0[1]);
-    } else if (phi > 1.0f - h) {
-        float u = (phi - (1.0f - h)) / h;
+    } else if (phi > 1.0f - h1) {
+        float u = (phi - (1.0f - h1)) / h1;
         x = ze[0] + u * (sp->p1[0] - ze[0]);
         y = ze[1] + u * (sp->p1[1] - ze[1]);
     } else {
@@ -385,7 +402,7 @@ static int prim_rhythmic(int prim)
 static void build_plan(const stride_model *m, const stride_gait_params *p, const stride_footprint *fp, int side,
                        const stride_floor_pose *from, const stride_floor_pose *stance, const float pel[3],
                        const float vel[3], const float style[3], const stride_footprint *next, int next_side,
-                       stride_step_plan *sp)
+                       int last_foot, stride_step_plan *sp)
 {
     memset(sp, 0, sizeof *sp);
     sp->fp = *fp;
@@ -396,10 +413,23 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
     sp->to.x = fp->x;
     sp->to.y = fp->y;
     sp->to.yaw = stride_wrap_angle(fp->yaw);
-    sp->T = step_T(m, p, fp, &sp->n_ticks);
-    sp->ds = p->v[STRIDE_GP_DOUBLE_SUPPORT];
+    sp->T_base = step_T(m, p, fp, NULL);
+    float d = p->v[STRIDE_GP_DOUBLE_SUPPORT];
+    int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) > 1e-6f;
+    int moving_out = next && next_side >= 0;
+    /* sway carried through the boundary only while the stance side alternates */
+    int sway_in = moving_in && last_foot == 1 - side;
+    int sway_out = moving_out && next_side == 1 - side;
+    sp->sway_kind = (uint8_t)(sway_in ? (sway_out ? SWAY_LATER : SWAY_ENDING) : (sway_out ? SWAY_FIRST : SWAY_LONE));
+    /* a step starting (ending) the sway gets half a base step more double support before
+     * (after) its swing: the weight shift onto (off) the stance foot */
+    float pre = sway_in ? 0.0f : 0.5f, post = sway_out ? 0.0f : 0.5f;
+    float Tb = sp->T_base, Tt = Tb * (1.0f + pre + post);
+    sp->n_ticks = (int32_t)lroundf(Tt * m->gait.control_rate_hz);
+    sp->T = (float)sp->n_ticks / m->gait.control_rate_hz;
+    sp->ds0 = (pre + 0.5f * d) * Tb / sp->T;
+    sp->ds1 = (post + 0.5f * d) * Tb / sp->T;
     sp->clearance = fp->clearance > 0.0f ? fp->clearance : p->v[STRIDE_GP_CLEARANCE];
-    sp->sway = p->v[STRIDE_GP_SWAY];
     for (int k = 0; k < 3; k++) {
         sp->p0[k] = pel[k];
         sp->v0[k] = vel[k];
@@ -408,8 +438,7 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
     sp->p1[0] = m1.x;
     sp->p1[1] = m1.y;
     sp->p1[2] = pel[2] + stride_wrap_angle(m1.yaw - pel[2]);
-    int moving_out = 0;
-    if (next && next_side >= 0) {
+    if (moving_out) {
         /* Catmull-Rom rate through this step's end: continuous pelvis velocity into the next */
         stride_floor_pose nt = {next->x, next->y, next->yaw};
         const stride_floor_pose *other = next_side == side ? stance : &sp->to;
@@ -419,14 +448,18 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
         sp->v1[0] = (m2.x - pel[0]) / (sp->T + T2);
         sp->v1[1] = (m2.y - pel[1]) / (sp->T + T2);
         sp->v1[2] = (m2yaw - pel[2]) / (sp->T + T2);
-        moving_out = 1;
     }
-    int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) > 1e-6f;
     sp->primitive = (uint8_t)classify(m, sp, moving_in, moving_out);
     sp->foot_angle = p->v[STRIDE_GP_FOOT_ANGLE] * prim_foot_angle(sp->primitive);
     sp->z0 = style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
     sp->sx0 = style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
     sp->tp0 = style[2]; sp->tp1 = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    /* amplitude so that, for a point mass at pelvis height, the ZMP at the sway's peak sits on
+     * the stance sole when sway = 1 (linear inverted pendulum: zmp = y - z / g * y''; the peak
+     * acceleration is (pi / Tb)^2 of the amplitude, half that for a lone step), scaled from the
+     * model's height and the step time */
+    float k = sp->sway_kind == SWAY_LONE ? 0.5f : 1.0f;
+    sp->sway = p->v[STRIDE_GP_SWAY] / (1.0f + k * PI_F * PI_F * sp->z1 / (9.81f * Tb * Tb));
     if (prim_rhythmic(sp->primitive)) {
         sp->flex = p->v[STRIDE_GP_TORSO_FLEX];
         sp->twist = p->v[STRIDE_GP_TORSO_TWIST];
@@ -447,7 +480,8 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
     int32_t n = (int32_t)lroundf(0.5f * p->v[STRIDE_GP_STEP_DURATION] * m->gait.control_rate_hz);
     sp->n_ticks = n < 4 ? 4 : n;
     sp->T = (float)sp->n_ticks / m->gait.control_rate_hz;
-    sp->ds = 1.0f;
+    sp->ds0 = 1.0f;
+    sp->ds1 = 0.0f;
     sp->primitive = STRIDE_PRIM_SETTLE;
     stride_floor_pose mid = stride_floor_mid(&g->feet[0], &g->feet[1]);
     for (int k = 0; k < 3; k++) {
@@ -508,7 +542,7 @@ static stride_fp_status check_step_counted(const stride_model *m, const stride_g
     float pel[3] = {mid.x, mid.y, mid.yaw}, vel[3] = {0, 0, 0};
     float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
     stride_step_plan sp;
-    build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, &sp);
+    build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, -1, &sp);
     return check_plan(m, &sp, NULL, ik_count);
 }
 
@@ -787,8 +821,10 @@ int stride_gait_idle(const stride_gait *g)
 
 /* ---------------------------------------------------------------- checks spread over ticks */
 
-static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[3], float style[3])
+static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[3], float style[3],
+                        int8_t *last_foot)
 {
+    *last_foot = g->last_foot;
     feet[0] = g->feet[0];
     feet[1] = g->feet[1];
     for (int k = 0; k < 3; k++) {
@@ -807,6 +843,7 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
         style[0] = sp->z1;
         style[1] = sp->sx1;
         style[2] = sp->tp1;
+        if (sp->primitive != STRIDE_PRIM_SETTLE) *last_foot = sp->swing;
     }
 }
 
@@ -814,7 +851,9 @@ static int job_matches(const stride_step_job *j, const stride_gait *g, const str
 {
     stride_floor_pose feet[2];
     float pel[3], vel[3], style[3];
-    plan_inputs(g, feet, pel, vel, style);
+    int8_t last;
+    plan_inputs(g, feet, pel, vel, style, &last);
+    if (last != j->last_foot) return 0;
     const stride_footprint *head = stride_fp_queue_peek(&g->queue, 0);
     const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
     if (!head || memcmp(head, &j->head, sizeof *head) != 0) return 0;
@@ -830,10 +869,10 @@ static void job_build(const stride_model *m, stride_step_job *j, const stride_ga
 {
     stride_footprint f = j->head;
     int side = f.foot;
-    if (j->pass == 1) f.duration = j->plan.T * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
+    if (j->pass == 1) f.duration = j->plan.T_base * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
     int with_next = j->variant == 0 && j->has_next;
     build_plan(m, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
-               with_next ? &j->next : NULL, with_next ? j->next.foot : -1, &j->plan);
+               with_next ? &j->next : NULL, with_next ? j->next.foot : -1, j->last_foot, &j->plan);
     j->sample = 0;
     j->ratio = 0.0f;
 }
@@ -851,7 +890,7 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
     j->head = *head;
     j->has_next = next != NULL;
     if (next) j->next = *next;
-    plan_inputs(g, j->feet, j->pel, j->vel, j->style);
+    plan_inputs(g, j->feet, j->pel, j->vel, j->style, &j->last_foot);
     memcpy(j->pv, p->v, sizeof j->pv);
     j->variant = j->has_next ? 0 : 1;
     stride_floor_pose t = {head->x, head->y, head->yaw};
@@ -960,6 +999,7 @@ static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_p
             j->style[1] = p->v[STRIDE_GP_STYLE_PELVIS_X];
             j->style[2] = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
             j->variant = 1;
+            j->last_foot = -1;
             j->active = 1;
             job_build(m, j, p);
         }
@@ -1008,7 +1048,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
             g->sync_checks++;
             float ratio = 0.0f;
             build_plan(m, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
-                       variant == 0 ? next : NULL, variant == 0 ? next_side : -1, &sp);
+                       variant == 0 ? next : NULL, variant == 0 ? next_side : -1, g->last_foot, &sp);
             *why = check_plan(m, &sp, &ratio, &g->ik_solves);
             if (*why != STRIDE_FP_OK) break;
             if (ratio <= STRIDE_GAIT_SPEED_SHARE || pass == 1) {
@@ -1016,7 +1056,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
                 return 1;
             }
             /* too fast for the servos: the same step, slower (the estimate is linear in 1/T) */
-            f.duration = sp.T * ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
+            f.duration = sp.T_base * ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
         }
     }
     return 0;

@@ -115,9 +115,12 @@ typedef struct {
     stride_footprint fp;        /* target, foot resolved */
     int8_t swing;               /* side moving; the other stands */
     uint8_t primitive;
+    uint8_t sway_kind;          /* lone, first, later, ending: how the sway meets the neighbours */
     stride_floor_pose from, to, stance;
     int32_t n_ticks;
-    float T, ds, clearance, foot_angle, sway;
+    float T, T_base;            /* s: this step, and the base step time it was planned from */
+    float ds0, ds1;             /* share of the step in double support before and after the swing */
+    float clearance, foot_angle, sway;
     float p0[3], v0[3], p1[3], v1[3]; /* pelvis (x, y, yaw) Hermite ends, per second */
     float z0, z1, sx0, sx1, tp0, tp1;   /* pelvis height, style pelvis x, style torso pitch */
     float flex, twist;

@@ -181,7 +181,8 @@ def plan(model, joint_names: list[str], *, walk_to=None, footprints: list[Footpr
         return r
 
     if from_rest:
-        g.stand_up()
+        if not g.stand_up():
+            raise UserError("--from-rest: the standing pose is out of the legs' reach with these parameters")
         while g.mode != "standing" and ticks < max_ticks:
             run(int(g.rate))
     if walk_to is not None:
@@ -213,8 +214,7 @@ def plan(model, joint_names: list[str], *, walk_to=None, footprints: list[Footpr
         r = run(min(int(10 * g.rate), max_ticks - ticks), until_idle=1)
         if g.idle and len(r) and r.mode[-1] == 2:
             break
-    if from_rest:
-        g.sit_down()
+    if from_rest and g.sit_down():
         while g.mode != "rest" and ticks < max_ticks:
             run(int(g.rate))
     events = g.events()
