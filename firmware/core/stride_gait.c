@@ -180,9 +180,13 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
     float yaw = pn->yaw + scale * micro[STRIDE_GP_PELVIS_YAW];
     /* torso relative to the pelvis: waist joints where they exist, otherwise the pelvis
      * itself turns (the hips carry it) */
-    float torso[3] = {scale * micro[STRIDE_GP_TORSO_YAW] + pn->twist, scale * micro[STRIDE_GP_TORSO_ROLL],
-                      scale * micro[STRIDE_GP_TORSO_PITCH] + pn->tp + pn->flex}; /* waist order: yaw, roll, pitch */
+    /* waist order: yaw, roll, pitch; a component the waist carries never reaches the legs, so
+     * it is applied whole; one the hips carry is scaled with the pelvis terms */
+    const float tm[3] = {micro[STRIDE_GP_TORSO_YAW], micro[STRIDE_GP_TORSO_ROLL], micro[STRIDE_GP_TORSO_PITCH]};
+    const float tn[3] = {pn->twist, 0.0f, pn->tp + pn->flex};
+    float torso[3];
     float waist_q[STRIDE_WAIST_DOF] = {0, 0, 0};
+    for (int k = 0; k < STRIDE_WAIST_DOF; k++) torso[k] = tn[k] + (m->waist[k] >= 0 ? 1.0f : scale) * tm[k];
     for (int k = 0; k < STRIDE_WAIST_DOF; k++) {
         int j = m->waist[k];
         if (j >= 0) {
@@ -222,24 +226,32 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
 /* ---------------------------------------------------------------- step trajectories */
 
 /* Lateral sway profile over a step (1 = the peak, over the stance sole). Inside a walk it is
- * sin(pi t), its sign alternating with the stance side, so position and rate are continuous
- * across steps (a sinusoid of one stride's period), peaking at mid-swing. A walk's first step
- * is half a base step longer: the weight shift rises from rest (sin^2) to the peak at mid-swing,
- * then falls as in the walk; the last step mirrors it; a lone step does both. */
+ * the periodic solution of the linear inverted pendulum with the ZMP held on the stance sole,
+ * 1 - cosh(c (2t - 1)) / cosh(c) normalised (c = omega Tb / 2, omega = sqrt(g / z_com)); its
+ * sign alternates with the stance side, so position and rate are continuous across steps. A
+ * walk's first step (half a base step longer) rises from rest (sin^2) to the peak at
+ * mid-swing, then falls as in the walk; the last step mirrors it; a lone step is sin^2. */
 enum { SWAY_LONE = 0, SWAY_FIRST, SWAY_LATER, SWAY_ENDING };
-static float sway_shape(float t, int kind)
+#define CHECK_ANY (-2) /* build_plan's last_foot for a check made when a footprint is queued */
+static float sway_walk(float u, float c)
+{
+    float ch = coshf(c);
+    return (1.0f - coshf(c * (2.0f * u - 1.0f)) / ch) / (1.0f - 1.0f / ch);
+}
+
+static float sway_shape(float t, int kind, float c)
 {
     const float h = 0.5f * PI_F;
     switch (kind) {
-    case SWAY_LATER: return sinf(PI_F * t);
-    case SWAY_FIRST: { /* peak at 2/3 */
+    case SWAY_LATER: return sway_walk(t, c);
+    case SWAY_FIRST: { /* peak at 2/3, then the walk's second half */
         if (t <= 2.0f / 3.0f) { float s = sinf(h * t * 1.5f); return s * s; }
-        return cosf(h * (t - 2.0f / 3.0f) * 3.0f);
+        return sway_walk(0.5f + 1.5f * (t - 2.0f / 3.0f), c);
     }
-    case SWAY_ENDING: { /* peak at 1/3 */
-        if (t <= 1.0f / 3.0f) return sinf(h * t * 3.0f);
-        float c = cosf(h * (t - 1.0f / 3.0f) * 1.5f);
-        return c * c;
+    case SWAY_ENDING: { /* the walk's first half, peak at 1/3 */
+        if (t <= 1.0f / 3.0f) return sway_walk(1.5f * t, c);
+        float co = cosf(h * (t - 1.0f / 3.0f) * 1.5f);
+        return co * co;
     }
     default: { float s = sinf(PI_F * t); return s * s; }
     }
@@ -253,7 +265,7 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
     float lx = -sinf(P[2]), ly = cosf(P[2]);
     float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
-    float b = sp->sway * sway_shape(t, sp->sway_kind) * e;
+    float b = sp->sway * sway_shape(t, sp->sway_kind, sp->sway_c) * e;
     o->x = P[0] + b * lx;
     o->y = P[1] + b * ly;
     o->yaw = P[2];
@@ -399,9 +411,10 @@ static int prim_rhythmic(int prim)
 
 /* Plan a step of foot `side` from `from` to fp (stance `stance`), starting with the pelvis at
  * pel/vel and the style values `style`; `next` (may be NULL) is the footprint after it. */
-static void build_plan(const stride_model *m, const stride_gait_params *p, const stride_footprint *fp, int side,
+static void build_plan(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
+                       const stride_footprint *fp, int side,
                        const stride_floor_pose *from, const stride_floor_pose *stance, const float pel[3],
-                       const float vel[3], const float style[3], const stride_footprint *next, int next_side,
+                       const float vel[5], const float style[3], const stride_footprint *next, int next_side,
                        int last_foot, stride_step_plan *sp)
 {
     memset(sp, 0, sizeof *sp);
@@ -415,15 +428,20 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
     sp->to.yaw = stride_wrap_angle(fp->yaw);
     sp->T_base = step_T(m, p, fp, NULL);
     float d = p->v[STRIDE_GP_DOUBLE_SUPPORT];
-    int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) > 1e-6f;
+    int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) + fabsf(vel[3]) + fabsf(vel[4]) > 1e-6f;
     int moving_out = next && next_side >= 0;
     /* sway carried through the boundary only while the stance side alternates */
     int sway_in = moving_in && last_foot == 1 - side;
     int sway_out = moving_out && next_side == 1 - side;
     sp->sway_kind = (uint8_t)(sway_in ? (sway_out ? SWAY_LATER : SWAY_ENDING) : (sway_out ? SWAY_FIRST : SWAY_LONE));
+    /* the check of a footprint when it is queued (last_foot == CHECK_ANY) cannot know how the
+     * walk will lead into it: it takes the walk's timing with the larger of the walk's and a
+     * lone step's sway, so the step found feasible then stays feasible when it is due */
+    int any = last_foot == CHECK_ANY;
+    if (any) sp->sway_kind = SWAY_LATER;
     /* a step starting (ending) the sway gets half a base step more double support before
      * (after) its swing: the weight shift onto (off) the stance foot */
-    float pre = sway_in ? 0.0f : 0.5f, post = sway_out ? 0.0f : 0.5f;
+    float pre = (sway_in || any) ? 0.0f : 0.5f, post = (sway_out || any) ? 0.0f : 0.5f;
     float Tb = sp->T_base, Tt = Tb * (1.0f + pre + post);
     sp->n_ticks = (int32_t)lroundf(Tt * m->gait.control_rate_hz);
     sp->T = (float)sp->n_ticks / m->gait.control_rate_hz;
@@ -433,6 +451,10 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
     for (int k = 0; k < 3; k++) {
         sp->p0[k] = pel[k];
         sp->v0[k] = vel[k];
+    }
+    if (!sway_in) { /* the previous step's sway rate, not carried by this step's sway: by the pelvis path */
+        sp->v0[0] += vel[3];
+        sp->v0[1] += vel[4];
     }
     stride_floor_pose m1 = stride_floor_mid(stance, &sp->to);
     sp->p1[0] = m1.x;
@@ -454,12 +476,17 @@ static void build_plan(const stride_model *m, const stride_gait_params *p, const
     sp->z0 = style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
     sp->sx0 = style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
     sp->tp0 = style[2]; sp->tp1 = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
-    /* amplitude so that, for a point mass at pelvis height, the ZMP at the sway's peak sits on
-     * the stance sole when sway = 1 (linear inverted pendulum: zmp = y - z / g * y''; the peak
-     * acceleration is (pi / Tb)^2 of the amplitude, half that for a lone step), scaled from the
-     * model's height and the step time */
-    float k = sp->sway_kind == SWAY_LONE ? 0.5f : 1.0f;
-    sp->sway = p->v[STRIDE_GP_SWAY] / (1.0f + k * PI_F * PI_F * sp->z1 / (9.81f * Tb * Tb));
+    /* amplitude: with sway = 1 the whole body's centre of mass, as a point mass (linear inverted
+     * pendulum, zmp = y - z / g * y''), keeps the ZMP on the stance sole's centre through a walk's
+     * step; a lone step's sin^2 puts it there at its peak. The centre of mass moves com_share of
+     * the pelvis's sideways motion (the feet stay) and stands com_height high: both found for
+     * this model at set-up. */
+    float zc = fmaxf(g->com_height + (sp->z1 - g->com_ref_pelvis), 0.05f * g->H);
+    sp->sway_c = 0.5f * Tb * sqrtf(9.81f / zc);
+    float amp_lone = 1.0f / (1.0f + 0.5f * PI_F * PI_F * zc / (9.81f * Tb * Tb));
+    float amp_walk = 1.0f - 1.0f / coshf(sp->sway_c);
+    float amp = any ? fmaxf(amp_lone, amp_walk) : (sp->sway_kind == SWAY_LONE ? amp_lone : amp_walk);
+    sp->sway = p->v[STRIDE_GP_SWAY] * amp / g->com_share;
     if (prim_rhythmic(sp->primitive)) {
         sp->flex = p->v[STRIDE_GP_TORSO_FLEX];
         sp->twist = p->v[STRIDE_GP_TORSO_TWIST];
@@ -488,6 +515,8 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
         sp->p0[k] = g->pel[k];
         sp->v0[k] = g->vel[k];
     }
+    sp->v0[0] += g->vel[3]; /* the sway's rate, brought to rest by the pelvis path */
+    sp->v0[1] += g->vel[4];
     sp->p1[0] = mid.x; sp->p1[1] = mid.y;
     sp->p1[2] = g->pel[2] + stride_wrap_angle(mid.yaw - g->pel[2]);
     sp->z0 = g->style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
@@ -539,10 +568,10 @@ static stride_fp_status check_step_counted(const stride_model *m, const stride_g
     stride_fp_status st = stride_footprint_check(m, &lim, side, stance, from, &t);
     if (st != STRIDE_FP_OK) return st;
     stride_floor_pose mid = stride_floor_mid(from, stance);
-    float pel[3] = {mid.x, mid.y, mid.yaw}, vel[3] = {0, 0, 0};
+    float pel[3] = {mid.x, mid.y, mid.yaw}, vel[5] = {0, 0, 0, 0, 0};
     float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
     stride_step_plan sp;
-    build_plan(m, p, to, side, from, stance, pel, vel, style, NULL, -1, -1, &sp);
+    build_plan(m, g, p, to, side, from, stance, pel, vel, style, NULL, -1, CHECK_ANY, &sp);
     return check_plan(m, &sp, NULL, ik_count);
 }
 
@@ -588,6 +617,8 @@ static stride_pose anchor_base(const stride_model *m, const float *q, const stri
     return base;
 }
 
+static void measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p);
+
 static void reset_common(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)
 {
     memset(g, 0, sizeof *g);
@@ -605,6 +636,7 @@ static void reset_common(const stride_model *m, stride_gait *g, const stride_gai
     g->pel[1] = g->origin.y;
     g->pel[2] = g->origin.yaw;
     g->micro_share = 1.0f;
+    measure_com(m, g, p);
 }
 
 static void standing_feet(const stride_gait *g, const stride_gait_params *p, stride_floor_pose feet[2])
@@ -614,6 +646,39 @@ static void standing_feet(const stride_gait *g, const stride_gait_params *p, str
         stride_floor_pose off = {0.0f, (s == STRIDE_LEFT ? 0.5f : -0.5f) * w, 0.0f};
         feet[s] = stride_floor_compose(&g->origin, &off);
     }
+}
+
+/* How this model's centre of mass follows the pelvis sideways with the feet planted, and how
+ * high it is, from two standing poses (set-up only): the sway is sized from them. */
+static void measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    stride_floor_pose feet[2];
+    standing_feet(g, p, feet);
+    stride_pose soles[2] = {floor_to_pose(&feet[0]), floor_to_pose(&feet[1])};
+    stride_floor_pose mid = stride_floor_mid(&feet[0], &feet[1]);
+    pelvis_nom pn;
+    memset(&pn, 0, sizeof pn);
+    pn.x = mid.x; pn.y = mid.y; pn.yaw = mid.yaw;
+    pn.z = p->v[STRIDE_GP_PELVIS_HEIGHT];
+    pn.sx = p->v[STRIDE_GP_STYLE_PELVIS_X];
+    pn.tp = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    g->com_share = 1.0f;
+    g->com_height = g->com_ref_pelvis = pn.z;
+    float delta = 0.25f * fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    stride_kin kin;
+    stride_vec3 c[2];
+    for (int i = 0; i < 2; i++) {
+        pelvis_nom q = pn;
+        q.x -= sinf(mid.yaw) * delta * (float)i;
+        q.y += cosf(mid.yaw) * delta * (float)i;
+        if (compose(m, &q, ZERO_MICRO, 0.0f, soles, kin.q, &kin.base, &g->ik_solves) != STRIDE_IK_OK) return;
+        stride_kin_forward(m, &kin);
+        stride_kin_com(m, &kin);
+        c[i] = kin.com;
+    }
+    float share = (-(c[1].x - c[0].x) * sinf(mid.yaw) + (c[1].y - c[0].y) * cosf(mid.yaw)) / delta;
+    g->com_share = clampf(share, 0.2f, 1.5f);
+    g->com_height = c[0].z;
 }
 
 void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)
@@ -821,7 +886,23 @@ int stride_gait_idle(const stride_gait *g)
 
 /* ---------------------------------------------------------------- checks spread over ticks */
 
-static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[3], float style[3],
+/* Rate (x, y, per second) of the lateral sway as a step ends: nonzero when it was carried into
+ * the next step (first and later steps). */
+static void sway_end_rate(const stride_step_plan *sp, float out[2])
+{
+    out[0] = out[1] = 0.0f;
+    if (sp->sway_kind != SWAY_FIRST && sp->sway_kind != SWAY_LATER) return;
+    float c = sp->sway_c, ch = coshf(c);
+    float d = -2.0f * c * sinhf(c) / ch / (1.0f - 1.0f / ch); /* d sway_walk / du at u = 1 */
+    if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
+    float lx = -sinf(sp->p1[2]), ly = cosf(sp->p1[2]);
+    float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
+    float r = sp->sway * d * e / sp->T;
+    out[0] = r * lx;
+    out[1] = r * ly;
+}
+
+static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[5], float style[3],
                         int8_t *last_foot)
 {
     *last_foot = g->last_foot;
@@ -830,6 +911,8 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
     for (int k = 0; k < 3; k++) {
         pel[k] = g->pel[k];
         vel[k] = g->vel[k];
+    vel[3] = g->vel[3];
+    vel[4] = g->vel[4];
         style[k] = g->style[k];
     }
     if (g->in_step) { /* where the current step will leave things (finish_step) */
@@ -839,6 +922,7 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
             pel[k] = sp->p1[k];
             vel[k] = sp->v1[k];
         }
+        sway_end_rate(sp, vel + 3);
         pel[2] = stride_wrap_angle(pel[2]);
         style[0] = sp->z1;
         style[1] = sp->sx1;
@@ -850,7 +934,7 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
 static int job_matches(const stride_step_job *j, const stride_gait *g, const stride_gait_params *p)
 {
     stride_floor_pose feet[2];
-    float pel[3], vel[3], style[3];
+    float pel[3], vel[5], style[3];
     int8_t last;
     plan_inputs(g, feet, pel, vel, style, &last);
     if (last != j->last_foot) return 0;
@@ -865,13 +949,13 @@ static int job_matches(const stride_step_job *j, const stride_gait *g, const str
                   sizeof(float) * (STRIDE_GP_COUNT - STRIDE_GP_N_MICRO)) == 0;
 }
 
-static void job_build(const stride_model *m, stride_step_job *j, const stride_gait_params *p)
+static void job_build(const stride_model *m, const stride_gait *g, stride_step_job *j, const stride_gait_params *p)
 {
     stride_footprint f = j->head;
     int side = f.foot;
     if (j->pass == 1) f.duration = j->plan.T_base * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
     int with_next = j->variant == 0 && j->has_next;
-    build_plan(m, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
+    build_plan(m, g, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
                with_next ? &j->next : NULL, with_next ? j->next.foot : -1, j->last_foot, &j->plan);
     j->sample = 0;
     j->ratio = 0.0f;
@@ -900,11 +984,12 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
         j->status = (uint8_t)st;
         return;
     }
-    job_build(m, j, p);
+    job_build(m, g, j, p);
 }
 
 /* Advance a job by up to `n` samples; the plan it ends with is checked whole. */
-static void job_advance(const stride_model *m, stride_step_job *j, const stride_gait_params *p, int n, uint32_t *ik_count)
+static void job_advance(const stride_model *m, const stride_gait *g, stride_step_job *j, const stride_gait_params *p,
+                        int n, uint32_t *ik_count)
 {
     while (j->active && !j->done && n-- > 0) {
         stride_step_plan *sp = &j->plan;
@@ -919,7 +1004,7 @@ static void job_advance(const stride_model *m, stride_step_job *j, const stride_
             if (j->kind == 0 && j->variant == 0) { /* try ending the step at rest instead */
                 j->variant = 1;
                 j->pass = 0;
-                job_build(m, j, p);
+                job_build(m, g, j, p);
                 continue;
             }
             j->done = 1;
@@ -940,7 +1025,7 @@ static void job_advance(const stride_model *m, stride_step_job *j, const stride_
         if (++j->sample > STRIDE_GAIT_CHECK_SAMPLES) {
             if (j->kind == 0 && j->pass == 0 && j->ratio > STRIDE_GAIT_SPEED_SHARE) {
                 j->pass = 1; /* the same step, slower */
-                job_build(m, j, p);
+                job_build(m, g, j, p);
                 continue;
             }
             j->done = 1;
@@ -956,7 +1041,7 @@ static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_pa
         return;
     }
     if (!g->job.active || !job_matches(&g->job, g, p)) job_start_next(m, g, p);
-    job_advance(m, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
+    job_advance(m, g, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
 }
 
 /* The planner: one candidate at a time, while fewer than two footprints wait; its check
@@ -999,12 +1084,12 @@ static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_p
             j->style[1] = p->v[STRIDE_GP_STYLE_PELVIS_X];
             j->style[2] = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
             j->variant = 1;
-            j->last_foot = -1;
+            j->last_foot = CHECK_ANY;
             j->active = 1;
-            job_build(m, j, p);
+            job_build(m, g, j, p);
         }
     }
-    job_advance(m, j, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
+    job_advance(m, g, j, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
     if (!j->done) return;
     j->active = 0;
     if (j->status == STRIDE_FP_OK) {
@@ -1047,7 +1132,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
             (*budget)--;
             g->sync_checks++;
             float ratio = 0.0f;
-            build_plan(m, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
+            build_plan(m, g, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
                        variant == 0 ? next : NULL, variant == 0 ? next_side : -1, g->last_foot, &sp);
             *why = check_plan(m, &sp, &ratio, &g->ik_solves);
             if (*why != STRIDE_FP_OK) break;
@@ -1066,7 +1151,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
 static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_params *p)
 {
     int budget = STRIDE_GAIT_VALIDATE_BUDGET;
-    int moving = fabsf(g->vel[0]) + fabsf(g->vel[1]) + fabsf(g->vel[2]) > 1e-6f;
+    int moving = fabsf(g->vel[0]) + fabsf(g->vel[1]) + fabsf(g->vel[2]) + fabsf(g->vel[3]) + fabsf(g->vel[4]) > 1e-6f;
     float w = fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
     if (g->stop_requested) {
         g->stop_requested = 0;
@@ -1136,42 +1221,59 @@ static void micro_clamped(const stride_model *m, const stride_gait_params *p, fl
 }
 
 /* Targets for this tick with as much of the micro parameters as the IK allows. The share
- * applied is a state: it ramps back up at a bounded rate, and when the IK cannot reach a pose
- * it drops only to the largest share found feasible by bisection (bounded: 1 + MICRO_BISECT
- * tries), so a pose near the edge of the workspace does not make the targets jump. */
+ * applied is a state: it ramps back up at a bounded rate; when the IK cannot reach a pose it
+ * keeps last tick's share while that still works, else it drops to the largest share found by
+ * bisection just below it (or, failing that, below that), so a pose at the edge of the
+ * workspace or of a joint range neither jumps nor chatters. Bounded: at most 3 + MICRO_BISECT
+ * poses. */
 #define MICRO_BISECT 5
-#define MICRO_RAMP_S 0.25f
+#define MICRO_RAMP_S 1.0f
+#define MICRO_NEAR 0.1f
+static int try_share(const stride_model *m, stride_gait *g, const float *micro, const pelvis_nom *pn,
+                     const stride_pose soles[2], float s, float q[STRIDE_MAX_JOINTS], stride_pose *base)
+{
+    return compose(m, pn, micro, s, soles, q, base, &g->ik_solves) == STRIDE_IK_OK;
+}
+
 static void solve_tick(const stride_model *m, stride_gait *g, const float *micro, const pelvis_nom *pn,
                        const stride_pose soles[2], stride_gait_out *out)
 {
-    float q[STRIDE_MAX_JOINTS];
-    stride_pose base;
-    float s = fminf(1.0f, g->micro_share + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
-    if (compose(m, pn, micro, s, soles, q, &base, &g->ik_solves) != STRIDE_IK_OK) {
-        float lo = 0.0f, hi = s;
-        int have = 0;
-        for (int i = 0; i < MICRO_BISECT; i++) {
-            float mid = 0.5f * (lo + hi);
-            float qt[STRIDE_MAX_JOINTS];
-            stride_pose bt;
-            if (compose(m, pn, micro, mid, soles, qt, &bt, &g->ik_solves) == STRIDE_IK_OK) {
-                lo = mid;
-                memcpy(q, qt, sizeof(float) * (size_t)m->n_joints);
-                base = bt;
-                have = 1;
-            } else {
-                hi = mid;
-            }
+    float q[STRIDE_MAX_JOINTS], qt[STRIDE_MAX_JOINTS];
+    stride_pose base, bt;
+    float prev = g->micro_share;
+    float s = fminf(1.0f, prev + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
+    int ok = try_share(m, g, micro, pn, soles, s, q, &base);
+    if (!ok && prev < s) {
+        s = prev;
+        ok = try_share(m, g, micro, pn, soles, s, q, &base);
+    }
+    if (!ok) {
+        float hi = s, lo = fmaxf(0.0f, s - MICRO_NEAR);
+        ok = try_share(m, g, micro, pn, soles, lo, q, &base);
+        if (!ok) {
+            hi = lo;
+            lo = 0.0f;
+            ok = try_share(m, g, micro, pn, soles, 0.0f, q, &base); /* the nominal pose, checked ahead */
         }
-        if (!have) { /* the nominal pose itself (validated when the step was accepted) */
-            if (compose(m, pn, micro, 0.0f, soles, q, &base, &g->ik_solves) != STRIDE_IK_OK) {
-                out->micro_scale = 0.0f;
-                g->micro_share = 0.0f;
-                emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);
-                return;
+        if (ok) {
+            for (int i = 0; i < MICRO_BISECT; i++) {
+                float mid = 0.5f * (lo + hi);
+                if (try_share(m, g, micro, pn, soles, mid, qt, &bt)) {
+                    lo = mid;
+                    memcpy(q, qt, sizeof(float) * (size_t)m->n_joints);
+                    base = bt;
+                } else {
+                    hi = mid;
+                }
             }
+            s = lo;
         }
-        s = lo;
+    }
+    if (!ok) {
+        out->micro_scale = 0.0f;
+        g->micro_share = 0.0f;
+        emit(g, STRIDE_EV_IK_HOLD, STRIDE_FP_UNREACHABLE, NULL, STRIDE_PRIM_NONE, NULL, NULL);
+        return;
     }
     memcpy(g->q, q, sizeof(float) * (size_t)m->n_joints);
     g->base = base;
@@ -1206,6 +1308,7 @@ static void finish_step(const stride_model *m, stride_gait *g)
         g->pel[k] = sp->p1[k];
         g->vel[k] = sp->v1[k];
     }
+    sway_end_rate(sp, g->vel + 3);
     g->pel[2] = stride_wrap_angle(g->pel[2]);
     g->style[0] = sp->z1;
     g->style[1] = sp->sx1;
@@ -1309,7 +1412,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
         pelvis_nom pn;
         standing_nom(g, &pn);
         g->pel[0] = pn.x; g->pel[1] = pn.y; g->pel[2] = stride_wrap_angle(pn.yaw);
-        g->vel[0] = g->vel[1] = g->vel[2] = 0.0f;
+        g->vel[0] = g->vel[1] = g->vel[2] = g->vel[3] = g->vel[4] = 0.0f;
         stride_pose soles[2] = {floor_to_pose(&g->feet[0]), floor_to_pose(&g->feet[1])};
         solve_tick(m, g, micro, &pn, soles, out);
         out->zmp = stride_v3(pn.x, pn.y, 0.0f);

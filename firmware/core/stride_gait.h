@@ -7,7 +7,7 @@
  * stride_path, one candidate per tick. Everything is scaled from the model.
  *
  * Cost per tick is bounded and independent of path length: one step evaluation, two leg IKs
- * (at most six more pairs when the micro parameters must be backed off), and at step boundaries or when a
+ * (at most seven more pairs when the micro parameters must be backed off), and at step boundaries or when a
  * footprint is planned at most STRIDE_GAIT_VALIDATE_BUDGET + 1 checks of a step, each
  * STRIDE_GAIT_CHECK_SAMPLES + 1 sampled poses x 2 leg IKs. */
 #ifndef STRIDE_GAIT_H
@@ -120,7 +120,7 @@ typedef struct {
     int32_t n_ticks;
     float T, T_base;            /* s: this step, and the base step time it was planned from */
     float ds0, ds1;             /* share of the step in double support before and after the swing */
-    float clearance, foot_angle, sway;
+    float clearance, foot_angle, sway, sway_c;
     float p0[3], v0[3], p1[3], v1[3]; /* pelvis (x, y, yaw) Hermite ends, per second */
     float z0, z1, sx0, sx1, tp0, tp1;   /* pelvis height, style pelvis x, style torso pitch */
     float flex, twist;
@@ -138,7 +138,7 @@ typedef struct {
     stride_step_plan plan;
     /* the inputs the result holds for */
     stride_floor_pose feet[2];
-    float pel[3], vel[3], style[3];
+    float pel[3], vel[5], style[3];
     float pv[STRIDE_GP_COUNT];
     stride_footprint head, next;
     int8_t has_next, last_foot;
@@ -163,6 +163,8 @@ typedef struct {
 typedef struct {
     stride_step_limits lim;
     float H;                       /* standing height: pelvis origin above the sole, straight leg */
+    float com_share;               /* sideways centre-of-mass motion per unit of pelvis motion (feet planted) */
+    float com_height, com_ref_pelvis; /* centre-of-mass height when standing at pelvis height com_ref_pelvis */
     uint8_t mode;
     uint32_t tick;
     stride_fp_queue queue;
@@ -173,7 +175,7 @@ typedef struct {
     int8_t stop_requested;
     int32_t step_tick;             /* ticks into the current step */
     stride_step_plan step;
-    float vel[3];                  /* pelvis (x, y, yaw) rate at the end of the last step */
+    float vel[5];                  /* pelvis path (x, y, yaw) rate, then the sway's (x, y) rate, at the end of the last step */
     float pel[3];                  /* pelvis (x, y, yaw) at the end of the last step */
     float style[3];                /* current pelvis height, style pelvis x, style torso pitch */
     float q[STRIDE_MAX_JOINTS];
