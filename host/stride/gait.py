@@ -77,7 +77,7 @@ class Event:
 class Ticks:
     """Rows from Gait.run(): column groups as attributes (numpy views)."""
 
-    def __init__(self, rows: np.ndarray, n_joints: int, rate: float, t0_tick: int):
+    def __init__(self, rows: np.ndarray, n_joints: int, rate: float):
         self.rows = rows
         n = n_joints
         self.q = rows[:, :n]
@@ -224,7 +224,7 @@ class Gait:
             done += got
             if got < k:  # idle for `until_idle` ticks in a row (counted within one chunk)
                 break
-        return Ticks(rows.reshape(n, w)[:done].astype(np.float64), self.model.n_joints, self.rate, 0)
+        return Ticks(rows.reshape(n, w)[:done].astype(np.float64), self.model.n_joints, self.rate)
 
     def events(self) -> list[Event]:
         out, self._pending = self._pending + self._drain(), []

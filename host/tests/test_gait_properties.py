@@ -187,7 +187,7 @@ def test_random_footprint_sequences(robots, name, seed):
 
 def _concat(rows, rb: Robot, g: Gait):
     from stride.gait import Ticks
-    return Ticks(np.vstack([x.rows for x in rows]), rb.core.n_joints, g.rate, 0)
+    return Ticks(np.vstack([x.rows for x in rows]), rb.core.n_joints, g.rate)
 
 
 def random_path(rng: np.random.Generator, n: int, seg: float) -> np.ndarray:

@@ -12,10 +12,14 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..cli import UserError
+
+if TYPE_CHECKING:
+    from ..core import CoreModel
 
 MAX_TIME_S = 3600.0
 
@@ -144,7 +148,7 @@ def quat_from_R(R: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
-def load_model(path: str | Path):
+def load_model(path: str | Path) -> tuple["CoreModel", list[str]]:
     """(CoreModel, joint names) from a model folder (compiled here) or a .stridemodel file."""
     from ..core import CoreModel
     from ..model import ModelError, compiler, load_robot
@@ -157,8 +161,9 @@ def load_model(path: str | Path):
     return model, robot.joint_names
 
 
-def plan(model, joint_names: list[str], *, walk_to=None, footprints: list[FootprintRow] | None = None,
-         path: np.ndarray | None = None, velocity=None, duration: float = 0.0,
+def plan(model: "CoreModel", joint_names: list[str], *, walk_to: tuple[float, float, float] | None = None,
+         footprints: list[FootprintRow] | None = None, path: np.ndarray | None = None,
+         velocity: tuple[float, float, float] | None = None, duration: float = 0.0,
          params: dict[str, float] | None = None, from_rest: bool = False, max_time: float = MAX_TIME_S) -> PlanResult:
     """Run the generator on one request; return the motion rows, steps and any refusals."""
     from ..gait import Gait, status_text
@@ -280,15 +285,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="generate a walk offline with the firmware's gait generator",
                        description="Run the firmware gait generator on a request and write the motion CSV "
                                    "(see docs/gait.md for the file formats).")
-    p.add_argument("--model", required=True, help="model folder (models/NAME)")
+    p.add_argument("--model", required=True, metavar="models/NAME", help="model folder (URDF + robot.yaml)")
     req = p.add_mutually_exclusive_group(required=True)
     req.add_argument("--walk-to", nargs=3, type=float, metavar=("X", "Y", "YAW"), help="goal mid-feet pose, m and rad")
     req.add_argument("--footprints", type=Path, metavar="FILE", help="CSV: foot,x,y,yaw[,seq,duration,clearance]")
     req.add_argument("--path", type=Path, metavar="FILE", help="CSV: x,y spline control points")
     req.add_argument("--velocity", nargs=3, type=float, metavar=("VX", "VY", "WZ"), help="m/s, m/s, rad/s")
-    p.add_argument("--duration", type=float, help="seconds to walk at --velocity before stopping")
-    p.add_argument("--out", type=Path, required=True, help="motion CSV to write")
-    p.add_argument("--footprints-out", type=Path, help="CSV of the footprints taken")
+    p.add_argument("--duration", type=float, metavar="S", help="seconds to walk at --velocity before stopping")
+    p.add_argument("--out", type=Path, required=True, metavar="motion.csv", help="motion CSV to write")
+    p.add_argument("--footprints-out", type=Path, metavar="steps.csv", help="CSV of the footprints taken")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="gait parameter (repeatable)")
     p.add_argument("--from-rest", action="store_true", help="stand up from the rest pose first and sit down at the end")
     p.set_defaults(func=run_plan)
