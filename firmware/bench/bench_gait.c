@@ -4,6 +4,8 @@
  *   bench_gait push N    - N explicit footprints checked and queued (geometry + the step
  *                          sampled through the leg IK): ns per footprint
  *   bench_gait path N    - N footprints from the path planner alone: ns per footprint
+ *   bench_gait pipeline N - the same walk as `ticks`, each tick's motion then run through the
+ *                          inverse dynamics (derivatives, RNEA, ground, balance): ns of each
  * Instruction counts come from running it under callgrind with two values of N. */
 #define _POSIX_C_SOURCE 199309L /* clock_gettime */
 #include <stdio.h>
@@ -11,6 +13,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "stride_dynamics.h"
 #include "stride_gait.h"
 
 static stride_model model;
@@ -132,6 +135,43 @@ static void bench_path(long n)
     printf("footprints %ld\nns_per_footprint_path %.1f\n", n, total / (double)n);
 }
 
+static stride_dyn dyn;
+static stride_kin kin;
+static stride_deriv_gen deriv;
+
+static void bench_pipeline(long n)
+{
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    float v = p.v[STRIDE_GP_STEP_LENGTH] / p.v[STRIDE_GP_STEP_DURATION];
+    stride_gait_walk_velocity(&model, &gait, &p, 0.8f * v, 0.0f, 0.1f, 0);
+    stride_dyn_init(&dyn);
+    stride_deriv_gen_init(&deriv, model.n_joints, 1.0f / model.gait.control_rate_hz);
+    stride_gait_out out;
+    double t_gait = 0.0, t_dyn = 0.0;
+    for (long i = 0; i < n; i++) {
+        double a = now_ns();
+        stride_gait_tick(&model, &gait, &p, &out);
+        double b = now_ns();
+        kin.base = out.base;
+        memcpy(kin.q, out.q, sizeof kin.q);
+        stride_kin_forward(&model, &kin);
+        stride_deriv_gen_push(&deriv, &kin.base, kin.q, dyn.qd, dyn.qdd, &dyn.base);
+        dyn.support = (stride_support)out.support;
+        stride_dyn_plan_soles(&model, &kin, &dyn);
+        stride_dyn_tick(&model, &kin, NULL, &dyn);
+        double c = now_ns();
+        t_gait += b - a;
+        t_dyn += c - b;
+        stride_gait_event e;
+        while (stride_gait_pop_event(&gait, &e)) sink += e.achieved.x;
+        sink += dyn.tau[0];
+    }
+    printf("ticks %ld\nns_gait %.1f\nns_dynamics %.1f\n", n, t_gait / (double)n, t_dyn / (double)n);
+}
+
 int main(int argc, char **argv)
 {
     if (argc < 3) {
@@ -148,6 +188,7 @@ int main(int argc, char **argv)
     if (strcmp(argv[1], "ticks") == 0) bench_ticks(n);
     else if (strcmp(argv[1], "push") == 0) bench_push(n);
     else if (strcmp(argv[1], "path") == 0) bench_path(n);
+    else if (strcmp(argv[1], "pipeline") == 0) bench_pipeline(n);
     else return 2;
     return 0;
 }

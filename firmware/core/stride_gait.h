@@ -16,6 +16,7 @@
 #include "stride_footprint.h"
 #include "stride_kinematics.h"
 #include "stride_path.h"
+#include "stride_support.h"   /* stride_support: the support states the dynamics consumes */
 
 #define STRIDE_GAIT_EVENT_DEPTH 32
 #define STRIDE_GAIT_CHECK_SAMPLES 24   /* poses sampled along a step before it is accepted */
@@ -86,7 +87,6 @@ typedef enum {
 } stride_primitive;
 const char *stride_primitive_name(int p);
 
-enum { STRIDE_SUPPORT_LEFT = 1, STRIDE_SUPPORT_RIGHT = 2, STRIDE_SUPPORT_BOTH = 3 };
 
 typedef enum {
     STRIDE_EV_STEP_DONE = 0, /* a footprint was reached: requested and achieved poses */
@@ -148,7 +148,7 @@ typedef struct {
     float q[STRIDE_MAX_JOINTS];   /* joint targets, rad, inside the limits */
     stride_pose base;             /* pelvis (root body) in the world */
     stride_pose sole[2];          /* both sole frames in the world */
-    uint8_t support;              /* STRIDE_SUPPORT_* bits: which feet carry weight */
+    uint8_t support;              /* stride_support (bit 0 left, bit 1 right): which feet carry weight */
     uint8_t mode;                 /* stride_gait_mode */
     uint8_t primitive;            /* of the current step */
     int8_t swing;                 /* side in the air or about to be, -1 when none */

@@ -51,6 +51,7 @@ def run() -> None:
     worst = min(r["worst_tick_ns"] for r in runs)
     push = min((_run(exe, "push", 2000) for _ in range(3)), key=lambda d: d["ns_per_footprint_push"])
     path = min((_run(exe, "path", 20000) for _ in range(3)), key=lambda d: d["ns_per_footprint_path"])
+    pipe = min((_run(exe, "pipeline", 20000) for _ in range(3)), key=lambda d: d["ns_gait"] + d["ns_dynamics"])
     rnea = _pinocchio_rnea_ns()
     print(f"gait tick (ref_biped, velocity walk, {int(ticks['steps'])} steps in {int(ticks['ticks'])} ticks):")
     print(f"  ns per tick      {ticks['ns_per_tick']:10.0f}   median {ticks['median_tick_ns']:.0f}, "
@@ -58,6 +59,9 @@ def run() -> None:
     print(f"  ns per footprint {push['ns_per_footprint_push']:10.0f}   (explicit push: geometry + "
           f"step sampled through the leg IK)")
     print(f"  ns per footprint {path['ns_per_footprint_path']:10.0f}   (path planner alone)")
+    print(f"  one control tick, side by side: generator {pipe['ns_gait']:.0f} ns, inverse dynamics of its "
+          f"motion {pipe['ns_dynamics']:.0f} ns (derivatives, RNEA, ground, balance); "
+          f"generator / dynamics = {pipe['ns_gait'] / pipe['ns_dynamics']:.2f}")
     if rnea is not None:
         print(f"  Pinocchio RNEA (Python call, free-flyer ref_biped) {rnea:.0f} ns per call; "
               f"gait tick / RNEA = {ticks['ns_per_tick'] / rnea:.2f}")
@@ -66,10 +70,14 @@ def run() -> None:
     ipt = instructions_per_call(exe, ["ticks", "400"], ["ticks", "1400"], 1000)
     ipf = instructions_per_call(exe, ["push", "32"], ["push", "96"], 64)
     ipp = instructions_per_call(exe, ["path", "200"], ["path", "600"], 400)
+    ipd = instructions_per_call(exe, ["pipeline", "400"], ["pipeline", "1400"], 1000)
     if ipt is not None and ipf is not None and ipp is not None:
         per_ik = ipf / push["ik_per_push"]
         print(f"  instructions per tick {ipt:10.0f}   per footprint push {ipf:10.0f}   per planned footprint {ipp:8.0f}"
               "   (callgrind, x86-64 host build)")
+        if ipd is not None:
+            print(f"  instructions per tick, side by side: generator {ipt:.0f}, inverse dynamics {ipd - ipt:.0f} "
+                  f"(ratio {ipt / (ipd - ipt):.2f})")
         print(f"  worst tick, estimated: {ticks['ik_max_per_tick']:.0f} IK x ~{per_ik:.0f} instructions each "
               f"= ~{ticks['ik_max_per_tick'] * per_ik:.0f} instructions")
     else:
