@@ -37,6 +37,12 @@ add_library(stride SHARED ${STRIDE_BIND_SOURCES})
 target_link_libraries(stride PRIVATE -Wl,--whole-archive stride_core stride_model_default -Wl,--no-whole-archive stride_drivers m)
 target_include_directories(stride PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bindings)
 
+# The application every port runs: link <-> controller <-> servo bus.
+file(GLOB STRIDE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.c)
+add_library(stride_app STATIC ${STRIDE_APP_SOURCES})
+target_include_directories(stride_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
+target_link_libraries(stride_app PUBLIC stride_drivers stride_core)
+
 add_subdirectory(ports/posix)
 add_subdirectory(bench)
 

@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "stride_link_frame.h"
+#include "stride_footprint.h"
 #include "stride_params.h"
 
 #define STRIDE_LINK_PROTOCOL_VERSION 1
@@ -80,7 +81,7 @@ typedef enum {
     STRIDE_ERR_IK = 1u << 9           /* a pose was unreachable */
 } stride_error_bit;
 
-typedef enum { STRIDE_FOOT_LEFT = 0, STRIDE_FOOT_RIGHT = 1, STRIDE_FOOT_AUTO = 2 } stride_foot;
+/* stride_foot (STRIDE_FOOT_LEFT/RIGHT/AUTO) comes from stride_footprint.h: one definition. */
 
 typedef enum {
     STRIDE_CMD_NONE = 0,

@@ -15,6 +15,6 @@ list(REMOVE_ITEM STRIDE_POSIX_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/stride_dxl_probe.c)
 if(STRIDE_POSIX_SOURCES)
   add_executable(stride_fw ${STRIDE_POSIX_SOURCES})
-  target_link_libraries(stride_fw PRIVATE stride_core stride_drivers stride_model_default stride_posix_hal m)
+  target_link_libraries(stride_fw PRIVATE stride_app stride_core stride_drivers stride_model_default stride_posix_hal m)
 endif()
 add_subdirectory(tools)

@@ -1,31 +1,132 @@
-/* main: the POSIX firmware process. Loads the robot model (built-in or --model FILE);
- * the control loop, servo bus and host link join it as their issues land. */
+/* main: the POSIX firmware process (the POSIX port of firmware/app). Loads the robot model
+ * (built-in or --model FILE), opens the servo bus (--bus: serial device, PTY or tcp:H:P)
+ * and the host links (--link: pty, tcp, slcan-pty, slcan-tcp, socketcan), then runs the
+ * control tick at the model's rate.
+ *
+ * Time. In real time (default) the tick follows CLOCK_MONOTONIC. With --lockstep the clock
+ * is virtual: a tick lasts exactly one period, the bus exchange of each tick runs to its
+ * end before the next tick, and the servos' replies (from a simulator that steps its
+ * physics on each goal-position write) set the pace, so runs are deterministic and as fast
+ * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS of real time the virtual
+ * clock moves on, so the driver's own timeouts and retries run as on hardware. */
+#define _DEFAULT_SOURCE
+#include <errno.h>
+#include <poll.h>
+#include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <time.h>
+#include "link_posix.h"
 #include "posix_model_file.h"
-#include "stride_kinematics.h"
+#include "stride_app.h"
+#include "stride_posix_hal.h"
+
+#define MAX_LINKS 3
+#define LOCKSTEP_REAL_WAIT_MS 250
+#define LOCKSTEP_STEP_US 500u
 
 static stride_model model;
+static stride_app app;
+static stride_posix_uart bus_uart;
+static stride_posix_link links[MAX_LINKS];
+static int n_links;
+static volatile sig_atomic_t stop_flag;
+static uint32_t vclock_us;
+
+static uint32_t virtual_now(void *ctx)
+{
+    (void)ctx;
+    return vclock_us;
+}
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    stop_flag = 1;
+}
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: stride_fw [--model FILE] [--info]\n");
+    fprintf(stderr, "usage: stride_fw [--model FILE] [--info] [--bus PORT] [--baud B] [--link SPEC]... [--node N]\n"
+                    "                 [--lockstep] [--ticks N] [--reply-margin-us US]\n");
+}
+
+static void poll_links(uint32_t now_ms)
+{
+    for (int i = 0; i < n_links; i++) {
+        if (stride_posix_link_poll(&links[i], &app.link, now_ms) < 0) {
+            fprintf(stderr, "stride_fw: link %s failed\n", links[i].name);
+            stop_flag = 1;
+        }
+    }
+}
+
+static int wait_fd(int fd, int timeout_ms)
+{
+    struct pollfd pf = {fd, POLLIN, 0};
+    int r = poll(&pf, 1, timeout_ms);
+    return r > 0 && (pf.revents & POLLIN);
+}
+
+/* Run the bus until its current job is done (lockstep). */
+static void lockstep_bus(void)
+{
+    uint32_t sent = app.bus.stats.tx_packets;
+    int waited = 0;
+    while (!stop_flag && stride_dxl_poll(&app.bus)) {
+        if (app.bus.stats.tx_packets != sent) {  /* a new request went out: its reply may come */
+            sent = app.bus.stats.tx_packets;
+            waited = 0;
+        }
+        if (wait_fd(bus_uart.fd, waited ? 0 : LOCKSTEP_REAL_WAIT_MS)) continue;
+        waited = 1;
+        vclock_us += LOCKSTEP_STEP_US;  /* nothing is coming: let the driver's timeout run */
+    }
+}
+
+static void sleep_until_us(uint64_t t_us)
+{
+    struct timespec ts = {(time_t)(t_us / 1000000u), (long)(t_us % 1000000u) * 1000L};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR && !stop_flag) {
+    }
+}
+
+static uint64_t mono_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
 }
 
 int main(int argc, char **argv)
 {
-    const char *model_path = NULL;
-    int info = 0;
+    const char *model_path = NULL, *bus_path = NULL;
+    const char *link_specs[MAX_LINKS];
+    int info = 0, lockstep = 0, node = 1;
+    long max_ticks = -1;
+    uint32_t baud = 2000000u, reply_margin_us = 0;
     for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--model") == 0 && i + 1 < argc) {
-            model_path = argv[++i];
-        } else if (strcmp(argv[i], "--info") == 0) {
-            info = 1;
-        } else {
-            fprintf(stderr, "stride_fw: unknown argument '%s'\n", argv[i]);
+        const char *a = argv[i];
+        int more = i + 1 < argc;
+        if (!strcmp(a, "--model") && more) model_path = argv[++i];
+        else if (!strcmp(a, "--info")) info = 1;
+        else if (!strcmp(a, "--bus") && more) bus_path = argv[++i];
+        else if (!strcmp(a, "--baud") && more) baud = (uint32_t)strtoul(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--link") && more && n_links < MAX_LINKS) link_specs[n_links++] = argv[++i];
+        else if (!strcmp(a, "--node") && more) node = atoi(argv[++i]);
+        else if (!strcmp(a, "--lockstep")) lockstep = 1;
+        else if (!strcmp(a, "--ticks") && more) max_ticks = atol(argv[++i]);
+        else if (!strcmp(a, "--reply-margin-us") && more) reply_margin_us = (uint32_t)strtoul(argv[++i], NULL, 10);
+        else {
+            fprintf(stderr, "stride_fw: unknown or incomplete argument '%s'\n", a);
             usage();
             return 2;
         }
+    }
+    if (node < 1 || node > 15) {
+        fprintf(stderr, "stride_fw: --node %d outside 1..15\n", node);
+        return 2;
     }
     if (stride_posix_load_model(&model, model_path) != 0) return 1;
     printf("MODEL %s joints=%d bodies=%d mass=%.3f rate=%.0f\n", model.name, model.n_joints, model.n_bodies,
@@ -34,6 +135,65 @@ int main(int argc, char **argv)
         for (int j = 0; j < model.n_joints; j++)
             printf("JOINT %d %s id=%d limits=[%.3f,%.3f]\n", j, model.joints[j].name, model.joints[j].servo_id,
                    (double)model.joints[j].lower, (double)model.joints[j].upper);
+        return 0;
     }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+
+    stride_hal_uart uart_hal;
+    stride_hal_clock clock_hal = lockstep ? (stride_hal_clock){virtual_now, NULL} : stride_posix_clock_hal();
+    if (bus_path) {
+        char err[200];
+        if (!stride_posix_uart_open(&bus_uart, bus_path, baud, err, sizeof err)) {
+            fprintf(stderr, "stride_fw: servo bus: %s\n", err);
+            return 1;
+        }
+        uart_hal = stride_posix_uart_hal(&bus_uart);
+    }
+    /* a PTY to a host process adds scheduling delay the wire does not have */
+    if (reply_margin_us == 0) reply_margin_us = bus_path ? 20000u : 300u;
+    int bad = -1;
+    if (stride_app_init(&app, &model, (uint8_t)node, bus_path ? &uart_hal : NULL, &clock_hal, reply_margin_us, &bad) != 0) {
+        fprintf(stderr, "stride_fw: servo bus configuration refused (joint %d)\n", bad);
+        return 1;
+    }
+    for (int i = 0; i < n_links; i++) {
+        if (stride_posix_link_open(&links[i], link_specs[i]) != 0) {
+            fprintf(stderr, "stride_fw: cannot open link '%s'\n", link_specs[i]);
+            return 1;
+        }
+        printf("LINK %s %s\n", link_specs[i], links[i].name);
+    }
+    printf("READY\n");
+    fflush(stdout);
+
+    const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
+    uint64_t next_us = mono_us();
+    for (long t = 0; !stop_flag && (max_ticks < 0 || t < max_ticks); t++) {
+        uint32_t tick_start = lockstep ? vclock_us : (uint32_t)mono_us();
+        poll_links(tick_start / 1000u);
+        stride_app_tick(&app, tick_start / 1000u);
+        poll_links(tick_start / 1000u);
+        if (lockstep) {
+            if (app.have_bus) lockstep_bus();
+            vclock_us = tick_start + period_us;
+        } else {
+            next_us += period_us;
+            uint64_t now = mono_us();
+            if (now > next_us + 10u * period_us) next_us = now; /* fell far behind: do not burst */
+            while (!stop_flag && mono_us() < next_us) {
+                if (app.have_bus) stride_dxl_poll(&app.bus);
+                uint64_t left = next_us > mono_us() ? next_us - mono_us() : 0;
+                if (app.have_bus && stride_dxl_busy(&app.bus)) {
+                    wait_fd(bus_uart.fd, left > 1000 ? 1 : 0);
+                } else {
+                    sleep_until_us(next_us);
+                }
+            }
+        }
+    }
+    for (int i = 0; i < n_links; i++) stride_posix_link_close(&links[i]);
+    if (bus_path) stride_posix_uart_close(&bus_uart);
     return 0;
 }

@@ -1,0 +1,251 @@
+/* stride_app: link <-> controller <-> servo bus, one tick at a time (see stride_app.h). */
+#include "stride_app.h"
+#include <math.h>
+#include <string.h>
+#include "stride_dxl_robot.h"
+
+_Static_assert(STRIDE_CTL_ERR_ESTOP == STRIDE_ERR_ESTOP && STRIDE_CTL_ERR_HOST_LOST == STRIDE_ERR_HOST_LOST &&
+                   STRIDE_CTL_ERR_SERVO == STRIDE_ERR_SERVO && STRIDE_CTL_ERR_BUS == STRIDE_ERR_BUS &&
+                   STRIDE_CTL_ERR_STRENGTH == STRIDE_ERR_STRENGTH && STRIDE_CTL_ERR_IK == STRIDE_ERR_IK,
+               "controller and link error bits must agree");
+_Static_assert((int)STRIDE_CTL_FAULT == (int)STRIDE_STATE_FAULT && (int)STRIDE_CTL_WALKING == (int)STRIDE_STATE_WALKING,
+               "controller and link states must agree");
+
+int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const stride_hal_uart *uart,
+                    const stride_hal_clock *clock, uint32_t reply_margin_us, int *bad_servo)
+{
+    memset(a, 0, sizeof *a);
+    a->m = m;
+    stride_params_init(&a->params, m);
+    stride_ctl_init(&a->ctl, m, &a->params);
+    stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
+    *bad_servo = -1;
+    if (uart) {
+        stride_dxl_config cfg;
+        stride_dxl_config_defaults(&cfg);
+        cfg.reply_margin_us = reply_margin_us;
+        int bad = stride_dxl_config_from_model(&cfg, m);
+        if (bad >= 0) {
+            *bad_servo = bad;
+            return -1;
+        }
+        if (!stride_dxl_init(&a->bus, &cfg, uart, clock, bad_servo)) return -1;
+        stride_dxl_boot(&a->bus);
+        a->have_bus = 1;
+    } else {
+        stride_ctl_bus_ready(&a->ctl);
+    }
+    return 0;
+}
+
+static stride_link_result result_of(stride_ctl_result r, stride_fp_status fp)
+{
+    switch (r) {
+    case STRIDE_CTL_OK: return STRIDE_RESULT_OK;
+    case STRIDE_CTL_WRONG_STATE: return STRIDE_RESULT_WRONG_STATE;
+    case STRIDE_CTL_TORQUE_OFF: return STRIDE_RESULT_TORQUE_OFF;
+    case STRIDE_CTL_FAULTED: return STRIDE_RESULT_FAULT;
+    case STRIDE_CTL_BAD_INDEX: return STRIDE_RESULT_BAD_INDEX;
+    case STRIDE_CTL_FULL: return STRIDE_RESULT_QUEUE_FULL;
+    case STRIDE_CTL_REFUSED:
+        return fp == STRIDE_FP_QUEUE_FULL ? STRIDE_RESULT_QUEUE_FULL
+             : (fp == STRIDE_FP_BAD_NUMBER ? STRIDE_RESULT_OUT_OF_RANGE : STRIDE_RESULT_UNREACHABLE);
+    }
+    return STRIDE_RESULT_FAULT;
+}
+
+static void dispatch(stride_app *a, const stride_link_cmd *cmd)
+{
+    stride_controller *c = &a->ctl;
+    stride_ctl_result r = STRIDE_CTL_OK;
+    stride_fp_status fp = STRIDE_FP_OK;
+    switch (cmd->kind) {
+    case STRIDE_CMD_ESTOP:
+        stride_ctl_estop(c);
+        if (a->have_bus) stride_dxl_set_torque(&a->bus, false);
+        a->bus_torque = 0;
+        break;
+    case STRIDE_CMD_STOP: stride_ctl_stop(c); break;
+    case STRIDE_CMD_TORQUE: r = stride_ctl_torque(c, cmd->u.torque.enable); break;
+    case STRIDE_CMD_CLEAR_ERRORS:
+        r = stride_ctl_clear_errors(c, cmd->u.clear_errors.mask);
+        if (cmd->u.clear_errors.mask & STRIDE_ERR_HOST_LOST) a->host_lost_latched = 0;
+        break;
+    case STRIDE_CMD_POSTURE: r = stride_ctl_posture(c, cmd->u.posture.stand); break;
+    case STRIDE_CMD_FOOTPRINT: {
+        stride_footprint f;
+        memset(&f, 0, sizeof f);
+        f.seq = cmd->seq;
+        f.foot = (int8_t)cmd->u.footprint.foot;
+        f.x = cmd->u.footprint.x;
+        f.y = cmd->u.footprint.y;
+        f.yaw = cmd->u.footprint.heading;
+        f.duration = cmd->u.footprint.duration;
+        f.clearance = cmd->u.footprint.clearance;
+        if (cmd->u.footprint.relative) {
+            /* relative to the last planned footprint of the same foot's partner frame: the
+             * mid-point of where the feet will be */
+            const stride_floor_pose *pl = c->gait.planned;
+            float mx = 0.5f * (pl[0].x + pl[1].x), my = 0.5f * (pl[0].y + pl[1].y);
+            float yaw = 0.5f * (pl[0].yaw + pl[1].yaw);
+            float cx = cosf(yaw), sx = sinf(yaw);
+            f.x = mx + cx * cmd->u.footprint.x - sx * cmd->u.footprint.y;
+            f.y = my + sx * cmd->u.footprint.x + cx * cmd->u.footprint.y;
+            f.yaw = yaw + cmd->u.footprint.heading;
+        }
+        r = stride_ctl_footprint(c, &f, &fp);
+        break;
+    }
+    case STRIDE_CMD_WALK_TO: {
+        float x = cmd->u.walk_to.x, y = cmd->u.walk_to.y, yaw = cmd->u.walk_to.yaw;
+        if (cmd->u.walk_to.relative) {
+            stride_floor_pose o = stride_floor_of_pose(&c->out.base);
+            float cx = cosf(o.yaw), sx = sinf(o.yaw);
+            float wx = o.x + cx * x - sx * y, wy = o.y + sx * x + cx * y;
+            x = wx;
+            y = wy;
+            yaw += o.yaw;
+        }
+        r = stride_ctl_walk_to(c, x, y, yaw, &fp);
+        break;
+    }
+    case STRIDE_CMD_WALK_VELOCITY:
+        r = stride_ctl_velocity(c, cmd->u.walk_velocity.vx, cmd->u.walk_velocity.vy, cmd->u.walk_velocity.wz, &fp);
+        break;
+    case STRIDE_CMD_PATH: {
+        static float pts[STRIDE_LINK_MAX_PATH][2];
+        int n = cmd->u.path.count;
+        for (int i = 0; i < n; i++) {
+            pts[i][0] = cmd->u.path.x[i];
+            pts[i][1] = cmd->u.path.y[i];
+        }
+        r = stride_ctl_path(c, (const float (*)[2])pts, n, &fp);
+        break;
+    }
+    case STRIDE_CMD_LOAD:
+        r = stride_ctl_load(c, cmd->u.load.slot, cmd->u.load.attach, cmd->u.load.link, cmd->u.load.mass,
+                            stride_v3(cmd->u.load.offset[0], cmd->u.load.offset[1], cmd->u.load.offset[2]));
+        break;
+    case STRIDE_CMD_FORCE:
+        r = stride_ctl_force(c, cmd->u.force.slot, cmd->u.force.set, cmd->u.force.link,
+                             stride_v3(cmd->u.force.force[0], cmd->u.force.force[1], cmd->u.force.force[2]),
+                             stride_v3(cmd->u.force.point[0], cmd->u.force.point[1], cmd->u.force.point[2]));
+        break;
+    case STRIDE_CMD_NONE: break;
+    }
+    stride_link_ack(&a->link, cmd, result_of(r, fp), r == STRIDE_CTL_REFUSED ? (uint16_t)fp : 0u);
+    if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
+}
+
+static void watch_bus(stride_app *a)
+{
+    if (!a->have_bus) return;
+    stride_dxl_state st = stride_dxl_get_state(&a->bus);
+    if (st == STRIDE_DXL_READY) stride_ctl_bus_ready(&a->ctl);
+    if ((st == STRIDE_DXL_FAULT || st == STRIDE_DXL_BOOT_FAILED) && !a->bus_fault_latched) {
+        a->bus_fault_latched = 1;
+        uint16_t bits = STRIDE_ERR_BUS;
+        for (int i = 0; i < a->bus.cfg.n_servos; i++)
+            if (stride_dxl_servo(&a->bus, i)->fault & STRIDE_DXL_FAULT_HARDWARE) bits |= STRIDE_ERR_SERVO;
+        stride_ctl_fault(&a->ctl, bits);
+    }
+    if (st == STRIDE_DXL_READY && a->ctl.state != STRIDE_CTL_FAULT) a->bus_fault_latched = 0;
+}
+
+static void events(stride_app *a)
+{
+    stride_gait_event ev;
+    while (stride_gait_pop_event(&a->ctl.gait, &ev)) {
+        if (ev.kind == STRIDE_EV_STEP_DONE) {
+            a->step_count++;
+            if (ev.seq != STRIDE_SEQ_INTERNAL)
+                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 0, ev.achieved.x,
+                                                ev.achieved.y, ev.achieved.yaw);
+        } else if (ev.kind == STRIDE_EV_REJECTED || ev.kind == STRIDE_EV_CANCELLED) {
+            if (ev.seq != STRIDE_SEQ_INTERNAL)
+                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 2, ev.requested.x,
+                                                ev.requested.y, ev.requested.yaw);
+        }
+    }
+}
+
+static void telemetry(stride_app *a, uint32_t now_ms)
+{
+    stride_controller *c = &a->ctl;
+    stride_link *l = &a->link;
+    if (stride_link_due(l, STRIDE_TLM_HEARTBEAT, now_ms)) {
+        stride_link_heartbeat hb = {c->state, c->torque_on, c->errors, (uint8_t)(STRIDE_FP_QUEUE_DEPTH - stride_fp_queue_free(&c->gait.queue)),
+                                    a->step_count, c->worst_ratio};
+        stride_link_send_heartbeat(l, &hb, now_ms);
+    }
+    if (stride_link_due(l, STRIDE_TLM_BALANCE, now_ms)) {
+        for (int s = 0; s < 2; s++) {
+            float b[3] = {c->dyn.balance_foot[s].x, c->dyn.balance_foot[s].y, c->dyn.balance_foot[s].z};
+            float f[3] = {c->dyn.foot[s].f.x, c->dyn.foot[s].f.y, c->dyn.foot[s].f.z};
+            stride_link_send_balance(l, (uint8_t)s, (uint8_t)c->dyn.support, b);
+            stride_link_send_reaction(l, (uint8_t)s, f);
+        }
+    }
+    if (stride_link_due(l, STRIDE_TLM_TORQUE, now_ms)) {
+        for (int j = 0; j < a->m->n_joints; j++) {
+            float tau = c->dyn.tau[j];
+            float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+            stride_link_send_joint_torque(l, (uint8_t)j, tau, c->dyn.tau_static[j], avail > 1e-6f ? fabsf(tau) / avail : 0.0f);
+            stride_link_send_joint_strength(l, (uint8_t)j, c->avail_pos[j], c->avail_neg[j]);
+        }
+    }
+    if (a->have_bus && stride_link_due(l, STRIDE_TLM_SERVO, now_ms)) {
+        for (int i = 0; i < a->bus.cfg.n_servos; i++) {
+            const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
+            stride_link_send_servo_status(l, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, s->q);
+        }
+    }
+    if (stride_link_due(l, STRIDE_TLM_STATS, now_ms)) {
+        if (a->have_bus) {
+            const stride_dxl_stats *st = stride_dxl_get_stats(&a->bus);
+            stride_link_send_bus_stats(l, st->tx_packets, st->rx_packets, st->timeouts, st->crc_errors);
+        }
+        stride_link_send_link_stats(l);
+        stride_link_send_tick_stats(l, a->compute_us, a->compute_max_us, a->overruns);
+    }
+    /* a violation is reported once per step, as it happens */
+    if (c->violation_ticks && a->violation_step != (uint16_t)(a->step_count + 1)) {
+        for (int j = 0; j < a->m->n_joints; j++) {
+            if (!c->violation[j]) continue;
+            float tau = c->dyn.tau[j];
+            float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+            stride_link_send_violation(l, (uint8_t)j, (uint16_t)(a->step_count + 1), fabsf(tau) - avail, 1);
+            a->violation_step = (uint16_t)(a->step_count + 1);
+        }
+    }
+}
+
+void stride_app_tick(stride_app *a, uint32_t now_ms)
+{
+    stride_controller *c = &a->ctl;
+    a->ticks++;
+    watch_bus(a);
+    stride_link_cmd cmd;
+    while (stride_link_pop(&a->link, &cmd)) dispatch(a, &cmd);
+    /* host watchdog: finish the step, stand, hold; walking resumes only on a new command */
+    if (stride_link_host_lost(&a->link, now_ms) && a->link.host_seen) {
+        if (!a->host_lost_latched) {
+            a->host_lost_latched = 1;
+            c->errors |= STRIDE_CTL_ERR_HOST_LOST;
+            stride_ctl_stop(c);
+        }
+    } else if (a->host_lost_latched && a->link.host_seen) {
+        a->host_lost_latched = 0;  /* host back: the error bit stays latched until cleared */
+    }
+    stride_ctl_tick(c, &a->params);
+    events(a);
+    if (a->have_bus) {
+        if (c->torque_on != a->bus_torque) {
+            stride_dxl_set_torque(&a->bus, c->torque_on != 0);
+            a->bus_torque = c->torque_on;
+        } else if (stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY || stride_dxl_get_state(&a->bus) == STRIDE_DXL_FAULT) {
+            if (!stride_dxl_cycle_start(&a->bus, c->q_target, NULL)) a->overruns++;
+        }
+    }
+    telemetry(a, now_ms);
+}

@@ -1,0 +1,39 @@
+/* stride_app: the firmware application every port runs (one folder per port in
+ * firmware/ports/ supplies the HAL and calls stride_app_tick at the control rate). It ties
+ * the host link (commands in, acks and telemetry out), the controller (gait, dynamics,
+ * strength) and the Dynamixel servo bus together: boot, command dispatch with results, the
+ * host watchdog, servo faults, emergency stop, telemetry at the configured rates. */
+#ifndef STRIDE_APP_H
+#define STRIDE_APP_H
+
+#include <stdint.h>
+#include "stride_controller.h"
+#include "stride_dxl.h"
+#include "stride_link.h"
+
+typedef struct {
+    const stride_model *m;
+    stride_params params;
+    stride_controller ctl;
+    stride_link link;
+    stride_dxl_bus bus;
+    uint8_t bus_torque;            /* torque state last sent to the servos */
+    uint8_t bus_fault_latched;
+    uint8_t host_lost_latched;
+    uint8_t have_bus;              /* 0: no servo bus (link-only bench runs) */
+    uint32_t ticks;
+    uint32_t overruns;             /* ticks whose bus cycle could not start (bus still busy) */
+    uint32_t compute_us, compute_max_us;
+    uint16_t step_count;
+    uint16_t violation_step;       /* step index of the last violation reported */
+} stride_app;
+
+/* Set up with the model, the link node and the servo bus HAL (uart may be NULL for no bus).
+ * Returns 0, or -1 when the bus configuration is invalid (*bad_servo says which). */
+int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const stride_hal_uart *uart,
+                    const stride_hal_clock *clock, uint32_t reply_margin_us, int *bad_servo);
+/* One control tick at time now_ms: commands, controller, bus cycle start, telemetry. The
+ * port keeps calling stride_dxl_poll(&a->bus) between ticks to move the bus along. */
+void stride_app_tick(stride_app *a, uint32_t now_ms);
+
+#endif

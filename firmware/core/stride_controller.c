@@ -1,0 +1,264 @@
+/* stride_controller: the per-tick control pipeline and state machine (see the header). */
+#include "stride_controller.h"
+#include <math.h>
+#include <string.h>
+
+/* Link parameter index -> gait parameter id (the gait range-checks against the model). */
+static const struct { int8_t link; int8_t gait; } param_map[] = {
+    {STRIDE_P_PELVIS_X, STRIDE_GP_PELVIS_X},         {STRIDE_P_PELVIS_Y, STRIDE_GP_PELVIS_Y},
+    {STRIDE_P_PELVIS_Z, STRIDE_GP_PELVIS_Z},         {STRIDE_P_PELVIS_ROLL, STRIDE_GP_PELVIS_ROLL},
+    {STRIDE_P_PELVIS_PITCH, STRIDE_GP_PELVIS_PITCH}, {STRIDE_P_PELVIS_YAW, STRIDE_GP_PELVIS_YAW},
+    {STRIDE_P_TORSO_ROLL, STRIDE_GP_TORSO_ROLL},     {STRIDE_P_TORSO_PITCH, STRIDE_GP_TORSO_PITCH},
+    {STRIDE_P_TORSO_YAW, STRIDE_GP_TORSO_YAW},       {STRIDE_P_STEP_LENGTH, STRIDE_GP_STEP_LENGTH},
+    {STRIDE_P_FOOT_ANGLE, STRIDE_GP_FOOT_ANGLE},     {STRIDE_P_LATERAL_WIDTH, STRIDE_GP_STEP_WIDTH},
+    {STRIDE_P_STEP_DURATION, STRIDE_GP_STEP_DURATION}, {STRIDE_P_DOUBLE_SUPPORT, STRIDE_GP_DOUBLE_SUPPORT},
+    {STRIDE_P_FOOT_CLEARANCE, STRIDE_GP_CLEARANCE},  {STRIDE_P_PELVIS_HEIGHT, STRIDE_GP_PELVIS_HEIGHT},
+};
+#define N_PARAM_MAP (int)(sizeof param_map / sizeof param_map[0])
+
+void stride_ctl_params(stride_controller *c, const stride_params *p)
+{
+    for (int i = 0; i < N_PARAM_MAP; i++) {
+        float v = p->v[param_map[i].link];
+        if (c->gp.v[param_map[i].gait] != v) {
+            /* outside the model's own range: keep the last accepted value */
+            (void)stride_gait_param_set(c->m, &c->gp, param_map[i].gait, v);
+        }
+    }
+}
+
+static void reset_motion(stride_controller *c)
+{
+    stride_deriv_gen_init(&c->deriv, c->m->n_joints, c->dt);
+}
+
+void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_params *p)
+{
+    memset(c, 0, sizeof *c);
+    c->m = m;
+    c->dt = 1.0f / m->gait.control_rate_hz;
+    stride_gait_params_default(m, &c->gp);
+    stride_ctl_params(c, p);
+    stride_floor_pose origin = {0.0f, 0.0f, 0.0f};
+    stride_gait_init(m, &c->gait, &c->gp, &origin);
+    stride_dyn_init(&c->dyn);
+    stride_payload_clear(&c->payload);
+    reset_motion(c);
+    for (int i = 0; i < STRIDE_CTL_SLOTS; i++) c->load_slot[i] = c->force_slot[i] = -1;
+    for (int j = 0; j < m->n_joints; j++) c->q_target[j] = m->joints[j].q_rest;
+    c->state = STRIDE_CTL_BOOTING;
+}
+
+void stride_ctl_bus_ready(stride_controller *c)
+{
+    if (c->state == STRIDE_CTL_BOOTING) c->state = STRIDE_CTL_IDLE;
+}
+
+void stride_ctl_fault(stride_controller *c, uint16_t error_bits)
+{
+    c->errors |= error_bits;
+    if (c->state != STRIDE_CTL_FAULT) {
+        stride_gait_stop(&c->gait);
+        c->hold = 1;  /* keep the last targets: the servos hold the robot where it is */
+        c->state = STRIDE_CTL_FAULT;
+    }
+}
+
+void stride_ctl_estop(stride_controller *c)
+{
+    c->torque_on = 0;
+    stride_ctl_fault(c, STRIDE_CTL_ERR_ESTOP);
+}
+
+stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
+{
+    c->errors &= (uint16_t)~mask;
+    if (c->state == STRIDE_CTL_FAULT && c->errors == 0) {
+        /* start over from a known pose: at rest, torque as it is */
+        stride_floor_pose origin = stride_floor_of_pose(&c->out.base);
+        stride_gait_init(c->m, &c->gait, &c->gp, &origin);
+        c->hold = 0;
+        reset_motion(c);
+        c->state = STRIDE_CTL_IDLE;
+    }
+    return STRIDE_CTL_OK;
+}
+
+stride_ctl_result stride_ctl_torque(stride_controller *c, int on)
+{
+    if (on && c->state == STRIDE_CTL_FAULT) return STRIDE_CTL_FAULTED;
+    if (on && c->state == STRIDE_CTL_BOOTING) return STRIDE_CTL_WRONG_STATE;
+    if (!on && (c->state == STRIDE_CTL_WALKING || c->state == STRIDE_CTL_STOPPING)) return STRIDE_CTL_WRONG_STATE;
+    c->torque_on = on ? 1 : 0;
+    return STRIDE_CTL_OK;
+}
+
+static stride_ctl_result ready_to_move(const stride_controller *c)
+{
+    if (c->state == STRIDE_CTL_FAULT) return STRIDE_CTL_FAULTED;
+    if (c->state == STRIDE_CTL_BOOTING) return STRIDE_CTL_WRONG_STATE;
+    if (!c->torque_on) return STRIDE_CTL_TORQUE_OFF;
+    return STRIDE_CTL_OK;
+}
+
+stride_ctl_result stride_ctl_posture(stride_controller *c, int stand)
+{
+    stride_ctl_result r = ready_to_move(c);
+    if (r != STRIDE_CTL_OK) return r;
+    int ok = stand ? stride_gait_stand_up(c->m, &c->gait, &c->gp) : stride_gait_sit_down(c->m, &c->gait);
+    return ok == 0 ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
+}
+
+static stride_ctl_result walking_allowed(const stride_controller *c)
+{
+    stride_ctl_result r = ready_to_move(c);
+    if (r != STRIDE_CTL_OK) return r;
+    uint8_t mode = c->gait.mode;
+    return (mode == STRIDE_GAIT_STANDING || mode == STRIDE_GAIT_WALKING) ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
+}
+
+static stride_ctl_result from_fp(stride_fp_status s, stride_fp_status *status)
+{
+    if (status) *status = s;
+    return s == STRIDE_FP_OK ? STRIDE_CTL_OK : STRIDE_CTL_REFUSED;
+}
+
+stride_ctl_result stride_ctl_footprint(stride_controller *c, const stride_footprint *fp, stride_fp_status *status)
+{
+    stride_ctl_result r = walking_allowed(c);
+    if (r != STRIDE_CTL_OK) return r;
+    return from_fp(stride_gait_push(c->m, &c->gait, &c->gp, fp), status);
+}
+
+stride_ctl_result stride_ctl_walk_to(stride_controller *c, float x, float y, float yaw, stride_fp_status *status)
+{
+    stride_ctl_result r = walking_allowed(c);
+    if (r != STRIDE_CTL_OK) return r;
+    stride_floor_pose goal = {x, y, yaw};
+    uint32_t seq = c->next_seq;
+    c->next_seq += 256u;
+    return from_fp(stride_gait_walk_to(c->m, &c->gait, &c->gp, &goal, seq), status);
+}
+
+stride_ctl_result stride_ctl_path(stride_controller *c, const float (*pts)[2], int n, stride_fp_status *status)
+{
+    stride_ctl_result r = walking_allowed(c);
+    if (r != STRIDE_CTL_OK) return r;
+    uint32_t seq = c->next_seq;
+    c->next_seq += 256u;
+    return from_fp(stride_gait_follow_path(c->m, &c->gait, &c->gp, pts, n, seq), status);
+}
+
+stride_ctl_result stride_ctl_velocity(stride_controller *c, float vx, float vy, float wz, stride_fp_status *status)
+{
+    stride_ctl_result r = walking_allowed(c);
+    if (r != STRIDE_CTL_OK) return r;
+    uint32_t seq = c->next_seq;
+    c->next_seq += 256u;
+    return from_fp(stride_gait_walk_velocity(c->m, &c->gait, &c->gp, vx, vy, wz, seq), status);
+}
+
+void stride_ctl_stop(stride_controller *c)
+{
+    stride_gait_stop(&c->gait);
+}
+
+stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset)
+{
+    if (slot < 0 || slot >= STRIDE_CTL_SLOTS) return STRIDE_CTL_BAD_INDEX;
+    if (c->load_slot[slot] >= 0) {
+        stride_load_detach(&c->payload, c->load_slot[slot]);
+        c->load_slot[slot] = -1;
+    }
+    if (!attach) return STRIDE_CTL_OK;
+    if (body < 0 || body >= c->m->n_bodies) return STRIDE_CTL_BAD_INDEX;
+    int k = stride_load_attach(&c->payload, c->m, body, mass, offset, NULL);
+    if (k < 0) return STRIDE_CTL_FULL;
+    c->load_slot[slot] = (int8_t)k;
+    return STRIDE_CTL_OK;
+}
+
+stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int body, stride_vec3 force, stride_vec3 point)
+{
+    if (slot < 0 || slot >= STRIDE_CTL_SLOTS) return STRIDE_CTL_BAD_INDEX;
+    if (c->force_slot[slot] >= 0) {
+        stride_force_remove(&c->payload, c->force_slot[slot]);
+        c->force_slot[slot] = -1;
+    }
+    if (!set) return STRIDE_CTL_OK;
+    if (body < 0 || body >= c->m->n_bodies) return STRIDE_CTL_BAD_INDEX;
+    int k = stride_force_apply(&c->payload, c->m, body, point, force, STRIDE_FORCE_WORLD);
+    if (k < 0) return STRIDE_CTL_FULL;
+    c->force_slot[slot] = (int8_t)k;
+    return STRIDE_CTL_OK;
+}
+
+static uint8_t state_of(const stride_controller *c)
+{
+    switch (c->gait.mode) {
+    case STRIDE_GAIT_REST: return STRIDE_CTL_IDLE;
+    case STRIDE_GAIT_STANDING_UP:
+    case STRIDE_GAIT_STANDING: return STRIDE_CTL_STANDING;
+    case STRIDE_GAIT_WALKING: return c->gait.stop_requested ? STRIDE_CTL_STOPPING : STRIDE_CTL_WALKING;
+    case STRIDE_GAIT_SITTING_DOWN: return STRIDE_CTL_STOPPING;
+    default: return STRIDE_CTL_FAULT;
+    }
+}
+
+/* Inverse dynamics and the strength check of the pose in c->out. */
+static void analyse(stride_controller *c, const stride_params *p)
+{
+    const stride_model *m = c->m;
+    c->kin.base = c->out.base;
+    memcpy(c->kin.q, c->out.q, sizeof c->kin.q);
+    stride_kin_forward(m, &c->kin);
+    stride_deriv_gen_push(&c->deriv, &c->kin.base, c->kin.q, c->dyn.qd, c->dyn.qdd, &c->dyn.base);
+    switch (c->out.support) {
+    case 1: c->dyn.support = STRIDE_SUPPORT_LEFT; break;
+    case 2: c->dyn.support = STRIDE_SUPPORT_RIGHT; break;
+    default: c->dyn.support = STRIDE_SUPPORT_BOTH; break;
+    }
+    stride_dyn_plan_soles(m, &c->kin, &c->dyn);
+    if (c->dyn.support == STRIDE_SUPPORT_LEFT) c->dyn.zmp_plan[STRIDE_LEFT] = c->out.zmp;
+    if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
+    stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
+    float scale = p->v[STRIDE_P_STRENGTH_SCALE];
+    int nviol = stride_strength_check(m, c->kin.q, c->dyn.qd, c->dyn.tau, scale, c->violation, NULL);
+    if (nviol > 0) c->violation_ticks++;
+    float worst = 0.0f;
+    for (int j = 0; j < m->n_joints; j++) {
+        stride_strength_available(&m->joints[j], c->kin.q[j], c->dyn.qd[j], scale, &c->avail_pos[j], &c->avail_neg[j]);
+        float tau = c->dyn.tau[j];
+        float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+        float ratio = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
+        if (ratio > worst) worst = ratio;
+    }
+    c->worst_ratio = worst;
+}
+
+void stride_ctl_tick(stride_controller *c, const stride_params *p)
+{
+    const stride_model *m = c->m;
+    c->tick++;
+    stride_ctl_params(c, p);
+    if (c->state == STRIDE_CTL_BOOTING) return;
+    if (!c->hold && c->torque_on) {
+        stride_gait_tick(m, &c->gait, &c->gp, &c->out);
+        int finite = 1;
+        for (int j = 0; j < m->n_joints; j++) finite &= isfinite(c->out.q[j]);
+        if (!finite) {
+            stride_ctl_fault(c, STRIDE_CTL_ERR_NUMERIC);
+            return;
+        }
+        for (int j = 0; j < m->n_joints; j++) {
+            const stride_joint *jt = &m->joints[j];
+            float q = c->out.q[j];
+            c->q_target[j] = q < jt->lower ? jt->lower : (q > jt->upper ? jt->upper : q);
+        }
+        analyse(c, p);
+    } else if (!c->hold && c->tick == 1) {
+        /* torque off from boot: describe the rest pose so telemetry has something real */
+        stride_gait_tick(m, &c->gait, &c->gp, &c->out);
+    }
+    if (c->state != STRIDE_CTL_FAULT) c->state = state_of(c);
+}

@@ -1,0 +1,99 @@
+/* stride_controller: one control tick of the robot, board- and link-independent (the
+ * paper's frame): the gait generator's nominal pose, the inverse dynamics on it (loads and
+ * forces included), the strength check; later balance and comfort corrections. It owns the
+ * robot's state machine (booting, idle, standing, walking, stopping, fault) and the safe
+ * reactions (stop and hold on host loss, hold on a servo fault, torque off on emergency
+ * stop). Commands arrive as function calls; the caller (firmware/app) maps link messages to
+ * them and servo feedback in, and sends q_target out. */
+#ifndef STRIDE_CONTROLLER_H
+#define STRIDE_CONTROLLER_H
+
+#include <stdint.h>
+#include "stride_dynamics.h"
+#include "stride_gait.h"
+#include "stride_params.h"
+#include "stride_strength.h"
+
+/* Same values as the link's Heartbeat.state (docs/protocol.md). */
+typedef enum {
+    STRIDE_CTL_BOOTING = 0, STRIDE_CTL_IDLE = 1, STRIDE_CTL_STANDING = 2,
+    STRIDE_CTL_WALKING = 3, STRIDE_CTL_STOPPING = 4, STRIDE_CTL_FAULT = 5
+} stride_ctl_state;
+
+/* Outcome of a command, mapped by the caller onto the link's result codes. */
+typedef enum {
+    STRIDE_CTL_OK = 0,
+    STRIDE_CTL_WRONG_STATE,   /* not possible in the current state (e.g. walking while idle) */
+    STRIDE_CTL_REFUSED,       /* the gait refused it: see the footprint status */
+    STRIDE_CTL_TORQUE_OFF,    /* the servos are off: turn torque on first */
+    STRIDE_CTL_FAULTED,       /* the controller is in FAULT: clear errors first */
+    STRIDE_CTL_BAD_INDEX,     /* load/force slot or link out of range */
+    STRIDE_CTL_FULL           /* load/force table full */
+} stride_ctl_result;
+
+#define STRIDE_CTL_SLOTS 8
+
+/* Error bits, latched until cleared (same values as the link's Heartbeat.errors). */
+#define STRIDE_CTL_ERR_ESTOP (1u << 0)
+#define STRIDE_CTL_ERR_HOST_LOST (1u << 1)
+#define STRIDE_CTL_ERR_SERVO (1u << 2)
+#define STRIDE_CTL_ERR_BUS (1u << 3)
+#define STRIDE_CTL_ERR_STRENGTH (1u << 4)
+#define STRIDE_CTL_ERR_BALANCE (1u << 5)
+#define STRIDE_CTL_ERR_OVERRUN (1u << 6)
+#define STRIDE_CTL_ERR_IK (1u << 9)
+#define STRIDE_CTL_ERR_NUMERIC (1u << 10) /* a non-finite target was caught and held */
+
+typedef struct {
+    const stride_model *m;
+    stride_gait_params gp;
+    stride_gait gait;
+    stride_gait_out out;
+    stride_kin kin;
+    stride_dyn dyn;
+    stride_payload payload;
+    stride_deriv_gen deriv;
+    int8_t load_slot[STRIDE_CTL_SLOTS];     /* host slot -> payload load index, -1 free */
+    int8_t force_slot[STRIDE_CTL_SLOTS];    /* host slot -> payload force index */
+    /* outputs of the tick */
+    float q_target[STRIDE_MAX_JOINTS];      /* servo goals, rad, inside the limits */
+    float avail_pos[STRIDE_MAX_JOINTS];     /* available torque +q / -q now, N.m */
+    float avail_neg[STRIDE_MAX_JOINTS];
+    uint8_t violation[STRIDE_MAX_JOINTS];   /* this tick */
+    uint32_t violation_ticks;               /* ticks with any violation since start */
+    float worst_ratio;                      /* max |tau| / available this tick */
+    /* state */
+    uint8_t state;                          /* stride_ctl_state */
+    uint8_t torque_on;
+    uint8_t hold;                           /* 1: targets frozen (fault) */
+    uint16_t errors;                        /* STRIDE_ERR_* style bits, latched */
+    uint32_t tick;
+    float dt;
+    uint32_t next_seq;                      /* sequence numbers for planned footprints */
+} stride_controller;
+
+void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_params *p);
+/* The servo bus is up (or not): BOOTING -> IDLE. */
+void stride_ctl_bus_ready(stride_controller *c);
+/* Latch a fault: stop walking, freeze targets at the last safe pose, state FAULT. */
+void stride_ctl_fault(stride_controller *c, uint16_t error_bits);
+/* Emergency stop: torque off now, FAULT until errors are cleared. */
+void stride_ctl_estop(stride_controller *c);
+stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask);
+stride_ctl_result stride_ctl_torque(stride_controller *c, int on);
+stride_ctl_result stride_ctl_posture(stride_controller *c, int stand);
+/* Walking requests; *status gets the gait's reason on STRIDE_CTL_REFUSED. */
+stride_ctl_result stride_ctl_footprint(stride_controller *c, const stride_footprint *fp, stride_fp_status *status);
+stride_ctl_result stride_ctl_walk_to(stride_controller *c, float x, float y, float yaw, stride_fp_status *status);
+stride_ctl_result stride_ctl_path(stride_controller *c, const float (*pts)[2], int n, stride_fp_status *status);
+stride_ctl_result stride_ctl_velocity(stride_controller *c, float vx, float vy, float wz, stride_fp_status *status);
+void stride_ctl_stop(stride_controller *c);
+/* Loads and forces by host slot (0..STRIDE_CTL_SLOTS-1); body is a body index. */
+stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset);
+stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int body, stride_vec3 force, stride_vec3 point);
+/* Parameters changed by the host: copy the gait's share into the gait parameters. */
+void stride_ctl_params(stride_controller *c, const stride_params *p);
+/* One control tick. */
+void stride_ctl_tick(stride_controller *c, const stride_params *p);
+
+#endif
