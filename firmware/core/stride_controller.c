@@ -106,7 +106,7 @@ stride_ctl_result stride_ctl_posture(stride_controller *c, int stand)
     stride_ctl_result r = ready_to_move(c);
     if (r != STRIDE_CTL_OK) return r;
     int ok = stand ? stride_gait_stand_up(c->m, &c->gait, &c->gp) : stride_gait_sit_down(c->m, &c->gait);
-    return ok == 0 ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
+    return ok ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
 }
 
 static stride_ctl_result walking_allowed(const stride_controller *c)

@@ -41,7 +41,11 @@ FOOT = {"left": 0, "right": 1, "auto": 2}
 
 class LinkClient:
     def __init__(self, transport: Transport, node: int = 1, heartbeat_period: float = 0.1,
-                 ack_timeout: float = 1.0) -> None:
+                 ack_timeout: float = 1.0, driver: Callable[[Callable[[], bool], float], bool] | None = None) -> None:
+        """driver: None for a live board (a reader and a heartbeat thread run in wall-clock
+        time); or, for a lockstep simulation, a function driver(done, timeout) that advances
+        the simulation, calling poll() as frames may arrive, until done() or `timeout`
+        simulated seconds passed, returning done(). No threads then: the run is deterministic."""
         self.transport = transport
         self.node = node
         self.ack_timeout = ack_timeout
@@ -57,12 +61,15 @@ class LinkClient:
         self._stop = threading.Event()
         self.undecodable = 0
         self.reader_error: BaseException | None = None
-        self._reader = threading.Thread(target=self._read_loop, name="stride-link-reader", daemon=True)
-        self._reader.start()
+        self._driver = driver
+        self._reader = None
+        if driver is None:
+            self._reader = threading.Thread(target=self._read_loop, name="stride-link-reader", daemon=True)
+            self._reader.start()
         self._hb_period = heartbeat_period
         self.heartbeat_enabled = True  # tests pause it to exercise the board's watchdog
         self._hb_thread = None
-        if heartbeat_period > 0:
+        if heartbeat_period > 0 and driver is None:
             self._hb_thread = threading.Thread(target=self._heartbeat_loop, name="stride-link-heartbeat", daemon=True)
             self._hb_thread.start()
 
@@ -74,7 +81,8 @@ class LinkClient:
     # ---- plumbing ----
     def close(self) -> None:
         self._stop.set()
-        self._reader.join(timeout=1.0)
+        if self._reader:
+            self._reader.join(timeout=1.0)
         if self._hb_thread:
             self._hb_thread.join(timeout=1.0)
         self.transport.close()
@@ -103,21 +111,38 @@ class LinkClient:
     def unsubscribe(self, fn: Callable[[cat.Decoded, float], None]) -> None:
         self._subscribers.remove(fn)
 
+    def poll(self) -> int:
+        """Dispatch every frame already received (driver mode); returns how many."""
+        n = 0
+        while True:
+            frame = self.transport.recv(0.0)
+            if frame is None:
+                return n
+            self._accept(*frame)
+            n += 1
+
+    def _accept(self, can_id: int, data: bytes) -> None:
+        node = can_id & cat.NODE_MASK
+        if node != self.node or (can_id >> 4) < cat.FIRST_TELEMETRY_TYPE:
+            return  # another board's traffic, or host frames on a shared bus
+        msg = cat.decode(can_id, data)
+        if msg is None:
+            self.undecodable += 1
+            return
+        self._dispatch(msg, time.time())
+
+    def _wait(self, event: threading.Event, timeout: float) -> bool:
+        if self._driver is not None:
+            return self._driver(event.is_set, timeout)
+        return event.wait(timeout)
+
     def _read_loop(self) -> None:
         try:
             while not self._stop.is_set():
                 frame = self.transport.recv(0.05)
                 if frame is None:
                     continue
-                can_id, data = frame
-                node = can_id & cat.NODE_MASK
-                if node != self.node or (can_id >> 4) < cat.FIRST_TELEMETRY_TYPE:
-                    continue  # another board's traffic, or host frames on a shared bus
-                msg = cat.decode(can_id, data)
-                if msg is None:
-                    self.undecodable += 1
-                    continue
-                self._dispatch(msg, time.time())
+                self._accept(*frame)
         except BaseException as exc:  # the transport died: make waiters fail fast
             self.reader_error = exc
             with self._lock:
@@ -169,7 +194,7 @@ class LinkClient:
             self._waiters[key] = waiter
         try:
             self.send_raw(can_id, data)
-            if not waiter[0].wait(self.ack_timeout if timeout is None else timeout) or waiter[1] is None:
+            if not self._wait(waiter[0], self.ack_timeout if timeout is None else timeout) or waiter[1] is None:
                 if self.reader_error:
                     raise LinkError(f"{name}: link failed: {self.reader_error}")
                 raise LinkTimeout(f"{name}: no answer from the board within "
@@ -265,7 +290,7 @@ class LinkClient:
             self._param_waiters[(seq, pid)] = waiter
         try:
             self.command(name, timeout=timeout, seq=seq, id=pid, **signals)
-            waiter[0].wait(self.ack_timeout if timeout is None else timeout)
+            self._wait(waiter[0], self.ack_timeout if timeout is None else timeout)
         finally:
             with self._lock:
                 self._param_waiters.pop((seq, pid), None)
@@ -284,7 +309,7 @@ class LinkClient:
     # ---- state ----
     def wait_heartbeat(self, timeout: float = 2.0) -> cat.Decoded:
         self._hb_event.clear()
-        if not self._hb_event.wait(timeout) or self.heartbeat is None:
+        if not self._wait(self._hb_event, timeout) or self.heartbeat is None:
             raise LinkTimeout(f"no heartbeat from board node {self.node} within {timeout:.1f} s "
                               f"on {self.transport.description}")
         return self.heartbeat

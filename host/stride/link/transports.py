@@ -98,11 +98,11 @@ class _FramedStream(Transport):
         deadline = time.monotonic() + timeout
         while not self._frames:
             left = deadline - time.monotonic()
-            if left <= 0:
-                return None
-            chunk = self._read(left)
+            chunk = self._read(max(left, 0.0))   # timeout 0: take what is there, never wait
             if chunk:
                 self._frames.extend(self.deframer.feed(chunk))
+            elif left <= 0:
+                return None
         return self._frames.popleft()
 
 
@@ -146,7 +146,7 @@ class TcpTransport(_FramedStream):
         self.sock.settimeout(min(timeout, 0.05))
         try:
             data = self.sock.recv(4096)
-        except TimeoutError:
+        except (TimeoutError, BlockingIOError):
             return b""
         if not data:
             raise ConnectionError("the board closed the TCP connection")

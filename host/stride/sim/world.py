@@ -134,6 +134,7 @@ class SimWorld:
         self.root_body = m.body(robot.bodies[0].name).id
         self.torso_id = m.body(robot.bodies[robot.torso_body].name).id
         self.standing_height = 0.0
+        self.enabled = np.ones(len(robot.joints), dtype=bool)
 
     # --- state -------------------------------------------------------------------------
     @property
@@ -174,11 +175,9 @@ class SimWorld:
     def set_targets(self, q_goal: np.ndarray) -> None:
         self.data.ctrl[self.act] = q_goal
 
-    def torque_off(self, mask: np.ndarray) -> None:
-        """Servos with torque off produce nothing (limit zero) until torque_on."""
-        lim = self.model.actuator_forcerange[self.act]
-        lim[mask] = 0.0
-        self.model.actuator_forcerange[self.act] = lim
+    def set_torque(self, enabled: np.ndarray) -> None:
+        """Per joint: servo torque on (True) or off (the joint is then only geared friction)."""
+        self.enabled = np.asarray(enabled, dtype=bool).copy()
 
     def step(self, dt: float) -> None:
         """Advance dt seconds; each servo's torque limit follows its torque-speed line."""
@@ -186,11 +185,10 @@ class SimWorld:
         n = max(1, int(round(dt / m.opt.timestep)))
         for _ in range(n):
             speed = np.abs(d.qvel[self.vadr])
-            lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0)
+            lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0) * self.enabled
             fr = m.actuator_forcerange
-            on = fr[self.act, 1] > 0.0
-            fr[self.act, 0] = np.where(on, -lim, 0.0)
-            fr[self.act, 1] = np.where(on, lim, 0.0)
+            fr[self.act, 0] = -lim
+            fr[self.act, 1] = lim
             mujoco.mj_step(m, d)
 
     # --- loads and forces ----------------------------------------------------------------

@@ -1,0 +1,201 @@
+"""Runs the real POSIX firmware against a MuJoCo robot through the mock Dynamixel bus, in
+lockstep: the physics advances one control period each time the firmware's goal-position
+SYNC_WRITE arrives, and the read that follows returns the new state. The firmware's clock is
+then virtual (stride_fw --lockstep), so runs are deterministic and faster than real time.
+The host side speaks to the firmware over its real link (TCP) with the real LinkClient,
+driven tick by tick instead of by threads. With realtime=True the firmware and the physics
+follow the wall clock instead, for interactive use with `stride console`."""
+
+from __future__ import annotations
+
+import os
+import select
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..dxl import protocol as P
+from ..dxl.bus import Bus
+from ..dxl.control_table import table
+from ..dxl.faults import Faults
+from ..dxl.server import PtyTransport
+from ..dxl.servo import EmulatedServo
+from ..link import catalogue as cat
+from ..link.client import LinkClient
+from ..link.transports import TcpTransport
+from ..model.compiler import pack
+from ..model.spec import RobotDescription
+from ..native import posix_firmware
+from .referee import Referee
+from .servos import MujocoServos
+from .world import SimWorld
+
+GOAL_POSITION = 116
+INDIRECT_DATA = 224      # the driver's sequence-checked goal window (Indirect Data 1)
+HEARTBEAT_PERIOD = 0.1   # s of simulated time between host heartbeats
+
+
+class SimError(RuntimeError):
+    pass
+
+
+class LockstepBus(Bus):
+    """The mock bus whose clock is the simulation's: a goal write advances it one period."""
+
+    def __init__(self, servos, backend, period: float, faults: Faults, on_tick: Callable[[], None]) -> None:
+        self.vtime = 0.0
+        self.period = period
+        self.on_tick = on_tick
+        self.ticked = False
+        super().__init__(servos, backend=backend, clock=lambda: self.vtime, faults=faults)
+
+    def handle(self, pkt: P.Packet):
+        if pkt.inst == P.Inst.SYNC_WRITE and len(pkt.params) >= 2:
+            addr = pkt.params[0] | (pkt.params[1] << 8)
+            if addr in (GOAL_POSITION, INDIRECT_DATA):
+                self.on_tick()             # the firmware waits for our reply: a safe boundary
+                self.vtime += self.period
+                self.ticked = True
+        return super().handle(pkt)
+
+
+@dataclass
+class TickRecord:
+    t: float
+    fell: bool
+    pelvis_z: float
+
+
+@dataclass
+class SimRunner:
+    robot: RobotDescription
+    world: SimWorld
+    faults: Faults = field(default_factory=Faults)
+    fw_args: list[str] = field(default_factory=list)
+    on_tick: list[Callable[["SimRunner"], None]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.period = 1.0 / self.robot.gait["control_rate_hz"]
+        self.referee = Referee(self.world)
+        self.backend = MujocoServos(self.world, self.robot)
+        servos = []
+        q0 = self.world.joint_positions()
+        for j in self.robot.joints:
+            s = EmulatedServo(j.servo.id, table(j.servo.model), position=self.backend.servo_angle(j.index, q0[j.index]))
+            servos.append(s)
+        self.bus = LockstepBus(servos, self.backend, self.period, self.faults, self._boundary)
+        self.pty = PtyTransport()
+        self.tmp = tempfile.TemporaryDirectory(prefix="stride-sim-")
+        blob = Path(self.tmp.name) / "model.stridemodel"
+        blob.write_bytes(pack(self.robot))
+        cmd = [str(posix_firmware()), "--model", str(blob), "--bus", self.pty.path, "--link", "tcp:127.0.0.1:0",
+               "--lockstep", *self.fw_args]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.link_spec = None
+        try:
+            while True:
+                line = self.proc.stdout.readline()
+                if not line:
+                    raise SimError(f"firmware exited at start: {self.proc.stderr.read().strip()}")
+                if line.startswith("LINK "):
+                    self.link_spec = "tcp:" + line.split()[2]
+                if line.startswith("READY"):
+                    break
+            self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
+                                     ack_timeout=1.0, driver=self.drive)
+        except BaseException:
+            self.close()
+            raise
+        self._pending: list[bytes] = []
+        self._hb_seq = 0
+        self._next_hb = 0.0
+        self.ticks = 0
+        self.wall_start = time.perf_counter()
+
+    # --- the lockstep loop ---------------------------------------------------------------
+    @property
+    def sim_time(self) -> float:
+        return self.bus.vtime
+
+    def _boundary(self) -> None:
+        """Inside the goal write, before the physics step: firmware output of the last tick
+        is in; host traffic sent now is read at the start of the next tick."""
+        self.client.poll()
+        if self.bus.vtime >= self._next_hb:
+            self._hb_seq = (self._hb_seq + 1) & 0xFF
+            self.client.send("HostHeartbeat", seq=self._hb_seq, protocol=cat.PROTOCOL_VERSION)
+            self._next_hb = self.bus.vtime + HEARTBEAT_PERIOD
+
+    def tick(self) -> None:
+        """Advance one control period."""
+        for data in self._pending:
+            self.pty.write(data)
+        self._pending = []
+        self.bus.ticked = False
+        while not self.bus.ticked:
+            r, _, _ = select.select([self.pty.fileno()], [], [], 5.0)
+            if not r:
+                if self.proc.poll() is not None:
+                    raise SimError(f"firmware exited: {self.proc.stderr.read().strip()}")
+                raise SimError("firmware sent nothing on the servo bus for 5 s")
+            data = self.pty.read()
+            for reply in self.bus.receive(data):
+                if self.bus.ticked:
+                    self._pending.append(reply.data)   # held until the host has had its say
+                else:
+                    self.pty.write(reply.data)
+        for sid in sorted(self.backend.overloaded):
+            self.bus.raise_hardware_error(sid, "overload")
+        self.backend.overloaded.clear()
+        self.ticks += 1
+        self.referee.observe(self.period)
+        for fn in self.on_tick:
+            fn(self)
+
+    def drive(self, done: Callable[[], bool], timeout: float) -> bool:
+        end = self.sim_time + timeout
+        self.client.poll()
+        while not done():
+            if self.sim_time >= end:
+                return done()
+            self.tick()
+        return True
+
+    def run_for(self, seconds: float) -> None:
+        end = self.sim_time + seconds
+        while self.sim_time < end - 1e-9:
+            self.tick()
+
+    @property
+    def wall_seconds(self) -> float:
+        return time.perf_counter() - self.wall_start
+
+    def close(self) -> None:
+        if getattr(self, "client", None) is not None:
+            try:
+                self.client.close()
+            except Exception:
+                pass
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=3)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        for f in (self.proc.stdout, self.proc.stderr):
+            if f:
+                f.close()
+        self.pty.close()
+        self.tmp.cleanup()
+
+    def __enter__(self) -> "SimRunner":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
