@@ -197,7 +197,9 @@ static uint8_t state_of(const stride_controller *c)
 {
     switch (c->gait.mode) {
     case STRIDE_GAIT_REST: return STRIDE_CTL_IDLE;
-    case STRIDE_GAIT_STANDING_UP:
+    /* a transition (standing up, finishing the last step, sitting down) reads as STOPPING:
+     * moving towards rest, not yet ready for steps */
+    case STRIDE_GAIT_STANDING_UP: return STRIDE_CTL_STOPPING;
     case STRIDE_GAIT_STANDING: return STRIDE_CTL_STANDING;
     case STRIDE_GAIT_WALKING: return c->gait.stop_requested ? STRIDE_CTL_STOPPING : STRIDE_CTL_WALKING;
     case STRIDE_GAIT_SITTING_DOWN: return STRIDE_CTL_STOPPING;

@@ -1,0 +1,52 @@
+"""`stride sim`: the unchanged POSIX firmware walking a MuJoCo robot through the mock
+servo bus, in lockstep; scenarios or a script of console commands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ..cli import UserError
+from ..link.client import LinkError
+from ..model import ModelError, load_robot
+from ..native import REPO_ROOT
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from ..sim.scenarios import SCENARIOS
+
+    p = sub.add_parser("sim", help="simulate the robot in MuJoCo with the real firmware (lockstep)")
+    p.add_argument("--model", default=str(REPO_ROOT / "models" / "ref_biped"), help="model folder")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scenario", choices=SCENARIOS, help="a shipped scenario")
+    g.add_argument("--script", help="a file of console commands (and wait / wait-idle / world-* lines)")
+    p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..sim.session import ScriptError, scenario_session, script_session
+
+    if not args.scenario and not args.script:
+        raise UserError("give --scenario NAME or --script FILE (interactive --realtime is not available yet)")
+    try:
+        robot = load_robot(args.model)
+        sess = scenario_session(args.scenario, robot) if args.scenario else script_session(args.script, robot)
+    except (ModelError, ScriptError, KeyError) as exc:
+        raise UserError(str(exc)) from None
+    with sess:
+        try:
+            summary = sess.run()
+        except ScriptError as exc:
+            raise UserError(str(exc)) from None
+        except LinkError as exc:
+            print("\n".join(sess.log), file=sys.stderr)
+            raise UserError(f"the firmware refused a command: {exc}") from None
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print("\n".join(sess.log))
+        for k, v in summary.items():
+            print(f"{k:>20s}: {v}")
+    return 0

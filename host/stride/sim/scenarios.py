@@ -1,0 +1,88 @@
+"""The shipped simulation scenarios and the script language they are written in.
+
+A script is a list of console commands (the `stride console` syntax, run through the same
+operations) plus a few lines the simulator itself understands:
+    wait SECONDS                   let simulated time pass
+    wait-idle [TIMEOUT]            until the board stands with nothing queued (default 60 s)
+    world-load LINK MASS X Y Z     a real mass in the physics, fixed to LINK at (X, Y, Z) m
+    world-force LINK FX FY FZ      a steady force (N, world axes) on LINK in the physics
+    world-push LINK FX FY FZ SEC   the same for SEC seconds
+World lines change only the physics; a user declares loads and forces to the firmware
+with `load` and `force`, exactly as on hardware. Scenarios are generated from the model's
+gait defaults (step length, width), so they scale to any robot of the class."""
+
+from __future__ import annotations
+
+import math
+
+from ..model.spec import RobotDescription
+
+SCENARIOS = ("straight", "arc", "s-curve", "turn-in-place", "lateral", "backward", "mixed",
+             "load-15", "load-30", "load-45", "load-60", "wind", "carry")
+
+
+def _steps(robot: RobotDescription, n: int, direction: float = 1.0) -> list[str]:
+    L = robot.gait["step_length"] * direction
+    w = robot.gait["step_width"] / 2.0
+    lines = []
+    for i in range(1, n + 1):
+        left = i % 2 == 1
+        lines.append(f"step {i * L:.4f} {w if left else -w:.4f} 0 --foot {'left' if left else 'right'}")
+    return lines
+
+
+def script(name: str, robot: RobotDescription) -> list[str]:
+    if name not in SCENARIOS:
+        raise KeyError(f"unknown scenario '{name}' (known: {', '.join(SCENARIOS)})")
+    torso = robot.bodies[robot.torso_body].name
+    L = robot.gait["step_length"]
+    head = ["torque on", "stand", "wait-idle 10", "wait 0.5"]
+    tail = ["wait-idle 90"]
+    if name == "straight":
+        body = _steps(robot, 12)
+    elif name == "backward":
+        body = _steps(robot, 6, -1.0)
+    elif name == "arc":
+        R = 16 * L / math.pi * 2 / 2   # a quarter circle about 8 strides long
+        pts = [(R * math.sin(a), R - R * math.cos(a)) for a in [i * math.pi / 2 / 7 for i in range(8)]]
+        body = ["path " + " ".join(f"{x:.4f},{y:.4f}" for x, y in pts) + f" --yaw {math.pi / 2:.4f}"]
+    elif name == "s-curve":
+        D = 12 * L
+        pts = [(D * i / 7, 0.15 * D * math.sin(2 * math.pi * i / 7)) for i in range(8)]
+        body = ["path " + " ".join(f"{x:.4f},{y:.4f}" for x, y in pts)]
+    elif name == "turn-in-place":
+        body = [f"walk-to 0 0 {math.pi:.4f}"]
+    elif name == "lateral":
+        d = 3 * robot.gait["step_width"]
+        body = [f"walk-to 0 {d:.4f} 0", "wait-idle 60", "walk-to 0 0 0"]
+    elif name == "mixed":
+        body = [f"walk-to {4 * L:.4f} 0 0", f"walk-to {4 * L:.4f} {robot.gait['step_width']:.4f} 0",
+                f"walk-to {4 * L:.4f} {robot.gait['step_width']:.4f} {math.pi / 2:.4f}",
+                f"walk-to {2 * L:.4f} {robot.gait['step_width']:.4f} {math.pi / 2:.4f}"]
+    elif name.startswith("load-"):
+        share = int(name.split("-")[1]) / 100.0
+        m = share * robot.total_mass
+        # a backpack 5 cm behind the torso, declared to the firmware as a user would
+        pos = (-0.05, 0.0, 0.08)
+        body = [f"world-load {torso} {m:.4f} {pos[0]} {pos[1]} {pos[2]}",
+                f"load 0 {robot.torso_body} {m:.4f} --offset {pos[0]} {pos[1]} {pos[2]}"] + _steps(robot, 12)
+    elif name == "wind":
+        f = 0.03 * robot.total_mass * 9.81
+        body = [f"world-force {torso} 0 {f:.3f} 0", f"force 0 {robot.torso_body} 0 {f:.3f} 0"] + _steps(robot, 12)
+    else:  # carry: a box held in front of the torso, in a lighter wind
+        m = 0.1 * robot.total_mass
+        f = 0.02 * robot.total_mass * 9.81
+        body = [f"world-load {torso} {m:.4f} 0.08 0 0.05", f"load 0 {robot.torso_body} {m:.4f} --offset 0.08 0 0.05",
+                f"world-force {torso} 0 {f:.3f} 0", f"force 1 {robot.torso_body} 0 {f:.3f} 0"] + _steps(robot, 12)
+    return head + body + tail
+
+
+def world_loads(lines: list[str]) -> list[dict]:
+    """Load carriers the world must have before it is compiled (from world-load lines)."""
+    out = []
+    for line in lines:
+        parts = line.split()
+        if parts and parts[0] == "world-load":
+            link, mass, x, y, z = parts[1], float(parts[2]), *map(float, parts[3:6])
+            out.append({"link": link, "mass": mass, "offset": [x, y, z]})
+    return out

@@ -1,0 +1,188 @@
+"""One simulation run: world + lockstep runner + a script, and the run's ground-truth
+summary (the `stride sim --json` object)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..link import catalogue as cat
+from ..link.client import LinkError
+from ..link.operations import BY_NAME
+from ..model.spec import RobotDescription
+from . import scenarios
+from .runner import SimRunner
+from .world import SimWorld
+
+
+class ScriptError(ValueError):
+    pass
+
+
+@dataclass
+class Telemetry:
+    """Every frame the firmware sent, in order, with the simulated time it was read at."""
+    rows: list[tuple[float, str, dict]] = field(default_factory=list)
+
+    def __call__(self, msg: cat.Decoded, t: float) -> None:
+        self.rows.append((self.now(), msg.name, dict(msg.signals)))
+
+    now: Any = None
+
+
+def _parser(op) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=op.name, add_help=False, exit_on_error=False)
+    op.add_args(p)
+    return p
+
+
+class Session:
+    def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None):
+        self.robot = robot
+        self.name = name
+        self.lines = [ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
+        world = SimWorld(robot, extra_bodies=scenarios.world_loads(self.lines))
+        world.reset(np.array([j.q_rest for j in robot.joints]))
+        self.world = world
+        self._loads_seen = 0
+        self._pushes: list[tuple[float, str]] = []
+        self.runner = SimRunner(robot, world, fw_args=fw_args or [], on_tick=[self._tick])
+        self.telemetry = Telemetry()
+        self.telemetry.now = lambda: self.runner.sim_time
+        self.client = self.runner.client
+        self.client.subscribe(self.telemetry)
+        self.requested_steps = 0
+        self.log: list[str] = []
+
+    def _tick(self, runner: SimRunner) -> None:
+        for end, body in list(self._pushes):
+            if runner.sim_time >= end:
+                self.world.data.xfrc_applied[self.world.model.body(body).id, :] = 0.0
+                self._pushes.remove((end, body))
+
+    # --- script ------------------------------------------------------------------------------
+    def _state(self) -> str:
+        hb = self.client.heartbeat
+        return cat.state_name(int(hb["state"])) if hb else "unknown"
+
+    def _idle(self) -> bool:
+        hb = self.client.heartbeat
+        return bool(hb) and self._state() in ("standing", "idle", "fault") and int(hb["queue_depth"]) == 0
+
+    def run_line(self, line: str) -> None:
+        words = shlex.split(line)
+        cmd, args = words[0], words[1:]
+        r = self.runner
+        if cmd == "wait":
+            r.run_for(float(args[0]))
+        elif cmd == "wait-idle":
+            timeout = float(args[0]) if args else 60.0
+            # the board reports walking only from the tick after a command: give it time
+            r.run_for(0.1)
+            r.drive(lambda: self._idle() or r.referee.fell, timeout)
+        elif cmd == "world-load":
+            self.world.set_load_mass(self._loads_seen, float(args[1]))
+            self._loads_seen += 1
+        elif cmd in ("world-force", "world-push"):
+            body, f = args[0], [float(v) for v in args[1:4]]
+            self.world.apply_force(body, f)
+            if cmd == "world-push":
+                self._pushes.append((r.sim_time + float(args[4]), body))
+        elif cmd in BY_NAME:
+            op = BY_NAME[cmd]
+            try:
+                ns = _parser(op).parse_args(args)
+            except (argparse.ArgumentError, SystemExit) as exc:
+                raise ScriptError(f"{self.name}: '{line}': {exc}") from None
+            if cmd == "step":
+                self.requested_steps += 1
+            self.log.append(f"{r.sim_time:8.3f} {line}: {op.run(self.client, ns)}")
+        else:
+            raise ScriptError(f"{self.name}: unknown command '{cmd}' in '{line}' "
+                              f"(console commands: {', '.join(BY_NAME)}; wait, wait-idle, world-load, world-force, world-push)")
+
+    def run(self) -> dict:
+        try:
+            self.client.wait_heartbeat(2.0)
+            for line in self.lines:
+                if self.runner.referee.fell:
+                    break
+                try:
+                    self.run_line(line)
+                except LinkError as exc:
+                    self.log.append(f"{self.runner.sim_time:8.3f} {line}: refused: {exc}")
+                    raise
+        finally:
+            summary = self.summary()
+        return summary
+
+    # --- results -------------------------------------------------------------------------------
+    def steps_done(self) -> list[dict]:
+        return [s for _, name, s in self.telemetry.rows if name == "FootprintDone" and int(s["outcome"]) == 0]
+
+    def summary(self) -> dict:
+        ref = self.runner.referee
+        done = self.steps_done()
+        # the k-th step of each foot lands as the k-th landing of that foot
+        by_side: dict[int, list] = {0: [], 1: []}
+        for land in ref.landings:
+            by_side[land.side].append(land)
+        used = {0: 0, 1: 0}
+        err_m, err_deg = 0.0, 0.0
+        violation_steps: list[int] = []
+        for i, s in enumerate(done):
+            side = int(s["foot"])
+            if used[side] < len(by_side[side]):
+                land = by_side[side][used[side]]
+                used[side] += 1
+                err_m = max(err_m, math.hypot(land.x - s["x"], land.y - s["y"]))
+                d = (land.yaw - s["heading"] + math.pi) % (2 * math.pi) - math.pi
+                err_deg = max(err_deg, abs(math.degrees(d)))
+        for _, name, s in self.telemetry.rows:
+            if name == "StrengthViolation":
+                k = int(s["step"])
+                if k not in violation_steps:
+                    violation_steps.append(k)
+        requested = self.requested_steps or len(done)
+        wall = self.runner.wall_seconds
+        return {
+            "scenario": self.name,
+            "fell": ref.fell,
+            "steps_requested": requested,
+            "steps_completed": len(done),
+            "steps_landed": len(ref.landings),
+            "footprint_error_m": round(err_m, 5),
+            "footprint_error_deg": round(err_deg, 3),
+            "zmp_inside_ratio": round(ref.zmp_inside_ratio, 4),
+            "violation_steps": sorted(violation_steps),
+            "sim_seconds": round(self.runner.sim_time, 3),
+            "wall_seconds": round(wall, 3),
+            "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,
+        }
+
+    def close(self) -> None:
+        self.runner.close()
+
+    def __enter__(self) -> "Session":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def scenario_session(name: str, robot: RobotDescription) -> Session:
+    return Session(robot, scenarios.script(name, robot), name=name)
+
+
+def script_session(path: Path, robot: RobotDescription) -> Session:
+    try:
+        lines = Path(path).read_text().splitlines()
+    except OSError as exc:
+        raise ScriptError(f"cannot read script {path}: {exc}") from None
+    return Session(robot, lines, name=Path(path).stem)

@@ -1,0 +1,69 @@
+"""The unchanged POSIX firmware drives the MuJoCo robot through the mock Dynamixel bus in
+lockstep: it boots the bus, stands the robot up from rest without falling, an emergency
+stop takes the servos' torque off within a tick, and two runs of one script give
+identical telemetry (the virtual clock makes runs deterministic)."""
+
+from __future__ import annotations
+
+import pytest
+
+from stride.sim.session import ScriptError, Session
+
+STAND = ["torque on", "stand", "wait-idle 10", "wait 0.5"]
+
+
+def test_firmware_stands_the_robot_up(ref_robot):
+    with Session(ref_robot, STAND, name="stand") as s:
+        summary = s.run()
+        w = s.world
+        assert not summary["fell"]
+        assert s._state() == "standing"
+        # the pelvis is where the gait puts it, carried by both feet
+        assert w.pelvis_height() == pytest.approx(ref_robot.gait["pelvis_height"], abs=0.015)
+        feet = w.foot_contacts()
+        assert all(f.in_contact for f in feet)
+        assert sum(f.force[2] for f in feet) == pytest.approx(ref_robot.total_mass * 9.81, rel=0.05)
+        # the bus ran every tick: goal writes and feedback reads, no timeouts
+        stats = [r[2] for r in s.telemetry.rows if r[1] == "BusStats"]
+        assert len(stats) >= 2 and stats[-1]["timeouts"] == 0
+        # stats come once a second: one goal write and one feedback read per tick
+        per_second = stats[-1]["packets"] - stats[-2]["packets"]
+        assert per_second == pytest.approx(2 * ref_robot.gait["control_rate_hz"], rel=0.05)
+        assert summary["sim_seconds"] > 1.0 and summary["realtime_factor"] > 0
+
+
+def test_estop_takes_torque_off_within_one_tick(ref_robot):
+    with Session(ref_robot, STAND, name="estop") as s:
+        s.run()
+        backend = s.runner.backend
+        assert backend.torque_on.all()
+        ticks0 = s.runner.ticks
+        s.client.estop()                      # returns once the board has acknowledged it
+        acked = s.runner.ticks
+        s.runner.tick()                       # the torque-off write reaches the servos
+        assert not backend.torque_on.any(), "servo torque still on a tick after the estop ack"
+        assert acked - ticks0 <= 2
+        s.runner.run_for(0.2)
+        assert s._state() == "fault"
+        assert "estop" in [e for e in s.client.status()["errors"]]
+
+
+def test_two_runs_give_identical_telemetry(ref_robot):
+    L, w = ref_robot.gait["step_length"], ref_robot.gait["step_width"] / 2
+    lines = STAND + [f"step {L} {w} 0 --foot left", f"step {2 * L} {-w} 0 --foot right", "wait 2"]
+    runs = []
+    for _ in range(2):
+        with Session(ref_robot, lines, name="det") as s:
+            s.run()
+            runs.append((s.telemetry.rows, s.world.data.qpos.copy(), s.runner.ticks))
+    (rows_a, q_a, n_a), (rows_b, q_b, n_b) = runs
+    assert n_a == n_b
+    assert len(rows_a) > 100
+    assert rows_a == rows_b
+    assert (q_a == q_b).all()
+
+
+def test_bad_script_line_is_named(ref_robot):
+    with Session(ref_robot, ["torque on", "jump 3"], name="bad") as s:
+        with pytest.raises(ScriptError, match="unknown command 'jump'"):
+            s.run()
