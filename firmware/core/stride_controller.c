@@ -15,6 +15,7 @@ static const struct { int8_t link; int8_t gait; } param_map[] = {
     {STRIDE_P_FOOT_CLEARANCE, STRIDE_GP_CLEARANCE},  {STRIDE_P_PELVIS_HEIGHT, STRIDE_GP_PELVIS_HEIGHT},
 };
 #define N_PARAM_MAP (int)(sizeof param_map / sizeof param_map[0])
+#define COMP_MAX 0.3f /* rad: the largest compliance correction a target gets */
 
 void stride_ctl_params(stride_controller *c, const stride_params *p)
 {
@@ -252,12 +253,19 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
             stride_ctl_fault(c, STRIDE_CTL_ERR_NUMERIC);
             return;
         }
+        analyse(c, p);
+        /* Compliance compensation: a position servo gives torque only through its position
+         * error (tau = K (q_goal - q)), so ask for the planned angle plus the torque the
+         * inverse dynamics says the joint must give, over its stiffness. Without this the
+         * stance hip sags under the body's weight and the swing foot lands early. */
+        float comp = p->v[STRIDE_P_COMPLIANCE];
         for (int j = 0; j < m->n_joints; j++) {
             const stride_joint *jt = &m->joints[j];
-            float q = c->out.q[j];
+            float d = comp * c->dyn.tau[j] / jt->stiffness;
+            d = d > COMP_MAX ? COMP_MAX : (d < -COMP_MAX ? -COMP_MAX : d);
+            float q = c->out.q[j] + (isfinite(d) ? d : 0.0f);
             c->q_target[j] = q < jt->lower ? jt->lower : (q > jt->upper ? jt->upper : q);
         }
-        analyse(c, p);
     } else if (!c->hold && c->tick == 1) {
         /* torque off from boot: describe the rest pose so telemetry has something real */
         stride_gait_tick(m, &c->gait, &c->gp, &c->out);

@@ -18,7 +18,7 @@
 #define STRIDE_WAIST_DOF 3
 
 #define STRIDE_MODEL_MAGIC 0x4D525453u /* "STRM" little-endian */
-#define STRIDE_MODEL_VERSION 1u
+#define STRIDE_MODEL_VERSION 2u
 
 enum stride_side { STRIDE_LEFT = 0, STRIDE_RIGHT = 1 };
 
@@ -51,6 +51,7 @@ typedef struct {
     uint16_t servo_model;   /* Dynamixel model number */
     int8_t direction;       /* +1 or -1: servo angle = direction * q + offset */
     float offset;           /* rad */
+    float stiffness;        /* N.m/rad of the servo's position loop (compliance compensation) */
     stride_strength strength_pos, strength_neg; /* flexion (+q) and extension (-q) */
 } stride_joint;
 

@@ -28,6 +28,7 @@
     X(ALPHA,           20, "alpha",             "m/(N.m)",  0.0f,   0.01f,   0.0002f)          \
     X(BETA,            21, "beta",              "rad/(N.m)",0.0f,   0.01f,   0.000314f)        \
     X(STRENGTH_SCALE,  22, "strength_scale",    "1",        0.1f,   2.0f,    1.0f)             \
+    X(COMPLIANCE,      23, "compliance_comp",   "1",        0.0f,   2.0f,    1.0f)             \
     X(HEARTBEAT_TIMEOUT,30, "heartbeat_timeout", "s",       0.05f,  10.0f,   0.5f)             \
     X(RATE_HEARTBEAT,  40, "rate_heartbeat",    "Hz",       1.0f,   100.0f,  10.0f)            \
     X(RATE_BALANCE,    41, "rate_balance",      "Hz",       0.0f,   1000.0f, 20.0f)            \

@@ -50,9 +50,10 @@ static void damaged_blobs_refused(void **state)
     buf[0] ^= 1u;
     assert_int_equal(load_modified(n), STRIDE_MODEL_ERR_MAGIC);
     buf[0] ^= 1u;
+    uint8_t version = buf[4];
     buf[4] = 99;
     assert_int_equal(load_modified(n), STRIDE_MODEL_ERR_VERSION);
-    buf[4] = 1;
+    buf[4] = version;
     buf[100] ^= 0x40u;
     assert_int_equal(load_modified(n), STRIDE_MODEL_ERR_CRC);
     buf[100] ^= 0x40u;

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 RPM = 2.0 * math.pi / 60.0
+DEFAULT_P_GAIN = 800.0   # Position P Gain (addr 84) factory default of the X series
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,13 @@ class ServoSpec:
     voltage: float               # V the two figures above are given at
     mass: float                  # kg
     has_current_sensing: bool = True
+
+    def position_stiffness(self, p_gain: float = DEFAULT_P_GAIN, voltage: float | None = None) -> float:
+        """N.m/rad of the servo's position loop: the X series' P term gives full PWM (885)
+        at 885 / (P/128) ticks of error, where the servo gives its stall torque."""
+        stall = self.stall_torque * ((voltage or self.voltage) / self.voltage)
+        full_pwm_error = 885.0 / (p_gain / 128.0) * (2.0 * math.pi / 4096.0)
+        return stall / full_pwm_error
 
     @property
     def torque_per_amp(self) -> float:

@@ -102,3 +102,15 @@ def test_unit_conversion_matches_the_mock(lib, direction, offset, q):
     assert abs(ticks - (POSITION_CENTRE + angle / POSITION_UNIT)) <= 0.5 + 1e-3
     back = lib.stride_bind_dxl_ticks_to_joint(direction, offset, ticks)
     assert math.isclose(back, q, abs_tol=POSITION_UNIT)
+
+
+def test_resync_past_a_truncated_packet_and_a_bad_header(lib):
+    """Regression (found by hypothesis): a truncated packet, then a header with an
+    impossible length, then a valid status packet: both decoders must find the last one."""
+    stream = bytes.fromhex("fffffd0000094055000000000000e4da0000fffffd000044005500da8c"
+                           "fffffd0000fffffd000004005500da8c0000")
+    d = P.Decoder()
+    d.feed(stream)
+    py = [(p.id, p.inst, p.error or 0, p.params) for p in d.packets()]
+    c, _ = c_decode_all(lib, stream)
+    assert py == c == [(0, 0x55, 0, b"")]

@@ -181,8 +181,10 @@ def test_garbage_interleaved_with_commands_over_serial():
         acks = [a for a in rec.of("Ack") if a["cmd"] == 0x15]
         assert [a["seq"] for a in acks] == sent and all(a["result"] == 0 for a in acks) and done
         assert c.param_get("step_duration") == pytest.approx(0.3 + 0.4 * (n_cmds - 1) / n_cmds, abs=1e-4)
+        before = len(rec.of("LinkStats"))
         c.param_set("rate_stats", 50)
-        st = wait_for(lambda: rec.of("LinkStats") and rec.of("LinkStats")[-1])
+        # a report sent after all the garbage was read (an earlier one may predate it)
+        st = wait_for(lambda: len(rec.of("LinkStats")) > before + 1 and rec.of("LinkStats")[-1])
         assert st["bad_crc"] + st["malformed"] > 0
 
 

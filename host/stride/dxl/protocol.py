@@ -205,9 +205,12 @@ class Decoder:
                 continue
             total = 7 + length
             if len(buf) < total:
-                # a packet that never completes is given up when a later header proves it truncated
+                # a packet that never completes is given up when any later header starts a
+                # complete, valid packet (which proves this one truncated)
                 nxt = buf.find(HEADER, 1)
-                if nxt > 0 and self._complete_candidate(nxt):
+                while nxt > 0 and not self._complete_candidate(nxt):
+                    nxt = buf.find(HEADER, nxt + 1)
+                if nxt > 0:
                     self._drop(nxt)
                     continue
                 return None

@@ -49,6 +49,7 @@ class JointInfo:
     body: Body
     servo: Servo
     q_rest: float
+    stiffness: float          # N.m/rad, the servo's position loop
     strength_pos: Strength
     strength_neg: Strength
 
@@ -272,7 +273,7 @@ def load_robot(path: str | Path) -> RobotDescription:
         if not isinstance(sv, dict):
             raise ModelError(f"{where}: servos: joint '{jn}' has no servo entry (id, model, offset, direction)")
         for k in sv:
-            if k not in ("id", "model", "offset", "direction"):
+            if k not in ("id", "model", "offset", "direction", "p_gain"):
                 raise ModelError(f"{where}: servos.{jn}: unknown key '{k}'")
         sid = sv.get("id")
         if isinstance(sid, bool) or not isinstance(sid, int) or not 0 <= sid <= 252:
@@ -300,8 +301,9 @@ def load_robot(path: str | Path) -> RobotDescription:
             sp = Strength(tuple(_vec(ov.get("pos", list(base.c)), 3, f"strength.joints.{jn}.pos")), s0)
             sn = Strength(tuple(_vec(ov.get("neg", list(base.c)), 3, f"strength.joints.{jn}.neg")), s0)
         q_rest = _num(rest.get(jn, 0.0), f"poses.rest.{jn}", b.joint.lower, b.joint.upper)
+        p_gain = _num(sv.get("p_gain", servo_data.DEFAULT_P_GAIN), f"servos.{jn}.p_gain", 1.0, 16383.0)
         joints.append(JointInfo(bi - 1, jn, b, Servo(sid, spec.name, spec.model_number, offset, int(direction)),
-                                q_rest, sp, sn))
+                                q_rest, spec.position_stiffness(p_gain, volt), sp, sn))
 
     # gait defaults, scaled from the leg where omitted
     gdoc = _map(doc, "gait", where, required=False)

@@ -41,7 +41,7 @@ def script(name: str, robot: RobotDescription) -> list[str]:
     if name == "straight":
         body = _steps(robot, 12)
     elif name == "backward":
-        body = _steps(robot, 6, -1.0)
+        body = _steps(robot, 6, -0.6)   # backward steps are shorter than forward ones
     elif name == "arc":
         R = 16 * L / math.pi * 2 / 2   # a quarter circle about 8 strides long
         pts = [(R * math.sin(a), R - R * math.cos(a)) for a in [i * math.pi / 2 / 7 for i in range(8)]]

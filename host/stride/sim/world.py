@@ -41,8 +41,9 @@ def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
     s = voltage / spec.voltage
     stall = spec.stall_torque * s
     k = stall / 4.1   # relative to the XM430-W350
-    return ServoDynamics(kp=21.0 * k, kv=0.15 * k, stall=stall, noload=spec.noload_speed * s,
-                         armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
+    # the position loop at the factory P gain, as the firmware's model assumes
+    return ServoDynamics(kp=spec.position_stiffness(voltage=voltage), kv=0.15 * k, stall=stall,
+                         noload=spec.noload_speed * s, armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
 
 
 @dataclass
