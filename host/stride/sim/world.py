@@ -41,8 +41,10 @@ def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
     s = voltage / spec.voltage
     stall = spec.stall_torque * s
     k = stall / 4.1   # relative to the XM430-W350
-    # the position loop at the factory P gain, as the firmware's model assumes
-    return ServoDynamics(kp=spec.position_stiffness(voltage=voltage), kv=0.15 * k, stall=stall,
+    # the position loop at the factory P gain, as the firmware's model assumes; the motor's
+    # back-EMF makes torque fall with speed at any PWM (the torque-speed line), which acts
+    # as viscous damping of stall torque over no-load speed
+    return ServoDynamics(kp=spec.position_stiffness(voltage=voltage), kv=stall / (spec.noload_speed * s), stall=stall,
                          noload=spec.noload_speed * s, armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
 
 
