@@ -121,9 +121,12 @@ class SimWorld:
             b = parent.add_body(name=f"load_{i}", pos=list(eb.get("offset", [0, 0, 0])))
             size = eb.get("size", [0.04, 0.04, 0.04])
             b.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[s / 2 for s in size], rgba=[0.8, 0.45, 0.1, 1],
-                       contype=0, conaffinity=0, group=1, mass=max(eb.get("mass", 0.0), 1e-6))
+                       contype=0, conaffinity=0, group=1, mass=1e-6)  # massless until world-load
             self.load_bodies.append(b.name)
         self.spec = spec
+        # keep jointless bodies (fixed URDF links, load carriers) apart: the carriers' masses
+        # change at run time
+        spec.compiler.fusestatic = False
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -201,7 +204,14 @@ class SimWorld:
         self.model.body_mass[bid] = max(mass, 1e-6)
         if old > 0:
             self.model.body_inertia[bid] *= max(mass, 1e-6) / old
+        # derived constants (subtree masses) follow; mj_setConst works on a copy of the state
+        # since it leaves the model's reference pose in data
+        qpos, qvel, act, ctrl, t = (self.data.qpos.copy(), self.data.qvel.copy(), self.data.act.copy(),
+                                    self.data.ctrl.copy(), self.data.time)
         mujoco.mj_setConst(self.model, self.data)
+        self.data.qpos[:], self.data.qvel[:], self.data.act[:], self.data.ctrl[:] = qpos, qvel, act, ctrl
+        self.data.time = t
+        mujoco.mj_forward(self.model, self.data)
 
     def apply_force(self, body_name: str, force, point_world=None) -> None:
         """A steady force (N, world axes) on a body, at a world point (default its CoM)."""
