@@ -158,6 +158,10 @@ class SimWorld:
         mujoco.mj_kinematics(self.model, d)
         lowest = min(self._geom_lowest(g) for g in self.sole_ids)
         d.qpos[2] -= lowest
+        # the firmware's floor frame starts at the mid-point between the soles: put it at base_xy
+        mid = 0.5 * (self.sole_pose(0)[0] + self.sole_pose(1)[0])
+        d.qpos[0] += base_xy[0] - mid[0]
+        d.qpos[1] += base_xy[1] - mid[1]
         mujoco.mj_forward(self.model, d)
         self.standing_height = float(d.xpos[self.root_body][2])
 
