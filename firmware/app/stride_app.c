@@ -182,7 +182,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
         for (int s = 0; s < 2; s++) {
             float b[3] = {c->dyn.balance_foot[s].x, c->dyn.balance_foot[s].y, c->dyn.balance_foot[s].z};
             float f[3] = {c->dyn.foot[s].f.x, c->dyn.foot[s].f.y, c->dyn.foot[s].f.z};
-            stride_link_send_balance(l, (uint8_t)s, (uint8_t)c->dyn.support, b);
+            stride_link_send_balance(l, (uint8_t)s, (uint8_t)(((unsigned)c->dyn.support >> s) & 1u), b);
             stride_link_send_reaction(l, (uint8_t)s, f);
         }
     }

@@ -18,7 +18,7 @@ import math
 from ..model.spec import RobotDescription
 
 SCENARIOS = ("straight", "arc", "s-curve", "turn-in-place", "lateral", "backward", "mixed",
-             "load-15", "load-30", "load-45", "load-60", "wind", "carry")
+             "load-15", "load-30", "load-45", "load-60", "wind", "carry", "carry-arc")
 
 
 def _steps(robot: RobotDescription, n: int, direction: float = 1.0) -> list[str]:
@@ -42,10 +42,14 @@ def script(name: str, robot: RobotDescription) -> list[str]:
         body = _steps(robot, 12)
     elif name == "backward":
         body = _steps(robot, 6, -0.6)   # backward steps are shorter than forward ones
-    elif name == "arc":
+    elif name in ("arc", "carry-arc"):
         R = 16 * L / math.pi * 2 / 2   # a quarter circle about 8 strides long
         pts = [(R * math.sin(a), R - R * math.cos(a)) for a in [i * math.pi / 2 / 7 for i in range(8)]]
         body = ["path " + " ".join(f"{x:.4f},{y:.4f}" for x, y in pts) + f" --yaw {math.pi / 2:.4f}"]
+        if name == "carry-arc":   # a box held in front of the torso, 10 % of body mass
+            m = 0.1 * robot.total_mass
+            body = [f"world-load {torso} {m:.4f} 0.08 0 0.05",
+                    f"load 0 {robot.torso_body} {m:.4f} --offset 0.08 0 0.05"] + body
     elif name == "s-curve":
         D = 12 * L
         pts = [(D * i / 7, 0.15 * D * math.sin(2 * math.pi * i / 7)) for i in range(8)]
