@@ -244,7 +244,10 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
             stride_dxl_set_torque(&a->bus, c->torque_on != 0);
             a->bus_torque = c->torque_on;
         } else if (stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY || stride_dxl_get_state(&a->bus) == STRIDE_DXL_FAULT) {
-            if (!stride_dxl_cycle_start(&a->bus, c->q_target, NULL)) a->overruns++;
+            if (stride_dxl_cycle_start(&a->bus, c->q_target, NULL))
+                a->cycles_started++;
+            else
+                a->overruns++;
         }
     }
     telemetry(a, now_ms);

@@ -23,6 +23,7 @@ typedef struct {
     uint8_t have_bus;              /* 0: no servo bus (link-only bench runs) */
     uint32_t ticks;
     uint32_t overruns;             /* ticks whose bus cycle could not start (bus still busy) */
+    uint32_t cycles_started;       /* bus cycles started (one goal write each) */
     uint32_t compute_us, compute_max_us;
     uint16_t step_count;
     uint16_t violation_step;       /* step index of the last violation reported */

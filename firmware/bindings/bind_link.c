@@ -158,3 +158,9 @@ int stride_bind_frame_encode(int id, const uint8_t *data, int dlc, uint8_t *out)
     memcpy(f.data, data, (size_t)(dlc > 8 ? 8 : (dlc < 0 ? 0 : dlc)));
     return (int)stride_link_frame_encode(&f, out);
 }
+
+/* TickMark carries full 32-bit counters, more than the float array above holds exactly. */
+int stride_bind_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles)
+{
+    return stride_link_send_tick_mark(l, tick, cycles);
+}

@@ -640,3 +640,9 @@ int stride_link_send_tick_stats(stride_link *l, uint32_t compute_us, uint32_t co
     };
     PACK(tick_stats, STRIDE_MSG_TICK_STATS);
 }
+
+int stride_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles)
+{
+    struct M(tick_mark_t) m = {.tick = tick, .cycles = cycles};
+    PACK(tick_mark, STRIDE_MSG_TICK_MARK);
+}

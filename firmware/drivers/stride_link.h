@@ -42,7 +42,7 @@ typedef enum {
     STRIDE_MSG_JOINT_TORQUE = 0x26, STRIDE_MSG_JOINT_STRENGTH = 0x27,
     STRIDE_MSG_STRENGTH_VIOLATION = 0x28, STRIDE_MSG_SERVO_STATUS = 0x29,
     STRIDE_MSG_BUS_STATS = 0x2A, STRIDE_MSG_LINK_STATS = 0x2B, STRIDE_MSG_LINK_STATS2 = 0x2C,
-    STRIDE_MSG_TICK_STATS = 0x2D
+    STRIDE_MSG_TICK_STATS = 0x2D, STRIDE_MSG_TICK_MARK = 0x2E
 } stride_msg_type;
 
 /* Result codes of an Ack (the DBC's Ack.result value table). */
@@ -229,6 +229,8 @@ int stride_link_send_servo_status(stride_link *l, uint8_t joint, uint8_t servo_i
 int stride_link_send_bus_stats(stride_link *l, uint32_t packets, uint32_t ok, uint32_t timeouts, uint32_t crc_errors);
 int stride_link_send_link_stats(stride_link *l); /* LinkStats and LinkStats2 from the counters */
 int stride_link_send_tick_stats(stride_link *l, uint32_t compute_us, uint32_t compute_max_us, uint32_t overruns);
+/* Lockstep simulation only: marks the end of one tick's output (tick, bus cycles started). */
+int stride_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles);
 int stride_link_send_param_value(stride_link *l, uint8_t seq, uint16_t id, float value);
 
 /* Transmit side, for the port. CAN: pop whole frames. Serial: peek at the pending encoded

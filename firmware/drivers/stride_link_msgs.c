@@ -4723,3 +4723,100 @@ bool stride_link_msgs_tick_stats_overruns_is_in_phys_range(float value)
 {
     return ((value >= 0.0f) && (value <= 65535.0f));
 }
+
+int stride_link_msgs_tick_mark_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_tick_mark_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u32(src_p->tick, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u32(src_p->tick, 8u, 0xffu);
+    dst_p[2] |= pack_right_shift_u32(src_p->tick, 16u, 0xffu);
+    dst_p[3] |= pack_right_shift_u32(src_p->tick, 24u, 0xffu);
+    dst_p[4] |= pack_left_shift_u32(src_p->cycles, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u32(src_p->cycles, 8u, 0xffu);
+    dst_p[6] |= pack_right_shift_u32(src_p->cycles, 16u, 0xffu);
+    dst_p[7] |= pack_right_shift_u32(src_p->cycles, 24u, 0xffu);
+
+    return (8);
+}
+
+int stride_link_msgs_tick_mark_unpack(
+    struct stride_link_msgs_tick_mark_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->tick = unpack_right_shift_u32(src_p[0], 0u, 0xffu);
+    dst_p->tick |= unpack_left_shift_u32(src_p[1], 8u, 0xffu);
+    dst_p->tick |= unpack_left_shift_u32(src_p[2], 16u, 0xffu);
+    dst_p->tick |= unpack_left_shift_u32(src_p[3], 24u, 0xffu);
+    dst_p->cycles = unpack_right_shift_u32(src_p[4], 0u, 0xffu);
+    dst_p->cycles |= unpack_left_shift_u32(src_p[5], 8u, 0xffu);
+    dst_p->cycles |= unpack_left_shift_u32(src_p[6], 16u, 0xffu);
+    dst_p->cycles |= unpack_left_shift_u32(src_p[7], 24u, 0xffu);
+
+    return (0);
+}
+
+int stride_link_msgs_tick_mark_init(struct stride_link_msgs_tick_mark_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct stride_link_msgs_tick_mark_t));
+
+    return 0;
+}
+
+uint32_t stride_link_msgs_tick_mark_tick_encode(float value)
+{
+    return (uint32_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_tick_mark_tick_decode(uint32_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_tick_mark_tick_is_in_range(uint32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_tick_mark_tick_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 4294967295.0f));
+}
+
+uint32_t stride_link_msgs_tick_mark_cycles_encode(float value)
+{
+    return (uint32_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_tick_mark_cycles_decode(uint32_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_tick_mark_cycles_is_in_range(uint32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_tick_mark_cycles_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 4294967295.0f));
+}

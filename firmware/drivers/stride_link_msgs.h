@@ -80,6 +80,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS_FRAME_ID (0x2b0u)
 #define STRIDE_LINK_MSGS_LINK_STATS2_FRAME_ID (0x2c0u)
 #define STRIDE_LINK_MSGS_TICK_STATS_FRAME_ID (0x2d0u)
+#define STRIDE_LINK_MSGS_TICK_MARK_FRAME_ID (0x2e0u)
 
 /* Frame lengths in bytes. */
 #define STRIDE_LINK_MSGS_ESTOP_LENGTH (1u)
@@ -115,6 +116,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS_LENGTH (8u)
 #define STRIDE_LINK_MSGS_LINK_STATS2_LENGTH (8u)
 #define STRIDE_LINK_MSGS_TICK_STATS_LENGTH (6u)
+#define STRIDE_LINK_MSGS_TICK_MARK_LENGTH (8u)
 
 /* Extended or standard frame types. */
 #define STRIDE_LINK_MSGS_ESTOP_IS_EXTENDED (0)
@@ -150,6 +152,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_LINK_STATS2_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_TICK_STATS_IS_EXTENDED (0)
+#define STRIDE_LINK_MSGS_TICK_MARK_IS_EXTENDED (0)
 
 /* Frame cycle times in milliseconds. */
 
@@ -223,6 +226,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS_NAME "LinkStats"
 #define STRIDE_LINK_MSGS_LINK_STATS2_NAME "LinkStats2"
 #define STRIDE_LINK_MSGS_TICK_STATS_NAME "TickStats"
+#define STRIDE_LINK_MSGS_TICK_MARK_NAME "TickMark"
 
 /* Signal Names. */
 #define STRIDE_LINK_MSGS_ESTOP_SEQ_NAME "seq"
@@ -355,6 +359,8 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_STATS_COMPUTE_NAME "compute"
 #define STRIDE_LINK_MSGS_TICK_STATS_COMPUTE_MAX_NAME "compute_max"
 #define STRIDE_LINK_MSGS_TICK_STATS_OVERRUNS_NAME "overruns"
+#define STRIDE_LINK_MSGS_TICK_MARK_TICK_NAME "tick"
+#define STRIDE_LINK_MSGS_TICK_MARK_CYCLES_NAME "cycles"
 
 /**
  * Signals in message Estop.
@@ -1705,6 +1711,33 @@ struct stride_link_msgs_tick_stats_t {
      * Offset: 0
      */
     uint16_t overruns;
+};
+
+/**
+ * Signals in message TickMark.
+ *
+ * Lockstep simulation only (stride_fw --lockstep): the last frame of one control tick's output, so the simulator knows it has all of it.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct stride_link_msgs_tick_mark_t {
+    /**
+     * control ticks run since start
+     *
+     * Range: 0..4294967295 (0..4294967295 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint32_t tick;
+
+    /**
+     * servo bus cycles started since start (goal writes)
+     *
+     * Range: 0..4294967295 (0..4294967295 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint32_t cycles;
 };
 
 /**
@@ -8127,6 +8160,123 @@ bool stride_link_msgs_tick_stats_overruns_is_in_range(uint16_t value);
  * @return true if in range, false otherwise.
  */
 bool stride_link_msgs_tick_stats_overruns_is_in_phys_range(float value);
+
+/**
+ * Pack message TickMark.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int stride_link_msgs_tick_mark_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_tick_mark_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message TickMark.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int stride_link_msgs_tick_mark_unpack(
+    struct stride_link_msgs_tick_mark_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from TickMark.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int stride_link_msgs_tick_mark_init(struct stride_link_msgs_tick_mark_t *msg_p);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint32_t stride_link_msgs_tick_mark_tick_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_tick_mark_tick_decode(uint32_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_tick_mark_tick_is_in_range(uint32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_tick_mark_tick_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint32_t stride_link_msgs_tick_mark_cycles_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_tick_mark_cycles_decode(uint32_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_tick_mark_cycles_is_in_range(uint32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_tick_mark_cycles_is_in_phys_range(float value);
 
 
 #ifdef __cplusplus

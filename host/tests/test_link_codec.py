@@ -209,6 +209,20 @@ def test_telemetry_c_to_cantools(name):
     COVERED.add(name)
 
 
+def test_tick_mark_c_to_cantools():
+    import ctypes as C
+
+    link = CLink(node=NODE)
+    f = link.L.stride_bind_link_send_tick_mark
+    f.argtypes = [C.c_void_p, C.c_uint32, C.c_uint32]
+    for tick, cycles in ((0, 0), (1, 0), (123456789, 123456700), (2**32 - 1, 2**32 - 2)):
+        assert f(link.ptr, tick, cycles) == 0
+        (can_id, data), = link.tx_all()
+        d = cat.decode(can_id, data)
+        assert (d.name, d["tick"], d["cycles"]) == ("TickMark", tick, cycles)
+    COVERED.add("TickMark")
+
+
 def test_ack_and_link_stats():
     link = CLink(node=NODE)
     link.ack(cat.message_type("WalkTo"), 77, 9, 3)

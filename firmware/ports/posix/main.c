@@ -174,6 +174,8 @@ int main(int argc, char **argv)
         uint32_t tick_start = lockstep ? vclock_us : (uint32_t)mono_us();
         poll_links(tick_start / 1000u);
         stride_app_tick(&app, tick_start / 1000u);
+        /* the simulator reads this tick's output up to the mark before it steps the physics */
+        if (lockstep) stride_link_send_tick_mark(&app.link, (uint32_t)(t + 1), app.cycles_started);
         poll_links(tick_start / 1000u);
         if (lockstep) {
             if (app.have_bus) lockstep_bus();

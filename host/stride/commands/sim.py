@@ -22,14 +22,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--scenario", choices=SCENARIOS, help="a shipped scenario")
     g.add_argument("--script", help="a file of console commands (and wait / wait-idle / world-* lines)")
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
+    p.add_argument("--realtime", action="store_true",
+                   help="run on the wall clock until stopped; prints LINK <spec> first for `stride console --link`")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..sim.session import ScriptError, scenario_session, script_session
 
+    if args.realtime and not args.scenario and not args.script:
+        from ..sim.runner import run_realtime
+
+        try:
+            robot = load_robot(args.model)
+        except ModelError as exc:
+            raise UserError(str(exc)) from None
+        run_realtime(robot, announce=lambda line: print(line, flush=True))
+        return 0
+    if args.realtime:
+        raise UserError("--realtime runs interactively; scenarios and scripts run in lockstep (drop --realtime)")
     if not args.scenario and not args.script:
-        raise UserError("give --scenario NAME or --script FILE (interactive --realtime is not available yet)")
+        raise UserError("give --scenario NAME, --script FILE or --realtime")
     try:
         robot = load_robot(args.model)
         sess = scenario_session(args.scenario, robot) if args.scenario else script_session(args.script, robot)

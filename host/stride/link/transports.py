@@ -198,5 +198,32 @@ def open_transport(spec: LinkSpec) -> Transport:
         return TcpTransport(spec.target)
     if spec.kind == "can":
         return CanTransport(spec.target, spec.options)
-    raise LinkSpecError("the 'sim' link starts the MuJoCo simulation, which is not part of this build yet "
-                        "(simulation issue); use serial:, tcp: or can:")
+    return SimTransport(spec.target)
+
+
+class SimTransport(TcpTransport):
+    """`sim[:MODEL]`: starts `stride sim --realtime` (the firmware driving a MuJoCo robot on
+    the wall clock) and connects to the link it announces; stops it again on close."""
+
+    def __init__(self, target: str) -> None:
+        import subprocess
+        import sys
+
+        cmd = [sys.executable, "-m", "stride", "sim", "--realtime"] + (["--model", target] if target else [])
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if not line.startswith("LINK tcp:"):
+            err = self.proc.stderr.read() if self.proc.poll() is not None else ""
+            self.proc.kill()
+            raise LinkSpecError(f"the simulation did not start: {line.strip() or err.strip()}")
+        super().__init__(line.split(None, 1)[1].strip()[len("tcp:"):])
+        self.description = f"sim ({self.description})"
+
+    def close(self) -> None:
+        super().close()
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=5)
+        except Exception:
+            self.proc.kill()
+            self.proc.wait()

@@ -112,6 +112,7 @@ class SimRunner:
             self.close()
             raise
         self._pending: list[bytes] = []
+        self.cycles = 0
         self._hb_seq = 0
         self._next_hb = 0.0
         self.ticks = 0
@@ -123,9 +124,18 @@ class SimRunner:
         return self.bus.vtime
 
     def _boundary(self) -> None:
-        """Inside the goal write, before the physics step: firmware output of the last tick
-        is in; host traffic sent now is read at the start of the next tick."""
-        self.client.poll()
+        """Inside the goal write, before the physics step: all firmware output of the tick
+        that wrote it is read (up to its TickMark); host traffic sent now is read by the
+        firmware at the start of the next tick."""
+        self.cycles += 1
+        sock = self.client.transport.sock
+        while True:
+            self.client.poll()
+            mark = self.client.latest.get(("TickMark",))
+            if mark is not None and int(mark["cycles"]) >= self.cycles:
+                break
+            if not select.select([sock], [], [], 5.0)[0]:
+                raise SimError(f"no TickMark for bus cycle {self.cycles} from the firmware within 5 s")
         if self.bus.vtime >= self._next_hb:
             self._hb_seq = (self._hb_seq + 1) & 0xFF
             self.client.send("HostHeartbeat", seq=self._hb_seq, protocol=cat.PROTOCOL_VERSION)
@@ -199,3 +209,54 @@ class SimRunner:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def run_realtime(robot: RobotDescription, announce=print) -> None:
+    """Interactive simulation: the firmware on its real-time clock, the mock bus on the wall
+    clock stepping the physics by the time that passed, until interrupted. Announces the
+    host link as `LINK tcp:HOST:PORT` first, for `stride console --link`."""
+    import signal
+
+    from ..dxl.server import serve
+
+    world = SimWorld(robot)
+    world.reset(np.array([j.q_rest for j in robot.joints]))
+    backend = MujocoServos(world, robot)
+    q0 = world.joint_positions()
+    servos = [EmulatedServo(j.servo.id, table(j.servo.model), position=backend.servo_angle(j.index, q0[j.index]))
+              for j in robot.joints]
+    bus = Bus(servos, backend=backend)
+    pty = PtyTransport()
+    with tempfile.TemporaryDirectory(prefix="stride-sim-") as tmp:
+        blob = Path(tmp) / "model.stridemodel"
+        blob.write_bytes(pack(robot))
+        proc = subprocess.Popen([str(posix_firmware()), "--model", str(blob), "--bus", pty.path,
+                                 "--link", "tcp:127.0.0.1:0"], stdout=subprocess.PIPE, text=True)
+
+        def stop(*_):
+            raise KeyboardInterrupt
+
+        old = signal.signal(signal.SIGTERM, stop)
+        try:
+            link = None
+            for line in proc.stdout:
+                if line.startswith("LINK "):
+                    link = "tcp:" + line.split()[2]
+                if line.startswith("READY"):
+                    break
+            if link is None:
+                raise SimError("the firmware did not open its link")
+            announce(f"LINK {link}")
+            with open(os.devnull, "w") as devnull:
+                serve(bus, pty, control=None, out=devnull)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            signal.signal(signal.SIGTERM, old)
+            proc.terminate()
+            try:
+                proc.wait(timeout=3)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            pty.close()
