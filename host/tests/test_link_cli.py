@@ -32,6 +32,9 @@ def tcp_board():
 
 
 def test_one_shot_commands_and_exit_codes(tcp_board):
+    # each one-shot command is its own process: on a loaded machine the gap between two can
+    # outlast the default 0.5 s host watchdog, which would (rightly) stop a walk
+    assert stride("param", "heartbeat_timeout", "10", "--link", tcp_board).returncode == 0
     r = stride("step", "0.1", "0", "--link", tcp_board)
     assert r.returncode == 1 and "refused" in r.stderr and "torque is off" in r.stderr
     r = stride("torque", "on", "--link", tcp_board)
