@@ -121,8 +121,8 @@ def test_link_spec_parsing():
                        ("serial:", "needs a target")):
         with pytest.raises(LinkSpecError, match=words):
             parse_link(bad)
-    with pytest.raises(LinkSpecError, match="simulation"):
-        open_transport(parse_link("sim"))
+    with pytest.raises(LinkSpecError, match="the simulation did not start.*no-such-model"):
+        open_transport(parse_link("sim:/no-such-model"))
     with pytest.raises(LinkSpecError, match="cannot open serial port"):
         open_transport(parse_link("serial:/dev/does-not-exist"))
     r = stride("status", "--link", "serial:/dev/does-not-exist")
