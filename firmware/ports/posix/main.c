@@ -7,7 +7,7 @@
  * is virtual: a tick lasts exactly one period, the bus exchange of each tick runs to its
  * end before the next tick, and the servos' replies (from a simulator that steps its
  * physics on each goal-position write) set the pace, so runs are deterministic and as fast
- * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS of real time the virtual
+ * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS (2 s) of real time the virtual
  * clock moves on, so the driver's own timeouts and retries run as on hardware. */
 #define _DEFAULT_SOURCE
 #include <errno.h>
@@ -23,7 +23,7 @@
 #include "stride_posix_hal.h"
 
 #define MAX_LINKS 3
-#define LOCKSTEP_REAL_WAIT_MS 250
+#define LOCKSTEP_REAL_WAIT_MS 2000 /* long enough that a busy machine never passes for a lost reply */
 #define LOCKSTEP_STEP_US 500u
 
 static stride_model model;

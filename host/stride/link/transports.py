@@ -213,8 +213,11 @@ class SimTransport(TcpTransport):
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = self.proc.stdout.readline()
         if not line.startswith("LINK tcp:"):
-            err = self.proc.stderr.read() if self.proc.poll() is not None else ""
-            self.proc.kill()
+            try:
+                self.proc.wait(timeout=10)    # it exits after saying why, on stderr
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+            err = self.proc.stderr.read()
             raise LinkSpecError(f"the simulation did not start: {line.strip() or err.strip()}")
         super().__init__(line.split(None, 1)[1].strip()[len("tcp:"):])
         self.description = f"sim ({self.description})"
