@@ -6,6 +6,7 @@ share their sibling's layout). Each field: address, size, access, area
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 EEPROM_END = 64  # addresses below are EEPROM: writable only while Torque Enable is 0
@@ -33,6 +34,10 @@ BAUD_RATES = {0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000
               6: 4_000_000, 7: 4_500_000}
 
 MODE_CURRENT, MODE_VELOCITY, MODE_POSITION, MODE_EXT_POSITION, MODE_CURRENT_POSITION, MODE_PWM = 0, 1, 3, 4, 5, 16
+
+
+_STRUCTS = {(n, signed): struct.Struct("<" + (c.lower() if signed else c))
+            for n, c in ((1, "B"), (2, "H"), (4, "I")) for signed in (False, True)}
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,17 @@ class ControlTable:
                 by_addr[a] = f
         object.__setattr__(self, "_by_name", by_name)
         object.__setattr__(self, "_by_addr", by_addr)
+        for f in self.fields:
+            if f.size not in (1, 2, 4):
+                raise ValueError(f"{self.model}: {f.name} is {f.size} bytes (fields are 1, 2 or 4)")
+        # name -> (unpack_from, pack_into of the unsigned form, addr, end, mask): the mock's
+        # register access without Field property look-ups (it is on every control tick)
+        codecs = {f.name: (_STRUCTS[f.size, f.signed].unpack_from, _STRUCTS[f.size, False].pack_into,
+                           f.addr, f.end, (1 << (8 * f.size)) - 1) for f in self.fields}
+        object.__setattr__(self, "codecs", codecs)
+        # (addr, length) -> compiled checks of a direct write (EmulatedServo._check_direct);
+        # they depend on the layout only, so servos of one model share them
+        object.__setattr__(self, "write_checks", {})
 
     def field(self, name: str) -> Field:
         try:
@@ -86,6 +102,45 @@ class ControlTable:
 
     def at(self, addr: int) -> Field | None:
         return self._by_addr.get(addr)  # type: ignore[attr-defined]
+
+
+class FieldGroup:
+    """Fields in ascending address order read with one struct call (the unused bytes
+    between them skipped) and written with one pack per contiguous run, values masked to
+    their size as EmulatedServo.set does. For the mock's per-tick register traffic."""
+
+    def __init__(self, table: ControlTable, names: list[str]) -> None:
+        fields = [table.field(n) for n in names]
+        for a, b in zip(fields, fields[1:]):
+            if b.addr < a.end:
+                raise ValueError(f"{table.model}: field group not in address order at {b.name}")
+        self.fields = fields
+        self.addr = fields[0].addr
+        self.end = fields[-1].end
+        fmt, pos = "<", self.addr
+        for f in fields:
+            fmt += ("x" * (f.addr - pos)) + _STRUCTS[f.size, f.signed].format[1:]
+            pos = f.end
+        self.unpack_from = struct.Struct(fmt).unpack_from
+        # contiguous runs for writing: (pack_into, addr, first index, end index, masks)
+        runs: list[tuple] = []
+        k = 0
+        while k < len(fields):
+            j = k + 1
+            while j < len(fields) and fields[j].addr == fields[j - 1].end:
+                j += 1
+            fmt = "<" + "".join(_STRUCTS[f.size, False].format[1:] for f in fields[k:j])
+            runs.append((struct.Struct(fmt).pack_into, fields[k].addr, k, j,
+                         tuple((1 << (8 * f.size)) - 1 for f in fields[k:j])))
+            k = j
+        self.runs = runs
+
+    def read(self, mem: bytearray) -> tuple[int, ...]:
+        return self.unpack_from(mem, self.addr)
+
+    def write(self, mem: bytearray, values: tuple[int, ...] | list[int]) -> None:
+        for pack_into, addr, k, j, masks in self.runs:
+            pack_into(mem, addr, *[int(v) & m for v, m in zip(values[k:j], masks)])
 
 
 def _common(temp_limit: int, vmax: int, vmin: int, vrange: tuple[int, int], vel_limit: int,

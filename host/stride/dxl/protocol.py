@@ -57,12 +57,47 @@ for _i in range(256):
         _c = ((_c << 1) ^ 0x8005) if _c & 0x8000 else (_c << 1)
     _CRC_TABLE.append(_c & 0xFFFF)
 
+# The same CRC, 16 bits per step: the register is 16 bits wide, so after two bytes b0 b1
+# nothing of the old register is left but its XOR with them, and the new register is a
+# function of that word alone: _CRC_TABLE16[crc ^ (b0 << 8 | b1)] (two byte steps folded
+# into one lookup). Half the Python loop iterations; 65536 entries, built in ~15 ms.
+_CRC_TABLE16: list[int] = []
+for _hi in range(256):
+    _c = _CRC_TABLE[_hi]
+    _base, _ch = (_c << 8) & 0xFFFF, _c >> 8
+    _CRC_TABLE16.extend([_base ^ _CRC_TABLE[_ch ^ _lo] for _lo in range(256)])
+_WORD_UNPACKERS: dict[int, object] = {}  # word count -> Struct(">nH").unpack_from
+
+
+def _crc16_span(buf: bytes | bytearray | memoryview, start: int, end: int, crc: int) -> int:
+    """crc continued over buf[start:end] (no slice copied)."""
+    if (end - start) & 1:  # the odd byte first, one byte step, so the rest is whole words
+        crc = ((crc << 8) & 0xFFFF) ^ _CRC_TABLE[(crc >> 8) ^ buf[start]]
+        start += 1
+    words = (end - start) >> 1
+    unpack_from = _WORD_UNPACKERS.get(words)
+    if unpack_from is None:
+        unpack_from = _WORD_UNPACKERS[words] = struct.Struct(f">{words}H").unpack_from
+    table = _CRC_TABLE16
+    for w in unpack_from(buf, start):  # type: ignore[operator]
+        crc = table[crc ^ w]
+    return crc
+
 
 def crc16(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
-    """CRC-16/BUYPASS (poly 0x8005, init 0, no reflection); check("123456789") = 0xFEE8."""
+    """CRC-16/BUYPASS (poly 0x8005, init 0, no reflection); check("123456789") = 0xFEE8.
+    `crc` continues a CRC: crc16(a + b) == crc16(b, crc16(a))."""
+    return _crc16_span(data, 0, len(data), crc)
+
+
+def crc16_bytewise(data: bytes | bytearray | memoryview, crc: int = 0) -> int:
+    """crc16 one byte per step: the textbook table algorithm, the reference for tests."""
     for b in data:
         crc = ((crc << 8) ^ _CRC_TABLE[((crc >> 8) ^ b) & 0xFF]) & 0xFFFF
     return crc
+
+
+_STUFF_PATTERN = b"\xff\xff\xfd"
 
 
 def stuff(body: bytes) -> bytes:
@@ -70,6 +105,8 @@ def stuff(body: bytes) -> bytes:
 
     Per the e-manual the pattern is searched with the header's FF FF FD as history only
     from the instruction byte on: stuffing applies to the body alone."""
+    if _STUFF_PATTERN not in body:
+        return bytes(body)  # nothing to stuff (the usual case): skip the byte loop
     out = bytearray()
     for b in body:
         out.append(b)
@@ -80,6 +117,8 @@ def stuff(body: bytes) -> bytes:
 
 def unstuff(body: bytes) -> bytes:
     """Remove the FD that follows each FF FF FD in a stuffed body."""
+    if _STUFF_PATTERN not in body:
+        return bytes(body)  # no pattern, so no stuffing byte: skip the byte loop
     out = bytearray()
     i = 0
     n = len(body)
@@ -121,9 +160,30 @@ def fast_status(parts: list[tuple[int, int, bytes]]) -> bytes:
         raise ValueError("fast status needs at least one servo")
     length = 1 + sum(len(d) + 4 for _, _, d in parts)
     pkt = bytearray(HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8, STATUS_INST)))
+    # Each CRC covers the packet so far, the CRCs before it included: continue the running
+    # CRC over what was added since the last one (previous CRC bytes + this segment)
+    # instead of recomputing it from the header (quadratic in the number of servos).
+    crc = 0
+    done = 0
+    for dxl_id, err, data in parts:
+        pkt.append(err & 0xFF)
+        pkt.append(dxl_id)
+        pkt += data
+        crc = _crc16_span(pkt, done, len(pkt), crc)
+        pkt += crc.to_bytes(2, "little")
+        done = len(pkt) - 2
+    return bytes(pkt)
+
+
+def fast_status_reference(parts: list[tuple[int, int, bytes]]) -> bytes:
+    """fast_status with every CRC computed from the packet's start (the definition)."""
+    if not parts:
+        raise ValueError("fast status needs at least one servo")
+    length = 1 + sum(len(d) + 4 for _, _, d in parts)
+    pkt = bytearray(HEADER + bytes((BROADCAST_ID, length & 0xFF, length >> 8, STATUS_INST)))
     for dxl_id, err, data in parts:
         pkt += bytes((err & 0xFF, dxl_id)) + bytes(data)
-        pkt += struct.pack("<H", crc16(pkt))
+        pkt += struct.pack("<H", crc16_bytewise(pkt))
     return bytes(pkt)
 
 
@@ -166,6 +226,8 @@ class Decoder:
     that follows is still found. Counters: crc_errors, discarded (bytes skipped).
 
     A status packet from ID 0xFE is a fast-read reply and is not unstuffed."""
+
+    crc = staticmethod(crc16)  # the checksum used (reference.py swaps in the bytewise one)
 
     def __init__(self, max_length: int = MAX_LENGTH) -> None:
         self.buf = bytearray()
@@ -212,7 +274,7 @@ class Decoder:
                     continue
                 return None
             raw = bytes(buf[:total])
-            if crc16(raw[:-2]) != (raw[-2] | (raw[-1] << 8)):
+            if self.crc(raw[:-2]) != (raw[-2] | (raw[-1] << 8)):
                 self.crc_errors += 1
                 self.bad_crc_ids.append(raw[4])
                 self._drop(1)
@@ -238,7 +300,7 @@ class Decoder:
         if length < 3 or length > self.max_length or len(buf) < end:
             return False
         raw = bytes(buf[start:end])
-        return crc16(raw[:-2]) == (raw[-2] | (raw[-1] << 8))
+        return self.crc(raw[:-2]) == (raw[-2] | (raw[-1] << 8))
 
     def packets(self):
         while True:

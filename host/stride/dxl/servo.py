@@ -11,20 +11,47 @@ import math
 
 from ..servo_data import BY_MODEL_NUMBER as SPECS_BY_NUMBER, ServoSpec
 from . import control_table as ct
-from .control_table import ControlTable, Field
+from .control_table import ControlTable, Field, FieldGroup
 from .motion import MotionCommand, MotionState
 from .protocol import ALERT, Err
 
 INDIRECT_DATA = [(224, 168), (634, 578)]  # (first data address, first address address), 28 each
 
 
-def _indirect_target(addr: int, mem: bytearray) -> int | None:
+def _indirect_target(addr: int, mem: bytearray, consulted: list[int] | None = None) -> int | None:
+    """The address Indirect Data `addr` stands for, or None when `addr` is not Indirect
+    Data. `consulted` collects the Indirect Address bytes read (what a plan depends on)."""
     for data0, addr0 in INDIRECT_DATA:
         if data0 <= addr < data0 + 28:
             k = addr - data0
             a = addr0 + 2 * k
+            if consulted is not None:
+                consulted += (a, a + 1)
             return mem[a] | (mem[a + 1] << 8)
     return None
+
+
+# Fields whose writes are checked against other registers (EmulatedServo._limit_error).
+_LIMITED = frozenset(("Goal Position", "Goal Velocity", "Goal Current", "Goal PWM", "Operating Mode", "Torque Enable"))
+
+
+class _Plan:
+    """How a READ or WRITE of (addr, length) maps onto memory through Indirect Data, as
+    the straightforward per-byte walk finds it, kept until the Indirect Address bytes it
+    read change: `mem[key_lo:key_hi] == key` is the whole validity check (so any change of
+    the map, by whatever path, is seen). `parts`: (address, offset in the request, length)
+    runs: for a read, where each run of the reply comes from; for a write, the segments."""
+
+    __slots__ = ("key_lo", "key_hi", "key", "parts")
+
+    def __init__(self, mem: bytearray, consulted: list[int], parts: list[tuple[int, int, int]]) -> None:
+        self.key_lo = min(consulted, default=0)
+        self.key_hi = max(consulted, default=-1) + 1
+        self.key = bytes(mem[self.key_lo:self.key_hi])
+        self.parts = tuple(parts)
+
+    def valid(self, mem: bytearray) -> bool:
+        return mem[self.key_lo:self.key_hi] == self.key
 
 
 class EmulatedServo:
@@ -36,18 +63,45 @@ class EmulatedServo:
         self.mem = bytearray(ct.TABLE_SIZE)
         self.registered: tuple[int, bytes] | None = None
         self.state = MotionState(position=position)
+        self._codecs = table.codecs
+        self._plans: dict[tuple[int, int, bool], _Plan] = {}  # (addr, length, is_write)
+        self._checks = table.write_checks
+        has_i = table.has_current
+        self._command_fields = FieldGroup(table, [
+            "Operating Mode", "Homing Offset", *(["Current Limit"] if has_i else []), "Velocity Limit",
+            "Torque Enable", "Goal PWM", *(["Goal Current"] if has_i else []), "Goal Velocity",
+            "Profile Acceleration", "Profile Velocity", "Goal Position"])
+        self._command_key = b""  # the command fields' bytes when _command was built
+        self._command: MotionCommand | None = None
+        self._present_fields = FieldGroup(table, [
+            "Present PWM", "Present Current" if has_i else "Present Load", "Present Velocity", "Present Position"])
+        runs = self._present_fields.runs
+        self._present_run = runs[0] if len(runs) == 1 else None  # contiguous: one pack
+        self._velocity_mask = table.codecs["Present Velocity"][4]
+        self._homing = table.codecs["Homing Offset"]
+        self._moving_threshold = table.codecs["Moving Threshold"]
+        self._moving = table.codecs["Moving"]
+        self._realtime_tick = table.codecs["Realtime Tick"]
         self._factory_defaults()
         self.set("ID", dxl_id)
         self._power_on()
 
     # --- register access (no rules: for the emulator itself and tests) -------------------
     def get(self, name: str) -> int:
-        f = self.table.field(name)
-        return int.from_bytes(self.mem[f.addr:f.end], "little", signed=f.signed)
+        try:
+            unpack_from, _, addr, _, _ = self._codecs[name]
+        except KeyError:
+            self.table.field(name)  # raises the error that names the table
+            raise
+        return unpack_from(self.mem, addr)[0]
 
     def set(self, name: str, value: int) -> None:
-        f = self.table.field(name)
-        self.mem[f.addr:f.end] = (int(value) & ((1 << (8 * f.size)) - 1)).to_bytes(f.size, "little")
+        try:
+            _, pack_into, addr, _, mask = self._codecs[name]
+        except KeyError:
+            self.table.field(name)
+            raise
+        pack_into(self.mem, addr, int(value) & mask)  # two's complement of the size, as a register holds it
 
     @property
     def id(self) -> int:
@@ -84,6 +138,38 @@ class EmulatedServo:
         return (ticks - ct.POSITION_CENTRE - self.get("Homing Offset")) * ct.POSITION_UNIT
 
     def command(self) -> MotionCommand:
+        """The registers as a MotionCommand. Built again only when one of the bytes it is
+        made of changed (a read of the bus within one tick asks again with nothing new);
+        backends treat commands as read-only, so handing out the same one is safe."""
+        g = self._command_fields
+        key = self.mem[g.addr:g.end]
+        if key == self._command_key and self._command is not None:
+            return self._command
+        if self.table.has_current:
+            mode, homing, i_lim, v_lim, torque, pwm, i_goal, v_goal, p_acc, p_vel, goal = g.read(self.mem)
+        else:
+            mode, homing, v_lim, torque, pwm, v_goal, p_acc, p_vel, goal = g.read(self.mem)
+            i_lim = i_goal = 0
+        has_i = self.table.has_current
+        # the same expressions, in the same order, as command_reference (bit-identical floats)
+        cmd = MotionCommand(
+            torque_on=bool(torque),
+            mode=mode,
+            goal_position=(goal - ct.POSITION_CENTRE - homing) * ct.POSITION_UNIT,
+            goal_velocity=v_goal * ct.VELOCITY_UNIT,
+            goal_current=i_goal * ct.CURRENT_UNIT if has_i else 0.0,
+            goal_pwm=pwm / 885.0,
+            profile_velocity=p_vel * ct.VELOCITY_UNIT,
+            profile_acceleration=p_acc * 214.577 * 2 * math.pi / 3600.0,
+            velocity_limit=v_lim * ct.VELOCITY_UNIT,
+            current_limit=i_lim * ct.CURRENT_UNIT if has_i else math.inf,
+        )
+        self._command_key = bytes(key)
+        self._command = cmd
+        return cmd
+
+    def command_reference(self) -> MotionCommand:
+        """command() field by field: what it must equal (tests compare them)."""
         mode = self.get("Operating Mode")
         has_i = self.table.has_current
         return MotionCommand(
@@ -100,6 +186,34 @@ class EmulatedServo:
         )
 
     def sync_present(self) -> None:
+        """MotionState -> Present PWM, Current/Load, Velocity, Position (one pack: they are
+        contiguous in the X series) and Moving; the values as sync_present_reference has them."""
+        st = self.state
+        mem = self.mem
+        homing = self._homing[0](mem, self._homing[2])[0]
+        ticks = int(round(st.position / ct.POSITION_UNIT)) + ct.POSITION_CENTRE + homing  # as _ticks()
+        velocity = int(round(st.velocity / ct.VELOCITY_UNIT))
+        if self.table.has_current:
+            current = int(round(st.current / ct.CURRENT_UNIT))
+        else:
+            current = int(round(max(-1.0, min(1.0, st.current)) / ct.LOAD_UNIT))
+        pwm = int(round(st.pwm * 885))
+        run = self._present_run
+        if run is not None:
+            pack_into, addr, _, _, (m_pwm, m_cur, m_vel, m_pos) = run
+            pack_into(mem, addr, pwm & m_pwm, current & m_cur, velocity & m_vel, ticks & m_pos)
+        else:
+            self._present_fields.write(mem, (pwm, current, velocity, ticks))
+        # Moving compares Present Velocity as the register holds it (wrapped, signed)
+        mask = self._velocity_mask
+        v = velocity & mask
+        if v > mask >> 1:
+            v -= mask + 1
+        unpack_from, _, addr, _, _ = self._moving_threshold
+        _, pack_into, m_addr, _, _ = self._moving
+        pack_into(mem, m_addr, int(abs(v) > unpack_from(mem, addr)[0]))
+
+    def sync_present_reference(self) -> None:
         st = self.state
         self.set("Present Position", self._ticks(st.position))
         self.set("Present Velocity", int(round(st.velocity / ct.VELOCITY_UNIT)))
@@ -111,7 +225,8 @@ class EmulatedServo:
         self.set("Moving", int(abs(self.get("Present Velocity")) > self.get("Moving Threshold")))
 
     def tick_ms(self, now: float) -> None:
-        self.set("Realtime Tick", int(now * 1000.0) % 32768)
+        _, pack_into, addr, _, mask = self._realtime_tick
+        pack_into(self.mem, addr, (int(now * 1000.0) % 32768) & mask)
 
     # --- errors --------------------------------------------------------------------------
     @property
@@ -128,6 +243,36 @@ class EmulatedServo:
     def read(self, addr: int, length: int) -> tuple[int, bytes]:
         if length < 1 or addr < 0 or addr + length > ct.TABLE_SIZE:
             return Err.ACCESS, b""
+        mem = self.mem
+        plan = self._plans.get((addr, length, False))
+        if plan is None or not plan.valid(mem):
+            plan = self._plans[addr, length, False] = self._read_plan(addr, length)
+        parts = plan.parts
+        if len(parts) == 1:
+            a, _, n = parts[0]
+            return Err.NONE, bytes(mem[a:a + n])
+        return Err.NONE, b"".join([mem[a:a + n] for a, _, n in parts])
+
+    def _read_plan(self, addr: int, length: int) -> _Plan:
+        """read_reference's per-byte walk, recorded: the source address of each byte,
+        merged into runs."""
+        consulted: list[int] = []
+        parts: list[list[int]] = []
+        for i in range(length):
+            src = addr + i
+            tgt = _indirect_target(src, self.mem, consulted)
+            if tgt is not None and 0 <= tgt < ct.TABLE_SIZE:
+                src = tgt
+            if parts and parts[-1][0] + parts[-1][2] == src:
+                parts[-1][2] += 1
+            else:
+                parts.append([src, i, 1])
+        return _Plan(self.mem, consulted, [tuple(p) for p in parts])  # type: ignore[misc]
+
+    def read_reference(self, addr: int, length: int) -> tuple[int, bytes]:
+        """read() one byte at a time: what it must equal (tests compare them)."""
+        if length < 1 or addr < 0 or addr + length > ct.TABLE_SIZE:
+            return Err.ACCESS, b""
         out = bytearray(self.mem[addr:addr + length])
         for i in range(length):
             tgt = _indirect_target(addr + i, self.mem)
@@ -136,6 +281,40 @@ class EmulatedServo:
         return Err.NONE, bytes(out)
 
     def _segments(self, addr: int, data: bytes) -> list[tuple[int, bytes]]:
+        """The write as it lands (see _segments_reference), from a plan kept per (addr,
+        length) while the Indirect Address bytes it depends on stay as they were."""
+        return [(t, data[o:o + n]) for t, o, n, _ in self._write_plan(addr, len(data)).parts]
+
+    def _write_plan(self, addr: int, length: int) -> _Plan:
+        plan = self._plans.get((addr, length, True))
+        if plan is None or not plan.valid(self.mem):
+            plan = self._plans[addr, length, True] = self._compile_write(addr, length)
+        return plan
+
+    def _compile_write(self, addr: int, length: int) -> _Plan:
+        """_segments_reference's walk over a `length`-byte write, recorded as (target,
+        offset, length, checks) segments and the Indirect Address bytes it read."""
+        consulted: list[int] = []
+        mem = self.mem
+        segs: list[list[int]] = []
+        for i in range(length):
+            a = addr + i
+            tgt = _indirect_target(a, mem, consulted)
+            t = a if tgt is None or not 64 <= tgt < ct.TABLE_SIZE else tgt
+            indirect_self = tgt is not None and t == a
+            if segs and segs[-1][0] + segs[-1][2] == t and not indirect_self and \
+                    _indirect_target(segs[-1][0], mem, consulted) is None:
+                segs[-1][2] += 1
+            else:
+                segs.append([t, i, 1])
+        return _Plan(mem, consulted, [(t, o, n, self._checks_for(t, n)) for t, o, n in segs])
+
+    def _checks_for(self, addr: int, length: int) -> tuple[tuple, ...]:
+        checks = self._checks.get((addr, length))
+        if checks is None:
+            checks = self._checks[addr, length] = _compile_checks(self.table, addr, length)
+        return checks
+    def _segments_reference(self, addr: int, data: bytes) -> list[tuple[int, bytes]]:
         """The write as it lands: direct bytes as they are, Indirect Data bytes moved to the
         addresses their Indirect Address holds, runs of consecutive targets kept together
         (an indirect byte that stands for itself, the default, stays a plain byte)."""
@@ -157,13 +336,40 @@ class EmulatedServo:
         takes the size, range and access of the address it stands for (e-manual)."""
         if not data or addr < 0 or addr + len(data) > ct.TABLE_SIZE:
             return Err.ACCESS
-        for seg_addr, seg in self._segments(addr, data):
+        return self._check_segments(self._segments(addr, data))
+
+    def _check_segments(self, segs: list[tuple[int, bytes]]) -> int:
+        for seg_addr, seg in segs:
             err = self._check_direct(seg_addr, seg)
             if err:
                 return err
         return Err.NONE
 
     def _check_direct(self, addr: int, data: bytes) -> int:
+        """_check_direct_reference with the field walk done once per (addr, length) and
+        kept in the table (_compile_checks): what is left per write is the data checks."""
+        return self._run_checks(self._checks_for(addr, len(data)), addr, data)
+
+    def _run_checks(self, checks: tuple[tuple, ...], addr: int, data: bytes) -> int:
+        if not checks:
+            return Err.NONE
+        torque = self.get("Torque Enable")
+        for c in checks:
+            if len(c) == 1:
+                return c[0]  # structural error (undefined, read-only or partial field)
+            f, o, e, eeprom, lo, hi, limited = c
+            if eeprom and torque:
+                return Err.ACCESS
+            v = int.from_bytes(data[o:e], "little", signed=f.signed)
+            if lo is not None and not lo <= v <= hi:
+                return Err.DATA_RANGE
+            if limited:
+                lim = self._limit_error(f, v, addr, data)
+                if lim:
+                    return lim
+        return Err.NONE
+
+    def _check_direct_reference(self, addr: int, data: bytes) -> int:
         end = addr + len(data)
         a = addr
         torque = self.get("Torque Enable")
@@ -186,10 +392,10 @@ class EmulatedServo:
 
     def _value_in(self, name: str, addr: int, data: bytes) -> int:
         """The value a field will have after this write (the written one if covered)."""
-        f = self.table.field(name)
-        if addr <= f.addr and f.end <= addr + len(data):
-            return int.from_bytes(data[f.addr - addr:f.end - addr], "little", signed=f.signed)
-        return self.get(name)
+        unpack_from, _, f_addr, f_end, _ = self._codecs[name]
+        if addr <= f_addr and f_end <= addr + len(data):
+            return unpack_from(data, f_addr - addr)[0]
+        return unpack_from(self.mem, f_addr)[0]
 
     def _limit_error(self, f: Field, v: int, addr: int, data: bytes) -> int:
         if f.name == "Goal Position" and self._value_in("Operating Mode", addr, data) in (ct.MODE_POSITION,):
@@ -208,16 +414,27 @@ class EmulatedServo:
         return Err.NONE
 
     def write(self, addr: int, data: bytes) -> int:
-        err = self.check_write(addr, data)
-        if err:
-            return err
-        self.apply_write(addr, data)
+        """check_write then apply_write, the plan looked up once."""
+        if not data or addr < 0 or addr + len(data) > ct.TABLE_SIZE:
+            return Err.ACCESS
+        segs = []
+        for t, o, n, checks in self._write_plan(addr, len(data)).parts:
+            seg = data[o:o + n]
+            if checks:
+                err = self._run_checks(checks, t, seg)
+                if err:
+                    return err
+            segs.append((t, seg))
+        self._apply_segments(segs)
         return Err.NONE
 
     def apply_write(self, addr: int, data: bytes) -> None:
+        self._apply_segments(self._segments(addr, data))
+
+    def _apply_segments(self, segs: list[tuple[int, bytes]]) -> None:
         was_torque = self.get("Torque Enable")
         goal_written = False
-        for seg_addr, seg in self._segments(addr, data):
+        for seg_addr, seg in segs:
             self.mem[seg_addr:seg_addr + len(seg)] = seg
             goal_written = goal_written or seg_addr <= 116 < seg_addr + len(seg)
         if not was_torque and self.get("Torque Enable") and not goal_written:
@@ -259,3 +476,27 @@ class EmulatedServo:
         self.state.position = math.remainder(self.state.position, turn)
         self.sync_present()
         return Err.NONE
+
+
+def _compile_checks(table: ControlTable, addr: int, length: int) -> tuple[tuple, ...]:
+    """The field walk of _check_direct_reference over a direct write of `length` bytes at
+    `addr`, done once: per field that can refuse a value, (field, start, end in the data,
+    EEPROM, lo, hi, has a limit rule); a structural error (undefined or read-only address,
+    partial field) ends the list as a 1-tuple. Fields that accept any value are left out:
+    they cannot be the first error."""
+    out: list[tuple] = []
+    end = addr + length
+    a = addr
+    while a < end:
+        f = table.at(a)
+        if f is None or not f.writable:
+            out.append((Err.ACCESS,))
+            break
+        if f.addr != a or f.end > end:
+            out.append((Err.DATA_LENGTH,))
+            break
+        limited = f.name in _LIMITED
+        if f.eeprom or f.lo is not None or limited:
+            out.append((f, a - addr, f.end - addr, f.eeprom, f.lo, f.hi, limited))
+        a = f.end
+    return tuple(out)
