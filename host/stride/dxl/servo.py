@@ -8,6 +8,7 @@ and a MotionState back into registers."""
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 
 from ..servo_data import BY_MODEL_NUMBER as SPECS_BY_NUMBER, ServoSpec
 from . import control_table as ct
@@ -42,16 +43,17 @@ class _Plan:
     the map, by whatever path, is seen). `parts`: (address, offset in the request, length)
     runs: for a read, where each run of the reply comes from; for a write, the segments."""
 
-    __slots__ = ("key_lo", "key_hi", "key", "parts")
+    __slots__ = ("key_span", "key", "parts", "fetch")
 
-    def __init__(self, mem: bytearray, consulted: list[int], parts: list[tuple[int, int, int]]) -> None:
-        self.key_lo = min(consulted, default=0)
-        self.key_hi = max(consulted, default=-1) + 1
-        self.key = bytes(mem[self.key_lo:self.key_hi])
+    def __init__(self, mem: bytearray, consulted: list[int], parts: list[tuple]) -> None:
+        self.key_span = slice(min(consulted, default=0), max(consulted, default=-1) + 1)
+        self.key = bytes(mem[self.key_span])
         self.parts = tuple(parts)
+        # reads: mem -> the runs' bytes (one bytearray, or a tuple of them to join)
+        self.fetch = itemgetter(*[slice(a, a + n) for a, _, n, *_ in parts])
 
     def valid(self, mem: bytearray) -> bool:
-        return mem[self.key_lo:self.key_hi] == self.key
+        return mem[self.key_span] == self.key
 
 
 class EmulatedServo:
@@ -78,6 +80,7 @@ class EmulatedServo:
         runs = self._present_fields.runs
         self._present_run = runs[0] if len(runs) == 1 else None  # contiguous: one pack
         self._velocity_mask = table.codecs["Present Velocity"][4]
+        self._torque_addr = table.field("Torque Enable").addr  # one unsigned byte: mem[a] is its value
         self._homing = table.codecs["Homing Offset"]
         self._moving_threshold = table.codecs["Moving Threshold"]
         self._moving = table.codecs["Moving"]
@@ -245,13 +248,11 @@ class EmulatedServo:
             return Err.ACCESS, b""
         mem = self.mem
         plan = self._plans.get((addr, length, False))
-        if plan is None or not plan.valid(mem):
+        if plan is None or mem[plan.key_span] != plan.key:
             plan = self._plans[addr, length, False] = self._read_plan(addr, length)
-        parts = plan.parts
-        if len(parts) == 1:
-            a, _, n = parts[0]
-            return Err.NONE, bytes(mem[a:a + n])
-        return Err.NONE, b"".join([mem[a:a + n] for a, _, n in parts])
+        if len(plan.parts) == 1:
+            return Err.NONE, bytes(plan.fetch(mem))
+        return Err.NONE, b"".join(plan.fetch(mem))
 
     def _read_plan(self, addr: int, length: int) -> _Plan:
         """read_reference's per-byte walk, recorded: the source address of each byte,
@@ -287,7 +288,7 @@ class EmulatedServo:
 
     def _write_plan(self, addr: int, length: int) -> _Plan:
         plan = self._plans.get((addr, length, True))
-        if plan is None or not plan.valid(self.mem):
+        if plan is None or self.mem[plan.key_span] != plan.key:
             plan = self._plans[addr, length, True] = self._compile_write(addr, length)
         return plan
 
@@ -353,7 +354,7 @@ class EmulatedServo:
     def _run_checks(self, checks: tuple[tuple, ...], addr: int, data: bytes) -> int:
         if not checks:
             return Err.NONE
-        torque = self.get("Torque Enable")
+        torque = self.mem[self._torque_addr]
         for c in checks:
             if len(c) == 1:
                 return c[0]  # structural error (undefined, read-only or partial field)
@@ -432,12 +433,14 @@ class EmulatedServo:
         self._apply_segments(self._segments(addr, data))
 
     def _apply_segments(self, segs: list[tuple[int, bytes]]) -> None:
-        was_torque = self.get("Torque Enable")
+        mem = self.mem
+        torque = self._torque_addr
+        was_torque = mem[torque]
         goal_written = False
         for seg_addr, seg in segs:
-            self.mem[seg_addr:seg_addr + len(seg)] = seg
+            mem[seg_addr:seg_addr + len(seg)] = seg
             goal_written = goal_written or seg_addr <= 116 < seg_addr + len(seg)
-        if not was_torque and self.get("Torque Enable") and not goal_written:
+        if not was_torque and mem[torque] and not goal_written:
             # the servo holds where it is until a goal arrives
             self.set("Goal Position", self.get("Present Position"))
 
