@@ -154,7 +154,7 @@ class EmulatedServo:
             mode, homing, v_lim, torque, pwm, v_goal, p_acc, p_vel, goal = g.read(self.mem)
             i_lim = i_goal = 0
         has_i = self.table.has_current
-        # the same expressions, in the same order, as command_reference (bit-identical floats)
+        # the same expressions, in the same order, as the reference's (bit-identical floats)
         cmd = MotionCommand(
             torque_on=bool(torque),
             mode=mode,
@@ -171,26 +171,9 @@ class EmulatedServo:
         self._command = cmd
         return cmd
 
-    def command_reference(self) -> MotionCommand:
-        """command() field by field: what it must equal (tests compare them)."""
-        mode = self.get("Operating Mode")
-        has_i = self.table.has_current
-        return MotionCommand(
-            torque_on=bool(self.get("Torque Enable")),
-            mode=mode,
-            goal_position=self._angle(self.get("Goal Position")),
-            goal_velocity=self.get("Goal Velocity") * ct.VELOCITY_UNIT,
-            goal_current=self.get("Goal Current") * ct.CURRENT_UNIT if has_i else 0.0,
-            goal_pwm=self.get("Goal PWM") / 885.0,
-            profile_velocity=self.get("Profile Velocity") * ct.VELOCITY_UNIT,
-            profile_acceleration=self.get("Profile Acceleration") * 214.577 * 2 * math.pi / 3600.0,
-            velocity_limit=self.get("Velocity Limit") * ct.VELOCITY_UNIT,
-            current_limit=self.get("Current Limit") * ct.CURRENT_UNIT if has_i else math.inf,
-        )
-
     def sync_present(self) -> None:
         """MotionState -> Present PWM, Current/Load, Velocity, Position (one pack: they are
-        contiguous in the X series) and Moving; the values as sync_present_reference has them."""
+        contiguous in the X series) and Moving; the values as the reference's field-by-field sets."""
         st = self.state
         mem = self.mem
         homing = self._homing[0](mem, self._homing[2])[0]
@@ -215,17 +198,6 @@ class EmulatedServo:
         unpack_from, _, addr, _, _ = self._moving_threshold
         _, pack_into, m_addr, _, _ = self._moving
         pack_into(mem, m_addr, int(abs(v) > unpack_from(mem, addr)[0]))
-
-    def sync_present_reference(self) -> None:
-        st = self.state
-        self.set("Present Position", self._ticks(st.position))
-        self.set("Present Velocity", int(round(st.velocity / ct.VELOCITY_UNIT)))
-        if self.table.has_current:
-            self.set("Present Current", int(round(st.current / ct.CURRENT_UNIT)))
-        else:
-            self.set("Present Load", int(round(max(-1.0, min(1.0, st.current)) / ct.LOAD_UNIT)))
-        self.set("Present PWM", int(round(st.pwm * 885)))
-        self.set("Moving", int(abs(self.get("Present Velocity")) > self.get("Moving Threshold")))
 
     def tick_ms(self, now: float) -> None:
         _, pack_into, addr, _, mask = self._realtime_tick
@@ -255,8 +227,8 @@ class EmulatedServo:
         return Err.NONE, b"".join(plan.fetch(mem))
 
     def _read_plan(self, addr: int, length: int) -> _Plan:
-        """read_reference's per-byte walk, recorded: the source address of each byte,
-        merged into runs."""
+        """The reference read's per-byte walk (reference.ReferenceServo.read), recorded:
+        the source address of each byte, merged into runs."""
         consulted: list[int] = []
         parts: list[list[int]] = []
         for i in range(length):
@@ -270,20 +242,12 @@ class EmulatedServo:
                 parts.append([src, i, 1])
         return _Plan(self.mem, consulted, [tuple(p) for p in parts])  # type: ignore[misc]
 
-    def read_reference(self, addr: int, length: int) -> tuple[int, bytes]:
-        """read() one byte at a time: what it must equal (tests compare them)."""
-        if length < 1 or addr < 0 or addr + length > ct.TABLE_SIZE:
-            return Err.ACCESS, b""
-        out = bytearray(self.mem[addr:addr + length])
-        for i in range(length):
-            tgt = _indirect_target(addr + i, self.mem)
-            if tgt is not None and 0 <= tgt < ct.TABLE_SIZE:
-                out[i] = self.mem[tgt]
-        return Err.NONE, bytes(out)
-
     def _segments(self, addr: int, data: bytes) -> list[tuple[int, bytes]]:
-        """The write as it lands (see _segments_reference), from a plan kept per (addr,
-        length) while the Indirect Address bytes it depends on stay as they were."""
+        """The write as it lands: direct bytes as they are, Indirect Data bytes moved to the
+        addresses their Indirect Address holds, runs of consecutive targets kept together
+        (an indirect byte that stands for itself, the default, stays a plain byte). From a
+        plan kept per (addr, length) while the Indirect Address bytes it read stay as they
+        were (reference.ReferenceServo._segments walks the bytes every time)."""
         return [(t, data[o:o + n]) for t, o, n, _ in self._write_plan(addr, len(data)).parts]
 
     def _write_plan(self, addr: int, length: int) -> _Plan:
@@ -293,8 +257,9 @@ class EmulatedServo:
         return plan
 
     def _compile_write(self, addr: int, length: int) -> _Plan:
-        """_segments_reference's walk over a `length`-byte write, recorded as (target,
-        offset, length, checks) segments and the Indirect Address bytes it read."""
+        """The reference walk (reference.ReferenceServo._segments) over a `length`-byte
+        write, recorded as (target, offset, length, checks) segments and the Indirect
+        Address bytes it read."""
         consulted: list[int] = []
         mem = self.mem
         segs: list[list[int]] = []
@@ -315,23 +280,6 @@ class EmulatedServo:
         if checks is None:
             checks = self._checks[addr, length] = _compile_checks(self.table, addr, length)
         return checks
-    def _segments_reference(self, addr: int, data: bytes) -> list[tuple[int, bytes]]:
-        """The write as it lands: direct bytes as they are, Indirect Data bytes moved to the
-        addresses their Indirect Address holds, runs of consecutive targets kept together
-        (an indirect byte that stands for itself, the default, stays a plain byte)."""
-        segs: list[tuple[int, bytearray]] = []
-        for i, b in enumerate(data):
-            a = addr + i
-            tgt = _indirect_target(a, self.mem)
-            t = a if tgt is None or not 64 <= tgt < ct.TABLE_SIZE else tgt
-            indirect_self = tgt is not None and t == a
-            if segs and segs[-1][0] + len(segs[-1][1]) == t and not indirect_self and \
-                    _indirect_target(segs[-1][0], self.mem) is None:
-                segs[-1][1].append(b)
-            else:
-                segs.append((t, bytearray((b,))))
-        return [(a, bytes(d)) for a, d in segs]
-
     def check_write(self, addr: int, data: bytes) -> int:
         """Validate a WRITE without applying it: the first error number, or 0. Indirect Data
         takes the size, range and access of the address it stands for (e-manual)."""
@@ -347,7 +295,7 @@ class EmulatedServo:
         return Err.NONE
 
     def _check_direct(self, addr: int, data: bytes) -> int:
-        """_check_direct_reference with the field walk done once per (addr, length) and
+        """The reference's _check_direct with the field walk done once per (addr, length) and
         kept in the table (_compile_checks): what is left per write is the data checks."""
         return self._run_checks(self._checks_for(addr, len(data)), addr, data)
 
@@ -368,27 +316,6 @@ class EmulatedServo:
                 lim = self._limit_error(f, v, addr, data)
                 if lim:
                     return lim
-        return Err.NONE
-
-    def _check_direct_reference(self, addr: int, data: bytes) -> int:
-        end = addr + len(data)
-        a = addr
-        torque = self.get("Torque Enable")
-        while a < end:
-            f = self.table.at(a)
-            if f is None or not f.writable:
-                return Err.ACCESS
-            if f.addr != a or f.end > end:
-                return Err.DATA_LENGTH
-            if f.eeprom and torque:
-                return Err.ACCESS
-            v = int.from_bytes(data[a - addr:f.end - addr], "little", signed=f.signed)
-            if f.lo is not None and not f.lo <= v <= f.hi:  # type: ignore[operator]
-                return Err.DATA_RANGE
-            lim = self._limit_error(f, v, addr, data)
-            if lim:
-                return lim
-            a = f.end
         return Err.NONE
 
     def _value_in(self, name: str, addr: int, data: bytes) -> int:
@@ -482,7 +409,7 @@ class EmulatedServo:
 
 
 def _compile_checks(table: ControlTable, addr: int, length: int) -> tuple[tuple, ...]:
-    """The field walk of _check_direct_reference over a direct write of `length` bytes at
+    """The field walk of the reference's _check_direct over a direct write of `length` bytes at
     `addr`, done once: per field that can refuse a value, (field, start, end in the data,
     EEPROM, lo, hi, has a limit rule); a structural error (undefined or read-only address,
     partial field) ends the list as a 1-tuple. Fields that accept any value are left out:
