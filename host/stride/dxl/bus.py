@@ -19,6 +19,8 @@ from .protocol import Err, Inst
 from .servo import EmulatedServo
 
 CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
+_GROUP = frozenset((Inst.SYNC_READ, Inst.FAST_SYNC_READ, Inst.BULK_READ, Inst.FAST_BULK_READ,
+                    Inst.SYNC_WRITE, Inst.BULK_WRITE))  # always broadcast
 
 
 @dataclass
@@ -51,15 +53,16 @@ class Bus:
         now = self.clock()
         dt = min(max(now - self.t_last, 0.0), 0.5)
         self.t_last = now
-        cmds = {sid: s.command() for sid, s in self.servos.items()}
+        servos = self.servos
+        cmds = {sid: s.command() for sid, s in servos.items()}
         states = self.backend.step(cmds, dt)
-        for sid, s in self.servos.items():
+        for sid, s in servos.items():
             st = states.get(sid)
-            if st is not None:
-                s.state.position, s.state.velocity = st.position, st.velocity
-                s.state.current, s.state.pwm = st.current, st.pwm
-            s.sync_present()
-            s.tick_ms(now)
+            own = s.state
+            if st is not None and st is not own:  # a backend may hand back the servo's own state
+                own.position, own.velocity = st.position, st.velocity
+                own.current, own.pwm = st.current, st.pwm
+            s.refresh(now)
 
     # --- faults -------------------------------------------------------------------------
     def raise_hardware_error(self, dxl_id: int, kind: str) -> None:
@@ -123,22 +126,18 @@ class Bus:
     def handle(self, pkt: P.Packet) -> list[Reply]:
         self.advance()
         inst, params = pkt.inst, pkt.params
-        if pkt.id == P.BROADCAST_ID:
-            targets = [self.servos[k] for k in sorted(self.servos)]
-        elif pkt.id in self.servos:
-            targets = [self.servos[pkt.id]]
-        else:
+        broadcast = pkt.id == P.BROADCAST_ID
+        if not broadcast and pkt.id not in self.servos:
             return []
-        if inst in (Inst.SYNC_READ, Inst.FAST_SYNC_READ, Inst.BULK_READ, Inst.FAST_BULK_READ,
-                    Inst.SYNC_WRITE, Inst.BULK_WRITE):
-            if pkt.id != P.BROADCAST_ID:
-                return self._emit([self._status(targets[0], Err.INSTRUCTION)])
+        if inst in _GROUP:
+            if not broadcast:
+                return self._emit([self._status(self.servos[pkt.id], Err.INSTRUCTION)])
             return self._group(inst, params)
+        targets = [self.servos[k] for k in sorted(self.servos)] if broadcast else [self.servos[pkt.id]]
         if inst == Inst.PING:
             return self._emit([self._status(s, Err.NONE, struct.pack("<HB", s.table.model_number, s.table.firmware))
                                for s in targets])
         replies: list[tuple[EmulatedServo, bytes]] = []
-        broadcast = pkt.id == P.BROADCAST_ID
         for s in targets:
             level = s.get("Status Return Level")  # the level in force when the packet came
             err, data = self._single(s, inst, params, broadcast)

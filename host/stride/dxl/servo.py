@@ -85,6 +85,14 @@ class EmulatedServo:
         self._moving_threshold = table.codecs["Moving Threshold"]
         self._moving = table.codecs["Moving"]
         self._realtime_tick = table.codecs["Realtime Tick"]
+        # refresh(): the registers sync_present/tick_ms read, and the span they write
+        read_from = [table.codecs[n] for n in ("Homing Offset", "Moving Threshold")]
+        wrote = [table.codecs[n] for n in ("Realtime Tick", "Moving")] + \
+            [table.codecs[f.name] for f in self._present_fields.fields]
+        self._refresh_in = slice(min(c[2] for c in read_from), max(c[3] for c in read_from))
+        self._refresh_out = slice(min(c[2] for c in wrote), max(c[3] for c in wrote))
+        self._refresh_key: tuple = ()
+        self._refresh_read = self._refresh_wrote = b""
         self._factory_defaults()
         self.set("ID", dxl_id)
         self._power_on()
@@ -198,6 +206,24 @@ class EmulatedServo:
         unpack_from, _, addr, _, _ = self._moving_threshold
         _, pack_into, m_addr, _, _ = self._moving
         pack_into(mem, m_addr, int(abs(v) > unpack_from(mem, addr)[0]))
+
+    def refresh(self, now: float) -> None:
+        """sync_present() then tick_ms(now): what the bus does to every servo each packet.
+        Skipped when what they read (motion state, now, Homing Offset, Moving Threshold)
+        is as it was last time and what they wrote is still there, since they would write
+        the same bytes: the read that follows the goal write at the same instant (dt 0)
+        costs a comparison per servo instead of the conversions."""
+        st = self.state
+        mem = self.mem
+        key = (st.position, st.velocity, st.current, st.pwm, now)
+        if key == self._refresh_key and mem[self._refresh_in] == self._refresh_read \
+                and mem[self._refresh_out] == self._refresh_wrote:
+            return
+        self.sync_present()
+        self.tick_ms(now)
+        self._refresh_key = key
+        self._refresh_read = bytes(mem[self._refresh_in])
+        self._refresh_wrote = bytes(mem[self._refresh_out])
 
     def tick_ms(self, now: float) -> None:
         _, pack_into, addr, _, mask = self._realtime_tick
