@@ -77,9 +77,11 @@ class EmulatedServo:
         self._command: MotionCommand | None = None
         self._present_fields = FieldGroup(table, [
             "Present PWM", "Present Current" if has_i else "Present Load", "Present Velocity", "Present Position"])
-        runs = self._present_fields.runs
-        self._present_run = runs[0] if len(runs) == 1 else None  # contiguous: one pack
-        self._velocity_mask = table.codecs["Present Velocity"][4]
+        tick_moving = FieldGroup(table, ["Realtime Tick", "Moving"])
+        if len(self._present_fields.runs) != 1 or len(tick_moving.runs) != 1:
+            raise ValueError(f"{table.model}: Present registers not contiguous as in the X series")
+        self._present_run = self._present_fields.runs[0]  # one pack for the four
+        self._tick_moving_run = tick_moving.runs[0]
         self._torque_addr = table.field("Torque Enable").addr  # one unsigned byte: mem[a] is its value
         self._homing = table.codecs["Homing Offset"]
         self._moving_threshold = table.codecs["Moving Threshold"]
@@ -87,12 +89,12 @@ class EmulatedServo:
         self._realtime_tick = table.codecs["Realtime Tick"]
         # refresh(): the registers sync_present/tick_ms read, and the span they write
         read_from = [table.codecs[n] for n in ("Homing Offset", "Moving Threshold")]
-        wrote = [table.codecs[n] for n in ("Realtime Tick", "Moving")] + \
+        wrote = [table.codecs[f.name] for f in tick_moving.fields] + \
             [table.codecs[f.name] for f in self._present_fields.fields]
         self._refresh_in = slice(min(c[2] for c in read_from), max(c[3] for c in read_from))
         self._refresh_out = slice(min(c[2] for c in wrote), max(c[3] for c in wrote))
         self._refresh_key: tuple = ()
-        self._refresh_read = self._refresh_wrote = b""
+        self._refresh_read = self._refresh_wrote = bytearray()
         self._factory_defaults()
         self.set("ID", dxl_id)
         self._power_on()
@@ -162,26 +164,30 @@ class EmulatedServo:
             mode, homing, v_lim, torque, pwm, v_goal, p_acc, p_vel, goal = g.read(self.mem)
             i_lim = i_goal = 0
         has_i = self.table.has_current
-        # the same expressions, in the same order, as the reference's (bit-identical floats)
+        # the same expressions, in the same order, as the reference's (bit-identical floats);
+        # positional, in MotionCommand's field order: torque_on, mode, goal_position,
+        # goal_velocity, goal_current, goal_pwm, profile_velocity, profile_acceleration,
+        # velocity_limit, current_limit (keywords cost a third of the construction)
         cmd = MotionCommand(
-            torque_on=bool(torque),
-            mode=mode,
-            goal_position=(goal - ct.POSITION_CENTRE - homing) * ct.POSITION_UNIT,
-            goal_velocity=v_goal * ct.VELOCITY_UNIT,
-            goal_current=i_goal * ct.CURRENT_UNIT if has_i else 0.0,
-            goal_pwm=pwm / 885.0,
-            profile_velocity=p_vel * ct.VELOCITY_UNIT,
-            profile_acceleration=p_acc * 214.577 * 2 * math.pi / 3600.0,
-            velocity_limit=v_lim * ct.VELOCITY_UNIT,
-            current_limit=i_lim * ct.CURRENT_UNIT if has_i else math.inf,
+            bool(torque),
+            mode,
+            (goal - ct.POSITION_CENTRE - homing) * ct.POSITION_UNIT,
+            v_goal * ct.VELOCITY_UNIT,
+            i_goal * ct.CURRENT_UNIT if has_i else 0.0,
+            pwm / 885.0,
+            p_vel * ct.VELOCITY_UNIT,
+            p_acc * 214.577 * 2 * math.pi / 3600.0,
+            v_lim * ct.VELOCITY_UNIT,
+            i_lim * ct.CURRENT_UNIT if has_i else math.inf,
         )
         self._command_key = bytes(key)
         self._command = cmd
         return cmd
 
-    def sync_present(self) -> None:
-        """MotionState -> Present PWM, Current/Load, Velocity, Position (one pack: they are
-        contiguous in the X series) and Moving; the values as the reference's field-by-field sets."""
+    def sync_present(self, now: float | None = None) -> None:
+        """MotionState -> Present PWM, Current/Load, Velocity, Position and Moving (and,
+        given `now`, Realtime Tick as tick_ms does): the values the reference sets field
+        by field, with one pack per contiguous run of registers."""
         st = self.state
         mem = self.mem
         homing = self._homing[0](mem, self._homing[2])[0]
@@ -192,20 +198,19 @@ class EmulatedServo:
         else:
             current = int(round(max(-1.0, min(1.0, st.current)) / ct.LOAD_UNIT))
         pwm = int(round(st.pwm * 885))
-        run = self._present_run
-        if run is not None:
-            pack_into, addr, _, _, (m_pwm, m_cur, m_vel, m_pos) = run
-            pack_into(mem, addr, pwm & m_pwm, current & m_cur, velocity & m_vel, ticks & m_pos)
-        else:
-            self._present_fields.write(mem, (pwm, current, velocity, ticks))
+        pack_into, addr, _, _, (m_pwm, m_cur, m_vel, m_pos) = self._present_run
+        pack_into(mem, addr, pwm & m_pwm, current & m_cur, velocity & m_vel, ticks & m_pos)
         # Moving compares Present Velocity as the register holds it (wrapped, signed)
-        mask = self._velocity_mask
-        v = velocity & mask
-        if v > mask >> 1:
-            v -= mask + 1
-        unpack_from, _, addr, _, _ = self._moving_threshold
-        _, pack_into, m_addr, _, _ = self._moving
-        pack_into(mem, m_addr, int(abs(v) > unpack_from(mem, addr)[0]))
+        v = velocity & m_vel
+        if v > m_vel >> 1:
+            v -= m_vel + 1
+        moving = int(abs(v) > self._moving_threshold[0](mem, self._moving_threshold[2])[0])
+        if now is None:
+            _, pack_into, m_addr, _, _ = self._moving
+            pack_into(mem, m_addr, moving)
+        else:
+            pack_into, addr, _, _, (m_tick, _) = self._tick_moving_run
+            pack_into(mem, addr, (int(now * 1000.0) % 32768) & m_tick, moving)
 
     def refresh(self, now: float) -> None:
         """sync_present() then tick_ms(now): what the bus does to every servo each packet.
@@ -219,11 +224,10 @@ class EmulatedServo:
         if key == self._refresh_key and mem[self._refresh_in] == self._refresh_read \
                 and mem[self._refresh_out] == self._refresh_wrote:
             return
-        self.sync_present()
-        self.tick_ms(now)
+        self.sync_present(now)
         self._refresh_key = key
-        self._refresh_read = bytes(mem[self._refresh_in])
-        self._refresh_wrote = bytes(mem[self._refresh_out])
+        self._refresh_read = mem[self._refresh_in]  # slices of a bytearray are copies
+        self._refresh_wrote = mem[self._refresh_out]
 
     def tick_ms(self, now: float) -> None:
         _, pack_into, addr, _, mask = self._realtime_tick
@@ -368,18 +372,22 @@ class EmulatedServo:
         return Err.NONE
 
     def write(self, addr: int, data: bytes) -> int:
-        """check_write then apply_write, the plan looked up once."""
+        """check_write then apply_write (the same steps, the plan looked up once)."""
         if not data or addr < 0 or addr + len(data) > ct.TABLE_SIZE:
             return Err.ACCESS
-        segs = []
-        for t, o, n, checks in self._write_plan(addr, len(data)).parts:
-            seg = data[o:o + n]
+        plan = self._write_plan(addr, len(data))
+        for t, o, n, checks in plan.parts:
             if checks:
-                err = self._run_checks(checks, t, seg)
+                err = self._run_checks(checks, t, data[o:o + n])
                 if err:
                     return err
-            segs.append((t, seg))
-        self._apply_segments(segs)
+        mem = self.mem
+        torque = self._torque_addr
+        was_torque = mem[torque]
+        for t, o, n, _ in plan.parts:
+            mem[t:t + n] = data[o:o + n]
+        if not was_torque and mem[torque] and not any(t <= 116 < t + n for t, _, n, _ in plan.parts):
+            self.set("Goal Position", self.get("Present Position"))  # as _apply_segments
         return Err.NONE
 
     def apply_write(self, addr: int, data: bytes) -> None:
