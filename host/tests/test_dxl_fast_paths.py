@@ -235,3 +235,16 @@ def test_stuffing_shortcut_equals_the_byte_loop():
         body = bytes(rng.choice((0xFF, 0xFD, 0x00, rng.randrange(256))) for _ in range(rng.randrange(0, 40)))
         assert P.stuff(body) == _stuff_naive(body)
         assert P.unstuff(P.stuff(body)) == body
+
+
+def test_decoder_gives_up_a_cut_packet_when_any_later_packet_is_complete():
+    """A packet whose LEN was corrupted upwards waits for bytes that never come; a header
+    after it that is itself cut short must not hide the complete packet after that (the C
+    decoder finds it too: test_dxl_c_codec's noisy-stream property met this stream)."""
+    good = P.status(0, 0)
+    bad_len = bytearray(good)
+    bad_len[5] ^= 0x40                                          # LEN 4 -> 68
+    stream = P.status(0, 0, bytes(5)) + bytes(2) + bytes(bad_len) + good[:5] + good + bytes(2)
+    d = P.Decoder()
+    d.feed(stream)
+    assert [(p.id, p.inst, p.error, p.params) for p in d.packets()] == [(0, 0x55, 0, bytes(5)), (0, 0x55, 0, b"")]

@@ -267,9 +267,13 @@ class Decoder:
                 continue
             total = 7 + length
             if len(buf) < total:
-                # a packet that never completes is given up when a later header proves it truncated
+                # a packet that never completes is given up when a complete packet after it
+                # proves it truncated: any later header, not only the first (a header inside
+                # the cut packet may itself be cut short), as the C decoder does
                 nxt = buf.find(HEADER, 1)
-                if nxt > 0 and self._complete_candidate(nxt):
+                while nxt > 0 and not self._complete_candidate(nxt):
+                    nxt = buf.find(HEADER, nxt + 1)
+                if nxt > 0:
                     self._drop(nxt)
                     continue
                 return None
