@@ -271,13 +271,12 @@ class Bus:
         # fast reads: one packet, each servo appends its segment in turn; a servo that does
         # not answer ends the chain (the ones after it wait for it), so the packet is short
         parts: list[tuple[int, int, bytes]] = []
-        lengths = []
         delay = 0.0
         broken = False
+        servos, silent = self.servos, self.faults.silent
         for dxl_id, addr, length in items:
-            s = self.servos.get(dxl_id)
-            lengths.append(length)
-            if s is None or dxl_id in self.faults.silent or s.get("Status Return Level") < 1:
+            s = servos.get(dxl_id)
+            if s is None or dxl_id in silent or s.get("Status Return Level") < 1:
                 broken = True
                 break
             err, data = s.read(addr, length)

@@ -39,7 +39,10 @@ class MotionState:
 
 class MotionBackend(ABC):
     """What moves the emulated servos. attach() is called once per servo; step() advances
-    every attached servo by dt seconds under the given commands and returns their state."""
+    every attached servo by dt seconds under the given commands and returns their state.
+    Commands are read-only: a servo whose registers did not change hands over the same
+    MotionCommand object again. step() is called for every packet, with dt 0 when the
+    clock did not move (a backend may refresh its state from outside then)."""
 
     @abstractmethod
     def attach(self, servo_id: int, spec: ServoSpec, initial: MotionState) -> None: ...

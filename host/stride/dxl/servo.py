@@ -3,7 +3,14 @@ REBOOT, RAM reset), the access rules of READ/WRITE (read-only and undefined addr
 partial fields, ranges and limits, EEPROM locked while torque is on), REG_WRITE/ACTION,
 REBOOT, FACTORY_RESET, CLEAR, and Hardware Error Status with torque-off on shutdown.
 Motion itself is the bus's backend's job: the servo turns registers into a MotionCommand
-and a MotionState back into registers."""
+and a MotionState back into registers.
+
+The bus calls into every servo several times per control tick, so the hot paths work
+from what does not change between ticks: register codecs per control table, READ/WRITE
+plans through Indirect Data (kept while the Indirect Address bytes they were made from
+are unchanged, which is checked on every use), the field checks of a write per (address,
+length), the last MotionCommand while its registers are unchanged. reference.py keeps the
+straightforward versions; tests hold the two to byte-identical results."""
 
 from __future__ import annotations
 
