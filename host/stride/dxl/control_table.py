@@ -105,9 +105,10 @@ class ControlTable:
 
 
 class FieldGroup:
-    """Fields in ascending address order read with one struct call (the unused bytes
-    between them skipped) and written with one pack per contiguous run, values masked to
-    their size as EmulatedServo.set does. For the mock's per-tick register traffic."""
+    """Fields in ascending address order, read with one struct call (the bytes between
+    them skipped); `runs` are the contiguous runs among them, each with a pack_into of the
+    unsigned forms and the masks that wrap a value to its size as EmulatedServo.set does.
+    For the mock's per-tick register traffic."""
 
     def __init__(self, table: ControlTable, names: list[str]) -> None:
         fields = [table.field(n) for n in names]
@@ -137,10 +138,6 @@ class FieldGroup:
 
     def read(self, mem: bytearray) -> tuple[int, ...]:
         return self.unpack_from(mem, self.addr)
-
-    def write(self, mem: bytearray, values: tuple[int, ...] | list[int]) -> None:
-        for pack_into, addr, k, j, masks in self.runs:
-            pack_into(mem, addr, *[int(v) & m for v, m in zip(values[k:j], masks)])
 
 
 def _common(temp_limit: int, vmax: int, vmin: int, vrange: tuple[int, int], vel_limit: int,

@@ -46,9 +46,11 @@ _LIMITED = frozenset(("Goal Position", "Goal Velocity", "Goal Current", "Goal PW
 class _Plan:
     """How a READ or WRITE of (addr, length) maps onto memory through Indirect Data, as
     the straightforward per-byte walk finds it, kept until the Indirect Address bytes it
-    read change: `mem[key_lo:key_hi] == key` is the whole validity check (so any change of
-    the map, by whatever path, is seen). `parts`: (address, offset in the request, length)
-    runs: for a read, where each run of the reply comes from; for a write, the segments."""
+    read change: `mem[key_span] == key`, tested on every use, is the whole validity check
+    (so a change of the map by whatever path is seen; the span covers the few Indirect
+    Address bytes the walk read, 10 for the firmware's goal window). `parts`: (address,
+    offset in the request, length) runs: for a read, where each run of the reply comes
+    from; for a write, the segments, with their compiled checks as a fourth element."""
 
     __slots__ = ("key_span", "key", "parts", "fetch")
 
@@ -58,9 +60,6 @@ class _Plan:
         self.parts = tuple(parts)
         # reads: mem -> the runs' bytes (one bytearray, or a tuple of them to join)
         self.fetch = itemgetter(*[slice(a, a + n) for a, _, n, *_ in parts])
-
-    def valid(self, mem: bytearray) -> bool:
-        return mem[self.key_span] == self.key
 
 
 class EmulatedServo:
