@@ -39,6 +39,10 @@ def _indirect_target(addr: int, mem: bytearray, consulted: list[int] | None = No
     return None
 
 
+# Units as module constants: the per-tick conversions read them without attribute look-ups.
+_POSITION_UNIT, _VELOCITY_UNIT = ct.POSITION_UNIT, ct.VELOCITY_UNIT
+_CURRENT_UNIT, _LOAD_UNIT, _POSITION_CENTRE = ct.CURRENT_UNIT, ct.LOAD_UNIT, ct.POSITION_CENTRE
+
 # Fields whose writes are checked against other registers (EmulatedServo._limit_error).
 _LIMITED = frozenset(("Goal Position", "Goal Velocity", "Goal Current", "Goal PWM", "Operating Mode", "Torque Enable"))
 
@@ -89,12 +93,12 @@ class EmulatedServo:
         self._present_run = self._present_fields.runs[0]  # one pack for the four
         self._tick_moving_run = tick_moving.runs[0]
         self._torque_addr = table.field("Torque Enable").addr  # one unsigned byte: mem[a] is its value
-        self._homing = table.codecs["Homing Offset"]
-        self._moving_threshold = table.codecs["Moving Threshold"]
+        self._has_current = has_i
+        self._present_inputs = FieldGroup(table, ["Homing Offset", "Moving Threshold"])
         self._moving = table.codecs["Moving"]
         self._realtime_tick = table.codecs["Realtime Tick"]
         # refresh(): the registers sync_present/tick_ms read, and the span they write
-        read_from = [table.codecs[n] for n in ("Homing Offset", "Moving Threshold")]
+        read_from = [table.codecs[f.name] for f in self._present_inputs.fields]
         wrote = [table.codecs[f.name] for f in tick_moving.fields] + \
             [table.codecs[f.name] for f in self._present_fields.fields]
         self._refresh_in = slice(min(c[2] for c in read_from), max(c[3] for c in read_from))
@@ -164,12 +168,12 @@ class EmulatedServo:
         key = self.mem[g.addr:g.end]
         if key == self._command_key and self._command is not None:
             return self._command
-        if self.table.has_current:
+        has_i = self._has_current
+        if has_i:
             mode, homing, i_lim, v_lim, torque, pwm, i_goal, v_goal, p_acc, p_vel, goal = g.read(self.mem)
         else:
             mode, homing, v_lim, torque, pwm, v_goal, p_acc, p_vel, goal = g.read(self.mem)
             i_lim = i_goal = 0
-        has_i = self.table.has_current
         # the same expressions, in the same order, as the reference's (bit-identical floats);
         # positional, in MotionCommand's field order: torque_on, mode, goal_position,
         # goal_velocity, goal_current, goal_pwm, profile_velocity, profile_acceleration,
@@ -177,14 +181,14 @@ class EmulatedServo:
         cmd = MotionCommand(
             bool(torque),
             mode,
-            (goal - ct.POSITION_CENTRE - homing) * ct.POSITION_UNIT,
-            v_goal * ct.VELOCITY_UNIT,
-            i_goal * ct.CURRENT_UNIT if has_i else 0.0,
+            (goal - _POSITION_CENTRE - homing) * _POSITION_UNIT,
+            v_goal * _VELOCITY_UNIT,
+            i_goal * _CURRENT_UNIT if has_i else 0.0,
             pwm / 885.0,
-            p_vel * ct.VELOCITY_UNIT,
+            p_vel * _VELOCITY_UNIT,
             p_acc * 214.577 * 2 * math.pi / 3600.0,
-            v_lim * ct.VELOCITY_UNIT,
-            i_lim * ct.CURRENT_UNIT if has_i else math.inf,
+            v_lim * _VELOCITY_UNIT,
+            i_lim * _CURRENT_UNIT if has_i else math.inf,
         )
         self._command_key = bytes(key)
         self._command = cmd
@@ -196,13 +200,13 @@ class EmulatedServo:
         by field, with one pack per contiguous run of registers."""
         st = self.state
         mem = self.mem
-        homing = self._homing[0](mem, self._homing[2])[0]
-        ticks = int(round(st.position / ct.POSITION_UNIT)) + ct.POSITION_CENTRE + homing  # as _ticks()
-        velocity = int(round(st.velocity / ct.VELOCITY_UNIT))
-        if self.table.has_current:
-            current = int(round(st.current / ct.CURRENT_UNIT))
+        homing, threshold = self._present_inputs.read(mem)
+        ticks = int(round(st.position / _POSITION_UNIT)) + _POSITION_CENTRE + homing  # as _ticks()
+        velocity = int(round(st.velocity / _VELOCITY_UNIT))
+        if self._has_current:
+            current = int(round(st.current / _CURRENT_UNIT))
         else:
-            current = int(round(max(-1.0, min(1.0, st.current)) / ct.LOAD_UNIT))
+            current = int(round(max(-1.0, min(1.0, st.current)) / _LOAD_UNIT))
         pwm = int(round(st.pwm * 885))
         pack_into, addr, _, _, (m_pwm, m_cur, m_vel, m_pos) = self._present_run
         pack_into(mem, addr, pwm & m_pwm, current & m_cur, velocity & m_vel, ticks & m_pos)
@@ -210,7 +214,7 @@ class EmulatedServo:
         v = velocity & m_vel
         if v > m_vel >> 1:
             v -= m_vel + 1
-        moving = int(abs(v) > self._moving_threshold[0](mem, self._moving_threshold[2])[0])
+        moving = int(abs(v) > threshold)
         if now is None:
             _, pack_into, m_addr, _, _ = self._moving
             pack_into(mem, m_addr, moving)
