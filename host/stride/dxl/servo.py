@@ -43,8 +43,9 @@ def _indirect_target(addr: int, mem: bytearray, consulted: list[int] | None = No
 _POSITION_UNIT, _VELOCITY_UNIT = ct.POSITION_UNIT, ct.VELOCITY_UNIT
 _CURRENT_UNIT, _LOAD_UNIT, _POSITION_CENTRE = ct.CURRENT_UNIT, ct.LOAD_UNIT, ct.POSITION_CENTRE
 
-# Fields whose writes are checked against other registers (EmulatedServo._limit_error).
-_LIMITED = frozenset(("Goal Position", "Goal Velocity", "Goal Current", "Goal PWM", "Operating Mode", "Torque Enable"))
+# Limit rules of writes checked against other registers (_limit_rule, _run_checks).
+_LIMIT_POSITION, _LIMIT_ABS, _LIMIT_MODE, _LIMIT_TORQUE = range(4)
+_ABS_LIMITS = {"Goal Velocity": "Velocity Limit", "Goal Current": "Current Limit", "Goal PWM": "PWM Limit"}
 
 
 class _Plan:
@@ -342,43 +343,36 @@ class EmulatedServo:
     def _run_checks(self, checks: tuple[tuple, ...], addr: int, data: bytes) -> int:
         if not checks:
             return Err.NONE
-        torque = self.mem[self._torque_addr]
+        mem = self.mem
+        torque = mem[self._torque_addr]
         for c in checks:
             if len(c) == 1:
                 return c[0]  # structural error (undefined, read-only or partial field)
-            f, o, e, eeprom, lo, hi, limited = c
+            signed, o, e, eeprom, lo, hi, limit = c
             if eeprom and torque:
                 return Err.ACCESS
-            v = int.from_bytes(data[o:e], "little", signed=f.signed)
+            v = int.from_bytes(data[o:e], "little", signed=signed)
             if lo is not None and not lo <= v <= hi:
                 return Err.DATA_RANGE
-            if limited:
-                lim = self._limit_error(f, v, addr, data)
-                if lim:
-                    return lim
-        return Err.NONE
-
-    def _value_in(self, name: str, addr: int, data: bytes) -> int:
-        """The value a field will have after this write (the written one if covered)."""
-        unpack_from, _, f_addr, f_end, _ = self._codecs[name]
-        if addr <= f_addr and f_end <= addr + len(data):
-            return unpack_from(data, f_addr - addr)[0]
-        return unpack_from(self.mem, f_addr)[0]
-
-    def _limit_error(self, f: Field, v: int, addr: int, data: bytes) -> int:
-        if f.name == "Goal Position" and self._value_in("Operating Mode", addr, data) in (ct.MODE_POSITION,):
-            if not self._value_in("Min Position Limit", addr, data) <= v <= self._value_in("Max Position Limit", addr, data):
-                return Err.DATA_LIMIT
-        elif f.name == "Goal Velocity" and abs(v) > self._value_in("Velocity Limit", addr, data):
-            return Err.DATA_LIMIT
-        elif f.name == "Goal Current" and abs(v) > self._value_in("Current Limit", addr, data):
-            return Err.DATA_LIMIT
-        elif f.name == "Goal PWM" and abs(v) > self._value_in("PWM Limit", addr, data):
-            return Err.DATA_LIMIT
-        elif f.name == "Operating Mode" and v not in self.table.operating_modes:
-            return Err.DATA_RANGE
-        elif f.name == "Torque Enable" and v and self.get("Hardware Error Status"):
-            return Err.RESULT_FAIL  # torque stays off until REBOOT clears the error
+            if limit is None:
+                continue
+            # the reference's _limit_error, its _value_in look-ups resolved by _limit_rule:
+            # each source is (in the written data?, offset there or address, unpack_from)
+            kind = limit[0]
+            if kind == _LIMIT_POSITION:
+                _, (m_in, m_at, m_get), (l_in, l_at, l_get), (h_in, h_at, h_get) = limit
+                if m_get(data if m_in else mem, m_at)[0] == ct.MODE_POSITION and \
+                        not l_get(data if l_in else mem, l_at)[0] <= v <= h_get(data if h_in else mem, h_at)[0]:
+                    return Err.DATA_LIMIT
+            elif kind == _LIMIT_ABS:
+                _, (x_in, x_at, x_get) = limit
+                if abs(v) > x_get(data if x_in else mem, x_at)[0]:
+                    return Err.DATA_LIMIT
+            elif kind == _LIMIT_MODE:
+                if v not in self.table.operating_modes:
+                    return Err.DATA_RANGE
+            elif v and self.get("Hardware Error Status"):  # _LIMIT_TORQUE
+                return Err.RESULT_FAIL  # torque stays off until REBOOT clears the error
         return Err.NONE
 
     def write(self, addr: int, data: bytes) -> int:
@@ -453,11 +447,11 @@ class EmulatedServo:
 
 
 def _compile_checks(table: ControlTable, addr: int, length: int) -> tuple[tuple, ...]:
-    """The field walk of the reference's _check_direct over a direct write of `length` bytes at
-    `addr`, done once: per field that can refuse a value, (field, start, end in the data,
-    EEPROM, lo, hi, has a limit rule); a structural error (undefined or read-only address,
-    partial field) ends the list as a 1-tuple. Fields that accept any value are left out:
-    they cannot be the first error."""
+    """The field walk of the reference's _check_direct over a direct write of `length`
+    bytes at `addr`, done once: per field that can refuse a value, (signed, start and end
+    in the data, EEPROM, lo, hi, limit rule or None); a structural error (undefined or
+    read-only address, partial field) ends the list as a 1-tuple. Fields that accept any
+    value are left out: they cannot be the first error."""
     out: list[tuple] = []
     end = addr + length
     a = addr
@@ -469,8 +463,30 @@ def _compile_checks(table: ControlTable, addr: int, length: int) -> tuple[tuple,
         if f.addr != a or f.end > end:
             out.append((Err.DATA_LENGTH,))
             break
-        limited = f.name in _LIMITED
-        if f.eeprom or f.lo is not None or limited:
-            out.append((f, a - addr, f.end - addr, f.eeprom, f.lo, f.hi, limited))
+        limit = _limit_rule(table, f, addr, length)
+        if f.eeprom or f.lo is not None or limit is not None:
+            out.append((f.signed, a - addr, f.end - addr, f.eeprom, f.lo, f.hi, limit))
         a = f.end
     return tuple(out)
+
+
+def _limit_rule(table: ControlTable, f: Field, addr: int, length: int) -> tuple | None:
+    """The limit rule of the reference's _limit_error for field f written within a direct
+    write of (addr, length), each register it compares against resolved as the
+    reference's _value_in would: from the written data when the write covers it, else
+    from memory. None for fields without a rule."""
+    def source(name: str) -> tuple:
+        unpack_from, _, f_addr, f_end, _ = table.codecs[name]
+        if addr <= f_addr and f_end <= addr + length:
+            return True, f_addr - addr, unpack_from
+        return False, f_addr, unpack_from
+
+    if f.name == "Goal Position":
+        return _LIMIT_POSITION, source("Operating Mode"), source("Min Position Limit"), source("Max Position Limit")
+    if f.name in _ABS_LIMITS:
+        return _LIMIT_ABS, source(_ABS_LIMITS[f.name])
+    if f.name == "Operating Mode":
+        return (_LIMIT_MODE,)
+    if f.name == "Torque Enable":
+        return (_LIMIT_TORQUE,)
+    return None
