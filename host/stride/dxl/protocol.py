@@ -7,6 +7,7 @@ codec in firmware/drivers/stride_dxl_proto.c, tested against the same examples).
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -66,7 +67,7 @@ for _hi in range(256):
     _c = _CRC_TABLE[_hi]
     _base, _ch = (_c << 8) & 0xFFFF, _c >> 8
     _CRC_TABLE16.extend([_base ^ _CRC_TABLE[_ch ^ _lo] for _lo in range(256)])
-_WORD_UNPACKERS: dict[int, object] = {}  # word count -> Struct(">nH").unpack_from
+_WORD_UNPACKERS: dict[int, Callable[..., tuple[int, ...]]] = {}  # word count -> Struct(">nH").unpack_from
 
 
 def _crc16_span(buf: bytes | bytearray | memoryview, start: int, end: int, crc: int) -> int:
@@ -79,7 +80,7 @@ def _crc16_span(buf: bytes | bytearray | memoryview, start: int, end: int, crc: 
     if unpack_from is None:
         unpack_from = _WORD_UNPACKERS[words] = struct.Struct(f">{words}H").unpack_from
     table = _CRC_TABLE16
-    for w in unpack_from(buf, start):  # type: ignore[operator]
+    for w in unpack_from(buf, start):
         crc = table[crc ^ w]
     return crc
 
