@@ -43,6 +43,9 @@ def _indirect_target(addr: int, mem: bytearray, consulted: list[int] | None = No
 _POSITION_UNIT, _VELOCITY_UNIT = ct.POSITION_UNIT, ct.VELOCITY_UNIT
 _CURRENT_UNIT, _LOAD_UNIT, _POSITION_CENTRE = ct.CURRENT_UNIT, ct.LOAD_UNIT, ct.POSITION_CENTRE
 
+# Plans kept per servo (a controller uses a handful of (addr, length) pairs).
+_MAX_PLANS = 256
+
 # Limit rules of writes checked against other registers (_limit_rule, _run_checks).
 _LIMIT_POSITION, _LIMIT_ABS, _LIMIT_MODE, _LIMIT_TORQUE = range(4)
 _ABS_LIMITS = {"Goal Velocity": "Velocity Limit", "Goal Current": "Current Limit", "Goal PWM": "PWM Limit"}
@@ -262,7 +265,7 @@ class EmulatedServo:
         mem = self.mem
         plan = self._plans.get((addr, length, False))
         if plan is None or mem[plan.key_span] != plan.key:
-            plan = self._plans[addr, length, False] = self._read_plan(addr, length)
+            plan = self._remember((addr, length, False), self._read_plan(addr, length))
         if len(plan.parts) == 1:
             return Err.NONE, bytes(plan.fetch(mem))
         return Err.NONE, b"".join(plan.fetch(mem))
@@ -294,7 +297,13 @@ class EmulatedServo:
     def _write_plan(self, addr: int, length: int) -> _Plan:
         plan = self._plans.get((addr, length, True))
         if plan is None or self.mem[plan.key_span] != plan.key:
-            plan = self._plans[addr, length, True] = self._compile_write(addr, length)
+            plan = self._remember((addr, length, True), self._compile_write(addr, length))
+        return plan
+
+    def _remember(self, key: tuple[int, int, bool], plan: _Plan) -> _Plan:
+        if len(self._plans) >= _MAX_PLANS:
+            self._plans.clear()  # a client that reads every (addr, length) there is: start over
+        self._plans[key] = plan
         return plan
 
     def _compile_write(self, addr: int, length: int) -> _Plan:
@@ -319,8 +328,11 @@ class EmulatedServo:
     def _checks_for(self, addr: int, length: int) -> tuple[tuple, ...]:
         checks = self._checks.get((addr, length))
         if checks is None:
+            if len(self._checks) >= _MAX_PLANS:
+                self._checks.clear()
             checks = self._checks[addr, length] = _compile_checks(self.table, addr, length)
         return checks
+
     def check_write(self, addr: int, data: bytes) -> int:
         """Validate a WRITE without applying it: the first error number, or 0. Indirect Data
         takes the size, range and access of the address it stands for (e-manual)."""
