@@ -168,6 +168,15 @@ int main(int argc, char **argv)
     printf("READY\n");
     fflush(stdout);
 
+    /* In lockstep the run starts when the host is there: otherwise how much of the first
+     * ticks' output it sees would depend on when it connected. */
+    for (int i = 0; lockstep && i < n_links && !stop_flag; i++) {
+        while (links[i].listen_fd >= 0 && !stride_posix_stream_ready(&links[i]) && !stop_flag) {
+            struct pollfd pf = {links[i].listen_fd, POLLIN, 0};
+            poll(&pf, 1, 100);
+        }
+    }
+
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     uint64_t next_us = mono_us();
     for (long t = 0; !stop_flag && (max_ticks < 0 || t < max_ticks); t++) {
