@@ -168,8 +168,9 @@ class SimRunner:
             fn(self)
 
     def drive(self, done: Callable[[], bool], timeout: float) -> bool:
+        # frames are read only at tick boundaries (up to a TickMark): reading them at any
+        # other moment would make what the script sees depend on timing
         end = self.sim_time + timeout
-        self.client.poll()
         while not done():
             if self.sim_time >= end:
                 return done()

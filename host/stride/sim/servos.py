@@ -34,6 +34,7 @@ class MujocoServos(MotionBackend):
         self.at_limit = np.zeros(n)
         self.overloaded: set[int] = set()     # servo IDs that tripped (the runner raises them)
         self.states: dict[int, MotionState] = {}
+        self._fresh = False      # states match the world (cleared when the world may have moved)
         self.world.set_torque(self.torque_on)
 
     def servo_angle(self, j: int, q: float) -> float:
@@ -69,12 +70,16 @@ class MujocoServos(MotionBackend):
             for sid, j in self.joint_of.items():
                 if self.at_limit[j] >= OVERLOAD_TIME:
                     self.overloaded.add(sid)
+        if dt <= 0 and self._fresh:
+            return self.states   # nothing moved since the last report
         q, qd, tau = w.joint_positions(), w.joint_velocities(), w.joint_torques()
+        pos = (self.direction * q + self.offset).tolist()
+        vel = (self.direction * qd).tolist()
+        t = self.direction * tau
+        # servos without current sensing report load as a share of the maximum
+        cur = np.where(self.sensing & (self.kt > 0), t / np.where(self.kt > 0, self.kt, 1.0), t / self.stall).tolist()
         for sid, st in self.states.items():
             j = self.joint_of[sid]
-            st.position = self.servo_angle(j, q[j])
-            st.velocity = float(self.direction[j] * qd[j])
-            t = float(self.direction[j] * tau[j])
-            # servos without current sensing report load as a share of the maximum
-            st.current = t / self.kt[j] if self.sensing[j] and self.kt[j] > 0 else t / self.stall[j]
+            st.position, st.velocity, st.current = pos[j], vel[j], cur[j]
+        self._fresh = True
         return self.states

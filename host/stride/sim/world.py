@@ -193,13 +193,14 @@ class SimWorld:
         """Advance dt seconds; each servo's torque limit follows its torque-speed line."""
         m, d = self.model, self.data
         n = max(1, int(round(dt / m.opt.timestep)))
-        for _ in range(n):
-            speed = np.abs(d.qvel[self.vadr])
-            lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0) * self.enabled
-            fr = m.actuator_forcerange
-            fr[self.act, 0] = -lim
-            fr[self.act, 1] = lim
-            mujoco.mj_step(m, d)
+        # the limit follows the speed once per control period (a servo's own current loop
+        # is not faster than that); the physics steps run in one call
+        speed = np.abs(d.qvel[self.vadr])
+        lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0) * self.enabled
+        fr = m.actuator_forcerange
+        fr[self.act, 0] = -lim
+        fr[self.act, 1] = lim
+        mujoco.mj_step(m, d, nstep=n)
 
     # --- loads and forces ----------------------------------------------------------------
     def set_load_mass(self, index: int, mass: float) -> None:
