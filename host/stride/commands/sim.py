@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from ..cli import UserError
 from ..link.client import LinkError
@@ -22,6 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--scenario", choices=SCENARIOS, help="a shipped scenario")
     g.add_argument("--script", help="a file of console commands (and wait / wait-idle / world-* lines)")
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
+    p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
+    p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
+    p.add_argument("--record-size", default="640x480", metavar="WxH", help="video and snapshot size (default 640x480)")
     p.add_argument("--realtime", action="store_true",
                    help="run on the wall clock until stopped; prints LINK <spec> first for `stride console --link`")
     p.set_defaults(func=run)
@@ -48,6 +52,17 @@ def run(args: argparse.Namespace) -> int:
         sess = scenario_session(args.scenario, robot) if args.scenario else script_session(args.script, robot)
     except (ModelError, ScriptError, KeyError) as exc:
         raise UserError(str(exc)) from None
+    recorder = None
+    if args.record or args.snapshot:
+        from ..sim.record import Recorder
+
+        try:
+            w, h = (int(v) for v in args.record_size.lower().split("x"))
+        except ValueError:
+            raise UserError(f"--record-size '{args.record_size}' is not WIDTHxHEIGHT") from None
+        recorder = Recorder(sess.world, args.record, args.snapshot, (w, h),
+                            control_rate=robot.gait["control_rate_hz"])
+        sess.runner.on_tick.append(recorder)
     with sess:
         try:
             summary = sess.run()
@@ -56,6 +71,9 @@ def run(args: argparse.Namespace) -> int:
         except LinkError as exc:
             print("\n".join(sess.log), file=sys.stderr)
             raise UserError(f"the firmware refused a command: {exc}") from None
+        finally:
+            if recorder is not None:
+                recorder.close()
     if args.json:
         print(json.dumps(summary))
     else:
