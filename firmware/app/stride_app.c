@@ -16,6 +16,7 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
 {
     memset(a, 0, sizeof *a);
     a->m = m;
+    if (clock) a->clock = *clock;
     stride_params_init(&a->params, m);
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
@@ -61,9 +62,9 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     stride_fp_status fp = STRIDE_FP_OK;
     switch (cmd->kind) {
     case STRIDE_CMD_ESTOP:
+        /* torque off goes out in this tick's bus slot, instead of the goal write: the tick
+         * sees torque_on != bus_torque and sends the torque write without starting a cycle */
         stride_ctl_estop(c);
-        if (a->have_bus) stride_dxl_set_torque(&a->bus, false);
-        a->bus_torque = 0;
         break;
     case STRIDE_CMD_STOP: stride_ctl_stop(c); break;
     case STRIDE_CMD_TORQUE: r = stride_ctl_torque(c, cmd->u.torque.enable); break;
@@ -223,6 +224,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
 void stride_app_tick(stride_app *a, uint32_t now_ms)
 {
     stride_controller *c = &a->ctl;
+    uint32_t t0 = a->clock.now_us ? stride_clock_now(&a->clock) : 0u;
     a->ticks++;
     watch_bus(a);
     stride_link_cmd cmd;
@@ -248,4 +250,8 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
         }
     }
     telemetry(a, now_ms);
+    if (a->clock.now_us) {
+        a->compute_us = (uint32_t)(stride_clock_now(&a->clock) - t0);
+        if (a->compute_us > a->compute_max_us) a->compute_max_us = a->compute_us;
+    }
 }

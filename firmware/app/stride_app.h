@@ -21,9 +21,10 @@ typedef struct {
     uint8_t bus_fault_latched;
     uint8_t host_lost_latched;
     uint8_t have_bus;              /* 0: no servo bus (link-only bench runs) */
+    stride_hal_clock clock;        /* times the tick for TickStats (NULL now_us: not timed) */
     uint32_t ticks;
     uint32_t overruns;             /* ticks whose bus cycle could not start (bus still busy) */
-    uint32_t compute_us, compute_max_us;
+    uint32_t compute_us, compute_max_us; /* the last tick's own time (not the bus wait), its maximum */
     uint16_t step_count;
     uint16_t violation_step;       /* step index of the last violation reported */
 } stride_app;

@@ -58,6 +58,17 @@ static int push(stride_link *l, uint8_t type, const uint8_t *data, int len)
     return 0;
 }
 
+int stride_link_tx_push(stride_link *l, const stride_can_frame *f)
+{
+    if (l->tx_len == STRIDE_LINK_TX_FRAMES) {
+        l->count.tx_overruns++;
+        return -1;
+    }
+    l->tx[(l->tx_head + l->tx_len) % STRIDE_LINK_TX_FRAMES] = *f;
+    l->tx_len++;
+    return 0;
+}
+
 int stride_link_tx_pop(stride_link *l, stride_can_frame *f)
 {
     if (l->tx_len == 0) return 0;

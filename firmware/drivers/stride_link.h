@@ -234,6 +234,8 @@ int stride_link_send_param_value(stride_link *l, uint8_t seq, uint16_t id, float
 /* Transmit side, for the port. CAN: pop whole frames. Serial: peek at the pending encoded
  * bytes, write what the port can, consume that many. */
 int stride_link_tx_pop(stride_link *l, stride_can_frame *f);
+/* Queue a frame as it is (ID included) for sending: 0, or -1 when the ring is full (counted). */
+int stride_link_tx_push(stride_link *l, const stride_can_frame *f);
 size_t stride_link_tx_serial_peek(stride_link *l, const uint8_t **bytes);
 void stride_link_tx_serial_consume(stride_link *l, size_t n);
 

@@ -5,7 +5,10 @@
  *   slcan-pty[:PATH]   Lawicel/slcan ASCII on a pseudo-terminal: python-can's "slcan"
  *   slcan-tcp:[HOST:]PORT  the same on TCP (python-can slcan with socket://HOST:PORT)
  *   socketcan:IFACE    Linux SocketCAN raw socket (built where <linux/can.h> exists)
- * All I/O is non-blocking: stride_posix_link_poll never waits. */
+ * All I/O is non-blocking: stride_posix_link_poll never waits. Received frames go into the
+ * rx endpoint, frames to send come out of the tx endpoint: the same one for a single link;
+ * a board serving several links at once gives each its own tx ring and copies every frame
+ * into each (stride_posix_link_fanout), so each host gets all the telemetry. */
 #ifndef LINK_POSIX_H
 #define LINK_POSIX_H
 
@@ -31,8 +34,10 @@ typedef struct {
 } stride_posix_link;
 
 int stride_posix_link_open(stride_posix_link *p, const char *spec);
-/* Read what is there into the endpoint, write what the OS takes; -1 on a fatal error. */
-int stride_posix_link_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms);
+/* Read what is there into rx, write what the OS takes from tx; -1 on a fatal error. */
+int stride_posix_link_poll(stride_posix_link *p, stride_link *rx, stride_link *tx, uint32_t now_ms);
+/* Move every frame waiting in src's transmit ring into each of the n tx rings. */
+void stride_posix_link_fanout(stride_link *src, stride_link *tx, int n);
 void stride_posix_link_close(stride_posix_link *p);
 uint32_t stride_posix_now_ms(void);
 
@@ -41,9 +46,9 @@ int stride_posix_stream_open(stride_posix_link *p, const char *where, int pty);
 int stride_posix_stream_ready(stride_posix_link *p); /* accepts a client when listening; 1 if fd usable */
 void stride_posix_stream_drop(stride_posix_link *p); /* client gone */
 /* slcan (link_slcan.c) */
-int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms);
+int stride_posix_slcan_poll(stride_posix_link *p, stride_link *rx, stride_link *tx, uint32_t now_ms);
 /* socketcan (link_socketcan.c) */
 int stride_posix_socketcan_open(stride_posix_link *p, const char *iface);
-int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms);
+int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *rx, stride_link *tx, uint32_t now_ms);
 
 #endif

@@ -51,7 +51,7 @@ static int parse_std(const char *s, int n, stride_can_frame *f)
     return 0;
 }
 
-static void command(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+static void command(stride_posix_link *p, stride_link *l, uint32_t now_ms) /* l: the rx endpoint */
 {
     const char *s = p->line;
     int n = p->line_len;
@@ -99,7 +99,7 @@ static void format_frame(stride_posix_link *p, const stride_can_frame *f)
 
 static void slcan_drain(stride_posix_link *p, stride_link *l);
 
-int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+int stride_posix_slcan_poll(stride_posix_link *p, stride_link *rx, stride_link *l, uint32_t now_ms)
 {
     if (!stride_posix_stream_ready(p)) {
         stride_can_frame f;
@@ -114,7 +114,7 @@ int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_m
             for (ssize_t i = 0; i < n; i++) {
                 char c = buf[i];
                 if (c == '\r') {
-                    command(p, l, now_ms);
+                    command(p, rx, now_ms);
                     p->line_len = 0;
                     slcan_drain(p, l); /* answer as we go: a burst cannot overrun the ring */
                 } else if (c == '\n') {
@@ -123,7 +123,7 @@ int stride_posix_slcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_m
                     p->line[p->line_len++] = c;
                 } else {
                     p->line_len = 0; /* overlong: drop the line */
-                    l->rx.malformed++;
+                    rx->rx.malformed++;
                 }
             }
             continue;

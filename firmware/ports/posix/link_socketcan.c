@@ -47,14 +47,14 @@ int stride_posix_socketcan_open(stride_posix_link *p, const char *iface)
     return 0;
 }
 
-int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *rx, stride_link *l, uint32_t now_ms)
 {
     struct can_frame cf;
     while (read(p->fd, &cf, sizeof cf) == (ssize_t)sizeof cf) {
         if (cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) continue;
         stride_can_frame f = {.id = (uint16_t)(cf.can_id & CAN_SFF_MASK), .dlc = cf.can_dlc > 8 ? 8 : cf.can_dlc};
         memcpy(f.data, cf.data, f.dlc);
-        stride_link_rx_frame(l, &f, now_ms);
+        stride_link_rx_frame(rx, &f, now_ms);
     }
     stride_can_frame f;
     while (l->tx_len > 0) {
@@ -76,9 +76,9 @@ int stride_posix_socketcan_open(stride_posix_link *p, const char *iface)
     return -1;
 }
 
-int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+int stride_posix_socketcan_poll(stride_posix_link *p, stride_link *rx, stride_link *l, uint32_t now_ms)
 {
-    (void)p, (void)l, (void)now_ms;
+    (void)p, (void)rx, (void)l, (void)now_ms;
     return -1;
 }
 #endif

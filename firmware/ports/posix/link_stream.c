@@ -160,7 +160,7 @@ static void framed_drain(stride_posix_link *p, stride_link *l)
     }
 }
 
-static int framed_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+static int framed_poll(stride_posix_link *p, stride_link *rx, stride_link *l, uint32_t now_ms)
 {
     if (!stride_posix_stream_ready(p)) {
         discard_tx(l); /* nobody to talk to */
@@ -170,7 +170,7 @@ static int framed_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
     for (;;) {
         ssize_t n = read(p->fd, buf, sizeof buf);
         if (n > 0) {
-            stride_link_rx_bytes(l, buf, (size_t)n, now_ms);
+            stride_link_rx_bytes(rx, buf, (size_t)n, now_ms);
             framed_drain(p, l); /* answers go out as they are made: a burst cannot overrun the ring */
             continue;
         }
@@ -220,13 +220,20 @@ int stride_posix_link_open(stride_posix_link *p, const char *spec)
     return -1;
 }
 
-int stride_posix_link_poll(stride_posix_link *p, stride_link *l, uint32_t now_ms)
+int stride_posix_link_poll(stride_posix_link *p, stride_link *rx, stride_link *tx, uint32_t now_ms)
 {
     switch (p->codec) {
-    case STRIDE_POSIX_CODEC_SLCAN: return stride_posix_slcan_poll(p, l, now_ms);
-    case STRIDE_POSIX_CODEC_SOCKETCAN: return stride_posix_socketcan_poll(p, l, now_ms);
-    default: return framed_poll(p, l, now_ms);
+    case STRIDE_POSIX_CODEC_SLCAN: return stride_posix_slcan_poll(p, rx, tx, now_ms);
+    case STRIDE_POSIX_CODEC_SOCKETCAN: return stride_posix_socketcan_poll(p, rx, tx, now_ms);
+    default: return framed_poll(p, rx, tx, now_ms);
     }
+}
+
+void stride_posix_link_fanout(stride_link *src, stride_link *tx, int n)
+{
+    stride_can_frame f;
+    while (stride_link_tx_pop(src, &f))
+        for (int i = 0; i < n; i++) stride_link_tx_push(&tx[i], &f); /* a full ring counts its overrun */
 }
 
 void stride_posix_link_close(stride_posix_link *p)

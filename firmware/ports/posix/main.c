@@ -30,6 +30,7 @@ static stride_model model;
 static stride_app app;
 static stride_posix_uart bus_uart;
 static stride_posix_link links[MAX_LINKS];
+static stride_link link_tx[MAX_LINKS]; /* per-link transmit rings when serving several links */
 static int n_links;
 static volatile sig_atomic_t stop_flag;
 static uint32_t vclock_us;
@@ -52,13 +53,20 @@ static void usage(void)
                     "                 [--lockstep] [--ticks N] [--reply-margin-us US]\n");
 }
 
+/* Commands from every link go into the app's endpoint. With one link its frames go straight
+ * out; with several, each frame is copied to every link's own ring (every host sees all the
+ * telemetry and every Ack; the host matches Acks by its own sequence numbers). */
 static void poll_links(uint32_t now_ms)
 {
-    for (int i = 0; i < n_links; i++) {
-        if (stride_posix_link_poll(&links[i], &app.link, now_ms) < 0) {
-            fprintf(stderr, "stride_fw: link %s failed\n", links[i].name);
-            stop_flag = 1;
+    for (int pass = 0; pass < (n_links > 1 ? 2 : 1); pass++) {
+        for (int i = 0; i < n_links; i++) {
+            stride_link *tx = n_links > 1 ? &link_tx[i] : &app.link;
+            if (stride_posix_link_poll(&links[i], &app.link, tx, now_ms) < 0) {
+                fprintf(stderr, "stride_fw: link %s failed\n", links[i].name);
+                stop_flag = 1;
+            }
         }
+        if (n_links > 1) stride_posix_link_fanout(&app.link, link_tx, n_links); /* sent on the next pass */
     }
 }
 
@@ -163,6 +171,7 @@ int main(int argc, char **argv)
             fprintf(stderr, "stride_fw: cannot open link '%s'\n", link_specs[i]);
             return 1;
         }
+        stride_link_init(&link_tx[i], (uint8_t)node, NULL, 0, 0);
         printf("LINK %s %s\n", link_specs[i], links[i].name);
     }
     printf("READY\n");

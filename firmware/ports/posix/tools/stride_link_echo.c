@@ -274,7 +274,7 @@ int main(int argc, char **argv)
     int was_lost = 1;
     while (!quit) {
         uint32_t now = stride_posix_now_ms();
-        for (int i = 0; i < n_links; i++) stride_posix_link_poll(&ports[i], &links[i], now);
+        for (int i = 0; i < n_links; i++) stride_posix_link_poll(&ports[i], &links[i], &links[i], now);
         if ((int32_t)(now - next) >= 0) {
             next += (uint32_t)tick_ms;
             if ((int32_t)(now - next) >= 0) next = now + (uint32_t)tick_ms;
@@ -299,7 +299,7 @@ int main(int argc, char **argv)
             uint32_t compute = stride_posix_now_ms() - now;
             for (int i = 0; i < n_links; i++) {
                 telemetry(&links[i], now, compute * 1000u);
-                stride_posix_link_poll(&ports[i], &links[i], now);
+                stride_posix_link_poll(&ports[i], &links[i], &links[i], now);
             }
             fflush(stdout);
         }
