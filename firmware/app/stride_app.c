@@ -11,6 +11,11 @@ _Static_assert(STRIDE_CTL_ERR_ESTOP == STRIDE_ERR_ESTOP && STRIDE_CTL_ERR_HOST_L
 _Static_assert((int)STRIDE_CTL_FAULT == (int)STRIDE_STATE_FAULT && (int)STRIDE_CTL_WALKING == (int)STRIDE_STATE_WALKING,
                "controller and link states must agree");
 
+static int param_check(void *ctx, int index, float value)
+{
+    return stride_ctl_param_ok((const stride_controller *)ctx, index, value);
+}
+
 int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const stride_hal_uart *uart,
                     const stride_hal_clock *clock, uint32_t reply_margin_us, int *bad_servo)
 {
@@ -20,6 +25,8 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
     stride_params_init(&a->params, m);
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
+    a->link.param_check = param_check;
+    a->link.param_ctx = &a->ctl;
     *bad_servo = -1;
     if (uart) {
         stride_dxl_config cfg;

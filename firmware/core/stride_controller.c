@@ -17,6 +17,17 @@ static const struct { int8_t link; int8_t gait; } param_map[] = {
 #define N_PARAM_MAP (int)(sizeof param_map / sizeof param_map[0])
 #define COMP_MAX 0.3f /* rad: the largest compliance correction a target gets */
 
+int stride_ctl_param_ok(const stride_controller *c, int index, float value)
+{
+    for (int i = 0; i < N_PARAM_MAP; i++) {
+        if (param_map[i].link != index) continue;
+        float lo, hi;
+        stride_gait_param_range(c->m, param_map[i].gait, &lo, &hi);
+        return value >= lo && value <= hi;
+    }
+    return isfinite(value);
+}
+
 void stride_ctl_params(stride_controller *c, const stride_params *p)
 {
     for (int i = 0; i < N_PARAM_MAP; i++) {

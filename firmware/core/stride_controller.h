@@ -91,6 +91,9 @@ void stride_ctl_stop(stride_controller *c);
 /* Loads and forces by host slot (0..STRIDE_CTL_SLOTS-1); body is a body index. */
 stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset);
 stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int body, stride_vec3 force, stride_vec3 point);
+/* 1 when the link parameter (stride_param_index) may take this value on this robot: the
+ * gait's share is checked against the model's own range (stride_gait_param_range). */
+int stride_ctl_param_ok(const stride_controller *c, int index, float value);
 /* Parameters changed by the host: copy the gait's share into the gait parameters. */
 void stride_ctl_params(stride_controller *c, const stride_params *p);
 /* One control tick. */

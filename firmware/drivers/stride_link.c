@@ -196,6 +196,16 @@ static void refuse_range(stride_link *l, uint8_t type, uint8_t seq, uint16_t fie
 static void on_param(stride_link *l, uint8_t type, uint8_t seq, uint16_t id, int set, float value)
 {
     stride_param_status st = STRIDE_PARAM_UNKNOWN;
+    if (l->params && set && l->param_check) {
+        int i = stride_param_index_of(id);
+        const stride_param_info *info = i >= 0 ? &stride_param_table[i] : NULL;
+        /* in the table's range but not the robot's: refused, the value stays as it was */
+        if (info && value >= info->min && value <= info->max && !l->param_check(l->param_ctx, i, value)) {
+            l->count.out_of_range++;
+            refuse(l, type, seq, STRIDE_RESULT_OUT_OF_RANGE, id);
+            return;
+        }
+    }
     if (l->params) st = set ? stride_params_set(l->params, id, value) : stride_params_get(l->params, id, &value);
     if (st == STRIDE_PARAM_UNKNOWN) {
         refuse(l, type, seq, STRIDE_RESULT_UNKNOWN_PARAMETER, id);

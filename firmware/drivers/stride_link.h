@@ -160,6 +160,10 @@ typedef struct {
     uint8_t protocol;                   /* advertised version: STRIDE_LINK_PROTOCOL_VERSION */
     uint8_t n_joints, n_bodies;         /* index limits for Load/Force links (0: no check) */
     stride_params *params;              /* shared with the controller */
+    /* optional second range check of a ParamSet (by stride_param_index): the robot's own
+     * limits, narrower than the table's (e.g. the model's maximum step length); 0 refuses */
+    int (*param_check)(void *ctx, int index, float value);
+    void *param_ctx;
     stride_link_deframer rx;
     stride_link_counters count;
     /* command FIFO; estop and stop are latched apart so a full queue cannot delay them */

@@ -12,6 +12,7 @@
 #include <cmocka.h>
 #include "stride_link.h"
 #include "stride_link_msgs.h"
+#include "stride_controller.h"
 
 static stride_link L;
 static stride_params P;
@@ -268,6 +269,43 @@ static void params_from_model_gait(void **state)
     assert_float_equal(p.v[STRIDE_P_ALPHA], 0.0002f, 0.0f);
 }
 
+static int ctl_check(void *ctx, int index, float value)
+{
+    return stride_ctl_param_ok((const stride_controller *)ctx, index, value);
+}
+
+/* A ParamSet inside the table's range but outside the robot's own (the model's maximum step
+ * length) is refused and leaves the value; inside both it is taken. */
+static void parameters_refused_by_the_robot(void **state)
+{
+    (void)state;
+    static stride_model m;
+    static stride_controller c;
+    stride_model_result r = stride_model_load(&m, stride_model_default_blob, stride_model_default_blob_len);
+    assert_int_equal(r.status, STRIDE_MODEL_OK);
+    stride_params_init(&P, &m);
+    stride_ctl_init(&c, &m, &P);
+    L.param_check = ctl_check;
+    L.param_ctx = &c;
+    float before = P.v[STRIDE_P_STEP_LENGTH];
+    float too_long = 0.5f * (m.gait.max_step_length + 0.30f); /* table max 0.30 m */
+    SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 1, .id = 10, .value = too_long);
+    expect_ack(STRIDE_MSG_PARAM_SET, 1, STRIDE_RESULT_OUT_OF_RANGE, 10);
+    assert_float_equal(P.v[STRIDE_P_STEP_LENGTH], before, 0.0f);
+    float v = -1.0f;
+    SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 2, .id = 10, .value = 0.5f * m.gait.max_step_length);
+    param_value_of(10, &v, 2);
+    expect_ack(STRIDE_MSG_PARAM_SET, 2, STRIDE_RESULT_OK, 10);
+    assert_float_equal(v, 0.5f * m.gait.max_step_length, 0.0f);
+    stride_ctl_params(&c, &P);
+    assert_float_equal(c.gp.v[STRIDE_GP_STEP_LENGTH], 0.5f * m.gait.max_step_length, 0.0f);
+    /* a parameter the gait does not own is checked by the table alone */
+    SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 3, .id = 20, .value = 0.004f);
+    param_value_of(20, &v, 3);
+    expect_ack(STRIDE_MSG_PARAM_SET, 3, STRIDE_RESULT_OK, 20);
+    L.param_check = NULL;
+}
+
 static void path_begin_points_commit(void **state)
 {
     (void)state;
@@ -448,6 +486,7 @@ int main(void)
         cmocka_unit_test_setup(flush_answers_every_queued_command, setup),
         cmocka_unit_test_setup(parameters_get_set_refuse, setup),
         cmocka_unit_test_setup(params_from_model_gait, setup),
+        cmocka_unit_test_setup(parameters_refused_by_the_robot, setup),
         cmocka_unit_test_setup(path_begin_points_commit, setup),
         cmocka_unit_test_setup(loads_and_forces, setup),
         cmocka_unit_test_setup(watchdog_is_a_function_of_time, setup),

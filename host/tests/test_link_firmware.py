@@ -387,6 +387,11 @@ def test_every_refusal_path(fw):
         # parameters: out of range, unknown
         r = refused(c.param_set, "alpha", 0.5)
         assert r.result_name == "out_of_range" and "alpha" in str(r) and "0..0.01" in str(r)
+        # inside the table's range (0..0.30 m) but beyond this robot's maximum step (0.08 m)
+        assert refused(c.param_set, "step_length", 0.2).result_name == "out_of_range"
+        assert refused(c.param_set, "step_duration", 4.5).result_name == "out_of_range"  # gait: 4 s at most
+        assert c.param_get("step_length") == pytest.approx(0.05)
+        assert c.param_set("step_length", 0.06) == pytest.approx(0.06)
         assert refused(c.param_get, 999).result_name == "unknown_parameter"
         assert refused(c.param_set, 999, 1.0).result_name == "unknown_parameter"
         assert c.param_get("alpha") == pytest.approx(0.0002)  # unchanged

@@ -218,7 +218,8 @@ class LinkClient:
         if rname in ("out_of_range", "unknown_parameter") and name in ("ParamSet", "ParamGet"):
             try:
                 p = ptable.lookup(detail)
-                return f"parameter {p.name}: allowed {p.min:g}..{p.max:g} {p.unit}"
+                # the board may also hold the robot's own, narrower limit (e.g. its maximum step)
+                return f"parameter {p.name}: allowed {p.min:g}..{p.max:g} {p.unit}, within this robot's limits"
             except KeyError:
                 return f"parameter ID {detail}"
         if rname == "incomplete" and name == "PathCommit":
