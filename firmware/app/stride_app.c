@@ -141,6 +141,9 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
         break;
     case STRIDE_CMD_NONE: break;
     }
+    if (r == STRIDE_CTL_OK &&
+        (cmd->kind == STRIDE_CMD_WALK_TO || cmd->kind == STRIDE_CMD_PATH || cmd->kind == STRIDE_CMD_WALK_VELOCITY))
+        a->plan_host_seq[(c->plan_seq >> 8) & 15u] = cmd->seq;
     stride_link_ack(&a->link, cmd, result_of(r, fp), r == STRIDE_CTL_REFUSED ? (uint16_t)fp : 0u);
     if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
 }
@@ -160,6 +163,13 @@ static void watch_bus(stride_app *a)
     if (st == STRIDE_DXL_READY && a->ctl.state != STRIDE_CTL_FAULT) a->bus_fault_latched = 0;
 }
 
+/* The seq a FootprintDone carries: the host's Footprint seq, or for a planned step the seq
+ * of the WalkTo / PathCommit / WalkVelocity that planned it. */
+static uint8_t host_seq_of(const stride_app *a, uint32_t seq)
+{
+    return seq < 256u ? (uint8_t)seq : a->plan_host_seq[(seq >> 8) & 15u];
+}
+
 static void events(stride_app *a)
 {
     stride_gait_event ev;
@@ -167,11 +177,11 @@ static void events(stride_app *a)
         if (ev.kind == STRIDE_EV_STEP_DONE) {
             a->step_count++;
             if (ev.seq != STRIDE_SEQ_INTERNAL)
-                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 0, ev.achieved.x,
+                stride_link_send_footprint_done(&a->link, host_seq_of(a, ev.seq), (uint8_t)ev.foot, 0, ev.achieved.x,
                                                 ev.achieved.y, ev.achieved.yaw);
         } else if (ev.kind == STRIDE_EV_REJECTED || ev.kind == STRIDE_EV_CANCELLED) {
             if (ev.seq != STRIDE_SEQ_INTERNAL)
-                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 2, ev.requested.x,
+                stride_link_send_footprint_done(&a->link, host_seq_of(a, ev.seq), (uint8_t)ev.foot, 2, ev.requested.x,
                                                 ev.requested.y, ev.requested.yaw);
         }
     }

@@ -58,6 +58,7 @@ void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_p
     reset_motion(c);
     for (int i = 0; i < STRIDE_CTL_SLOTS; i++) c->load_slot[i] = c->force_slot[i] = -1;
     for (int j = 0; j < m->n_joints; j++) c->q_target[j] = m->joints[j].q_rest;
+    c->next_seq = 256u;
     c->state = STRIDE_CTL_BOOTING;
 }
 
@@ -147,8 +148,8 @@ stride_ctl_result stride_ctl_walk_to(stride_controller *c, float x, float y, flo
     stride_ctl_result r = walking_allowed(c);
     if (r != STRIDE_CTL_OK) return r;
     stride_floor_pose goal = {x, y, yaw};
-    uint32_t seq = c->next_seq;
-    c->next_seq += 256u;
+    uint32_t seq = c->plan_seq = c->next_seq;
+    c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
     return from_fp(stride_gait_walk_to(c->m, &c->gait, &c->gp, &goal, seq), status);
 }
 
@@ -156,8 +157,8 @@ stride_ctl_result stride_ctl_path(stride_controller *c, const float (*pts)[2], i
 {
     stride_ctl_result r = walking_allowed(c);
     if (r != STRIDE_CTL_OK) return r;
-    uint32_t seq = c->next_seq;
-    c->next_seq += 256u;
+    uint32_t seq = c->plan_seq = c->next_seq;
+    c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
     return from_fp(stride_gait_follow_path(c->m, &c->gait, &c->gp, pts, n, seq), status);
 }
 
@@ -165,8 +166,8 @@ stride_ctl_result stride_ctl_velocity(stride_controller *c, float vx, float vy, 
 {
     stride_ctl_result r = walking_allowed(c);
     if (r != STRIDE_CTL_OK) return r;
-    uint32_t seq = c->next_seq;
-    c->next_seq += 256u;
+    uint32_t seq = c->plan_seq = c->next_seq;
+    c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
     return from_fp(stride_gait_walk_velocity(c->m, &c->gait, &c->gp, vx, vy, wz, seq), status);
 }
 

@@ -69,7 +69,10 @@ typedef struct {
     uint16_t errors;                        /* STRIDE_ERR_* style bits, latched */
     uint32_t tick;
     float dt;
-    uint32_t next_seq;                      /* sequence numbers for planned footprints */
+    /* sequence numbers of planned footprints: plan k's steps are k*256 + 0, 1, ...; plans
+     * start at 256 so they never collide with a host footprint's seq (0..255) */
+    uint32_t next_seq;
+    uint32_t plan_seq;                      /* base of the last plan accepted */
 } stride_controller;
 
 void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_params *p);

@@ -1254,7 +1254,7 @@ struct stride_link_msgs_param_value_t {
  */
 struct stride_link_msgs_footprint_done_t {
     /**
-     * seq of the Footprint
+     * seq of the Footprint, or of the WalkTo, PathCommit or WalkVelocity that planned the step
      *
      * Range: 0..255 (0..255 -)
      * Scale: 1

@@ -249,14 +249,22 @@ def test_every_command_and_telemetry(fw, transport):
 
         # walk-to (relative), path of 10 points (relative): walk, then stop ends them
         steps = int(hb["step_count"])
+        t = time.monotonic()
         c.walk_to(0.06, 0.0, 0.0, relative=True)
+        seq_walk = c._seq
         wait_state(c, "walking")
         hb = wait_state(c, "standing", timeout=10)
         assert hb["step_count"] >= steps + 2
+        # the planned steps report the WalkTo's seq, ending side by side 6 cm further on
+        walked = rec.of("FootprintDone", t)
+        assert len(walked) >= 2 and {int(m["seq"]) for m in walked} == {seq_walk}
+        assert {int(m["foot"]) for m in walked} == {0, 1} and all(m["outcome"] == 0 for m in walked)
+        assert walked[-1]["x"] == pytest.approx(0.04 + 0.06, abs=0.01) and walked[-2]["x"] == pytest.approx(0.10, abs=0.01)
         t = time.monotonic()
         c.path([(0.03 * i, 0.002 * i * i) for i in range(10)], relative=True)
+        seq_path = c._seq  # the PathCommit's
         wait_state(c, "walking")
-        done_after(rec, t)
+        assert done_after(rec, t)["seq"] == seq_path
         c.stop()
         hb = wait_state(c, "standing", timeout=6)
         assert hb["queue_depth"] == 0
@@ -264,8 +272,9 @@ def test_every_command_and_telemetry(fw, transport):
         # walk velocity, then stop
         t = time.monotonic()
         c.velocity(0.05, 0.0, 0.1)
+        seq_vel = c._seq
         wait_state(c, "walking")
-        done_after(rec, t)
+        assert done_after(rec, t)["seq"] == seq_vel
         c.stop()
         wait_state(c, "standing", timeout=6)
 
