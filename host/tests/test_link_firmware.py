@@ -327,14 +327,22 @@ def test_estop_while_walking(fw, transport):
         assert fw.torque_enable() == [1] * N_JOINTS
         c.velocity(0.05)
         wait_state(c, "walking")
+        # the firmware takes the estop at its next tick and the torque-off write takes that
+        # tick's bus slot: measured here from the host's send to the first servo reading
+        # Torque Enable 0 (about 6-8 ms at 200 Hz on this machine; the bound leaves room for
+        # a loaded one, and would catch an estop that waits for the step to end, ~0.8 s)
         t = time.monotonic()
-        c.estop()
-        # the next heartbeat after the Ack already reports it, and the servos are off
+        c.send("Estop", seq=200)
+        wait_for(lambda: fw.mock.get(fw.ids[0], "Torque Enable") == 0, timeout=1.0, step=0.0, what="torque off")
+        latency = time.monotonic() - t
+        assert latency < 0.1, f"estop took {latency * 1000:.1f} ms to reach the servos"
+        assert fw.torque_enable() == [0] * N_JOINTS
+        ack = wait_for(lambda: [a for a in rec.of("Ack", t) if a["cmd"] == 0x01], what="estop ack")[0]
+        assert (ack["seq"], ack["result"]) == (200, 0)
+        # the next heartbeat reports it
         hb = c.wait_heartbeat()
         assert cat.state_name(int(hb["state"])) == "fault" and hb["torque_on"] == 0
         assert cat.error_names(int(hb["errors"])) == ["estop"]
-        assert fw.torque_enable() == [0] * N_JOINTS
-        assert time.monotonic() - t < 1.0
         # faulted: moving and torque are refused until the errors are cleared
         assert refused(c.torque, True).result_name == "fault"
         assert refused(c.posture, True).result_name == "fault"
