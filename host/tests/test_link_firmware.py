@@ -129,7 +129,6 @@ def wait_for(pred, timeout: float = 5.0, step: float = 0.01, what: str = "condit
 def wait_state(c: LinkClient, want: str, timeout: float = 6.0) -> cat.Decoded:
     """The first heartbeat from now on that reports `want`."""
     end = time.monotonic() + timeout
-    last = None
     while time.monotonic() < end:
         last = c.wait_heartbeat(2.0)
         if cat.state_name(int(last["state"])) == want:
@@ -189,7 +188,10 @@ def test_every_command_and_telemetry(fw, transport):
     with connect(fw, transport) as c:
         rec = Recorder(c)
         states = boot(c)
-        assert states[-1] == "idle" and set(states) <= {"booting", "idle"}
+        # the bus boot (ping, configure 21 servos) outlasts the host's connect on the PTY;
+        # an slcan adapter sends nothing before python-can opens it, which may be after boot
+        assert states == ["booting", "idle"] if transport == "serial" else states[-1:] == ["idle"]
+        assert set(states) <= {"booting", "idle"}
         assert c.check_version() == cat.PROTOCOL_VERSION
         for name, hz in (("rate_balance", 20), ("rate_torque", 10), ("rate_servo", 5), ("rate_stats", 5),
                          ("rate_heartbeat", 20)):
@@ -356,7 +358,6 @@ def test_estop_while_walking(fw, transport):
 
 def test_watchdog_loss_and_recovery(fw):
     with connect(fw, "serial") as c:
-        rec = Recorder(c)
         boot(c)
         c.param_set("heartbeat_timeout", 0.3)
         c.param_set("rate_heartbeat", 50)
