@@ -25,6 +25,7 @@
 #define MAX_LINKS 3
 #define LOCKSTEP_REAL_WAIT_MS 250
 #define LOCKSTEP_STEP_US 500u
+#define LOCKSTEP_HOST_WAIT_MS 5000
 
 static stride_model model;
 static stride_app app;
@@ -107,6 +108,20 @@ static uint64_t mono_us(void)
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
 }
 
+/* Lockstep: virtual time starts once every TCP link has its host (bounded by real time), so
+ * the host sees the run from its first tick whatever the OS scheduling of the two processes
+ * (otherwise the first heartbeat goes to nobody or not, and two runs of a script differ). */
+static void lockstep_wait_hosts(void)
+{
+    for (int waited = 0; waited < LOCKSTEP_HOST_WAIT_MS && !stop_flag; waited++) {
+        int all = 1;
+        for (int i = 0; i < n_links; i++)
+            if (links[i].listen_fd >= 0 && !stride_posix_stream_ready(&links[i])) all = 0;
+        if (all) return;
+        sleep_until_us(mono_us() + 1000u);
+    }
+}
+
 int main(int argc, char **argv)
 {
     const char *model_path = NULL, *bus_path = NULL;
@@ -176,6 +191,7 @@ int main(int argc, char **argv)
     }
     printf("READY\n");
     fflush(stdout);
+    if (lockstep) lockstep_wait_hosts();
 
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     uint64_t next_us = mono_us();
