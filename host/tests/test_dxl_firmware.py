@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -129,7 +130,8 @@ def test_thousand_cycles_track_goals_with_direction_and_offset():
             assert f["state"] == "ready"
             for i, q in enumerate((0.5, 0.3, -0.4)):
                 probe.cmd(f"goal {i} {q}")
-            for _ in range(200):                                # until the servos have arrived
+            deadline = time.monotonic() + 10.0                  # until the servos have arrived (wall clock:
+            while time.monotonic() < deadline:                  # the mock's servos move in real time)
                 probe.cmd("cycles 5")
                 rows = probe.status()
                 if all(abs(float(r["q"]) - q) < 2e-3 for r, q in zip(rows, (0.5, 0.3, -0.4))):

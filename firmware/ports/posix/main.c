@@ -7,7 +7,7 @@
  * is virtual: a tick lasts exactly one period, the bus exchange of each tick runs to its
  * end before the next tick, and the servos' replies (from a simulator that steps its
  * physics on each goal-position write) set the pace, so runs are deterministic and as fast
- * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS of real time the virtual
+ * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS (2 s) of real time the virtual
  * clock moves on, so the driver's own timeouts and retries run as on hardware. */
 #define _DEFAULT_SOURCE
 #include <errno.h>
@@ -23,9 +23,8 @@
 #include "stride_posix_hal.h"
 
 #define MAX_LINKS 3
-#define LOCKSTEP_REAL_WAIT_MS 250
+#define LOCKSTEP_REAL_WAIT_MS 2000 /* long enough that a busy machine never passes for a lost reply */
 #define LOCKSTEP_STEP_US 500u
-#define LOCKSTEP_HOST_WAIT_MS 5000
 
 static stride_model model;
 static stride_app app;
@@ -108,20 +107,6 @@ static uint64_t mono_us(void)
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
 }
 
-/* Lockstep: virtual time starts once every TCP link has its host (bounded by real time), so
- * the host sees the run from its first tick whatever the OS scheduling of the two processes
- * (otherwise the first heartbeat goes to nobody or not, and two runs of a script differ). */
-static void lockstep_wait_hosts(void)
-{
-    for (int waited = 0; waited < LOCKSTEP_HOST_WAIT_MS && !stop_flag; waited++) {
-        int all = 1;
-        for (int i = 0; i < n_links; i++)
-            if (links[i].listen_fd >= 0 && !stride_posix_stream_ready(&links[i])) all = 0;
-        if (all) return;
-        sleep_until_us(mono_us() + 1000u);
-    }
-}
-
 int main(int argc, char **argv)
 {
     const char *model_path = NULL, *bus_path = NULL;
@@ -191,7 +176,15 @@ int main(int argc, char **argv)
     }
     printf("READY\n");
     fflush(stdout);
-    if (lockstep) lockstep_wait_hosts();
+
+    /* In lockstep the run starts when the host is there: otherwise how much of the first
+     * ticks' output it sees would depend on when it connected. */
+    for (int i = 0; lockstep && i < n_links && !stop_flag; i++) {
+        while (links[i].listen_fd >= 0 && !stride_posix_stream_ready(&links[i]) && !stop_flag) {
+            struct pollfd pf = {links[i].listen_fd, POLLIN, 0};
+            poll(&pf, 1, 100);
+        }
+    }
 
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     uint64_t next_us = mono_us();
@@ -199,6 +192,8 @@ int main(int argc, char **argv)
         uint32_t tick_start = lockstep ? vclock_us : (uint32_t)mono_us();
         poll_links(tick_start / 1000u);
         stride_app_tick(&app, tick_start / 1000u);
+        /* the simulator reads this tick's output up to the mark before it steps the physics */
+        if (lockstep) stride_link_send_tick_mark(&app.link, (uint32_t)(t + 1), app.cycles_started);
         poll_links(tick_start / 1000u);
         if (lockstep) {
             if (app.have_bus) lockstep_bus();
