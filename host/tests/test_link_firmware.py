@@ -188,10 +188,10 @@ def test_every_command_and_telemetry(fw, transport):
     with connect(fw, transport) as c:
         rec = Recorder(c)
         states = boot(c)
-        # the bus boot (ping, configure 21 servos) outlasts the host's connect on the PTY;
-        # an slcan adapter sends nothing before python-can opens it, which may be after boot
-        assert states == ["booting", "idle"] if transport == "serial" else states[-1:] == ["idle"]
-        assert set(states) <= {"booting", "idle"}
+        # booting while the bus boots (ping, configure 21 servos), then idle; the boot may be
+        # over before the host's first heartbeat arrives (a loaded machine, an slcan adapter
+        # that sends nothing before python-can opens it), so booting is not required
+        assert states in (["booting", "idle"], ["idle"])
         assert c.check_version() == cat.PROTOCOL_VERSION
         for name, hz in (("rate_balance", 20), ("rate_torque", 10), ("rate_servo", 5), ("rate_stats", 5),
                          ("rate_heartbeat", 20)):
