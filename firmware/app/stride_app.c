@@ -11,14 +11,22 @@ _Static_assert(STRIDE_CTL_ERR_ESTOP == STRIDE_ERR_ESTOP && STRIDE_CTL_ERR_HOST_L
 _Static_assert((int)STRIDE_CTL_FAULT == (int)STRIDE_STATE_FAULT && (int)STRIDE_CTL_WALKING == (int)STRIDE_STATE_WALKING,
                "controller and link states must agree");
 
+static int param_check(void *ctx, int index, float value)
+{
+    return stride_ctl_param_ok((const stride_controller *)ctx, index, value);
+}
+
 int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const stride_hal_uart *uart,
                     const stride_hal_clock *clock, uint32_t reply_margin_us, int *bad_servo)
 {
     memset(a, 0, sizeof *a);
     a->m = m;
+    if (clock) a->clock = *clock;
     stride_params_init(&a->params, m);
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
+    a->link.param_check = param_check;
+    a->link.param_ctx = &a->ctl;
     *bad_servo = -1;
     if (uart) {
         stride_dxl_config cfg;
@@ -61,9 +69,9 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     stride_fp_status fp = STRIDE_FP_OK;
     switch (cmd->kind) {
     case STRIDE_CMD_ESTOP:
+        /* torque off goes out in this tick's bus slot, instead of the goal write: the tick
+         * sees torque_on != bus_torque and sends the torque write without starting a cycle */
         stride_ctl_estop(c);
-        if (a->have_bus) stride_dxl_set_torque(&a->bus, false);
-        a->bus_torque = 0;
         break;
     case STRIDE_CMD_STOP: stride_ctl_stop(c); break;
     case STRIDE_CMD_TORQUE: r = stride_ctl_torque(c, cmd->u.torque.enable); break;
@@ -133,6 +141,9 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
         break;
     case STRIDE_CMD_NONE: break;
     }
+    if (r == STRIDE_CTL_OK &&
+        (cmd->kind == STRIDE_CMD_WALK_TO || cmd->kind == STRIDE_CMD_PATH || cmd->kind == STRIDE_CMD_WALK_VELOCITY))
+        a->plan_host_seq[(c->plan_seq >> 8) & 15u] = cmd->seq;
     stride_link_ack(&a->link, cmd, result_of(r, fp), r == STRIDE_CTL_REFUSED ? (uint16_t)fp : 0u);
     if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
 }
@@ -152,6 +163,13 @@ static void watch_bus(stride_app *a)
     if (st == STRIDE_DXL_READY && a->ctl.state != STRIDE_CTL_FAULT) a->bus_fault_latched = 0;
 }
 
+/* The seq a FootprintDone carries: the host's Footprint seq, or for a planned step the seq
+ * of the WalkTo / PathCommit / WalkVelocity that planned it. */
+static uint8_t host_seq_of(const stride_app *a, uint32_t seq)
+{
+    return seq < 256u ? (uint8_t)seq : a->plan_host_seq[(seq >> 8) & 15u];
+}
+
 static void events(stride_app *a)
 {
     stride_gait_event ev;
@@ -159,11 +177,11 @@ static void events(stride_app *a)
         if (ev.kind == STRIDE_EV_STEP_DONE) {
             a->step_count++;
             if (ev.seq != STRIDE_SEQ_INTERNAL)
-                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 0, ev.achieved.x,
+                stride_link_send_footprint_done(&a->link, host_seq_of(a, ev.seq), (uint8_t)ev.foot, 0, ev.achieved.x,
                                                 ev.achieved.y, ev.achieved.yaw);
         } else if (ev.kind == STRIDE_EV_REJECTED || ev.kind == STRIDE_EV_CANCELLED) {
             if (ev.seq != STRIDE_SEQ_INTERNAL)
-                stride_link_send_footprint_done(&a->link, (uint8_t)ev.seq, (uint8_t)ev.foot, 2, ev.requested.x,
+                stride_link_send_footprint_done(&a->link, host_seq_of(a, ev.seq), (uint8_t)ev.foot, 2, ev.requested.x,
                                                 ev.requested.y, ev.requested.yaw);
         }
     }
@@ -223,6 +241,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
 void stride_app_tick(stride_app *a, uint32_t now_ms)
 {
     stride_controller *c = &a->ctl;
+    uint32_t t0 = a->clock.now_us ? stride_clock_now(&a->clock) : 0u;
     a->ticks++;
     watch_bus(a);
     stride_link_cmd cmd;
@@ -251,4 +270,8 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
         }
     }
     telemetry(a, now_ms);
+    if (a->clock.now_us) {
+        a->compute_us = (uint32_t)(stride_clock_now(&a->clock) - t0);
+        if (a->compute_us > a->compute_max_us) a->compute_max_us = a->compute_us;
+    }
 }

@@ -69,7 +69,10 @@ typedef struct {
     uint16_t errors;                        /* STRIDE_ERR_* style bits, latched */
     uint32_t tick;
     float dt;
-    uint32_t next_seq;                      /* sequence numbers for planned footprints */
+    /* sequence numbers of planned footprints: plan k's steps are k*256 + 0, 1, ...; plans
+     * start at 256 so they never collide with a host footprint's seq (0..255) */
+    uint32_t next_seq;
+    uint32_t plan_seq;                      /* base of the last plan accepted */
 } stride_controller;
 
 void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_params *p);
@@ -91,6 +94,9 @@ void stride_ctl_stop(stride_controller *c);
 /* Loads and forces by host slot (0..STRIDE_CTL_SLOTS-1); body is a body index. */
 stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset);
 stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int body, stride_vec3 force, stride_vec3 point);
+/* 1 when the link parameter (stride_param_index) may take this value on this robot: the
+ * gait's share is checked against the model's own range (stride_gait_param_range). */
+int stride_ctl_param_ok(const stride_controller *c, int index, float value);
 /* Parameters changed by the host: copy the gait's share into the gait parameters. */
 void stride_ctl_params(stride_controller *c, const stride_params *p);
 /* One control tick. */

@@ -160,6 +160,10 @@ typedef struct {
     uint8_t protocol;                   /* advertised version: STRIDE_LINK_PROTOCOL_VERSION */
     uint8_t n_joints, n_bodies;         /* index limits for Load/Force links (0: no check) */
     stride_params *params;              /* shared with the controller */
+    /* optional second range check of a ParamSet (by stride_param_index): the robot's own
+     * limits, narrower than the table's (e.g. the model's maximum step length); 0 refuses */
+    int (*param_check)(void *ctx, int index, float value);
+    void *param_ctx;
     stride_link_deframer rx;
     stride_link_counters count;
     /* command FIFO; estop and stop are latched apart so a full queue cannot delay them */
@@ -236,6 +240,8 @@ int stride_link_send_param_value(stride_link *l, uint8_t seq, uint16_t id, float
 /* Transmit side, for the port. CAN: pop whole frames. Serial: peek at the pending encoded
  * bytes, write what the port can, consume that many. */
 int stride_link_tx_pop(stride_link *l, stride_can_frame *f);
+/* Queue a frame as it is (ID included) for sending: 0, or -1 when the ring is full (counted). */
+int stride_link_tx_push(stride_link *l, const stride_can_frame *f);
 size_t stride_link_tx_serial_peek(stride_link *l, const uint8_t **bytes);
 void stride_link_tx_serial_consume(stride_link *l, size_t n);
 
