@@ -92,6 +92,10 @@ def test_boot_configures_every_servo(robot):
         assert mock.get(dxl_id, "Return Delay Time") == 0
         assert mock.get(dxl_id, "Operating Mode") == 3
         assert mock.get(dxl_id, "Status Return Level") == 2
+        # SYNC_WRITE has no reply: the probe reports it sent, the mock may still be reading it
+        deadline = time.monotonic() + 2.0
+        while mock.get(dxl_id, "Torque Enable") != 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
         assert mock.get(dxl_id, "Torque Enable") == 1
         lo, hi = mock.get(dxl_id, "Min Position Limit"), mock.get(dxl_id, "Max Position Limit")
         assert 0 <= lo <= 2048 <= hi <= 4095 and lo < hi     # joint limits around the zero pose
