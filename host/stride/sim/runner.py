@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import select
+import socket
 import subprocess
 import tempfile
 import time
@@ -89,15 +90,25 @@ class SimRunner:
             s = EmulatedServo(j.servo.id, table(j.servo.model), position=self.backend.servo_angle(j.index, q0[j.index]))
             servos.append(s)
         self.bus = LockstepBus(servos, self.backend, self.period, self.faults, self._boundary)
-        self.pty = PtyTransport()
+        # the bus runs over loopback TCP here: a PTY's line discipline costs more per byte than
+        # the rest of a tick (the firmware's UART HAL takes tcp:HOST:PORT as a serial port)
+        self.listener = socket.create_server(("127.0.0.1", 0))
+        self.bus_sock: socket.socket | None = None
         self.tmp = tempfile.TemporaryDirectory(prefix="stride-sim-")
         blob = Path(self.tmp.name) / "model.stridemodel"
         blob.write_bytes(pack(self.robot))
-        cmd = [str(posix_firmware()), "--model", str(blob), "--bus", self.pty.path, "--link", "tcp:127.0.0.1:0",
+        bus_addr = "tcp:127.0.0.1:%d" % self.listener.getsockname()[1]
+        cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
                "--lockstep", *self.fw_args]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.link_spec = None
         try:
+            self.listener.settimeout(10.0)
+            try:
+                self.bus_sock, _ = self.listener.accept()
+            except TimeoutError:
+                raise SimError(f"the firmware did not open its servo bus: {self.proc.stderr.read().strip()}") from None
+            self.bus_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             while True:
                 line = self.proc.stdout.readline()
                 if not line:
@@ -143,22 +154,26 @@ class SimRunner:
 
     def tick(self) -> None:
         """Advance one control period."""
-        for data in self._pending:
-            self.pty.write(data)
+        sock = self.bus_sock
+        if self._pending:
+            sock.sendall(b"".join(self._pending))
         self._pending = []
         self.bus.ticked = False
         while not self.bus.ticked:
-            r, _, _ = select.select([self.pty.fileno()], [], [], 5.0)
-            if not r:
+            r, _, _ = select.select([sock], [], [], 5.0)
+            data = sock.recv(65536) if r else b""
+            if not data:
                 if self.proc.poll() is not None:
                     raise SimError(f"firmware exited: {self.proc.stderr.read().strip()}")
                 raise SimError("firmware sent nothing on the servo bus for 5 s")
-            data = self.pty.read()
+            out = []
             for reply in self.bus.receive(data):
                 if self.bus.ticked:
                     self._pending.append(reply.data)   # held until the host has had its say
                 else:
-                    self.pty.write(reply.data)
+                    out.append(reply.data)
+            if out:
+                sock.sendall(b"".join(out))
         for sid in sorted(self.backend.overloaded):
             self.bus.raise_hardware_error(sid, "overload")
         self.backend.overloaded.clear()
@@ -202,7 +217,9 @@ class SimRunner:
         for f in (self.proc.stdout, self.proc.stderr):
             if f:
                 f.close()
-        self.pty.close()
+        if self.bus_sock is not None:
+            self.bus_sock.close()
+        self.listener.close()
         self.tmp.cleanup()
 
     def __enter__(self) -> "SimRunner":
