@@ -10,14 +10,13 @@ import argparse
 import csv
 import json
 import math
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..fileio import atomic_write
 from ..cli import UserError
 
 BASE_COLS = ("base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz")
@@ -147,19 +146,12 @@ def support_name(contact_row: np.ndarray) -> str:
     return "both" if left and right else ("left" if left else ("right" if right else "none"))
 
 
-def _atomic_write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            w.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+def _write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
+    def write(f) -> None:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+    atomic_write(path, write)
 
 
 def analyze(model_path: str, motion_path: Path, derivatives: str = "backward"):
@@ -257,7 +249,7 @@ def _fmt(x: float) -> str:
 
 def run(args: argparse.Namespace) -> int:
     header, rows, summary = analyze(args.model, args.motion, args.derivatives)
-    _atomic_write_csv(args.out, header, rows)
+    _write_csv(args.out, header, rows)
     if args.json:
         json.dump(summary, sys.stdout, indent=2)
         print()

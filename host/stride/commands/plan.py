@@ -7,15 +7,14 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..fileio import atomic_write
 from ..cli import UserError
 
 if TYPE_CHECKING:
@@ -250,26 +249,13 @@ def plan(model: "CoreModel", joint_names: list[str], *, walk_to: tuple[float, fl
     return PlanResult(columns, np.array(out, dtype=np.float64).reshape(-1, len(columns)), steps, refusals, events)
 
 
-def _atomic_write(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_motion(path: Path, res: PlanResult) -> None:
     def w(fh):
         wr = csv.writer(fh)
         wr.writerow(res.columns)
         for row in res.rows:
             wr.writerow([f"{row[0]:.6f}"] + [f"{v:.7g}" for v in row[1:-2]] + [int(row[-2]), int(row[-1])])
-    _atomic_write(path, w)
+    atomic_write(path, w)
 
 
 def write_steps(path: Path, res: PlanResult) -> None:
@@ -278,7 +264,7 @@ def write_steps(path: Path, res: PlanResult) -> None:
         wr.writerow(["sequence", "foot", "x", "y", "yaw", "primitive"])
         for seq, foot, x, y, yaw, prim in res.steps:
             wr.writerow([seq, foot, f"{x:.6f}", f"{y:.6f}", f"{yaw:.6f}", prim])
-    _atomic_write(path, w)
+    atomic_write(path, w)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -4,13 +4,12 @@ image and the POSIX `--model` file share one format and one validator."""
 
 from __future__ import annotations
 
-import os
 import struct
-import tempfile
 import zlib
 from pathlib import Path
 
 
+from ..fileio import atomic_write
 from .spec import NAME_LEN, RobotDescription
 from .urdf import rpy_matrix
 
@@ -90,25 +89,12 @@ def c_source(robot: RobotDescription, blob: bytes) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write via a temporary file and rename, so a failure leaves nothing half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_outputs(robot: RobotDescription, blob: bytes, c_out: Path | None, blob_out: Path | None) -> None:
     if c_out is not None:
-        _atomic_write(c_out, c_source(robot, blob).encode())
+        text = c_source(robot, blob).encode()
+        atomic_write(c_out, lambda f: f.write(text), binary=True)
     if blob_out is not None:
-        _atomic_write(blob_out, blob)
+        atomic_write(blob_out, lambda f: f.write(blob), binary=True)
 
 
 def default_c_path(repo: Path, robot: RobotDescription) -> Path:

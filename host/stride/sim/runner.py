@@ -66,13 +66,6 @@ class LockstepBus(Bus):
 
 
 @dataclass
-class TickRecord:
-    t: float
-    fell: bool
-    pelvis_z: float
-
-
-@dataclass
 class SimRunner:
     robot: RobotDescription
     world: SimWorld
