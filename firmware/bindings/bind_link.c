@@ -129,6 +129,9 @@ int stride_bind_link_send(stride_link *l, int msg_type, const float *v, uint32_t
     case STRIDE_MSG_LINK_STATS:
     case STRIDE_MSG_LINK_STATS2: return stride_link_send_link_stats(l);
     case STRIDE_MSG_TICK_STATS: return stride_link_send_tick_stats(l, (uint32_t)v[0], (uint32_t)v[1], (uint32_t)v[2]);
+    case STRIDE_MSG_BALANCE_CORR: return stride_link_send_balance_corr(l, v[0], v[1], v[2], v[3]);
+    case STRIDE_MSG_COMFORT:
+        return stride_link_send_comfort(l, (uint16_t)v[0], (uint8_t)v[1], v[2], v[3], v[4], v[5]);
     default: return -2;
     }
 }

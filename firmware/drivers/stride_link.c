@@ -667,3 +667,29 @@ int stride_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles)
     struct M(tick_mark_t) m = {.tick = tick, .cycles = cycles};
     PACK(tick_mark, STRIDE_MSG_TICK_MARK);
 }
+
+int stride_link_send_balance_corr(stride_link *l, float pelvis_x, float pelvis_y, float torso_roll, float torso_pitch)
+{
+    struct M(balance_corr_t) m = {
+        .pelvis_x = ENC_S16(balance_corr, pelvis_x, pelvis_x), .pelvis_y = ENC_S16(balance_corr, pelvis_y, pelvis_y),
+        .torso_roll = ENC_S16(balance_corr, torso_roll, torso_roll),
+        .torso_pitch = ENC_S16(balance_corr, torso_pitch, torso_pitch),
+    };
+    PACK(balance_corr, STRIDE_MSG_BALANCE_CORR);
+}
+
+/* 12-bit fields: saturate to the raw range before the generated scaling */
+#define ENC_BITS(msg, sig, v, lo, hi) M(msg##_##sig##_encode)(sat((v), M(msg##_##sig##_decode)(lo), M(msg##_##sig##_decode)(hi)))
+
+int stride_link_send_comfort(stride_link *l, uint16_t step, uint8_t violations, float step_length, float foot_angle,
+                             float lateral_width, float pelvis_height)
+{
+    struct M(comfort_t) m = {
+        .step = (uint16_t)(step & 0x0FFFu), .violations = violations,
+        .step_length = ENC_BITS(comfort, step_length, step_length, 0, 4095),
+        .foot_angle = ENC_U8(comfort, foot_angle, foot_angle),
+        .lateral_width = ENC_BITS(comfort, lateral_width, lateral_width, -2048, 2047),
+        .pelvis_height = ENC_BITS(comfort, pelvis_height, pelvis_height, 0, 4095),
+    };
+    PACK(comfort, STRIDE_MSG_COMFORT);
+}

@@ -42,7 +42,8 @@ typedef enum {
     STRIDE_MSG_JOINT_TORQUE = 0x26, STRIDE_MSG_JOINT_STRENGTH = 0x27,
     STRIDE_MSG_STRENGTH_VIOLATION = 0x28, STRIDE_MSG_SERVO_STATUS = 0x29,
     STRIDE_MSG_BUS_STATS = 0x2A, STRIDE_MSG_LINK_STATS = 0x2B, STRIDE_MSG_LINK_STATS2 = 0x2C,
-    STRIDE_MSG_TICK_STATS = 0x2D, STRIDE_MSG_TICK_MARK = 0x2E
+    STRIDE_MSG_TICK_STATS = 0x2D, STRIDE_MSG_TICK_MARK = 0x2E,
+    STRIDE_MSG_BALANCE_CORR = 0x2F, STRIDE_MSG_COMFORT = 0x30
 } stride_msg_type;
 
 /* Result codes of an Ack (the DBC's Ack.result value table). */
@@ -235,6 +236,11 @@ int stride_link_send_link_stats(stride_link *l); /* LinkStats and LinkStats2 fro
 int stride_link_send_tick_stats(stride_link *l, uint32_t compute_us, uint32_t compute_max_us, uint32_t overruns);
 /* Lockstep simulation only: marks the end of one tick's output (tick, bus cycles started). */
 int stride_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles);
+/* Balance control's pelvis displacement (x, y, m) and torso bend (roll, pitch, rad). */
+int stride_link_send_balance_corr(stride_link *l, float pelvis_x, float pelvis_y, float torso_roll, float torso_pitch);
+/* Comfort control at a step end: the parameters the next step uses. */
+int stride_link_send_comfort(stride_link *l, uint16_t step, uint8_t violations, float step_length, float foot_angle,
+                             float lateral_width, float pelvis_height);
 int stride_link_send_param_value(stride_link *l, uint8_t seq, uint16_t id, float value);
 
 /* Transmit side, for the port. CAN: pop whole frames. Serial: peek at the pending encoded

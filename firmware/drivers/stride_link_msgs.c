@@ -60,6 +60,14 @@ static inline uint8_t pack_left_shift_u32(
     return (uint8_t)((uint8_t)(value << shift) & mask);
 }
 
+static inline uint8_t pack_right_shift_u8(
+    uint8_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint8_t)((uint8_t)(value >> shift) & mask);
+}
+
 static inline uint8_t pack_right_shift_u16(
     uint16_t value,
     uint8_t shift,
@@ -74,6 +82,14 @@ static inline uint8_t pack_right_shift_u32(
     uint8_t mask)
 {
     return (uint8_t)((uint8_t)(value >> shift) & mask);
+}
+
+static inline uint8_t unpack_left_shift_u8(
+    uint8_t value,
+    uint8_t shift,
+    uint8_t mask)
+{
+    return (uint8_t)((uint8_t)(value & mask) << shift);
 }
 
 static inline uint16_t unpack_left_shift_u16(
@@ -4819,4 +4835,357 @@ bool stride_link_msgs_tick_mark_cycles_is_in_range(uint32_t value)
 bool stride_link_msgs_tick_mark_cycles_is_in_phys_range(float value)
 {
     return ((value >= 0.0f) && (value <= 4294967295.0f));
+}
+
+int stride_link_msgs_balance_corr_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_balance_corr_t *src_p,
+    size_t size)
+{
+    uint16_t pelvis_x;
+    uint16_t pelvis_y;
+    uint16_t torso_pitch;
+    uint16_t torso_roll;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    pelvis_x = (uint16_t)src_p->pelvis_x;
+    dst_p[0] |= pack_left_shift_u16(pelvis_x, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u16(pelvis_x, 8u, 0xffu);
+    pelvis_y = (uint16_t)src_p->pelvis_y;
+    dst_p[2] |= pack_left_shift_u16(pelvis_y, 0u, 0xffu);
+    dst_p[3] |= pack_right_shift_u16(pelvis_y, 8u, 0xffu);
+    torso_roll = (uint16_t)src_p->torso_roll;
+    dst_p[4] |= pack_left_shift_u16(torso_roll, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u16(torso_roll, 8u, 0xffu);
+    torso_pitch = (uint16_t)src_p->torso_pitch;
+    dst_p[6] |= pack_left_shift_u16(torso_pitch, 0u, 0xffu);
+    dst_p[7] |= pack_right_shift_u16(torso_pitch, 8u, 0xffu);
+
+    return (8);
+}
+
+int stride_link_msgs_balance_corr_unpack(
+    struct stride_link_msgs_balance_corr_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint16_t pelvis_x;
+    uint16_t pelvis_y;
+    uint16_t torso_pitch;
+    uint16_t torso_roll;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    pelvis_x = unpack_right_shift_u16(src_p[0], 0u, 0xffu);
+    pelvis_x |= unpack_left_shift_u16(src_p[1], 8u, 0xffu);
+    dst_p->pelvis_x = (int16_t)pelvis_x;
+    pelvis_y = unpack_right_shift_u16(src_p[2], 0u, 0xffu);
+    pelvis_y |= unpack_left_shift_u16(src_p[3], 8u, 0xffu);
+    dst_p->pelvis_y = (int16_t)pelvis_y;
+    torso_roll = unpack_right_shift_u16(src_p[4], 0u, 0xffu);
+    torso_roll |= unpack_left_shift_u16(src_p[5], 8u, 0xffu);
+    dst_p->torso_roll = (int16_t)torso_roll;
+    torso_pitch = unpack_right_shift_u16(src_p[6], 0u, 0xffu);
+    torso_pitch |= unpack_left_shift_u16(src_p[7], 8u, 0xffu);
+    dst_p->torso_pitch = (int16_t)torso_pitch;
+
+    return (0);
+}
+
+int stride_link_msgs_balance_corr_init(struct stride_link_msgs_balance_corr_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct stride_link_msgs_balance_corr_t));
+
+    return 0;
+}
+
+int16_t stride_link_msgs_balance_corr_pelvis_x_encode(float value)
+{
+    return (int16_t)(roundf(value / 0.0001f));
+}
+
+float stride_link_msgs_balance_corr_pelvis_x_decode(int16_t value)
+{
+    return ((float)value * 0.0001f);
+}
+
+bool stride_link_msgs_balance_corr_pelvis_x_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_balance_corr_pelvis_x_is_in_phys_range(float value)
+{
+    return ((value >= -3.2768f) && (value <= 3.2767f));
+}
+
+int16_t stride_link_msgs_balance_corr_pelvis_y_encode(float value)
+{
+    return (int16_t)(roundf(value / 0.0001f));
+}
+
+float stride_link_msgs_balance_corr_pelvis_y_decode(int16_t value)
+{
+    return ((float)value * 0.0001f);
+}
+
+bool stride_link_msgs_balance_corr_pelvis_y_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_balance_corr_pelvis_y_is_in_phys_range(float value)
+{
+    return ((value >= -3.2768f) && (value <= 3.2767f));
+}
+
+int16_t stride_link_msgs_balance_corr_torso_roll_encode(float value)
+{
+    return (int16_t)(roundf(value / 0.0001f));
+}
+
+float stride_link_msgs_balance_corr_torso_roll_decode(int16_t value)
+{
+    return ((float)value * 0.0001f);
+}
+
+bool stride_link_msgs_balance_corr_torso_roll_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_balance_corr_torso_roll_is_in_phys_range(float value)
+{
+    return ((value >= -3.2768f) && (value <= 3.2767f));
+}
+
+int16_t stride_link_msgs_balance_corr_torso_pitch_encode(float value)
+{
+    return (int16_t)(roundf(value / 0.0001f));
+}
+
+float stride_link_msgs_balance_corr_torso_pitch_decode(int16_t value)
+{
+    return ((float)value * 0.0001f);
+}
+
+bool stride_link_msgs_balance_corr_torso_pitch_is_in_range(int16_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_balance_corr_torso_pitch_is_in_phys_range(float value)
+{
+    return ((value >= -3.2768f) && (value <= 3.2767f));
+}
+
+int stride_link_msgs_comfort_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_comfort_t *src_p,
+    size_t size)
+{
+    uint16_t lateral_width;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u16(src_p->step, 0u, 0xffu);
+    dst_p[1] |= pack_right_shift_u16(src_p->step, 8u, 0x0fu);
+    dst_p[1] |= pack_left_shift_u8(src_p->violations, 4u, 0xf0u);
+    dst_p[2] |= pack_right_shift_u8(src_p->violations, 4u, 0x0fu);
+    dst_p[2] |= pack_left_shift_u16(src_p->step_length, 4u, 0xf0u);
+    dst_p[3] |= pack_right_shift_u16(src_p->step_length, 4u, 0xffu);
+    dst_p[4] |= pack_left_shift_u8(src_p->foot_angle, 0u, 0xffu);
+    lateral_width = (uint16_t)src_p->lateral_width;
+    dst_p[5] |= pack_left_shift_u16(lateral_width, 0u, 0xffu);
+    dst_p[6] |= pack_right_shift_u16(lateral_width, 8u, 0x0fu);
+    dst_p[6] |= pack_left_shift_u16(src_p->pelvis_height, 4u, 0xf0u);
+    dst_p[7] |= pack_right_shift_u16(src_p->pelvis_height, 4u, 0xffu);
+
+    return (8);
+}
+
+int stride_link_msgs_comfort_unpack(
+    struct stride_link_msgs_comfort_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    uint16_t lateral_width;
+
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->step = unpack_right_shift_u16(src_p[0], 0u, 0xffu);
+    dst_p->step |= unpack_left_shift_u16(src_p[1], 8u, 0x0fu);
+    dst_p->violations = unpack_right_shift_u8(src_p[1], 4u, 0xf0u);
+    dst_p->violations |= unpack_left_shift_u8(src_p[2], 4u, 0x0fu);
+    dst_p->step_length = unpack_right_shift_u16(src_p[2], 4u, 0xf0u);
+    dst_p->step_length |= unpack_left_shift_u16(src_p[3], 4u, 0xffu);
+    dst_p->foot_angle = unpack_right_shift_u8(src_p[4], 0u, 0xffu);
+    lateral_width = unpack_right_shift_u16(src_p[5], 0u, 0xffu);
+    lateral_width |= unpack_left_shift_u16(src_p[6], 8u, 0x0fu);
+
+    if ((lateral_width & (1u << 11)) != 0u) {
+        lateral_width |= 0xf000u;
+    }
+
+    dst_p->lateral_width = (int16_t)lateral_width;
+    dst_p->pelvis_height = unpack_right_shift_u16(src_p[6], 4u, 0xf0u);
+    dst_p->pelvis_height |= unpack_left_shift_u16(src_p[7], 4u, 0xffu);
+
+    return (0);
+}
+
+int stride_link_msgs_comfort_init(struct stride_link_msgs_comfort_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct stride_link_msgs_comfort_t));
+
+    return 0;
+}
+
+uint16_t stride_link_msgs_comfort_step_encode(float value)
+{
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_comfort_step_decode(uint16_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_comfort_step_is_in_range(uint16_t value)
+{
+    return (value <= 4095u);
+}
+
+bool stride_link_msgs_comfort_step_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 4095.0f));
+}
+
+uint8_t stride_link_msgs_comfort_violations_encode(float value)
+{
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_comfort_violations_decode(uint8_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_comfort_violations_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_comfort_violations_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 255.0f));
+}
+
+uint16_t stride_link_msgs_comfort_step_length_encode(float value)
+{
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.0005f)));
+}
+
+float stride_link_msgs_comfort_step_length_decode(uint16_t value)
+{
+    return ((float)value * 0.0005f);
+}
+
+bool stride_link_msgs_comfort_step_length_is_in_range(uint16_t value)
+{
+    return (value <= 4095u);
+}
+
+bool stride_link_msgs_comfort_step_length_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 2.0475f));
+}
+
+uint8_t stride_link_msgs_comfort_foot_angle_encode(float value)
+{
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value / 0.004f)));
+}
+
+float stride_link_msgs_comfort_foot_angle_decode(uint8_t value)
+{
+    return ((float)value * 0.004f);
+}
+
+bool stride_link_msgs_comfort_foot_angle_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_comfort_foot_angle_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 1.02f));
+}
+
+int16_t stride_link_msgs_comfort_lateral_width_encode(float value)
+{
+    return (int16_t)(roundf(value / 0.0005f));
+}
+
+float stride_link_msgs_comfort_lateral_width_decode(int16_t value)
+{
+    return ((float)value * 0.0005f);
+}
+
+bool stride_link_msgs_comfort_lateral_width_is_in_range(int16_t value)
+{
+    return ((value >= -2048) && (value <= 2047));
+}
+
+bool stride_link_msgs_comfort_lateral_width_is_in_phys_range(float value)
+{
+    return ((value >= -1.024f) && (value <= 1.0235f));
+}
+
+uint16_t stride_link_msgs_comfort_pelvis_height_encode(float value)
+{
+    return (uint16_t)(cantools_unsigned_from_float(roundf(value / 0.0005f)));
+}
+
+float stride_link_msgs_comfort_pelvis_height_decode(uint16_t value)
+{
+    return ((float)value * 0.0005f);
+}
+
+bool stride_link_msgs_comfort_pelvis_height_is_in_range(uint16_t value)
+{
+    return (value <= 4095u);
+}
+
+bool stride_link_msgs_comfort_pelvis_height_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 2.0475f));
 }

@@ -81,6 +81,8 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS2_FRAME_ID (0x2c0u)
 #define STRIDE_LINK_MSGS_TICK_STATS_FRAME_ID (0x2d0u)
 #define STRIDE_LINK_MSGS_TICK_MARK_FRAME_ID (0x2e0u)
+#define STRIDE_LINK_MSGS_BALANCE_CORR_FRAME_ID (0x2f0u)
+#define STRIDE_LINK_MSGS_COMFORT_FRAME_ID (0x300u)
 
 /* Frame lengths in bytes. */
 #define STRIDE_LINK_MSGS_ESTOP_LENGTH (1u)
@@ -117,6 +119,8 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS2_LENGTH (8u)
 #define STRIDE_LINK_MSGS_TICK_STATS_LENGTH (6u)
 #define STRIDE_LINK_MSGS_TICK_MARK_LENGTH (8u)
+#define STRIDE_LINK_MSGS_BALANCE_CORR_LENGTH (8u)
+#define STRIDE_LINK_MSGS_COMFORT_LENGTH (8u)
 
 /* Extended or standard frame types. */
 #define STRIDE_LINK_MSGS_ESTOP_IS_EXTENDED (0)
@@ -153,6 +157,8 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS2_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_TICK_STATS_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_TICK_MARK_IS_EXTENDED (0)
+#define STRIDE_LINK_MSGS_BALANCE_CORR_IS_EXTENDED (0)
+#define STRIDE_LINK_MSGS_COMFORT_IS_EXTENDED (0)
 
 /* Frame cycle times in milliseconds. */
 
@@ -227,6 +233,8 @@ extern "C" {
 #define STRIDE_LINK_MSGS_LINK_STATS2_NAME "LinkStats2"
 #define STRIDE_LINK_MSGS_TICK_STATS_NAME "TickStats"
 #define STRIDE_LINK_MSGS_TICK_MARK_NAME "TickMark"
+#define STRIDE_LINK_MSGS_BALANCE_CORR_NAME "BalanceCorr"
+#define STRIDE_LINK_MSGS_COMFORT_NAME "Comfort"
 
 /* Signal Names. */
 #define STRIDE_LINK_MSGS_ESTOP_SEQ_NAME "seq"
@@ -361,6 +369,16 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_STATS_OVERRUNS_NAME "overruns"
 #define STRIDE_LINK_MSGS_TICK_MARK_TICK_NAME "tick"
 #define STRIDE_LINK_MSGS_TICK_MARK_CYCLES_NAME "cycles"
+#define STRIDE_LINK_MSGS_BALANCE_CORR_PELVIS_X_NAME "pelvis_x"
+#define STRIDE_LINK_MSGS_BALANCE_CORR_PELVIS_Y_NAME "pelvis_y"
+#define STRIDE_LINK_MSGS_BALANCE_CORR_TORSO_ROLL_NAME "torso_roll"
+#define STRIDE_LINK_MSGS_BALANCE_CORR_TORSO_PITCH_NAME "torso_pitch"
+#define STRIDE_LINK_MSGS_COMFORT_STEP_NAME "step"
+#define STRIDE_LINK_MSGS_COMFORT_VIOLATIONS_NAME "violations"
+#define STRIDE_LINK_MSGS_COMFORT_STEP_LENGTH_NAME "step_length"
+#define STRIDE_LINK_MSGS_COMFORT_FOOT_ANGLE_NAME "foot_angle"
+#define STRIDE_LINK_MSGS_COMFORT_LATERAL_WIDTH_NAME "lateral_width"
+#define STRIDE_LINK_MSGS_COMFORT_PELVIS_HEIGHT_NAME "pelvis_height"
 
 /**
  * Signals in message Estop.
@@ -1738,6 +1756,114 @@ struct stride_link_msgs_tick_mark_t {
      * Offset: 0
      */
     uint32_t cycles;
+};
+
+/**
+ * Signals in message BalanceCorr.
+ *
+ * Balance control's correction of the nominal pose (world axes), sent at rate_balance.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct stride_link_msgs_balance_corr_t {
+    /**
+     * pelvis displacement forward
+     *
+     * Range: -32768..32767 (-3.2768..3.2767 m)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int16_t pelvis_x;
+
+    /**
+     * pelvis displacement left
+     *
+     * Range: -32768..32767 (-3.2768..3.2767 m)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int16_t pelvis_y;
+
+    /**
+     * torso bend about x
+     *
+     * Range: -32768..32767 (-3.2768..3.2767 rad)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int16_t torso_roll;
+
+    /**
+     * torso bend about y (positive bends forward)
+     *
+     * Range: -32768..32767 (-3.2768..3.2767 rad)
+     * Scale: 0.0001
+     * Offset: 0
+     */
+    int16_t torso_pitch;
+};
+
+/**
+ * Signals in message Comfort.
+ *
+ * Comfort control at the end of a step: the meta parameters the next step uses.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct stride_link_msgs_comfort_t {
+    /**
+     * step count of the step that ended (wraps)
+     *
+     * Range: 0..4095 (0..4095 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint16_t step;
+
+    /**
+     * ticks of that step with any strength violation (saturates)
+     *
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t violations;
+
+    /**
+     * step length planned walks use next
+     *
+     * Range: 0..4095 (0..2.0475 m)
+     * Scale: 0.0005
+     * Offset: 0
+     */
+    uint16_t step_length;
+
+    /**
+     * foot angle of the next step
+     *
+     * Range: 0..255 (0..1.02 rad)
+     * Scale: 0.004
+     * Offset: 0
+     */
+    uint8_t foot_angle;
+
+    /**
+     * lateral step width of the next step
+     *
+     * Range: -2048..2047 (-1.024..1.0235 m)
+     * Scale: 0.0005
+     * Offset: 0
+     */
+    int16_t lateral_width;
+
+    /**
+     * stance pelvis height of the next step
+     *
+     * Range: 0..4095 (0..2.0475 m)
+     * Scale: 0.0005
+     * Offset: 0
+     */
+    uint16_t pelvis_height;
 };
 
 /**
@@ -8277,6 +8403,480 @@ bool stride_link_msgs_tick_mark_cycles_is_in_range(uint32_t value);
  * @return true if in range, false otherwise.
  */
 bool stride_link_msgs_tick_mark_cycles_is_in_phys_range(float value);
+
+/**
+ * Pack message BalanceCorr.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int stride_link_msgs_balance_corr_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_balance_corr_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message BalanceCorr.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int stride_link_msgs_balance_corr_unpack(
+    struct stride_link_msgs_balance_corr_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from BalanceCorr.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int stride_link_msgs_balance_corr_init(struct stride_link_msgs_balance_corr_t *msg_p);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+int16_t stride_link_msgs_balance_corr_pelvis_x_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_balance_corr_pelvis_x_decode(int16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_pelvis_x_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_pelvis_x_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+int16_t stride_link_msgs_balance_corr_pelvis_y_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_balance_corr_pelvis_y_decode(int16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_pelvis_y_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_pelvis_y_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+int16_t stride_link_msgs_balance_corr_torso_roll_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_balance_corr_torso_roll_decode(int16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_torso_roll_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_torso_roll_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+int16_t stride_link_msgs_balance_corr_torso_pitch_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_balance_corr_torso_pitch_decode(int16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_torso_pitch_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_balance_corr_torso_pitch_is_in_phys_range(float value);
+
+/**
+ * Pack message Comfort.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int stride_link_msgs_comfort_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_comfort_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message Comfort.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int stride_link_msgs_comfort_unpack(
+    struct stride_link_msgs_comfort_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from Comfort.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int stride_link_msgs_comfort_init(struct stride_link_msgs_comfort_t *msg_p);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t stride_link_msgs_comfort_step_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_step_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_step_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_step_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t stride_link_msgs_comfort_violations_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_violations_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_violations_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_violations_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t stride_link_msgs_comfort_step_length_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_step_length_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_step_length_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_step_length_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t stride_link_msgs_comfort_foot_angle_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_foot_angle_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_foot_angle_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_foot_angle_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+int16_t stride_link_msgs_comfort_lateral_width_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_lateral_width_decode(int16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_lateral_width_is_in_range(int16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_lateral_width_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint16_t stride_link_msgs_comfort_pelvis_height_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_comfort_pelvis_height_decode(uint16_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_pelvis_height_is_in_range(uint16_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_comfort_pelvis_height_is_in_phys_range(float value);
 
 
 #ifdef __cplusplus

@@ -186,6 +186,8 @@ TELEMETRY = {
     "ServoStatus": ["joint", "servo_id", "hw_error", "temperature", "voltage", "position"],
     "BusStats": ["packets", "ok", "timeouts", "crc_errors"],
     "TickStats": ["compute", "compute_max", "overruns"],
+    "BalanceCorr": ["pelvis_x", "pelvis_y", "torso_roll", "torso_pitch"],
+    "Comfort": ["step", "violations", "step_length", "foot_angle", "lateral_width", "pelvis_height"],
 }
 
 
