@@ -203,6 +203,17 @@ static void telemetry(stride_app *a, uint32_t now_ms)
             stride_link_send_balance(l, (uint8_t)s, (uint8_t)(((unsigned)c->dyn.support >> s) & 1u), b);
             stride_link_send_reaction(l, (uint8_t)s, f);
         }
+        /* balance control's correction, with the balance vectors */
+        stride_link_send_balance_corr(l, c->bal.pelvis[0], c->bal.pelvis[1], c->bal.torso[0], c->bal.torso[1]);
+    }
+    /* comfort control: the parameters the next step uses, once per finished step */
+    if (c->cf.steps_ended != a->comfort_reported) {
+        a->comfort_reported = c->cf.steps_ended;
+        const stride_gait_params *g = &c->gp_run;
+        stride_link_send_comfort(l, (uint16_t)c->out.step_index,
+                                 (uint8_t)(c->cf.last_viol_ticks > 255u ? 255u : c->cf.last_viol_ticks),
+                                 g->v[STRIDE_GP_STEP_LENGTH], g->v[STRIDE_GP_FOOT_ANGLE], g->v[STRIDE_GP_STEP_WIDTH],
+                                 g->v[STRIDE_GP_PELVIS_HEIGHT]);
     }
     if (stride_link_due(l, STRIDE_TLM_TORQUE, now_ms)) {
         for (int j = 0; j < a->m->n_joints; j++) {

@@ -28,6 +28,7 @@ typedef struct {
     uint32_t compute_us, compute_max_us; /* the last tick's own time (not the bus wait), its maximum */
     uint16_t step_count;
     uint16_t violation_step;       /* step index of the last violation reported */
+    uint32_t comfort_reported;     /* comfort control's finished steps already reported */
     uint8_t plan_host_seq[16];     /* host seq of the WalkTo/Path/Velocity behind plan k (k % 16) */
 } stride_app;
 

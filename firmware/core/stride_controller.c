@@ -28,6 +28,15 @@ int stride_ctl_param_ok(const stride_controller *c, int index, float value)
     return isfinite(value);
 }
 
+/* The parameters the gait runs on: the user's, the meta ones as comfort control adapted
+ * them (latched by the gait at step boundaries), plus balance control's micro correction. */
+static void compose_run(stride_controller *c)
+{
+    c->gp_run = c->gp;
+    stride_comfort_apply(c->m, &c->cf, &c->gp, &c->gp_run);
+    stride_balance_apply(&c->bal, c->gp_run.v);
+}
+
 void stride_ctl_params(stride_controller *c, const stride_params *p)
 {
     for (int i = 0; i < N_PARAM_MAP; i++) {
@@ -37,6 +46,7 @@ void stride_ctl_params(stride_controller *c, const stride_params *p)
             (void)stride_gait_param_set(c->m, &c->gp, param_map[i].gait, v);
         }
     }
+    compose_run(c);
 }
 
 static void reset_motion(stride_controller *c)
@@ -50,9 +60,11 @@ void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_p
     c->m = m;
     c->dt = 1.0f / m->gait.control_rate_hz;
     stride_gait_params_default(m, &c->gp);
-    stride_ctl_params(c, p);
     stride_floor_pose origin = {0.0f, 0.0f, 0.0f};
     stride_gait_init(m, &c->gait, &c->gp, &origin);
+    stride_balance_init(m, &c->gait, &c->bal);
+    stride_comfort_init(m, &c->gait, &c->gp, &c->cf);
+    stride_ctl_params(c, p);
     stride_dyn_init(&c->dyn);
     stride_payload_clear(&c->payload);
     reset_motion(c);
@@ -89,7 +101,10 @@ stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
     if (c->state == STRIDE_CTL_FAULT && c->errors == 0) {
         /* start over from a known pose: at rest, torque as it is */
         stride_floor_pose origin = stride_floor_of_pose(&c->out.base);
-        stride_gait_init(c->m, &c->gait, &c->gp, &origin);
+        stride_balance_reset(&c->bal);
+        stride_comfort_reset(&c->cf);
+        compose_run(c);
+        stride_gait_init(c->m, &c->gait, &c->gp_run, &origin);
         c->hold = 0;
         reset_motion(c);
         c->state = STRIDE_CTL_IDLE;
@@ -118,7 +133,7 @@ stride_ctl_result stride_ctl_posture(stride_controller *c, int stand)
 {
     stride_ctl_result r = ready_to_move(c);
     if (r != STRIDE_CTL_OK) return r;
-    int ok = stand ? stride_gait_stand_up(c->m, &c->gait, &c->gp) : stride_gait_sit_down(c->m, &c->gait);
+    int ok = stand ? stride_gait_stand_up(c->m, &c->gait, &c->gp_run) : stride_gait_sit_down(c->m, &c->gait);
     return ok ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
 }
 
@@ -128,6 +143,16 @@ static stride_ctl_result walking_allowed(const stride_controller *c)
     if (r != STRIDE_CTL_OK) return r;
     uint8_t mode = c->gait.mode;
     return (mode == STRIDE_GAIT_STANDING || mode == STRIDE_GAIT_WALKING) ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
+}
+
+/* A new walking request gives comfort control a fresh try (after it stopped a walk). */
+static stride_ctl_result rearm(stride_controller *c, stride_ctl_result r)
+{
+    if (r == STRIDE_CTL_OK) {
+        c->cf.gave_up = 0;
+        c->cf.stuck_steps = 0;
+    }
+    return r;
 }
 
 static stride_ctl_result from_fp(stride_fp_status s, stride_fp_status *status)
@@ -140,7 +165,7 @@ stride_ctl_result stride_ctl_footprint(stride_controller *c, const stride_footpr
 {
     stride_ctl_result r = walking_allowed(c);
     if (r != STRIDE_CTL_OK) return r;
-    return from_fp(stride_gait_push(c->m, &c->gait, &c->gp, fp), status);
+    return rearm(c, from_fp(stride_gait_push(c->m, &c->gait, &c->gp_run, fp), status));
 }
 
 stride_ctl_result stride_ctl_walk_to(stride_controller *c, float x, float y, float yaw, stride_fp_status *status)
@@ -150,7 +175,7 @@ stride_ctl_result stride_ctl_walk_to(stride_controller *c, float x, float y, flo
     stride_floor_pose goal = {x, y, yaw};
     uint32_t seq = c->plan_seq = c->next_seq;
     c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
-    return from_fp(stride_gait_walk_to(c->m, &c->gait, &c->gp, &goal, seq), status);
+    return rearm(c, from_fp(stride_gait_walk_to(c->m, &c->gait, &c->gp_run, &goal, seq), status));
 }
 
 stride_ctl_result stride_ctl_path(stride_controller *c, const float (*pts)[2], int n, stride_fp_status *status)
@@ -159,7 +184,7 @@ stride_ctl_result stride_ctl_path(stride_controller *c, const float (*pts)[2], i
     if (r != STRIDE_CTL_OK) return r;
     uint32_t seq = c->plan_seq = c->next_seq;
     c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
-    return from_fp(stride_gait_follow_path(c->m, &c->gait, &c->gp, pts, n, seq), status);
+    return rearm(c, from_fp(stride_gait_follow_path(c->m, &c->gait, &c->gp_run, pts, n, seq), status));
 }
 
 stride_ctl_result stride_ctl_velocity(stride_controller *c, float vx, float vy, float wz, stride_fp_status *status)
@@ -168,7 +193,7 @@ stride_ctl_result stride_ctl_velocity(stride_controller *c, float vx, float vy, 
     if (r != STRIDE_CTL_OK) return r;
     uint32_t seq = c->plan_seq = c->next_seq;
     c->next_seq = c->next_seq + 256u < 256u ? 256u : c->next_seq + 256u;
-    return from_fp(stride_gait_walk_velocity(c->m, &c->gait, &c->gp, vx, vy, wz, seq), status);
+    return rearm(c, from_fp(stride_gait_walk_velocity(c->m, &c->gait, &c->gp_run, vx, vy, wz, seq), status));
 }
 
 void stride_ctl_stop(stride_controller *c)
@@ -239,6 +264,7 @@ static void analyse(stride_controller *c, const stride_params *p)
     stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
     float scale = p->v[STRIDE_P_STRENGTH_SCALE];
     int nviol = stride_strength_check(m, c->kin.q, c->dyn.qd, c->dyn.tau, scale, c->violation, NULL);
+    c->n_violations = (uint8_t)nviol;
     if (nviol > 0) c->violation_ticks++;
     float worst = 0.0f;
     for (int j = 0; j < m->n_joints; j++) {
@@ -251,6 +277,28 @@ static void analyse(stride_controller *c, const stride_params *p)
     c->worst_ratio = worst;
 }
 
+/* Balance (micro parameters, next tick) and comfort (meta parameters, next step). */
+static void correct(stride_controller *c, const stride_params *p)
+{
+    uint8_t mode = c->out.mode;
+    int moving = mode == STRIDE_GAIT_WALKING || mode == STRIDE_GAIT_STANDING;
+    stride_balance_gains bk = {p->v[STRIDE_P_ALPHA], p->v[STRIDE_P_BETA], 0.5f, p->v[STRIDE_P_BALANCE_NOMINAL]};
+    stride_balance_update(c->m, &c->bal, &bk, &c->kin, &c->payload, &c->dyn, &c->out, c->dt, moving);
+    stride_comfort_gains ck = {p->v[STRIDE_P_COMFORT_RATE], p->v[STRIDE_P_SWAY_LIMIT]};
+    int lateral = 0;
+    for (int side = 0; side < 2; side++) {
+        int hr = c->m->leg[side][STRIDE_HIP_ROLL], ar = c->m->leg[side][STRIDE_ANKLE_ROLL];
+        lateral += (hr >= 0 && c->violation[hr]) + (ar >= 0 && c->violation[ar]);
+    }
+    if (stride_comfort_update(&c->cf, &ck, &c->out, c->n_violations - lateral, lateral, c->worst_ratio, c->bal.last_sway,
+                              &c->gp)) {
+        /* more than the servos can carry even at comfort's limits: stop in double stance */
+        c->errors |= STRIDE_CTL_ERR_STRENGTH;
+        stride_gait_stop(&c->gait);
+    }
+    compose_run(c);
+}
+
 void stride_ctl_tick(stride_controller *c, const stride_params *p)
 {
     const stride_model *m = c->m;
@@ -258,7 +306,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
     stride_ctl_params(c, p);
     if (c->state == STRIDE_CTL_BOOTING) return;
     if (!c->hold && c->torque_on) {
-        stride_gait_tick(m, &c->gait, &c->gp, &c->out);
+        stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
         int finite = 1;
         for (int j = 0; j < m->n_joints; j++) finite &= isfinite(c->out.q[j]);
         if (!finite) {
@@ -266,6 +314,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
             return;
         }
         analyse(c, p);
+        correct(c, p);
         /* Compliance compensation: a position servo gives torque only through its position
          * error (tau = K (q_goal - q)), so ask for the planned angle plus the torque the
          * inverse dynamics says the joint must give, over its stiffness. Without this the
@@ -280,7 +329,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
         }
     } else if (!c->hold && c->tick == 1) {
         /* torque off from boot: describe the rest pose so telemetry has something real */
-        stride_gait_tick(m, &c->gait, &c->gp, &c->out);
+        stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
     }
     if (c->state != STRIDE_CTL_FAULT) c->state = state_of(c);
 }

@@ -1,6 +1,8 @@
 /* stride_controller: one control tick of the robot, board- and link-independent (the
- * paper's frame): the gait generator's nominal pose, the inverse dynamics on it (loads and
- * forces included), the strength check; later balance and comfort corrections. It owns the
+ * paper's frame): the gait generator's pose (nominal plus the corrections of the last tick),
+ * the inverse dynamics on it (loads and forces included), the strength check, balance
+ * control (micro parameters for the next tick) and comfort control (meta parameters for the
+ * next step), compliance compensation of the servo targets. It owns the
  * robot's state machine (booting, idle, standing, walking, stopping, fault) and the safe
  * reactions (stop and hold on host loss, hold on a servo fault, torque off on emergency
  * stop). Commands arrive as function calls; the caller (firmware/app) maps link messages to
@@ -9,6 +11,8 @@
 #define STRIDE_CONTROLLER_H
 
 #include <stdint.h>
+#include "stride_balance.h"
+#include "stride_comfort.h"
 #include "stride_dynamics.h"
 #include "stride_gait.h"
 #include "stride_params.h"
@@ -46,13 +50,16 @@ typedef enum {
 
 typedef struct {
     const stride_model *m;
-    stride_gait_params gp;
+    stride_gait_params gp;                  /* the user's parameters (from the link's) */
+    stride_gait_params gp_run;              /* what the gait runs on: gp + balance + comfort */
     stride_gait gait;
     stride_gait_out out;
     stride_kin kin;
     stride_dyn dyn;
     stride_payload payload;
     stride_deriv_gen deriv;
+    stride_balance bal;
+    stride_comfort cf;
     int8_t load_slot[STRIDE_CTL_SLOTS];     /* host slot -> payload load index, -1 free */
     int8_t force_slot[STRIDE_CTL_SLOTS];    /* host slot -> payload force index */
     /* outputs of the tick */
@@ -60,6 +67,7 @@ typedef struct {
     float avail_pos[STRIDE_MAX_JOINTS];     /* available torque +q / -q now, N.m */
     float avail_neg[STRIDE_MAX_JOINTS];
     uint8_t violation[STRIDE_MAX_JOINTS];   /* this tick */
+    uint8_t n_violations;                   /* joints in violation this tick */
     uint32_t violation_ticks;               /* ticks with any violation since start */
     float worst_ratio;                      /* max |tau| / available this tick */
     /* state */

@@ -229,13 +229,13 @@ static void parameters_get_set_refuse(void **state)
     SEND(param_get, STRIDE_MSG_PARAM_GET, .seq = 1, .id = 20);
     param_value_of(20, &v, 1);
     expect_ack(STRIDE_MSG_PARAM_GET, 1, STRIDE_RESULT_OK, 20);
-    assert_float_equal(v, 0.0002f, 0.0f);
+    assert_float_equal(v, stride_param_table[STRIDE_P_ALPHA].def, 0.0f);
     SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 2, .id = 20, .value = 0.004f);
     param_value_of(20, &v, 2);
     expect_ack(STRIDE_MSG_PARAM_SET, 2, STRIDE_RESULT_OK, 20);
     assert_float_equal(v, 0.004f, 0.0f);
     assert_float_equal(P.v[STRIDE_P_ALPHA], 0.004f, 0.0f);
-    SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 3, .id = 20, .value = 0.02f);
+    SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 3, .id = 20, .value = 60.0f);
     expect_ack(STRIDE_MSG_PARAM_SET, 3, STRIDE_RESULT_OUT_OF_RANGE, 20);
     SEND(param_set, STRIDE_MSG_PARAM_SET, .seq = 4, .id = 20, .value = NAN);
     expect_ack(STRIDE_MSG_PARAM_SET, 4, STRIDE_RESULT_OUT_OF_RANGE, 20);
@@ -266,7 +266,7 @@ static void params_from_model_gait(void **state)
     stride_params_init(&p, &m);
     assert_float_equal(p.v[STRIDE_P_LATERAL_WIDTH], m.gait.step_width, 1e-6f);
     assert_float_equal(p.v[STRIDE_P_PELVIS_HEIGHT], m.gait.pelvis_height, 1e-6f);
-    assert_float_equal(p.v[STRIDE_P_ALPHA], 0.0002f, 0.0f);
+    assert_float_equal(p.v[STRIDE_P_ALPHA], stride_param_table[STRIDE_P_ALPHA].def, 0.0f);
 }
 
 static int ctl_check(void *ctx, int index, float value)

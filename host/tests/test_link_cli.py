@@ -41,9 +41,9 @@ def test_one_shot_commands_and_exit_codes(tcp_board):
     assert r.returncode == 0 and "torque on" in r.stdout
     assert stride("stand", "--link", tcp_board).returncode == 0
     r = stride("param", "alpha", "0.001", "--link", tcp_board)
-    assert r.returncode == 0 and "alpha = 0.001 m/(N.m)" in r.stdout
-    r = stride("param", "alpha", "1", "--link", tcp_board)
-    assert r.returncode == 1 and "out of range" in r.stderr and "allowed 0..0.01" in r.stderr
+    assert r.returncode == 0 and "alpha = 0.001 1/s" in r.stdout
+    r = stride("param", "alpha", "60", "--link", tcp_board)
+    assert r.returncode == 1 and "out of range" in r.stderr and "allowed 0..50" in r.stderr
     r = stride("param", "no_such_thing", "--link", tcp_board)
     assert r.returncode == 2 and "unknown parameter" in r.stderr
     for args in (["walk-to", "0.5", "0", "0.2"], ["path", "0,0", "0.2,0.1", "0.4,0", "--yaw", "0"],

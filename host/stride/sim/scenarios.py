@@ -68,8 +68,11 @@ def script(name: str, robot: RobotDescription) -> list[str]:
         m = share * robot.total_mass
         # a backpack 5 cm behind the torso, declared to the firmware as a user would
         pos = (-0.05, 0.0, 0.08)
+        # walked to a goal 12 default steps ahead, so comfort control may shorten the steps
+        # (explicit footprints are always reached as given)
         body = [f"world-load {torso} {m:.4f} {pos[0]} {pos[1]} {pos[2]}",
-                f"load 0 {robot.torso_body} {m:.4f} --offset {pos[0]} {pos[1]} {pos[2]}"] + _steps(robot, 12)
+                f"load 0 {robot.torso_body} {m:.4f} --offset {pos[0]} {pos[1]} {pos[2]}",
+                f"walk-to {12 * L:.4f} 0 0"]
     elif name == "wind":
         f = 0.03 * robot.total_mass * 9.81
         body = [f"world-force {torso} 0 {f:.3f} 0", f"force 0 {robot.torso_body} 0 {f:.3f} 0"] + _steps(robot, 12)

@@ -1,0 +1,119 @@
+/* stride_comfort: step-by-step adaptation of the meta parameters to strength (see the header). */
+#include "stride_comfort.h"
+#include <math.h>
+#include <string.h>
+
+#define RELAX_AFTER 2        /* clean steps before relaxing towards the user's values */
+#define RELAX_MARGIN 0.85f   /* ... and only while the worst ratio stayed under this */
+#define RELAX_SHARE 0.25f    /* share of the way back per relaxing step */
+#define WIDTH_MIN_SCALE 0.3f
+
+static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+void stride_comfort_init(const stride_model *m, const stride_gait *g, const stride_gait_params *user,
+                         stride_comfort *cf)
+{
+    memset(cf, 0, sizeof *cf);
+    float H = -m->leg_geom[0].sole0.p.z;
+    /* a straighter knee, but not so straight that a step's reach is lost */
+    cf->dz_max = fmaxf(0.0f, 0.4f * (0.97f * H - user->v[STRIDE_GP_PELVIS_HEIGHT]));
+    cf->min_scale = 0.4f;
+    cf->min_width = g->lim.min_lateral;
+    stride_comfort_reset(cf);
+}
+
+void stride_comfort_reset(stride_comfort *cf)
+{
+    cf->len_scale = 1.0f;
+    cf->dz = 0.0f;
+    cf->width_scale = 1.0f;
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->worst = 0.0f;
+    cf->last_viol_ticks = 0;
+    cf->clean_steps = cf->stuck_steps = 0;
+    cf->gave_up = 0;
+}
+
+static int at_limits(const stride_comfort *cf)
+{
+    return cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f &&
+           cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f;
+}
+
+/* The end of a step: adapt for the next one. Returns 1 when giving up. */
+static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float last_sway, const stride_gait_params *user)
+{
+    cf->steps_ended++;
+    cf->last_viol_ticks = cf->viol_ticks;
+    float r = clampf(k->rate, 0.0f, 1.0f);
+    int give_up = 0;
+    if (cf->viol_ticks > 0 && r > 0.0f) {
+        cf->clean_steps = 0;
+        if (at_limits(cf)) {
+            if (++cf->stuck_steps >= STRIDE_COMFORT_GIVE_UP && !cf->gave_up) cf->gave_up = give_up = 1;
+        }
+        if (cf->viol_sagittal > 0) {
+            /* shorter step, less foot angle: less hip torque, hence less down the leg (and less
+             * fore-aft pelvis acceleration for the ankles); a higher pelvis: a straighter knee */
+            cf->len_scale = fmaxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
+            cf->dz = fminf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
+        }
+        if (cf->viol_lateral > 0) {
+            /* hip and ankle roll: a narrower step needs less sideways sway, so less roll torque */
+            cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
+        }
+    } else {
+        cf->stuck_steps = 0;
+        if (cf->clean_steps < 0xFFFF) cf->clean_steps++;
+        if (cf->clean_steps >= RELAX_AFTER && cf->worst < RELAX_MARGIN) {
+            cf->len_scale += RELAX_SHARE * (1.0f - cf->len_scale);
+            cf->dz -= RELAX_SHARE * cf->dz;
+            cf->width_scale += RELAX_SHARE * (1.0f - cf->width_scale);
+            if (1.0f - cf->len_scale < 1e-3f) cf->len_scale = 1.0f;
+            if (1.0f - cf->width_scale < 1e-3f) cf->width_scale = 1.0f;
+            if (cf->dz < 1e-5f) cf->dz = 0.0f;
+        }
+    }
+    /* lateral sway: narrow the next step when this one swayed more than allowed */
+    float w = user->v[STRIDE_GP_STEP_WIDTH];
+    if (k->sway_limit > 0.0f && w > 1e-6f && last_sway > k->sway_limit * w * cf->width_scale) {
+        cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
+        cf->clean_steps = 0;
+    }
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->worst = 0.0f;
+    return give_up;
+}
+
+int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out, int n_sagittal,
+                          int n_lateral, float worst, float last_sway, const stride_gait_params *user)
+{
+    int give_up = 0;
+    if (out->step_index != cf->step_index) {
+        cf->step_index = out->step_index;
+        give_up = step_end(cf, k, last_sway, user);
+    }
+    if (out->mode != STRIDE_GAIT_WALKING) {
+        /* only walking is adapted; standing still with a load shows up in the first step */
+        return give_up;
+    }
+    if (n_sagittal + n_lateral > 0 && cf->viol_ticks < 0xFFFF) cf->viol_ticks++;
+    if (n_sagittal > 0 && cf->viol_sagittal < 0xFFFF) cf->viol_sagittal++;
+    if (n_lateral > 0 && cf->viol_lateral < 0xFFFF) cf->viol_lateral++;
+    if (worst > cf->worst) cf->worst = worst;
+    return give_up;
+}
+
+void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
+                          stride_gait_params *run)
+{
+    run->v[STRIDE_GP_STEP_LENGTH] = user->v[STRIDE_GP_STEP_LENGTH] * cf->len_scale;
+    run->v[STRIDE_GP_FOOT_ANGLE] = user->v[STRIDE_GP_FOOT_ANGLE] * cf->len_scale;
+    float lo, hi;
+    stride_gait_param_range(m, STRIDE_GP_PELVIS_HEIGHT, &lo, &hi);
+    run->v[STRIDE_GP_PELVIS_HEIGHT] = clampf(user->v[STRIDE_GP_PELVIS_HEIGHT] + cf->dz, lo, hi);
+    float w = user->v[STRIDE_GP_STEP_WIDTH];
+    /* never down to the feet's own clearance: a planned curve needs some room to toe in */
+    float floor_w = cf->min_width + 0.5f * fmaxf(0.0f, w - cf->min_width);
+    run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(fminf(w, floor_w), w * cf->width_scale);
+}
