@@ -55,6 +55,7 @@ static stride_link_result result_of(stride_ctl_result r, stride_fp_status fp)
     case STRIDE_CTL_FAULTED: return STRIDE_RESULT_FAULT;
     case STRIDE_CTL_BAD_INDEX: return STRIDE_RESULT_BAD_INDEX;
     case STRIDE_CTL_FULL: return STRIDE_RESULT_QUEUE_FULL;
+    case STRIDE_CTL_OVERLOADED: return STRIDE_RESULT_OVERLOADED;
     case STRIDE_CTL_REFUSED:
         return fp == STRIDE_FP_QUEUE_FULL ? STRIDE_RESULT_QUEUE_FULL
              : (fp == STRIDE_FP_BAD_NUMBER ? STRIDE_RESULT_OUT_OF_RANGE : STRIDE_RESULT_UNREACHABLE);

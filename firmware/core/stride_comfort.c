@@ -34,10 +34,19 @@ void stride_comfort_reset(stride_comfort *cf)
     cf->gave_up = 0;
 }
 
-static int at_limits(const stride_comfort *cf)
+/* Narrowest width comfort may ask for: never down to the feet's own clearance, a planned
+ * curve needs some room to toe in. */
+static float width_floor(const stride_comfort *cf, float w)
 {
-    return cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f &&
-           cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f;
+    return fminf(w, cf->min_width + 0.5f * fmaxf(0.0f, w - cf->min_width));
+}
+
+/* Nothing left to adapt for the directions that violated this step. */
+static int at_limits(const stride_comfort *cf, float w)
+{
+    int sag = cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f;
+    int lat = cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f;
+    return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
 /* The end of a step: adapt for the next one. Returns 1 when giving up. */
@@ -49,8 +58,12 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
     int give_up = 0;
     if (cf->viol_ticks > 0 && r > 0.0f) {
         cf->clean_steps = 0;
-        if (at_limits(cf)) {
+        /* mild violations at the limits are lived with; severe ones mean the servos are near
+         * stall and cannot keep the pose */
+        if (at_limits(cf, user->v[STRIDE_GP_STEP_WIDTH]) && cf->worst >= STRIDE_COMFORT_SEVERE) {
             if (++cf->stuck_steps >= STRIDE_COMFORT_GIVE_UP && !cf->gave_up) cf->gave_up = give_up = 1;
+        } else {
+            cf->stuck_steps = 0;
         }
         if (cf->viol_sagittal > 0) {
             /* shorter step, less foot angle: less hip torque, hence less down the leg (and less
@@ -113,7 +126,5 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
     stride_gait_param_range(m, STRIDE_GP_PELVIS_HEIGHT, &lo, &hi);
     run->v[STRIDE_GP_PELVIS_HEIGHT] = clampf(user->v[STRIDE_GP_PELVIS_HEIGHT] + cf->dz, lo, hi);
     float w = user->v[STRIDE_GP_STEP_WIDTH];
-    /* never down to the feet's own clearance: a planned curve needs some room to toe in */
-    float floor_w = cf->min_width + 0.5f * fmaxf(0.0f, w - cf->min_width);
-    run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(fminf(w, floor_w), w * cf->width_scale);
+    run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(width_floor(cf, w), w * cf->width_scale);
 }

@@ -15,7 +15,9 @@
 #include <stdint.h>
 #include "stride_gait.h"
 
-#define STRIDE_COMFORT_GIVE_UP 3   /* violating steps at the adaptation limits before stopping */
+#define STRIDE_COMFORT_GIVE_UP 3   /* severe violating steps at the adaptation limits before stopping */
+#define STRIDE_COMFORT_SEVERE 1.4f /* required / continuous strength counted severe (the default
+                                      continuous-duty derating is half of stall) */
 
 typedef struct {
     /* constant, from the model */

@@ -142,6 +142,7 @@ static stride_ctl_result walking_allowed(const stride_controller *c)
     stride_ctl_result r = ready_to_move(c);
     if (r != STRIDE_CTL_OK) return r;
     uint8_t mode = c->gait.mode;
+    if (mode == STRIDE_GAIT_STANDING && c->overload > c->overload_limit) return STRIDE_CTL_OVERLOADED;
     return (mode == STRIDE_GAIT_STANDING || mode == STRIDE_GAIT_WALKING) ? STRIDE_CTL_OK : STRIDE_CTL_WRONG_STATE;
 }
 
@@ -275,6 +276,22 @@ static void analyse(stride_controller *c, const stride_params *p)
         if (ratio > worst) worst = ratio;
     }
     c->worst_ratio = worst;
+    /* standing: each leg carries about half; in single support one leg carries all, so twice
+     * the static ratio estimates what the first step will need */
+    float legs = 0.0f;
+    if (c->out.mode == STRIDE_GAIT_STANDING) {
+        for (int side = 0; side < 2; side++)
+            for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+                int j = m->leg[side][k];
+                if (j < 0) continue;
+                float ts = c->dyn.tau_static[j];
+                float av = ts >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+                float r = av > 1e-6f ? fabsf(ts) / av : 0.0f;
+                if (r > legs) legs = r;
+            }
+    }
+    c->overload = 2.0f * legs;
+    c->overload_limit = p->v[STRIDE_P_OVERLOAD_LIMIT];
 }
 
 /* Balance (micro parameters, next tick) and comfort (meta parameters, next step). */

@@ -32,7 +32,8 @@ typedef enum {
     STRIDE_CTL_TORQUE_OFF,    /* the servos are off: turn torque on first */
     STRIDE_CTL_FAULTED,       /* the controller is in FAULT: clear errors first */
     STRIDE_CTL_BAD_INDEX,     /* load/force slot or link out of range */
-    STRIDE_CTL_FULL           /* load/force table full */
+    STRIDE_CTL_FULL,          /* load/force table full */
+    STRIDE_CTL_OVERLOADED     /* a walk refused: the declared loads need more than the legs' servos give */
 } stride_ctl_result;
 
 #define STRIDE_CTL_SLOTS 8
@@ -70,6 +71,9 @@ typedef struct {
     uint8_t n_violations;                   /* joints in violation this tick */
     uint32_t violation_ticks;               /* ticks with any violation since start */
     float worst_ratio;                      /* max |tau| / available this tick */
+    float overload;                         /* standing: leg joints' static torque ratio x 2, the
+                                               single-support estimate a walk is checked against */
+    float overload_limit;                   /* from the overload_limit parameter */
     /* state */
     uint8_t state;                          /* stride_ctl_state */
     uint8_t torque_on;

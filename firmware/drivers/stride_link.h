@@ -59,7 +59,8 @@ typedef enum {
     STRIDE_RESULT_BAD_INDEX = 8,
     STRIDE_RESULT_UNREACHABLE = 9,
     STRIDE_RESULT_FAULT = 10,
-    STRIDE_RESULT_TORQUE_OFF = 11
+    STRIDE_RESULT_TORQUE_OFF = 11,
+    STRIDE_RESULT_OVERLOADED = 12
 } stride_link_result;
 
 /* Board states reported in the Heartbeat (the DBC's Heartbeat.state value table). */

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
             summary = sess.run()
         except ScriptError as exc:
             raise UserError(str(exc)) from None
-        except LinkError as exc:
+        except LinkError as exc:   # a refusal the session could not turn into an outcome
             print("\n".join(sess.log), file=sys.stderr)
             raise UserError(f"the firmware refused a command: {exc}") from None
         finally:

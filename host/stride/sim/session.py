@@ -59,6 +59,7 @@ class Session:
         self.client.subscribe(self.telemetry)
         self.requested_steps = 0
         self.log: list[str] = []
+        self.refused: dict | None = None   # the command the board refused, which ended the script
 
     def _tick(self, runner: SimRunner) -> None:
         for end, body in list(self._pushes):
@@ -116,8 +117,12 @@ class Session:
                 try:
                     self.run_line(line)
                 except LinkError as exc:
+                    # a refusal ends the script the way it ends on hardware: the board stays
+                    # where it is (standing, holding) and says why
                     self.log.append(f"{self.runner.sim_time:8.3f} {line}: refused: {exc}")
-                    raise
+                    self.refused = {"command": line, "reason": str(exc)}
+                    self.runner.run_for(1.0)
+                    break
         finally:
             summary = self.summary()
         return summary
@@ -161,6 +166,9 @@ class Session:
             "footprint_error_deg": round(err_deg, 3),
             "zmp_inside_ratio": round(ref.zmp_inside_ratio, 4),
             "violation_steps": sorted(violation_steps),
+            "refused": self.refused,
+            "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
+            "final_state": self._state(),
             "sim_seconds": round(self.runner.sim_time, 3),
             "wall_seconds": round(wall, 3),
             "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,
