@@ -7,14 +7,14 @@ BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test test-c test-py demo bench clean models link-codegen
+.PHONY: all setup build test test-c test-py demo bench clean models link-codegen firmware
 
 all: build
 
 setup:
 	@scripts/setup.sh
 
-build: setup
+build: setup firmware
 	@cmake -S firmware -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
 	@cmake --build $(BUILD) -j $(JOBS) -- --no-print-directory | grep -v "^\[\|Built target\|Scanning\|Consolidate" || true
 
@@ -33,6 +33,10 @@ demo: build
 
 bench: build
 	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m stride.bench
+
+# The STM32F4 image (Cortex-M4F, hard float): build/stm32f4/stride_fw.elf, .bin and .map.
+firmware: setup
+	@set -o pipefail; $(MAKE) --no-print-directory -s -C firmware/ports/stm32f4 OUT=$(abspath build/stm32f4) -j $(JOBS) | { grep -v "^arm-none-eabi" || true; }
 
 # Regenerate the committed model tables from models/*/ (a test checks they are current).
 models: setup

@@ -668,6 +668,24 @@ int stride_link_send_tick_mark(stride_link *l, uint32_t tick, uint32_t cycles)
     PACK(tick_mark, STRIDE_MSG_TICK_MARK);
 }
 
+void stride_link_encode_crash_report(uint8_t node, uint8_t cause, uint8_t after_reset, uint32_t fsr, uint32_t pc,
+                                     stride_can_frame *f)
+{
+    struct M(crash_report_t) m = {.cause = (uint8_t)(cause & 15u), .after_reset = (uint8_t)(after_reset & 1u),
+                                  .fsr = fsr & 0xFFFFFFu, .pc = pc};
+    memset(f, 0, sizeof *f);
+    f->id = (uint16_t)((STRIDE_MSG_CRASH_REPORT << 4) | node);
+    int n = M(crash_report_pack)(f->data, &m, sizeof f->data);
+    f->dlc = (uint8_t)(n < 0 ? 0 : n);
+}
+
+int stride_link_send_crash_report(stride_link *l, uint8_t cause, uint8_t after_reset, uint32_t fsr, uint32_t pc)
+{
+    stride_can_frame f;
+    stride_link_encode_crash_report(l->node, cause, after_reset, fsr, pc, &f);
+    return push(l, STRIDE_MSG_CRASH_REPORT, f.data, f.dlc);
+}
+
 int stride_link_send_balance_corr(stride_link *l, float pelvis_x, float pelvis_y, float torso_roll, float torso_pitch)
 {
     struct M(balance_corr_t) m = {

@@ -43,7 +43,8 @@ typedef enum {
     STRIDE_MSG_STRENGTH_VIOLATION = 0x28, STRIDE_MSG_SERVO_STATUS = 0x29,
     STRIDE_MSG_BUS_STATS = 0x2A, STRIDE_MSG_LINK_STATS = 0x2B, STRIDE_MSG_LINK_STATS2 = 0x2C,
     STRIDE_MSG_TICK_STATS = 0x2D, STRIDE_MSG_TICK_MARK = 0x2E,
-    STRIDE_MSG_BALANCE_CORR = 0x2F, STRIDE_MSG_COMFORT = 0x30
+    STRIDE_MSG_BALANCE_CORR = 0x2F, STRIDE_MSG_COMFORT = 0x30,
+    STRIDE_MSG_CRASH_REPORT = 0x31
 } stride_msg_type;
 
 /* Result codes of an Ack (the DBC's Ack.result value table). */
@@ -241,6 +242,16 @@ int stride_link_send_balance_corr(stride_link *l, float pelvis_x, float pelvis_y
 /* Comfort control at a step end: the parameters the next step uses. */
 int stride_link_send_comfort(stride_link *l, uint16_t step, uint8_t violations, float step_length, float foot_angle,
                              float lateral_width, float pelvis_height);
+/* CrashReport causes (the DBC's CrashReport.cause value table). */
+typedef enum {
+    STRIDE_CRASH_HARD_FAULT = 1, STRIDE_CRASH_MEM_MANAGE = 2, STRIDE_CRASH_BUS_FAULT = 3,
+    STRIDE_CRASH_USAGE_FAULT = 4, STRIDE_CRASH_WATCHDOG = 5, STRIDE_CRASH_NMI = 6
+} stride_crash_cause;
+/* A fault report. The encoder alone (no ring, no endpoint state) is for a fault handler,
+ * which cannot trust the endpoint; fsr is the compacted fault status (see the DBC). */
+void stride_link_encode_crash_report(uint8_t node, uint8_t cause, uint8_t after_reset, uint32_t fsr, uint32_t pc,
+                                     stride_can_frame *f);
+int stride_link_send_crash_report(stride_link *l, uint8_t cause, uint8_t after_reset, uint32_t fsr, uint32_t pc);
 int stride_link_send_param_value(stride_link *l, uint8_t seq, uint16_t id, float value);
 
 /* Transmit side, for the port. CAN: pop whole frames. Serial: peek at the pending encoded

@@ -5189,3 +5189,140 @@ bool stride_link_msgs_comfort_pelvis_height_is_in_phys_range(float value)
 {
     return ((value >= 0.0f) && (value <= 2.0475f));
 }
+
+int stride_link_msgs_crash_report_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_crash_report_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    memset(&dst_p[0], 0, 8);
+
+    dst_p[0] |= pack_left_shift_u8(src_p->cause, 0u, 0x0fu);
+    dst_p[0] |= pack_left_shift_u8(src_p->after_reset, 4u, 0x10u);
+    dst_p[1] |= pack_left_shift_u32(src_p->fsr, 0u, 0xffu);
+    dst_p[2] |= pack_right_shift_u32(src_p->fsr, 8u, 0xffu);
+    dst_p[3] |= pack_right_shift_u32(src_p->fsr, 16u, 0xffu);
+    dst_p[4] |= pack_left_shift_u32(src_p->pc, 0u, 0xffu);
+    dst_p[5] |= pack_right_shift_u32(src_p->pc, 8u, 0xffu);
+    dst_p[6] |= pack_right_shift_u32(src_p->pc, 16u, 0xffu);
+    dst_p[7] |= pack_right_shift_u32(src_p->pc, 24u, 0xffu);
+
+    return (8);
+}
+
+int stride_link_msgs_crash_report_unpack(
+    struct stride_link_msgs_crash_report_t *dst_p,
+    const uint8_t *src_p,
+    size_t size)
+{
+    if (size < 8u) {
+        return (-EINVAL);
+    }
+
+    dst_p->cause = unpack_right_shift_u8(src_p[0], 0u, 0x0fu);
+    dst_p->after_reset = unpack_right_shift_u8(src_p[0], 4u, 0x10u);
+    dst_p->fsr = unpack_right_shift_u32(src_p[1], 0u, 0xffu);
+    dst_p->fsr |= unpack_left_shift_u32(src_p[2], 8u, 0xffu);
+    dst_p->fsr |= unpack_left_shift_u32(src_p[3], 16u, 0xffu);
+    dst_p->pc = unpack_right_shift_u32(src_p[4], 0u, 0xffu);
+    dst_p->pc |= unpack_left_shift_u32(src_p[5], 8u, 0xffu);
+    dst_p->pc |= unpack_left_shift_u32(src_p[6], 16u, 0xffu);
+    dst_p->pc |= unpack_left_shift_u32(src_p[7], 24u, 0xffu);
+
+    return (0);
+}
+
+int stride_link_msgs_crash_report_init(struct stride_link_msgs_crash_report_t *msg_p)
+{
+    if (msg_p == NULL) return -1;
+
+    memset(msg_p, 0, sizeof(struct stride_link_msgs_crash_report_t));
+
+    return 0;
+}
+
+uint8_t stride_link_msgs_crash_report_cause_encode(float value)
+{
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_crash_report_cause_decode(uint8_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_crash_report_cause_is_in_range(uint8_t value)
+{
+    return (value <= 15u);
+}
+
+bool stride_link_msgs_crash_report_cause_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 15.0f));
+}
+
+uint8_t stride_link_msgs_crash_report_after_reset_encode(float value)
+{
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_crash_report_after_reset_decode(uint8_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_crash_report_after_reset_is_in_range(uint8_t value)
+{
+    return (value <= 1u);
+}
+
+bool stride_link_msgs_crash_report_after_reset_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 1.0f));
+}
+
+uint32_t stride_link_msgs_crash_report_fsr_encode(float value)
+{
+    return (uint32_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_crash_report_fsr_decode(uint32_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_crash_report_fsr_is_in_range(uint32_t value)
+{
+    return (value <= 16777215u);
+}
+
+bool stride_link_msgs_crash_report_fsr_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 16777215.0f));
+}
+
+uint32_t stride_link_msgs_crash_report_pc_encode(float value)
+{
+    return (uint32_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_crash_report_pc_decode(uint32_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_crash_report_pc_is_in_range(uint32_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_crash_report_pc_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 4294967295.0f));
+}

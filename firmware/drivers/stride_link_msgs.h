@@ -83,6 +83,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_MARK_FRAME_ID (0x2e0u)
 #define STRIDE_LINK_MSGS_BALANCE_CORR_FRAME_ID (0x2f0u)
 #define STRIDE_LINK_MSGS_COMFORT_FRAME_ID (0x300u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_FRAME_ID (0x310u)
 
 /* Frame lengths in bytes. */
 #define STRIDE_LINK_MSGS_ESTOP_LENGTH (1u)
@@ -121,6 +122,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_MARK_LENGTH (8u)
 #define STRIDE_LINK_MSGS_BALANCE_CORR_LENGTH (8u)
 #define STRIDE_LINK_MSGS_COMFORT_LENGTH (8u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_LENGTH (8u)
 
 /* Extended or standard frame types. */
 #define STRIDE_LINK_MSGS_ESTOP_IS_EXTENDED (0)
@@ -159,6 +161,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_MARK_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_BALANCE_CORR_IS_EXTENDED (0)
 #define STRIDE_LINK_MSGS_COMFORT_IS_EXTENDED (0)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_IS_EXTENDED (0)
 
 /* Frame cycle times in milliseconds. */
 
@@ -198,6 +201,13 @@ extern "C" {
 #define STRIDE_LINK_MSGS_FOOTPRINT_DONE_OUTCOME_ADJUSTED_CHOICE (1u)
 #define STRIDE_LINK_MSGS_FOOTPRINT_DONE_OUTCOME_SKIPPED_CHOICE (2u)
 
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_HARD_FAULT_CHOICE (1u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_MEM_MANAGE_CHOICE (2u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_BUS_FAULT_CHOICE (3u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_USAGE_FAULT_CHOICE (4u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_WATCHDOG_CHOICE (5u)
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_NMI_CHOICE (6u)
+
 /* Frame Names. */
 #define STRIDE_LINK_MSGS_ESTOP_NAME "Estop"
 #define STRIDE_LINK_MSGS_STOP_NAME "Stop"
@@ -235,6 +245,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_TICK_MARK_NAME "TickMark"
 #define STRIDE_LINK_MSGS_BALANCE_CORR_NAME "BalanceCorr"
 #define STRIDE_LINK_MSGS_COMFORT_NAME "Comfort"
+#define STRIDE_LINK_MSGS_CRASH_REPORT_NAME "CrashReport"
 
 /* Signal Names. */
 #define STRIDE_LINK_MSGS_ESTOP_SEQ_NAME "seq"
@@ -379,6 +390,10 @@ extern "C" {
 #define STRIDE_LINK_MSGS_COMFORT_FOOT_ANGLE_NAME "foot_angle"
 #define STRIDE_LINK_MSGS_COMFORT_LATERAL_WIDTH_NAME "lateral_width"
 #define STRIDE_LINK_MSGS_COMFORT_PELVIS_HEIGHT_NAME "pelvis_height"
+#define STRIDE_LINK_MSGS_CRASH_REPORT_CAUSE_NAME "cause"
+#define STRIDE_LINK_MSGS_CRASH_REPORT_AFTER_RESET_NAME "after_reset"
+#define STRIDE_LINK_MSGS_CRASH_REPORT_FSR_NAME "fsr"
+#define STRIDE_LINK_MSGS_CRASH_REPORT_PC_NAME "pc"
 
 /**
  * Signals in message Estop.
@@ -1864,6 +1879,51 @@ struct stride_link_msgs_comfort_t {
      * Offset: 0
      */
     uint16_t pelvis_height;
+};
+
+/**
+ * Signals in message CrashReport.
+ *
+ * A board fault (CPU exception or watchdog reset): sent by the fault handler before it resets the board, and again after the reset.
+ *
+ * All signal values are as on the CAN bus.
+ */
+struct stride_link_msgs_crash_report_t {
+    /**
+     * what stopped the firmware
+     *
+     * Range: 0..15 (0..15 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t cause;
+
+    /**
+     * 0: sent by the fault handler; 1: the report of the last reset, sent at boot
+     *
+     * Range: 0..1 (0..1 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t after_reset;
+
+    /**
+     * Cortex-M fault status: MMFSR bits 0..7, BFSR bits 8..15, UFSR bits 0..3 in 16..19, UFSR bits 8..9 in 20..21
+     *
+     * Range: 0..16777215 (0..16777215 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint32_t fsr;
+
+    /**
+     * program counter of the faulting instruction (0 for a watchdog reset)
+     *
+     * Range: 0..4294967295 (0..4294967295 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint32_t pc;
 };
 
 /**
@@ -8877,6 +8937,203 @@ bool stride_link_msgs_comfort_pelvis_height_is_in_range(uint16_t value);
  * @return true if in range, false otherwise.
  */
 bool stride_link_msgs_comfort_pelvis_height_is_in_phys_range(float value);
+
+/**
+ * Pack message CrashReport.
+ *
+ * @param[out] dst_p Buffer to pack the message into.
+ * @param[in] src_p Data to pack.
+ * @param[in] size Size of dst_p.
+ *
+ * @return Size of packed data, or negative error code.
+ */
+int stride_link_msgs_crash_report_pack(
+    uint8_t *dst_p,
+    const struct stride_link_msgs_crash_report_t *src_p,
+    size_t size);
+
+/**
+ * Unpack message CrashReport.
+ *
+ * @param[out] dst_p Object to unpack the message into.
+ * @param[in] src_p Message to unpack.
+ * @param[in] size Size of src_p.
+ *
+ * @return zero(0) or negative error code.
+ */
+int stride_link_msgs_crash_report_unpack(
+    struct stride_link_msgs_crash_report_t *dst_p,
+    const uint8_t *src_p,
+    size_t size);
+
+/**
+ * Init message fields to default values from CrashReport.
+ *
+ * @param[in] msg_p Message to init.
+ *
+ * @return zero(0) on success or (-1) in case of nullptr argument.
+ */
+int stride_link_msgs_crash_report_init(struct stride_link_msgs_crash_report_t *msg_p);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t stride_link_msgs_crash_report_cause_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_crash_report_cause_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_cause_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_cause_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t stride_link_msgs_crash_report_after_reset_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_crash_report_after_reset_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_after_reset_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_after_reset_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint32_t stride_link_msgs_crash_report_fsr_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_crash_report_fsr_decode(uint32_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_fsr_is_in_range(uint32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_fsr_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint32_t stride_link_msgs_crash_report_pc_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_crash_report_pc_decode(uint32_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_pc_is_in_range(uint32_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_crash_report_pc_is_in_phys_range(float value);
 
 
 #ifdef __cplusplus

@@ -1,0 +1,39 @@
+# STM32F4 port: cross-builds the firmware image with Debian's gcc-arm-none-eabi (newlib for
+# memcpy/memset and libm's float functions). The same firmware/core, drivers, app and default
+# model as the POSIX build; only this folder differs. Called by the top-level `make firmware`.
+#   make -C firmware/ports/stm32f4 OUT=build/stm32f4   -> OUT/stride_fw.elf, .bin, .map
+OUT ?= ../../../build/stm32f4
+FW  := ../..
+CC  := arm-none-eabi-gcc
+OBJCOPY := arm-none-eabi-objcopy
+MODEL ?= ref_biped
+
+ARCH   := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+CFLAGS := $(ARCH) -std=c11 -O2 -g -ffunction-sections -fdata-sections -fno-math-errno -fsingle-precision-constant \
+          -Wall -Wextra -Werror -Wshadow -Wdouble-promotion \
+          -I. -I$(FW)/core -I$(FW)/drivers -I$(FW)/hal -I$(FW)/app
+LDFLAGS := $(ARCH) -T stm32f405.ld -nostartfiles --specs=nano.specs --specs=nosys.specs \
+           -Wl,--gc-sections -Wl,-Map=$(OUT)/stride_fw.map -Wl,--print-memory-usage
+
+PORT_SRCS := $(wildcard *.c)
+FW_SRCS := $(wildcard $(FW)/core/*.c) $(wildcard $(FW)/drivers/*.c) $(wildcard $(FW)/app/*.c) $(FW)/models/$(MODEL).c
+OBJS := $(patsubst %.c,$(OUT)/obj/port/%.o,$(PORT_SRCS)) $(patsubst $(FW)/%.c,$(OUT)/obj/%.o,$(FW_SRCS))
+
+all: $(OUT)/stride_fw.bin
+
+$(OUT)/obj/%.o: $(FW)/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -MMD -c $< -o $@
+
+$(OUT)/obj/port/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -MMD -c $< -o $@
+
+$(OUT)/stride_fw.elf: $(OBJS) stm32f405.ld
+	$(CC) $(LDFLAGS) $(OBJS) -lm -o $@
+
+$(OUT)/stride_fw.bin: $(OUT)/stride_fw.elf
+	$(OBJCOPY) -O binary $< $@
+
+-include $(OBJS:.o=.d)
+.PHONY: all

@@ -1,0 +1,442 @@
+/* main: the STM32F405/407 firmware (the STM32F4 port of firmware/app). Loads the robot
+ * model (the flash model slot when it holds a valid one, else the default linked in), brings
+ * up the servo bus (USART1 at 2 Mbps, half duplex through the direction pin PA8), the host
+ * link (USART2, 1 Mbps, COBS framing; and CAN1 at 500 kbit/s when a transceiver answers), the
+ * text console (USART3, 115200) and the independent watchdog, then runs the control tick
+ * from TIM3 at the model's rate. All I/O moves through interrupt-fed rings: the tick never
+ * waits for a wire.
+ *
+ * Modes (the boot block's mode word, written only by an emulator; see stm32f4_port.h):
+ *   real time (default): TIM3 paces the tick, the bus cycle runs between ticks.
+ *   lockstep: as stride_fw --lockstep, the clock is virtual and each tick's bus exchange runs
+ *     to its end before the next, so the simulator's servo replies set the pace. When no reply
+ *     comes for 2 s of (emulator) time, the virtual clock moves on 0.5 ms at a time so the
+ *     driver's timeouts run as on hardware.
+ *   bench (with lockstep, under QEMU -icount shift=0): TIM5 counts one per instruction; each
+ *     walking tick the stages are timed on a copy of the controller and the figures printed
+ *     on the console ("BENCH ..." lines).
+ *   crash (test only): a division by zero once the bus is up, to exercise the fault report. */
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+#include "stm32f4_board.h"
+#include "stm32f4_can.h"
+#include "stm32f4_port.h"
+#include "stm32f4_regs.h"
+#include "stm32f4_uart.h"
+#include "stride_app.h"
+#include "stride_dxl.h"
+#include "stride_kinematics.h"
+#include "stride_strength.h"
+
+#define NODE 1u
+#define BUS_BAUD 2000000u
+#define HOST_BAUD 1000000u
+#define CONSOLE_BAUD 115200u
+#define CAN_BITRATE 500000u
+#define WATCHDOG_MS 100u
+#define MODEL_SLOT_MAX 16384u
+#define LOCKSTEP_WAIT_US 2000000u
+#define LOCKSTEP_STEP_US 500u
+#define BENCH_REPORT_TICKS 200u
+
+__attribute__((section(".boot_block"))) stm32f4_boot_block stm32f4_boot;
+extern const uint8_t _model_slot[];
+
+static stride_model model;
+static stride_app app;
+static stm32f4_uart bus_uart, host_uart, con_uart;
+static bool can_up;
+static uint32_t vclock_us;
+
+void USART1_IRQHandler(void) { stm32f4_uart_irq(&bus_uart); }
+void USART2_IRQHandler(void) { stm32f4_uart_irq(&host_uart); }
+void USART3_IRQHandler(void) { stm32f4_uart_irq(&con_uart); }
+
+/* ---- console: a few words of text, no printf (it would link double-precision code) ---- */
+
+static void con_str(const char *s) { stm32f4_uart_write(&con_uart, (const uint8_t *)s, strlen(s)); }
+
+static void con_u32(uint32_t v)
+{
+    char b[11];
+    int i = 10;
+    b[i] = 0;
+    do {
+        b[--i] = (char)('0' + v % 10u);
+        v /= 10u;
+    } while (v && i > 0);
+    con_str(&b[i]);
+}
+
+static void con_hex(uint32_t v)
+{
+    char b[11] = "0x";
+    for (int i = 0; i < 8; i++) b[2 + i] = "0123456789abcdef"[(v >> (28 - 4 * i)) & 15u];
+    b[10] = 0;
+    con_str(b);
+}
+
+static void con_kv(const char *k, uint32_t v)
+{
+    con_str(" ");
+    con_str(k);
+    con_str("=");
+    con_u32(v);
+}
+
+static void con_flush(void)
+{
+    for (uint32_t i = 0; i < 10000000u && !stm32f4_uart_tx_done(&con_uart); i++) {
+    }
+}
+
+/* ---- host link: bytes and frames between the rings and the endpoint ---------------------- */
+
+/* With CAN up, each frame from the endpoint goes to both: encoded into the serial pending
+ * buffer and queued for the CAN mailboxes (every host sees all telemetry and every Ack, as
+ * with the POSIX port's several links). */
+#define CAN_TX_RING 32u
+static stride_can_frame can_tx[CAN_TX_RING];
+static uint8_t can_tx_head, can_tx_len;
+static uint32_t can_tx_dropped;
+static uint8_t ser_buf[STRIDE_LINK_FRAME_MAX_ENCODED];
+static size_t ser_len, ser_pos;
+
+static void serial_out(void)
+{
+    const uint8_t *p;
+    size_t len;
+    while ((len = stride_link_tx_serial_peek(&app.link, &p)) > 0) {
+        size_t w = stm32f4_uart_write(&host_uart, p, len);
+        if (w == 0) break;
+        stride_link_tx_serial_consume(&app.link, w);
+    }
+}
+
+static void both_out(void)
+{
+    for (;;) {
+        while (ser_pos < ser_len) {
+            size_t w = stm32f4_uart_write(&host_uart, ser_buf + ser_pos, ser_len - ser_pos);
+            if (w == 0) break;
+            ser_pos += w;
+        }
+        if (ser_pos < ser_len) break;
+        stride_can_frame f;
+        if (!stride_link_tx_pop(&app.link, &f)) break;
+        ser_len = stride_link_frame_encode(&f, ser_buf);
+        ser_pos = 0;
+        if (can_tx_len == CAN_TX_RING) {
+            can_tx_dropped++;
+        } else {
+            can_tx[(can_tx_head + can_tx_len) % CAN_TX_RING] = f;
+            can_tx_len++;
+        }
+    }
+    while (can_tx_len && stm32f4_can_send(&can_tx[can_tx_head])) {
+        can_tx_head = (uint8_t)((can_tx_head + 1u) % CAN_TX_RING);
+        can_tx_len--;
+    }
+}
+
+static void service_links(uint32_t now_ms)
+{
+    uint8_t buf[64];
+    size_t n;
+    while ((n = stm32f4_uart_read(&host_uart, buf, sizeof buf)) > 0) stride_link_rx_bytes(&app.link, buf, n, now_ms);
+    if (!can_up) {
+        serial_out();
+        return;
+    }
+    stride_can_frame f;
+    while (stm32f4_can_recv(&f)) stride_link_rx_frame(&app.link, &f, now_ms);
+    both_out();
+}
+
+/* Until everything queued for the host has left (lockstep: the simulator reads up to the mark). */
+static void flush_links(uint32_t now_ms)
+{
+    for (uint32_t i = 0; i < 1000000u; i++) {
+        service_links(now_ms);
+        const uint8_t *p;
+        bool idle = can_up ? (ser_pos == ser_len && app.link.tx_len == 0)
+                           : (stride_link_tx_serial_peek(&app.link, &p) == 0 && app.link.tx_len == 0);
+        if (idle && host_uart.tx_head == host_uart.tx_tail) return;
+    }
+}
+
+void stm32f4_report_crash(uint8_t cause, uint32_t fsr, uint32_t pc)
+{
+    stm32f4_boot.crash_magic = STM32F4_CRASH_MAGIC;
+    stm32f4_boot.crash_cause = cause;
+    stm32f4_boot.crash_fsr = fsr;
+    stm32f4_boot.crash_pc = pc;
+    stride_can_frame f;
+    stride_link_encode_crash_report(NODE, cause, 0, fsr, pc, &f);
+    uint8_t enc[1 + STRIDE_LINK_FRAME_MAX_ENCODED];
+    enc[0] = 0; /* a delimiter first: the interrupted frame, if any, is dropped, not merged */
+    size_t n = stride_link_frame_encode(&f, enc + 1);
+    stm32f4_uart_write_polled(USART2_BASE, enc, n + 1);
+    if (can_up) {
+        stm32f4_can_send(&f);
+        for (uint32_t i = 0; i < 1000000u && (CAN_TSR & (7u << 26)) != (7u << 26); i++) {
+        }
+    }
+    static const char msg[] = "CRASH cause=";
+    stm32f4_uart_write_polled(USART3_BASE, (const uint8_t *)msg, sizeof msg - 1);
+    uint8_t d = (uint8_t)('0' + cause);
+    stm32f4_uart_write_polled(USART3_BASE, &d, 1);
+    stm32f4_uart_write_polled(USART3_BASE, (const uint8_t *)"\r\n", 2);
+}
+
+/* ---- model ------------------------------------------------------------------------------ */
+
+static const char *load_model(void)
+{
+    uint32_t len;
+    memcpy(&len, _model_slot, sizeof len);
+    if (len > 0 && len <= MODEL_SLOT_MAX) {
+        if (stride_model_load(&model, _model_slot + 4, len).status == STRIDE_MODEL_OK) return "slot";
+        con_str("MODEL slot invalid, using the built-in model\r\n");
+    }
+    stride_model_result r = stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len);
+    return r.status == STRIDE_MODEL_OK ? "built-in" : NULL;
+}
+
+/* ---- bench: instruction counts per stage (TIM5 counts one per instruction under
+ * QEMU -icount shift=0; on silicon it counts timer-clock ticks, two CPU cycles each) ------- */
+
+typedef struct {
+    uint32_t n, max;
+    uint64_t sum;
+} stat;
+
+static stat st_app, st_ctl, st_gait, st_dyn, st_bus;
+__attribute__((section(".ccm"))) static stride_controller bench_ctl;
+
+static void stat_add(stat *s, uint32_t v)
+{
+    s->n++;
+    s->sum += v;
+    if (v > s->max) s->max = v;
+}
+
+static void stat_print(const char *name, const stat *s)
+{
+    con_str(" ");
+    con_str(name);
+    con_str("=");
+    con_u32(s->n ? (uint32_t)(s->sum / s->n) : 0u);
+    con_str("/");
+    con_u32(s->max);
+}
+
+static bool ctl_walks(const stride_controller *c)
+{
+    return c->state != STRIDE_CTL_BOOTING && !c->hold && c->torque_on;
+}
+
+/* The controller's stages as stride_ctl_tick calls them, on a copy of its state. */
+static void bench_stages(void)
+{
+    const stride_model *m = &model;
+    memcpy(&bench_ctl, &app.ctl, sizeof bench_ctl);
+    uint32_t t0 = stm32f4_ticks();
+    stride_ctl_tick(&bench_ctl, &app.params);
+    stat_add(&st_ctl, stm32f4_ticks() - t0);
+
+    memcpy(&bench_ctl, &app.ctl, sizeof bench_ctl);
+    stride_controller *c = &bench_ctl;
+    t0 = stm32f4_ticks();
+    stride_gait_tick(m, &c->gait, &c->gp, &c->out);
+    uint32_t t1 = stm32f4_ticks();
+    c->kin.base = c->out.base;
+    memcpy(c->kin.q, c->out.q, sizeof c->kin.q);
+    stride_kin_forward(m, &c->kin);
+    stride_deriv_gen_push(&c->deriv, &c->kin.base, c->kin.q, c->dyn.qd, c->dyn.qdd, &c->dyn.base);
+    c->dyn.support = c->out.support == 1 ? STRIDE_SUPPORT_LEFT
+                   : (c->out.support == 2 ? STRIDE_SUPPORT_RIGHT : STRIDE_SUPPORT_BOTH);
+    stride_dyn_plan_soles(m, &c->kin, &c->dyn);
+    stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
+    stride_strength_check(m, c->kin.q, c->dyn.qd, c->dyn.tau, app.params.v[STRIDE_P_STRENGTH_SCALE], c->violation, NULL);
+    uint32_t t2 = stm32f4_ticks();
+    stat_add(&st_gait, t1 - t0);
+    stat_add(&st_dyn, t2 - t1);
+}
+
+static void bench_report(void)
+{
+    con_str("BENCH");
+    con_kv("ticks", app.ticks);
+    stat_print("tick", &st_app);
+    stat_print("ctl", &st_ctl);
+    stat_print("gait", &st_gait);
+    stat_print("dynamics", &st_dyn);
+    stat_print("bus", &st_bus);
+    con_str("\r\n");
+}
+
+/* ---- clocks for the app and the bus driver ----------------------------------------------- */
+
+static uint32_t real_now(void *ctx)
+{
+    (void)ctx;
+    return stm32f4_now_us();
+}
+
+static uint32_t virtual_now(void *ctx)
+{
+    (void)ctx;
+    return vclock_us;
+}
+
+static void wait_for_interrupt(bool (*work)(void))
+{
+    /* with interrupts masked, an interrupt that comes after the check still ends the WFI */
+    __asm volatile("cpsid i" ::: "memory");
+    if (!work()) __asm volatile("wfi");
+    __asm volatile("cpsie i" ::: "memory");
+}
+
+static bool bus_bytes(void) { return stm32f4_uart_rx_count(&bus_uart) > 0; }
+static bool loop_work(void)
+{
+    return stm32f4_tick_pending || bus_bytes() || stm32f4_uart_rx_count(&host_uart) > 0;
+}
+
+/* Run the bus until its job is done (lockstep). */
+static void lockstep_bus(bool bench)
+{
+    uint32_t sent = app.bus.stats.tx_packets, since = stm32f4_now_us();
+    bool waited = false;
+    uint32_t bus_ticks = 0;
+    for (;;) {
+        uint32_t t0 = stm32f4_ticks();
+        bool busy = stride_dxl_poll(&app.bus);
+        bus_ticks += stm32f4_ticks() - t0;
+        if (!busy) break;
+        if (app.bus.stats.tx_packets != sent) {
+            sent = app.bus.stats.tx_packets;
+            since = stm32f4_now_us();
+            waited = false;
+        }
+        if (bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
+        if (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US) {
+            wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
+            continue;
+        }
+        waited = true;
+        vclock_us += LOCKSTEP_STEP_US; /* nothing is coming: let the driver's timeout run */
+    }
+    if (bench && ctl_walks(&app.ctl)) stat_add(&st_bus, bus_ticks);
+}
+
+static void report_last_reset(void)
+{
+    if (stm32f4_boot.crash_magic == STM32F4_CRASH_MAGIC) {
+        stride_link_send_crash_report(&app.link, (uint8_t)stm32f4_boot.crash_cause, 1, stm32f4_boot.crash_fsr,
+                                      stm32f4_boot.crash_pc);
+        con_str("LAST RESET crash cause=");
+        con_u32(stm32f4_boot.crash_cause);
+        con_str(" pc=");
+        con_hex(stm32f4_boot.crash_pc);
+        con_str("\r\n");
+    } else if (stm32f4_clk.reset_flags & (1u << 29)) {
+        stride_link_send_crash_report(&app.link, STRIDE_CRASH_WATCHDOG, 1, 0, 0);
+        con_str("LAST RESET watchdog\r\n");
+    }
+    stm32f4_boot.crash_magic = 0;
+}
+
+static void crash_now(void)
+{
+    REG32(0xE000ED14u) |= 1u << 4; /* CCR.DIV_0_TRP: integer division by zero faults */
+    volatile uint32_t zero = 0, one = 1;
+    volatile uint32_t q = one / zero;
+    (void)q;
+}
+
+int main(void)
+{
+    stm32f4_board_init();
+    uint32_t mode = (stm32f4_boot.mode & 0xFFFF0000u) == STM32F4_MODE_MAGIC ? stm32f4_boot.mode & 0xFFFFu : 0u;
+    bool lockstep = (mode & (STM32F4_MODE_LOCKSTEP | STM32F4_MODE_BENCH)) != 0;
+    bool bench = (mode & STM32F4_MODE_BENCH) != 0;
+    stm32f4_uart_init(&con_uart, USART3_BASE, IRQ_USART3, stm32f4_clk.apb1_hz, CONSOLE_BAUD, false);
+    stm32f4_uart_init(&host_uart, USART2_BASE, IRQ_USART2, stm32f4_clk.apb1_hz, HOST_BAUD, false);
+    stm32f4_uart_init(&bus_uart, USART1_BASE, IRQ_USART1, stm32f4_clk.apb2_hz, BUS_BAUD, true);
+    con_str("STRIDE stm32f4");
+    con_kv("sysclk", stm32f4_clk.sysclk_hz);
+    con_str(stm32f4_clk.emulated ? " emulated" : (stm32f4_clk.hse_ok ? " hse" : " hsi"));
+    con_str(lockstep ? (bench ? " bench" : " lockstep") : " realtime");
+    con_str("\r\n");
+
+    const char *src = load_model();
+    if (!src) {
+        con_str("FATAL no valid model\r\n");
+        con_flush();
+        for (;;) __asm volatile("wfi");
+    }
+    con_str("MODEL ");
+    con_str(model.name);
+    con_str(" ");
+    con_str(src);
+    con_kv("joints", (uint32_t)model.n_joints);
+    con_kv("rate", (uint32_t)model.gait.control_rate_hz);
+    con_str("\r\n");
+
+    can_up = stm32f4_can_init(stm32f4_clk.apb1_hz, CAN_BITRATE);
+    con_str(can_up ? "CAN up\r\n" : "CAN none (no controller answered)\r\n");
+
+    stride_hal_uart bus_hal = stm32f4_uart_hal(&bus_uart);
+    stride_hal_clock clock = {lockstep ? virtual_now : real_now, NULL};
+    /* an emulated bus reaches a host process through sockets: allow for its scheduling */
+    uint32_t margin = stm32f4_clk.emulated ? 20000u : 300u;
+    int bad = -1;
+    if (stride_app_init(&app, &model, NODE, &bus_hal, &clock, margin, &bad) != 0) {
+        con_str("FATAL servo bus configuration refused, joint ");
+        con_u32((uint32_t)bad);
+        con_str("\r\n");
+        con_flush();
+        for (;;) __asm volatile("wfi");
+    }
+    report_last_reset();
+    con_str("READY\r\n");
+
+    const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
+    if (lockstep) {
+        stm32f4_tick_start(1000u); /* only wakes the bus wait: the clock is virtual */
+        for (uint32_t t = 0;; t++) {
+            uint32_t tick_start = vclock_us;
+            service_links(tick_start / 1000u);
+            if (bench && ctl_walks(&app.ctl)) bench_stages();
+            uint32_t t0 = stm32f4_ticks();
+            stride_app_tick(&app, tick_start / 1000u);
+            if (bench && ctl_walks(&app.ctl)) stat_add(&st_app, stm32f4_ticks() - t0);
+            stride_link_send_tick_mark(&app.link, t + 1u, app.cycles_started);
+            flush_links(tick_start / 1000u);
+            lockstep_bus(bench);
+            vclock_us = tick_start + period_us;
+            if (bench && (t + 1u) % BENCH_REPORT_TICKS == 0u) bench_report();
+            if ((mode & STM32F4_MODE_CRASH) && app.cycles_started > 20u) crash_now();
+        }
+    }
+
+    stm32f4_iwdg_start(WATCHDOG_MS);
+    stm32f4_tick_start(period_us);
+    for (;;) {
+        uint32_t now_ms = stm32f4_now_us() / 1000u;
+        service_links(now_ms);
+        bool busy = stride_dxl_poll(&app.bus);
+        if (stm32f4_tick_pending) {
+            stm32f4_tick_pending = 0;
+            stride_app_tick(&app, now_ms);
+            service_links(now_ms);
+            stm32f4_iwdg_kick();
+            if ((mode & STM32F4_MODE_CRASH) && app.cycles_started > 20u) crash_now();
+        } else if (!busy) {
+            wait_for_interrupt(loop_work); /* the bus driver polls its timeouts while busy */
+        }
+    }
+}

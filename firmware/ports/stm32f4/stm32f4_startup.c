@@ -1,0 +1,84 @@
+/* stm32f4_startup: vector table, reset (copy .data, clear .bss, FPU on, main) and the fault
+ * handlers. A fault is reported before the board resets: a CrashReport frame written
+ * straight to the host link USART (and CAN when it is up), a line on the console, and a
+ * record in the boot block that the next boot reports again (after_reset = 1). */
+#include <stdint.h>
+#include <string.h>
+#include "stm32f4_board.h"
+#include "stm32f4_port.h"
+#include "stm32f4_regs.h"
+
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+int main(void);
+
+void Reset_Handler(void)
+{
+    SCB_CPACR |= 0xFu << 20; /* CP10, CP11: the FPU, before any float instruction */
+    __asm volatile("dsb\n isb");
+    memcpy(&_sdata, &_sidata, (size_t)((char *)&_edata - (char *)&_sdata));
+    memset(&_sbss, 0, (size_t)((char *)&_ebss - (char *)&_sbss));
+    SCB_SHCSR |= 7u << 16;   /* MemManage, BusFault, UsageFault get their own handlers */
+    main();
+    stm32f4_reset();
+}
+
+/* The exception frame the hardware stacked (r0-r3, r12, lr, pc, xpsr) and the number. */
+void stm32f4_fault(const uint32_t *frame, uint32_t exc)
+{
+    uint32_t cfsr = SCB_CFSR;
+    uint8_t cause = exc == 2 ? STRIDE_CRASH_NMI
+                  : exc == 4 ? STRIDE_CRASH_MEM_MANAGE
+                  : exc == 5 ? STRIDE_CRASH_BUS_FAULT
+                  : exc == 6 ? STRIDE_CRASH_USAGE_FAULT : STRIDE_CRASH_HARD_FAULT;
+    uint32_t fsr = (cfsr & 0xFFFFu) | (((cfsr >> 16) & 0xFu) << 16) | (((cfsr >> 24) & 0x3u) << 20);
+    stm32f4_report_crash(cause, fsr, frame[6]);
+    stm32f4_reset();
+}
+
+/* Which stack the frame is on (EXC_RETURN bit 2), then C. */
+__attribute__((naked)) void stm32f4_fault_entry(void)
+{
+    __asm volatile("tst lr, #4\n"
+                   "ite eq\n"
+                   "mrseq r0, msp\n"
+                   "mrsne r0, psp\n"
+                   "mrs r1, ipsr\n"
+                   "ubfx r1, r1, #0, #9\n"
+                   "b stm32f4_fault\n");
+}
+
+void Default_Handler(void)
+{
+    for (;;) {
+    }
+}
+
+#define WEAK_IRQ(name) void name(void) __attribute__((weak, alias("Default_Handler")))
+WEAK_IRQ(SVC_Handler);
+WEAK_IRQ(PendSV_Handler);
+WEAK_IRQ(SysTick_Handler);
+WEAK_IRQ(TIM3_IRQHandler);
+WEAK_IRQ(USART1_IRQHandler);
+WEAK_IRQ(USART2_IRQHandler);
+WEAK_IRQ(USART3_IRQHandler);
+WEAK_IRQ(CAN1_RX0_IRQHandler);
+
+#define N_IRQ 82
+typedef void (*vector)(void);
+__attribute__((section(".isr_vector"), used)) static const vector vectors[16 + N_IRQ] = {
+    [0] = (vector)&_estack,
+    [1] = Reset_Handler,
+    [2] = stm32f4_fault_entry,  /* NMI */
+    [3] = stm32f4_fault_entry,  /* HardFault */
+    [4] = stm32f4_fault_entry,  /* MemManage */
+    [5] = stm32f4_fault_entry,  /* BusFault */
+    [6] = stm32f4_fault_entry,  /* UsageFault */
+    [11] = SVC_Handler,
+    [14] = PendSV_Handler,
+    [15] = SysTick_Handler,
+    [16 + IRQ_CAN1_RX0] = CAN1_RX0_IRQHandler,
+    [16 + IRQ_TIM3] = TIM3_IRQHandler,
+    [16 + IRQ_USART1] = USART1_IRQHandler,
+    [16 + IRQ_USART2] = USART2_IRQHandler,
+    [16 + IRQ_USART3] = USART3_IRQHandler,
+};

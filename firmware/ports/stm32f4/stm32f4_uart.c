@@ -1,0 +1,114 @@
+/* stm32f4_uart: interrupt-driven USART rings (see stm32f4_uart.h). Single producer, single
+ * consumer per ring: the interrupt owns rx_head and tx_tail, the main loop rx_tail and
+ * tx_head, so no lock is needed. */
+#include "stm32f4_uart.h"
+#include "stm32f4_board.h"
+#include "stm32f4_regs.h"
+
+#define MASK (STM32F4_UART_RING - 1u)
+
+void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex)
+{
+    u->base = base;
+    u->baud = baud;
+    u->half_duplex = half_duplex;
+    u->rx_head = u->rx_tail = u->tx_head = u->tx_tail = 0;
+    u->rx_overruns = 0;
+    USART_CR1(base) = 0;
+    USART_BRR(base) = (bus_hz + baud / 2u) / baud; /* 16x oversampling: BRR = f / baud */
+    USART_CR3(base) = 0;
+    /* the receiver stays on while sending: a one-wire bus echoes our own bytes, which the
+     * servo driver discards as stray packets */
+    USART_CR1(base) = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
+    if (half_duplex) stm32f4_bus_dir(false);
+    stm32f4_irq_enable(irq, 0x20); /* above the tick: a byte must never wait for the controller */
+}
+
+void stm32f4_uart_irq(stm32f4_uart *u)
+{
+    uint32_t sr = USART_SR(u->base);
+    while (sr & (USART_SR_RXNE | USART_SR_ORE)) {
+        uint8_t b = (uint8_t)USART_DR(u->base); /* SR then DR also clears an overrun */
+        if (sr & USART_SR_ORE) u->rx_overruns++;
+        uint16_t next = (uint16_t)((u->rx_head + 1u) & MASK);
+        if (next == u->rx_tail) {
+            u->rx_overruns++;
+        } else {
+            u->rx[u->rx_head] = b;
+            u->rx_head = next;
+        }
+        sr = USART_SR(u->base);
+    }
+    if (USART_CR1(u->base) & USART_CR1_TXEIE) {
+        while ((USART_SR(u->base) & USART_SR_TXE) && u->tx_tail != u->tx_head) {
+            USART_DR(u->base) = u->tx[u->tx_tail];
+            u->tx_tail = (uint16_t)((u->tx_tail + 1u) & MASK);
+        }
+        if (u->tx_tail == u->tx_head) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
+    }
+}
+
+size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
+{
+    size_t n = 0;
+    while (n < len) {
+        uint16_t next = (uint16_t)((u->tx_head + 1u) & MASK);
+        if (next == u->tx_tail) break;
+        u->tx[u->tx_head] = data[n++];
+        u->tx_head = next;
+    }
+    if (n) {
+        /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
+         * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
+         * register takes every byte at once, so this call already sends all there.) */
+        __asm volatile("cpsid i" ::: "memory");
+        USART_CR1(u->base) |= USART_CR1_TXEIE;
+        stm32f4_uart_irq(u);
+        __asm volatile("cpsie i" ::: "memory");
+    }
+    return n;
+}
+
+size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap && u->rx_tail != u->rx_head) {
+        buf[n++] = u->rx[u->rx_tail];
+        u->rx_tail = (uint16_t)((u->rx_tail + 1u) & MASK);
+    }
+    return n;
+}
+
+size_t stm32f4_uart_rx_count(const stm32f4_uart *u) { return (size_t)((u->rx_head - u->rx_tail) & MASK); }
+
+bool stm32f4_uart_tx_done(stm32f4_uart *u)
+{
+    return u->tx_tail == u->tx_head && (USART_SR(u->base) & USART_SR_TC);
+}
+
+void stm32f4_uart_write_polled(uint32_t base, const uint8_t *data, size_t len)
+{
+    USART_CR1(base) &= ~USART_CR1_TXEIE;
+    for (size_t i = 0; i < len; i++) {
+        for (uint32_t w = 0; w < 1000000u && !(USART_SR(base) & USART_SR_TXE); w++) {
+        }
+        USART_DR(base) = data[i];
+    }
+    for (uint32_t w = 0; w < 1000000u && !(USART_SR(base) & USART_SR_TC); w++) {
+    }
+}
+
+/* stride_hal_uart adapters for the servo bus driver */
+static size_t hal_write(void *ctx, const uint8_t *d, size_t n) { return stm32f4_uart_write(ctx, d, n); }
+static size_t hal_read(void *ctx, uint8_t *b, size_t n) { return stm32f4_uart_read(ctx, b, n); }
+static bool hal_tx_done(void *ctx) { return stm32f4_uart_tx_done(ctx); }
+static void hal_dir(void *ctx, stride_uart_dir dir)
+{
+    if (((stm32f4_uart *)ctx)->half_duplex) stm32f4_bus_dir(dir == STRIDE_UART_TX);
+}
+
+stride_hal_uart stm32f4_uart_hal(stm32f4_uart *u)
+{
+    stride_hal_uart h = {hal_write, hal_read, hal_tx_done, hal_dir, u, u->baud};
+    return h;
+}
