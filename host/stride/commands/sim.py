@@ -26,6 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
     p.add_argument("--record-size", default="640x480", metavar="WxH", help="video and snapshot size (default 640x480)")
+    p.add_argument("--target", choices=("posix", "qemu"), default="posix",
+                   help="firmware to run: the POSIX build (default) or the STM32F4 image in QEMU (lockstep)")
     p.add_argument("--realtime", action="store_true",
                    help="run on the wall clock until stopped; prints LINK <spec> first for `stride console --link`")
     p.set_defaults(func=run)
@@ -34,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..sim.session import ScriptError, scenario_session, script_session
 
+    if args.realtime and args.target != "posix":
+        raise UserError("--realtime runs the POSIX build; for the image in QEMU use `stride qemu` with mock servos")
     if args.realtime and not args.scenario and not args.script:
         from ..sim.runner import run_realtime
 
@@ -49,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("give --scenario NAME, --script FILE or --realtime")
     try:
         robot = load_robot(args.model)
-        sess = scenario_session(args.scenario, robot) if args.scenario else script_session(args.script, robot)
+        sess = (scenario_session(args.scenario, robot, target=args.target) if args.scenario
+                else script_session(args.script, robot, target=args.target))
     except (ModelError, ScriptError, KeyError) as exc:
         raise UserError(str(exc)) from None
     recorder = None

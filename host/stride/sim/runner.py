@@ -28,7 +28,7 @@ from ..dxl.server import PtyTransport
 from ..dxl.servo import EmulatedServo
 from ..link import catalogue as cat
 from ..link.client import LinkClient
-from ..link.transports import TcpTransport
+from ..link.transports import LinkSpecError, TcpTransport
 from ..model.compiler import pack
 from ..model.spec import RobotDescription
 from ..native import posix_firmware
@@ -72,6 +72,7 @@ class SimRunner:
     faults: Faults = field(default_factory=Faults)
     fw_args: list[str] = field(default_factory=list)
     on_tick: list[Callable[["SimRunner"], None]] = field(default_factory=list)
+    target: str = "posix"   # "qemu": the STM32F4 image in QEMU, lockstep mode (stride.qemu)
 
     def __post_init__(self) -> None:
         self.period = 1.0 / self.robot.gait["control_rate_hz"]
@@ -91,10 +92,21 @@ class SimRunner:
         blob = Path(self.tmp.name) / "model.stridemodel"
         blob.write_bytes(pack(self.robot))
         bus_addr = "tcp:127.0.0.1:%d" % self.listener.getsockname()[1]
-        cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
-               "--lockstep", *self.fw_args]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.board = None
         self.link_spec = None
+        if self.target == "qemu":
+            from ..qemu import MODE_LOCKSTEP, QemuBoard
+
+            # the machine starts once its link has a host (wait_for_link), so no output is lost
+            self.board = QemuBoard(bus_addr[4:], mode=MODE_LOCKSTEP, model_blob=blob.read_bytes(), wait_for_link=True)
+            self.proc = self.board.proc
+            self.link_spec = self.board.link
+        elif self.target == "posix":
+            cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
+                   "--lockstep", *self.fw_args]
+            self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        else:
+            raise SimError(f"unknown target '{self.target}' (posix or qemu)")
         try:
             self.listener.settimeout(10.0)
             try:
@@ -102,16 +114,21 @@ class SimRunner:
             except TimeoutError:
                 raise SimError(f"the firmware did not open its servo bus: {self.proc.stderr.read().strip()}") from None
             self.bus_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            while True:
-                line = self.proc.stdout.readline()
-                if not line:
-                    raise SimError(f"firmware exited at start: {self.proc.stderr.read().strip()}")
-                if line.startswith("LINK "):
-                    self.link_spec = "tcp:" + line.split()[2]
-                if line.startswith("READY"):
-                    break
-            self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
-                                     ack_timeout=1.0, driver=self.drive)
+            if self.board is not None:
+                self.client = LinkClient(_connect(self.link_spec[4:]), node=1, heartbeat_period=0,
+                                         ack_timeout=1.0, driver=self.drive)
+                self.board.read_until("READY")
+            else:
+                while True:
+                    line = self.proc.stdout.readline()
+                    if not line:
+                        raise SimError(f"firmware exited at start: {self.proc.stderr.read().strip()}")
+                    if line.startswith("LINK "):
+                        self.link_spec = "tcp:" + line.split()[2]
+                    if line.startswith("READY"):
+                        break
+                self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
+                                         ack_timeout=1.0, driver=self.drive)
         except BaseException:
             self.close()
             raise
@@ -200,7 +217,9 @@ class SimRunner:
                 self.client.close()
             except Exception:
                 pass
-        if self.proc.poll() is None:
+        if getattr(self, "board", None) is not None:
+            self.board.close()
+        elif self.proc.poll() is None:
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=3)
@@ -208,7 +227,7 @@ class SimRunner:
                 self.proc.kill()
                 self.proc.wait()
         for f in (self.proc.stdout, self.proc.stderr):
-            if f:
+            if f and not f.closed:
                 f.close()
         if self.bus_sock is not None:
             self.bus_sock.close()
@@ -220,6 +239,18 @@ class SimRunner:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _connect(target: str, timeout: float = 10.0) -> TcpTransport:
+    """A TcpTransport to a listener that may not be up yet (QEMU opens it while starting)."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return TcpTransport(target)
+        except LinkSpecError:
+            if time.monotonic() > end:
+                raise SimError(f"nothing listens on the firmware's link {target}") from None
+            time.sleep(0.05)
 
 
 def run_realtime(robot: RobotDescription, announce=print) -> None:

@@ -43,7 +43,8 @@ def _parser(op) -> argparse.ArgumentParser:
 
 
 class Session:
-    def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None):
+    def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None,
+                 target: str = "posix"):
         self.robot = robot
         self.name = name
         self.lines = [ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
@@ -52,7 +53,7 @@ class Session:
         self.world = world
         self._loads_seen = 0
         self._pushes: list[tuple[float, str]] = []
-        self.runner = SimRunner(robot, world, fw_args=fw_args or [], on_tick=[self._tick])
+        self.runner = SimRunner(robot, world, fw_args=fw_args or [], on_tick=[self._tick], target=target)
         self.telemetry = Telemetry()
         self.telemetry.now = lambda: self.runner.sim_time
         self.client = self.runner.client
@@ -176,13 +177,13 @@ class Session:
         self.close()
 
 
-def scenario_session(name: str, robot: RobotDescription) -> Session:
-    return Session(robot, scenarios.script(name, robot), name=name)
+def scenario_session(name: str, robot: RobotDescription, target: str = "posix") -> Session:
+    return Session(robot, scenarios.script(name, robot), name=name, target=target)
 
 
-def script_session(path: Path, robot: RobotDescription) -> Session:
+def script_session(path: Path, robot: RobotDescription, target: str = "posix") -> Session:
     try:
         lines = Path(path).read_text().splitlines()
     except OSError as exc:
         raise ScriptError(f"cannot read script {path}: {exc}") from None
-    return Session(robot, lines, name=Path(path).stem)
+    return Session(robot, lines, name=Path(path).stem, target=target)
