@@ -1,0 +1,78 @@
+"""The STM32F4 image (build/stm32f4/stride_fw.elf, built by `make firmware`, a dependency of
+`make build`): what it links (no double-precision soft-float helpers, no heap), its flash
+and RAM use against the reference robot's budget (256 KiB flash, 64 KiB RAM), and that it
+runs in QEMU: boots, walks the simulation in lockstep as the POSIX build does. The suite in
+hil_tests/ runs every link command against it; these are the image's own properties."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from stride.qemu import image_path, qemu_binary
+
+FLASH_BUDGET = 256 * 1024
+RAM_BUDGET = 64 * 1024
+
+pytestmark = pytest.mark.skipif(shutil.which("arm-none-eabi-nm") is None, reason="ARM toolchain not installed")
+
+
+@pytest.fixture(scope="module")
+def elf():
+    path = image_path()
+    if not path.exists():
+        pytest.fail(f"{path} missing: run `make firmware` (or `make build`)")
+    return path
+
+
+def sections(elf) -> dict[str, int]:
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], check=True, capture_output=True, text=True).stdout
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)\s+\d+", out, re.M)}
+
+
+def test_image_links_no_double_soft_float_and_no_heap(elf):
+    syms = subprocess.run(["arm-none-eabi-nm", str(elf)], check=True, capture_output=True, text=True).stdout.split()
+    doubles = [s for s in syms if re.match(r"__aeabi_(d\w+|[fil]2d|ui2d|ul2d|f2[ui]?lz)$|__\w+df[23i]$", s)]
+    assert doubles == []
+    heap = [s for s in syms if re.match(r"(_?malloc|_?calloc|_?realloc|_?free|_sbrk(_r)?|_malloc_r|_free_r)$", s)]
+    assert heap == []
+    # and the image is hard float: FPU single-precision instructions are in it
+    dis = subprocess.run(["arm-none-eabi-objdump", "-d", "--section=.text", str(elf)], check=True, capture_output=True,
+                         text=True).stdout
+    assert re.search(r"\bvmul\.f32\b", dis) and not re.search(r"\bv\w+\.f64\b", dis)
+
+
+def test_flash_and_ram_under_the_budget(elf):
+    s = sections(elf)
+    flash = s[".isr_vector"] + s[".text"] + s.get(".ARM.exidx", 0) + s[".data"]
+    ram = s[".boot_block"] + s[".data"] + s[".bss"] + s[".stack"]
+    print(f"\nSTM32F4 image: flash {flash} B of {FLASH_BUDGET} (text {s['.text']}, data {s['.data']}); "
+          f"RAM {ram} B of {RAM_BUDGET} (data {s['.data']}, bss {s['.bss']}, stack {s['.stack']}, "
+          f"boot block {s['.boot_block']}); CCM {s.get('.ccm', 0)} B (bench-mode scratch only)")
+    assert 0 < flash <= FLASH_BUDGET
+    assert 0 < ram <= RAM_BUDGET
+    assert s.get(".ccm", 0) <= 64 * 1024
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(300)
+def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_robot, tmp_path):
+    """Lockstep in QEMU: stand, four steps forward; the same steps land as with the POSIX
+    build, within a millimetre (same C code; only the compilers' float rounding differs)."""
+    from stride.sim.session import script_session
+
+    script = tmp_path / "walk.txt"
+    script.write_text("torque on\nstand\nwait-idle 6\nwalk-to 0.1 0 0\nwait-idle 10\n")
+    results = {}
+    for target in ("posix", "qemu"):
+        sess = script_session(script, ref_robot, target=target)
+        with sess:
+            summary = sess.run()
+        results[target] = summary
+    q, p = results["qemu"], results["posix"]
+    assert not q["fell"] and q["steps_landed"] >= 2
+    assert q["steps_landed"] == p["steps_landed"] and q["steps_completed"] == p["steps_completed"]
+    assert q["footprint_error_m"] == pytest.approx(p["footprint_error_m"], abs=1e-3)
