@@ -322,7 +322,9 @@ static void lockstep_bus(bool bench)
             waited = false;
         }
         if (bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
-        if (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US) {
+        /* bench (QEMU -icount, sleep=on): no timer runs, so the WFI waits for the reply without
+         * moving virtual time, and replies always come (the mock servos) */
+        if (bench || (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US)) {
             wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
             continue;
         }
@@ -406,7 +408,7 @@ int main(void)
 
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     if (lockstep) {
-        stm32f4_tick_start(1000u); /* only wakes the bus wait: the clock is virtual */
+        if (!bench) stm32f4_tick_start(1000u); /* only wakes the bus wait: the clock is virtual */
         for (uint32_t t = 0;; t++) {
             uint32_t tick_start = vclock_us;
             service_links(tick_start / 1000u);

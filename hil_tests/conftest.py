@@ -1,0 +1,187 @@
+"""Hardware-in-the-loop suite: one set of tests for every target the firmware runs on.
+
+  --target posix            (default) build/host/ports/posix/stride_fw, or --fw PATH / $STRIDE_FW
+                            (e.g. a sanitizer build), against `stride mock-servos` on a PTY
+  --target qemu             the STM32F4 image (build/stm32f4/stride_fw.elf) in
+                            qemu-system-arm -M netduinoplus2 against `stride mock-servos --tcp`
+  --target serial:/dev/ttyACM0[@BAUD]   a real board on its host-link USART, real servos
+  --target can:slcan:/dev/ttyACM0@115200 (any `stride console` CAN link string): the same on CAN
+
+For posix and qemu the suite starts the firmware itself, with mock servos on its bus; on a
+real board it connects to the running firmware. Tests that move a real robot run only with
+--allow-motion (on the emulated targets the mock servos stand in, so they always run); the
+others (boot, heartbeat, commands and refusals, watchdog, error reporting, servo scan) are
+safe on a powered robot with its servos unloaded. A test that a target cannot run is skipped
+with the reason (e.g. CAN on QEMU, which has no CAN model)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from stride import native
+from stride.dxl.testing import MockServos
+from stride.link.client import LinkClient
+
+REPO = Path(__file__).resolve().parents[1]
+REF = REPO / "models" / "ref_biped"
+
+
+def pytest_addoption(parser):
+    g = parser.getgroup("stride hil")
+    g.addoption("--target", default="posix", help="posix | qemu | serial:DEVICE[@BAUD] | can:INTERFACE:CHANNEL")
+    g.addoption("--allow-motion", action="store_true", help="run the tests that move a real robot")
+    g.addoption("--fw", default=None, help="POSIX firmware executable (default $STRIDE_FW or the build's stride_fw)")
+
+
+class Target:
+    """A running board: its link(s), and the mock servos when it has them."""
+
+    kind = "hardware"
+    mock: MockServos | None = None
+    transports: tuple[str, ...] = ("serial",)
+
+    def __init__(self, link: str) -> None:
+        self._link = link
+        self.transports = ("can",) if link.startswith("can:") else ("serial",)
+
+    def link(self, transport: str | None = None) -> str:
+        return self._link
+
+    def connect(self, transport: str | None = None, **kw) -> LinkClient:
+        kw.setdefault("ack_timeout", 3.0)
+        return LinkClient.open(self.link(transport), **kw)
+
+    @property
+    def emulated(self) -> bool:
+        return self.mock is not None
+
+    def servo(self, dxl_id: int, field: str) -> int:
+        assert self.mock is not None
+        return self.mock.get(dxl_id, field)
+
+    def ids(self) -> list[int]:
+        assert self.mock is not None
+        return [int(i) for i in self.mock.control("ids").split()]
+
+    def close(self) -> None:
+        pass
+
+
+class PosixTarget(Target):
+    kind = "posix"
+    transports = ("serial", "can")
+
+    def __init__(self, fw: Path) -> None:
+        if not fw.exists():
+            pytest.fail(f"{fw} missing: run `make build` (or give --fw)")
+        self.mock = MockServos("--model", str(REF), "--seed", "3")
+        self.mock.__enter__()
+        self.proc: subprocess.Popen[str] | None = None
+        try:
+            self.proc = subprocess.Popen([str(fw), "--bus", self.mock.path, "--link", "pty", "--link", "slcan-pty"],
+                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            self.names: dict[str, str] = {}
+            assert self.proc.stdout is not None
+            for line in self.proc.stdout:
+                if line.startswith("LINK "):
+                    _, spec, name = line.split()
+                    self.names[spec] = name
+                elif line.startswith("READY"):
+                    break
+            else:
+                raise RuntimeError(f"{fw} did not start: {self.proc.stderr.read() if self.proc.stderr else ''}")
+        except BaseException:
+            self.close()
+            raise
+
+    def link(self, transport: str | None = None) -> str:
+        if transport == "can":
+            return f"can:slcan:{self.names['slcan-pty']}:sleep_after_open=0"
+        return f"serial:{self.names['pty']}"
+
+    def close(self) -> None:
+        if self.proc is not None:
+            self.proc.terminate()
+            try:
+                self.proc.communicate(timeout=3)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.communicate()
+            self.proc = None
+        if self.mock is not None:
+            self.mock.close()
+
+
+class QemuTarget(Target):
+    kind = "qemu"
+    transports = ("serial",)
+
+    def __init__(self, mode: int = 0) -> None:
+        from stride.qemu import QemuBoard
+
+        self.mock = MockServos("--model", str(REF), "--seed", "3", "--tcp", "127.0.0.1:0")
+        self.mock.__enter__()
+        self.board = None
+        try:
+            self.board = QemuBoard(self.mock.path, mode=mode)
+            self.board.read_until("READY")
+        except BaseException:
+            self.close()
+            raise
+
+    def link(self, transport: str | None = None) -> str:
+        return self.board.link
+
+    def close(self) -> None:
+        if self.board is not None:
+            self.board.close()
+        if self.mock is not None:
+            self.mock.close()
+
+
+def make_target(config, mode: int = 0) -> Target:
+    t = config.getoption("--target")
+    if t == "posix":
+        fw = config.getoption("--fw") or os.environ.get("STRIDE_FW") or str(native.posix_firmware())
+        return PosixTarget(Path(fw))
+    if t == "qemu":
+        from stride.qemu import QemuError, image_path, qemu_binary
+
+        if qemu_binary() is None:
+            pytest.skip("qemu-system-arm not installed")
+        if not image_path().exists():
+            pytest.fail(f"{image_path()} missing: run `make firmware`")
+        try:
+            return QemuTarget(mode)
+        except QemuError as exc:
+            pytest.fail(str(exc))
+    if t.startswith(("serial:", "can:")):
+        return Target(t)
+    raise pytest.UsageError(f"--target '{t}': posix, qemu, serial:DEVICE or can:INTERFACE:CHANNEL")
+
+
+@pytest.fixture
+def board(request):
+    tgt = make_target(request.config)
+    try:
+        yield tgt
+    finally:
+        tgt.close()
+
+
+@pytest.fixture
+def motion(request, board):
+    """Marks a test that moves the robot: on a real board only with --allow-motion."""
+    if not board.emulated and not request.config.getoption("--allow-motion"):
+        pytest.skip("moves the robot: run with --allow-motion (robot lifted or on the floor, clear of people)")
+    return True
+
+
+@pytest.fixture
+def target_kind(request) -> str:
+    t = request.config.getoption("--target")
+    return t.split(":", 1)[0]
