@@ -7,7 +7,7 @@ BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
 
-.PHONY: all setup build test test-c test-py demo bench clean models link-codegen firmware
+.PHONY: all setup build test test-c test-py demo bench clean models link-codegen firmware hil
 
 all: build
 
@@ -21,6 +21,13 @@ build: setup firmware
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q host/tests $(PYTEST_ARGS)
+	$(MAKE) --no-print-directory hil
+
+# The hardware-in-the-loop suite on the POSIX build and on the STM32F4 image in QEMU (for a
+# real board: .venv/bin/pytest hil_tests --target serial:/dev/ttyACM0, see docs/hardware.md).
+hil: build
+	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q -p no:cacheprovider hil_tests --target posix
+	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q -p no:cacheprovider hil_tests --target qemu
 
 test-c: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

@@ -393,8 +393,8 @@ int main(void)
 
     stride_hal_uart bus_hal = stm32f4_uart_hal(&bus_uart);
     stride_hal_clock clock = {lockstep ? virtual_now : real_now, NULL};
-    /* an emulated bus reaches a host process through sockets: allow for its scheduling */
-    uint32_t margin = stm32f4_clk.emulated ? 20000u : 300u;
+    /* an emulated bus reaches a host process through sockets, a byte per emulator loop: allow for it */
+    uint32_t margin = stm32f4_clk.emulated ? 200000u : 300u;
     int bad = -1;
     if (stride_app_init(&app, &model, NODE, &bus_hal, &clock, margin, &bad) != 0) {
         con_str("FATAL servo bus configuration refused, joint ");
