@@ -225,6 +225,23 @@ def test_tick_mark_c_to_cantools():
     COVERED.add("TickMark")
 
 
+def test_crash_report_c_to_cantools():
+    """The fault handler's CrashReport (STM32F4 port), from the endpoint's ring and from the
+    ring-free encoder the fault handler uses: the same frame."""
+    import ctypes as C
+
+    link = CLink(node=NODE)
+    send = link.L.stride_link_send_crash_report
+    send.argtypes = [C.c_void_p, C.c_uint8, C.c_uint8, C.c_uint32, C.c_uint32]
+    for cause, after, fsr, pc in ((4, 0, 1 << 21, 0x08001234), (5, 1, 0, 0), (1, 1, 0xFFFFFF, 2**32 - 2)):
+        assert send(link.ptr, cause, after, fsr, pc) == 0
+        (can_id, data), = link.tx_all()
+        d = cat.decode(can_id, data)
+        assert (d.name, d["cause"], d["after_reset"], d["fsr"], d["pc"]) == ("CrashReport", cause, after, fsr, pc)
+    assert cat.choices("CrashReport", "cause")[4] == "usage_fault"
+    COVERED.add("CrashReport")
+
+
 def test_ack_and_link_stats():
     link = CLink(node=NODE)
     link.ack(cat.message_type("WalkTo"), 77, 9, 3)
