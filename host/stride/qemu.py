@@ -91,9 +91,7 @@ class QemuBoard:
             slot.write_bytes(struct.pack("<I", len(model_blob)) + model_blob)
             cmd += ["-device", f"loader,file={slot},addr={MODEL_SLOT:#x},force-raw=on"]
         if icount:
-            # sleep=on: while the CPU waits for a byte (no timer armed) virtual time stands still,
-            # so it counts the image's instructions alone
-            cmd += ["-icount", "shift=0,sleep=on"]
+            cmd += ["-icount", "shift=0"]
         self.cmd = cmd
         self.proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      text=True, bufsize=1)

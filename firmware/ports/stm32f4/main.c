@@ -309,22 +309,26 @@ static bool loop_work(void)
 static void lockstep_bus(bool bench)
 {
     uint32_t sent = app.bus.stats.tx_packets, since = stm32f4_now_us();
-    bool waited = false;
+    bool waited = false, first = true;
     uint32_t bus_ticks = 0;
     for (;;) {
+        /* bench: count the polls that had work (bytes in, or the first, which sends), not
+         * the empty ones of the wait */
+        bool work = first || bus_bytes();
+        first = false;
         uint32_t t0 = stm32f4_ticks();
         bool busy = stride_dxl_poll(&app.bus);
-        bus_ticks += stm32f4_ticks() - t0;
+        if (work) bus_ticks += stm32f4_ticks() - t0;
         if (!busy) break;
         if (app.bus.stats.tx_packets != sent) {
             sent = app.bus.stats.tx_packets;
             since = stm32f4_now_us();
             waited = false;
         }
-        if (bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
-        /* bench (QEMU -icount, sleep=on): no timer runs, so the WFI waits for the reply without
-         * moving virtual time, and replies always come (the mock servos) */
-        if (bench || (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US)) {
+        /* bench (QEMU -icount): spin, no WFI: the emulator hands over the reply bytes between
+         * its instruction slices, and the mock servos always answer */
+        if (bench || bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
+        if (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US) {
             wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
             continue;
         }

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from ..dxl.testing import MockServos
-from ..link.client import LinkClient
+from ..link.client import LinkClient, LinkError
 from ..link import catalogue as cat
 from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, image_path, qemu_binary
 
@@ -63,7 +63,8 @@ def run() -> None:
         return
     try:
         st = measure()
-    except QemuError as exc:
+    except (QemuError, LinkError) as exc:
+        # known open problem: the image's bench mode stalls once torque is on (see the report)
         print(f"failed: {exc}")
         return
     rows = [("gait", "gait (stride_gait_tick)"), ("dynamics", "dynamics (kinematics, torques, strength)"),
