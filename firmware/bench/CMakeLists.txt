@@ -6,3 +6,11 @@ foreach(src ${STRIDE_BENCHES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE stride_core stride_drivers stride_model_default m)
 endforeach()
+
+# bench_tick times the controller's stages in place: the stage functions stride_ctl_tick
+# calls are wrapped at link time (stride_tick_probe.h, the options in stride_tick_probe.wrap,
+# shared with the STM32F4 bench image); nothing changes in firmware/core.
+target_sources(bench_tick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/stride_tick_probe.c)
+target_include_directories(bench_tick PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_options(bench_tick PRIVATE "@${CMAKE_CURRENT_SOURCE_DIR}/stride_tick_probe.wrap")
+set_property(TARGET bench_tick APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stride_tick_probe.wrap)
