@@ -48,6 +48,13 @@ def image_path() -> Path:
     return Path(env) if env else build_dir().parent / "stm32f4" / "stride_fw.elf"
 
 
+def bench_image_path() -> Path:
+    """The bench image (the same firmware plus the per-stage instruction probe), built beside
+    the shipped one by `make firmware`: $STRIDE_BENCH_IMAGE, else build/stm32f4/stride_fw_bench.elf."""
+    env = os.environ.get("STRIDE_BENCH_IMAGE")
+    return Path(env) if env else build_dir().parent / "stm32f4" / "stride_fw_bench.elf"
+
+
 def qemu_binary() -> str | None:
     return shutil.which("qemu-system-arm")
 

@@ -2,6 +2,9 @@
 # memcpy/memset and libm's float functions). The same firmware/core, drivers, app and default
 # model as the POSIX build; only this folder differs. Called by the top-level `make firmware`.
 #   make -C firmware/ports/stm32f4 OUT=build/stm32f4   -> OUT/stride_fw.elf, .bin, .map
+# and the bench image OUT/stride_fw_bench.elf (.map): the same plus the per-stage instruction
+# probe (firmware/bench/stride_tick_probe, linked with --wrap), run by `make bench` in QEMU
+# only; kept apart so the shipped image's flash and RAM figures carry no bench code.
 OUT ?= ../../../build/stm32f4
 FW  := ../..
 CC  := arm-none-eabi-gcc
@@ -19,7 +22,10 @@ PORT_SRCS := $(wildcard *.c)
 FW_SRCS := $(wildcard $(FW)/core/*.c) $(wildcard $(FW)/drivers/*.c) $(wildcard $(FW)/app/*.c) $(FW)/models/$(MODEL).c
 OBJS := $(patsubst %.c,$(OUT)/obj/port/%.o,$(PORT_SRCS)) $(patsubst $(FW)/%.c,$(OUT)/obj/%.o,$(FW_SRCS))
 
-all: $(OUT)/stride_fw.bin
+BENCH_OBJS := $(filter-out $(OUT)/obj/port/main.o,$(OBJS)) $(OUT)/obj/bench/main_bench.o $(OUT)/obj/bench/stride_tick_probe.o
+WRAPS := $(FW)/bench/stride_tick_probe.wrap
+
+all: $(OUT)/stride_fw.bin $(OUT)/stride_fw_bench.elf
 
 $(OUT)/obj/%.o: $(FW)/%.c
 	@mkdir -p $(dir $@)
@@ -29,11 +35,22 @@ $(OUT)/obj/port/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -MMD -c $< -o $@
 
+$(OUT)/obj/bench/main_bench.o: main.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -DSTM32F4_BENCH -I$(FW)/bench -MMD -c $< -o $@
+
+$(OUT)/obj/bench/stride_tick_probe.o: $(FW)/bench/stride_tick_probe.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -I$(FW)/bench -MMD -c $< -o $@
+
 $(OUT)/stride_fw.elf: $(OBJS) stm32f405.ld
 	$(CC) $(LDFLAGS) $(OBJS) -lm -o $@
+
+$(OUT)/stride_fw_bench.elf: $(BENCH_OBJS) stm32f405.ld $(WRAPS)
+	$(CC) $(subst stride_fw.map,stride_fw_bench.map,$(LDFLAGS)) @$(WRAPS) $(BENCH_OBJS) -lm -o $@
 
 $(OUT)/stride_fw.bin: $(OUT)/stride_fw.elf
 	$(OBJCOPY) -O binary $< $@
 
--include $(OBJS:.o=.d)
+-include $(OBJS:.o=.d) $(BENCH_OBJS:.o=.d)
 .PHONY: all

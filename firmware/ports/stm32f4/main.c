@@ -12,9 +12,11 @@
  *     to its end before the next, so the simulator's servo replies set the pace. When no reply
  *     comes for 2 s of (emulator) time, the virtual clock moves on 0.5 ms at a time so the
  *     driver's timeouts run as on hardware.
- *   bench (with lockstep, under QEMU -icount shift=0): TIM5 counts one per instruction; each
- *     walking tick the stages are timed on a copy of the controller and the figures printed
- *     on the console ("BENCH ..." lines).
+ *   bench (the bench image stride_fw_bench.elf only, with lockstep, under QEMU -icount
+ *     shift=0): TIM5 counts one per instruction; each walking tick's stages are timed inside
+ *     the tick (firmware/bench/stride_tick_probe) and mean/max printed on the console every
+ *     200 ticks ("BENCH ..." lines). The shipped image stride_fw.elf has no bench code and
+ *     runs a bench request as plain lockstep.
  *   crash (test only): a division by zero once the bus is up, to exercise the fault report. */
 #include <stdbool.h>
 #include <stdint.h>
@@ -26,8 +28,6 @@
 #include "stm32f4_uart.h"
 #include "stride_app.h"
 #include "stride_dxl.h"
-#include "stride_kinematics.h"
-#include "stride_strength.h"
 
 #define NODE 1u
 #define BUS_BAUD 2000000u
@@ -204,16 +204,17 @@ static const char *load_model(void)
     return r.status == STRIDE_MODEL_OK ? "built-in" : NULL;
 }
 
-/* ---- bench: instruction counts per stage (TIM5 counts one per instruction under
- * QEMU -icount shift=0; on silicon it counts timer-clock ticks, two CPU cycles each) ------- */
+/* ---- bench (the bench image only, STM32F4_BENCH): instructions per stage. TIM5 counts one
+ * per instruction under QEMU -icount shift=0 (on silicon: timer-clock ticks, two CPU cycles
+ * each). The stages are timed inside the real tick by stride_tick_probe (link-time wrappers
+ * around the stage functions stride_ctl_tick calls), on the controller's own data. -------- */
 
 typedef struct {
     uint32_t n, max;
     uint64_t sum;
 } stat;
 
-static stat st_app, st_ctl, st_gait, st_dyn, st_bus;
-__attribute__((section(".ccm"))) static stride_controller bench_ctl;
+static stat st_app, st_bus;
 
 static void stat_add(stat *s, uint32_t v)
 {
@@ -222,6 +223,14 @@ static void stat_add(stat *s, uint32_t v)
     if (v > s->max) s->max = v;
 }
 
+/* Only walking ticks are counted: the figures are those of the gait, not of standing still. */
+static bool ctl_walks(const stride_controller *c)
+{
+    return c->state != STRIDE_CTL_BOOTING && !c->hold && c->torque_on && c->out.mode == STRIDE_GAIT_WALKING;
+}
+
+#ifdef STM32F4_BENCH
+#include "stride_tick_probe.h"
 static void stat_print(const char *name, const stat *s)
 {
     con_str(" ");
@@ -232,50 +241,64 @@ static void stat_print(const char *name, const stat *s)
     con_u32(s->max);
 }
 
-static bool ctl_walks(const stride_controller *c)
+static stat st_stage[STRIDE_PROBE_N];
+static uint32_t probe_seen;
+/* the walking ticks of the last report window, for a median beside mean and max (a step's
+ * first tick plans the whole step through the leg IK and lifts the mean) */
+static uint32_t win[STRIDE_PROBE_N][BENCH_REPORT_TICKS], win_len;
+
+static uint32_t median(uint32_t *v, uint32_t n)
 {
-    return c->state != STRIDE_CTL_BOOTING && !c->hold && c->torque_on;
+    for (uint32_t i = 1; i < n; i++) /* insertion sort: 200 values, outside the measurement */
+        for (uint32_t j = i; j > 0 && v[j - 1] > v[j]; j--) {
+            uint32_t t = v[j];
+            v[j] = v[j - 1];
+            v[j - 1] = t;
+        }
+    return n ? v[n / 2] : 0u;
 }
 
-/* The controller's stages as stride_ctl_tick calls them, on a copy of its state. */
-static void bench_stages(void)
+static void bench_start(void)
 {
-    const stride_model *m = &model;
-    memcpy(&bench_ctl, &app.ctl, sizeof bench_ctl);
-    uint32_t t0 = stm32f4_ticks();
-    stride_ctl_tick(&bench_ctl, &app.params);
-    stat_add(&st_ctl, stm32f4_ticks() - t0);
+    stride_probe.now = stm32f4_ticks;
+    stride_probe.enabled = 1;
+}
 
-    memcpy(&bench_ctl, &app.ctl, sizeof bench_ctl);
-    stride_controller *c = &bench_ctl;
-    t0 = stm32f4_ticks();
-    stride_gait_tick(m, &c->gait, &c->gp, &c->out);
-    uint32_t t1 = stm32f4_ticks();
-    c->kin.base = c->out.base;
-    memcpy(c->kin.q, c->out.q, sizeof c->kin.q);
-    stride_kin_forward(m, &c->kin);
-    stride_deriv_gen_push(&c->deriv, &c->kin.base, c->kin.q, c->dyn.qd, c->dyn.qdd, &c->dyn.base);
-    c->dyn.support = c->out.support == 1 ? STRIDE_SUPPORT_LEFT
-                   : (c->out.support == 2 ? STRIDE_SUPPORT_RIGHT : STRIDE_SUPPORT_BOTH);
-    stride_dyn_plan_soles(m, &c->kin, &c->dyn);
-    stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
-    stride_strength_check(m, c->kin.q, c->dyn.qd, c->dyn.tau, app.params.v[STRIDE_P_STRENGTH_SCALE], c->violation, NULL);
-    uint32_t t2 = stm32f4_ticks();
-    stat_add(&st_gait, t1 - t0);
-    stat_add(&st_dyn, t2 - t1);
+/* After stride_app_tick: the stages of the controller tick it ran. */
+static void bench_collect(void)
+{
+    if (stride_probe.ticks == probe_seen) return;
+    probe_seen = stride_probe.ticks;
+    for (int s = 0; s < STRIDE_PROBE_N; s++) {
+        stat_add(&st_stage[s], stride_probe.stage[s]);
+        if (win_len < BENCH_REPORT_TICKS) win[s][win_len] = stride_probe.stage[s];
+    }
+    if (win_len < BENCH_REPORT_TICKS) win_len++;
 }
 
 static void bench_report(void)
 {
     con_str("BENCH");
     con_kv("ticks", app.ticks);
-    stat_print("tick", &st_app);
-    stat_print("ctl", &st_ctl);
-    stat_print("gait", &st_gait);
-    stat_print("dynamics", &st_dyn);
+    stat_print("app", &st_app);
+    stat_print("ctl", &st_stage[STRIDE_PROBE_TICK]);
+    for (int s = 0; s < STRIDE_PROBE_TICK; s++) stat_print(stride_probe_stage_name[s], &st_stage[s]);
     stat_print("bus", &st_bus);
     con_str("\r\n");
+    if (win_len > 0) { /* medians of the window: "BENCHMED stage=median ..." */
+        con_str("BENCHMED");
+        con_kv("n", win_len);
+        con_kv("ctl", median(win[STRIDE_PROBE_TICK], win_len));
+        for (int s = 0; s < STRIDE_PROBE_TICK; s++) con_kv(stride_probe_stage_name[s], median(win[s], win_len));
+        con_str("\r\n");
+    }
+    win_len = 0;
 }
+#else
+static void bench_start(void) {}
+static void bench_collect(void) {}
+static void bench_report(void) {}
+#endif
 
 /* ---- clocks for the app and the bus driver ----------------------------------------------- */
 
@@ -325,15 +348,18 @@ static void lockstep_bus(bool bench)
             since = stm32f4_now_us();
             waited = false;
         }
-        /* bench (QEMU -icount): spin, no WFI: the emulator hands over the reply bytes between
-         * its instruction slices, and the mock servos always answer */
-        if (bench || bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
+        if (bus_bytes() || !stm32f4_uart_tx_done(&bus_uart)) continue;
         if (!waited && stm32f4_now_us() - since < LOCKSTEP_WAIT_US) {
-            wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
+            /* bench (QEMU -icount): spin, no WFI, TIM3 is off (its interrupts would count);
+             * the emulator hands over the reply bytes between its instruction slices */
+            if (!bench) wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
             continue;
         }
+        /* Nothing is coming: let the driver's timeout run. Bench mode too: a transaction that
+         * expects no reply ends only on its timeout, on this virtual clock (without this the
+         * bench image stalled at the first torque write). */
         waited = true;
-        vclock_us += LOCKSTEP_STEP_US; /* nothing is coming: let the driver's timeout run */
+        vclock_us += LOCKSTEP_STEP_US;
     }
     if (bench && ctl_walks(&app.ctl)) stat_add(&st_bus, bus_ticks);
 }
@@ -368,7 +394,11 @@ int main(void)
     stm32f4_board_init();
     uint32_t mode = (stm32f4_boot.mode & 0xFFFF0000u) == STM32F4_MODE_MAGIC ? stm32f4_boot.mode & 0xFFFFu : 0u;
     bool lockstep = (mode & (STM32F4_MODE_LOCKSTEP | STM32F4_MODE_BENCH)) != 0;
+#ifdef STM32F4_BENCH
     bool bench = (mode & STM32F4_MODE_BENCH) != 0;
+#else
+    bool bench = false; /* bench mode is the bench image's (stride_fw_bench.elf): lockstep here */
+#endif
     stm32f4_uart_init(&con_uart, USART3_BASE, IRQ_USART3, stm32f4_clk.apb1_hz, CONSOLE_BAUD, false);
     stm32f4_uart_init(&host_uart, USART2_BASE, IRQ_USART2, stm32f4_clk.apb1_hz, HOST_BAUD, false);
     stm32f4_uart_init(&bus_uart, USART1_BASE, IRQ_USART1, stm32f4_clk.apb2_hz, BUS_BAUD, true);
@@ -411,15 +441,18 @@ int main(void)
     con_str("READY\r\n");
 
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
+    if (bench) bench_start();
     if (lockstep) {
         if (!bench) stm32f4_tick_start(1000u); /* only wakes the bus wait: the clock is virtual */
         for (uint32_t t = 0;; t++) {
             uint32_t tick_start = vclock_us;
             service_links(tick_start / 1000u);
-            if (bench && ctl_walks(&app.ctl)) bench_stages();
             uint32_t t0 = stm32f4_ticks();
             stride_app_tick(&app, tick_start / 1000u);
-            if (bench && ctl_walks(&app.ctl)) stat_add(&st_app, stm32f4_ticks() - t0);
+            if (bench && ctl_walks(&app.ctl)) {
+                stat_add(&st_app, stm32f4_ticks() - t0);
+                bench_collect();
+            }
             stride_link_send_tick_mark(&app.link, t + 1u, app.cycles_started);
             flush_links(tick_start / 1000u);
             lockstep_bus(bench);

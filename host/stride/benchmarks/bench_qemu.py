@@ -15,16 +15,19 @@ telemetry). Balance and comfort stages appear here once the controller has them.
 from __future__ import annotations
 
 import re
+import statistics
 import time
 from pathlib import Path
 
 from ..dxl.testing import MockServos
 from ..link.client import LinkClient, LinkError
 from ..link import catalogue as cat
-from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, image_path, qemu_binary
+from ..model import load_robot
+from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, bench_image_path, qemu_binary
 
 REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
 BUDGET = 30_000
+LOAD = 0.45  # share of the robot's mass, as bench_tick (the load-45 scenario's backpack)
 CPU_HZ = 168e6
 
 
@@ -36,47 +39,62 @@ def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
     raise QemuError(f"the board never reported {want}")
 
 
-def measure(walk_s: float = 40.0) -> dict[str, tuple[int, int]]:
-    """{stage: (mean, max)} instructions from the last BENCH line after walking walk_s."""
+def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+    """({stage: (mean, max)} over all walking ticks from the last BENCH line,
+    {stage: median}: the median of the 200-tick windows' medians) after walking walk_s."""
     with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0") as mock:
-        with QemuBoard(mock.path, mode=MODE_LOCKSTEP | MODE_BENCH, icount=True) as board:
+        with QemuBoard(mock.path, mode=MODE_LOCKSTEP | MODE_BENCH, icount=True,
+                       image=bench_image_path()) as board:
             board.read_until("READY")
             with LinkClient.open(board.link, ack_timeout=30.0) as c:
                 c.param_set("heartbeat_timeout", 10.0)  # virtual time runs at its own pace
                 c.torque(True)
                 c.posture(True)
                 _wait_state(c, "standing", 120)
-                c.velocity(0.05, 0.0, 0.1)
+                robot = load_robot(REF)
+                c.load(0, robot.torso_body, LOAD * robot.total_mass, (-0.05, 0.0, 0.08))
+                c.velocity(0.8 * robot.gait["step_length"] / robot.gait["step_duration"], 0.0, 0.0)
                 end = time.monotonic() + walk_s
-                line = None
+                line, meds = None, []
                 while time.monotonic() < end:
-                    line = board.read_until("BENCH", timeout=30)
+                    got = board.read_until("BENCH", timeout=30)
+                    if got.startswith("BENCHMED"):
+                        meds.append({k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", got)})
+                    else:
+                        line = got
                 c.stop()
     if line is None:
         raise QemuError("no BENCH line")
-    return {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
+    stats = {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
+    med = {k: int(statistics.median(m[k] for m in meds)) for k in (meds[0] if meds else {}) if k != "n"}
+    return stats, med
 
 
 def run() -> None:
-    if qemu_binary() is None or not image_path().exists():
-        print("skipped: needs qemu-system-arm and build/stm32f4/stride_fw.elf (make firmware)")
+    if qemu_binary() is None or not bench_image_path().exists():
+        print("skipped: needs qemu-system-arm and build/stm32f4/stride_fw_bench.elf (make firmware)")
         return
     try:
-        st = measure()
+        st, med = measure()
     except (QemuError, LinkError) as exc:
-        # known open problem: the image's bench mode stalls once torque is on (see the report)
         print(f"failed: {exc}")
         return
-    rows = [("gait", "gait (stride_gait_tick)"), ("dynamics", "dynamics (kinematics, torques, strength)"),
-            ("balance", "balance"), ("comfort", "comfort"), ("ctl", "controller (stride_ctl_tick)"),
-            ("bus", "bus I/O (stride_dxl_poll, per tick)"), ("tick", "whole tick (stride_app_tick)")]
-    print(f"STM32F4 image in QEMU -icount shift=0, reference robot walking")
-    print(f"{'stage':44s} {'mean':>8s} {'max':>8s}  instructions (us at 168 MHz, 1 instr/cycle)")
+    rows = [("gait", "gait (stride_gait_tick, leg IK)"), ("dynamics", "dynamics (kinematics, torques, strength)"),
+            ("balance", "balance"), ("comfort", "comfort"), ("other", "other (params, compliance)"),
+            ("ctl", "controller (stride_ctl_tick)"), ("app", "app tick (commands, ctl, telemetry)"),
+            ("bus", "bus I/O (stride_dxl_poll, per tick)")]
+    print(f"STM32F4 bench image in QEMU -icount shift=0 (1 instruction = 1 TIM5 count), reference robot "
+          f"walking with a {LOAD:.0%} backpack declared; instructions per walking tick")
+    print(f"{'stage':42s} {'median':>8s} {'mean':>8s} {'max':>8s}  mean / budget")
     for key, label in rows:
-        if key not in st:
-            print(f"{label:44s} {'-':>8s} {'-':>8s}  (not in the controller yet)")
-            continue
         mean, mx = st[key]
-        print(f"{label:44s} {mean:8d} {mx:8d}  ({mean / CPU_HZ * 1e6:.0f} / {mx / CPU_HZ * 1e6:.0f} us)")
-    whole = st["tick"][1] + st["bus"][1]
-    print(f"whole tick incl. bus I/O, worst: {whole} instructions = {whole / BUDGET:.2f} x the 30,000 budget")
+        m = med.get(key)
+        print(f"{label:42s} {m if m is not None else '-':>8} {mean:8d} {mx:8d}  {mean / BUDGET:6.2f}")
+    whole, worst = st["app"][0] + st["bus"][0], st["app"][1] + st["bus"][1]
+    typical = med.get("ctl", 0) + (st["app"][0] - st["ctl"][0]) + st["bus"][0]
+    print(f"whole tick (app tick + bus I/O, static torques included): mean {whole} instructions = "
+          f"{whole / BUDGET:.2f} x the 30,000 budget, worst {worst} = {worst / BUDGET:.2f} x "
+          f"({whole / CPU_HZ * 1e6:.0f} / {worst / CPU_HZ * 1e6:.0f} us at 168 MHz, 1 instruction per cycle)")
+    bc = st["balance"][0] + st["comfort"][0]
+    print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
+          f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
