@@ -51,7 +51,7 @@ def test_flash_and_ram_under_the_budget(elf):
     ram = s[".boot_block"] + s[".data"] + s[".bss"] + s[".stack"]
     print(f"\nSTM32F4 image: flash {flash} B of {FLASH_BUDGET} (text {s['.text']}, data {s['.data']}); "
           f"RAM {ram} B of {RAM_BUDGET} (data {s['.data']}, bss {s['.bss']}, stack {s['.stack']}, "
-          f"boot block {s['.boot_block']}); CCM {s.get(".ccm", 0)} B")
+          f"boot block {s['.boot_block']}); CCM {s.get('.ccm', 0)} B")
     assert 0 < flash <= FLASH_BUDGET
     assert 0 < ram <= RAM_BUDGET
     assert s.get(".ccm", 0) <= 64 * 1024

@@ -214,7 +214,7 @@ typedef struct {
     uint64_t sum;
 } stat;
 
-static stat st_app, st_bus;
+static stat st_app, st_bus, st_bus_polls, st_bus_bytes;
 
 static void stat_add(stat *s, uint32_t v)
 {
@@ -284,6 +284,8 @@ static void bench_report(void)
     stat_print("ctl", &st_stage[STRIDE_PROBE_TICK]);
     for (int s = 0; s < STRIDE_PROBE_TICK; s++) stat_print(stride_probe_stage_name[s], &st_stage[s]);
     stat_print("bus", &st_bus);
+    stat_print("buspolls", &st_bus_polls);
+    stat_print("busbytes", &st_bus_bytes);
     con_str("\r\n");
     if (win_len > 0) { /* medians of the window: "BENCHMED stage=median ..." */
         con_str("BENCHMED");
@@ -331,9 +333,9 @@ static bool loop_work(void)
 /* Run the bus until its job is done (lockstep). */
 static void lockstep_bus(bool bench)
 {
-    uint32_t sent = app.bus.stats.tx_packets, since = stm32f4_now_us();
+    uint32_t sent = app.bus.stats.tx_packets, since = stm32f4_now_us(), rx0 = app.bus.stats.rx_bytes;
     bool waited = false, first = true;
-    uint32_t bus_ticks = 0;
+    uint32_t bus_ticks = 0, polls = 0;
     for (;;) {
         /* bench: count the polls that had work (bytes in, or the first, which sends), not
          * the empty ones of the wait */
@@ -341,7 +343,10 @@ static void lockstep_bus(bool bench)
         first = false;
         uint32_t t0 = stm32f4_ticks();
         bool busy = stride_dxl_poll(&app.bus);
-        if (work) bus_ticks += stm32f4_ticks() - t0;
+        if (work) {
+            bus_ticks += stm32f4_ticks() - t0;
+            polls++;
+        }
         if (!busy) break;
         if (app.bus.stats.tx_packets != sent) {
             sent = app.bus.stats.tx_packets;
@@ -355,13 +360,16 @@ static void lockstep_bus(bool bench)
             if (!bench) wait_for_interrupt(bus_bytes); /* a byte, or TIM3's 1 ms wake-up */
             continue;
         }
-        /* Nothing is coming: let the driver's timeout run. Bench mode too: a transaction that
-         * expects no reply ends only on its timeout, on this virtual clock (without this the
-         * bench image stalled at the first torque write). */
+        /* nothing is coming: let the driver's timeout run (bench mode too, so a servo that
+         * does not answer cannot hang the measurement) */
         waited = true;
         vclock_us += LOCKSTEP_STEP_US;
     }
-    if (bench && ctl_walks(&app.ctl)) stat_add(&st_bus, bus_ticks);
+    if (bench && ctl_walks(&app.ctl)) {
+        stat_add(&st_bus, bus_ticks);
+        stat_add(&st_bus_polls, polls);
+        stat_add(&st_bus_bytes, app.bus.stats.rx_bytes - rx0);
+    }
 }
 
 static void report_last_reset(void)

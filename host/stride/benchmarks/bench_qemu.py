@@ -95,6 +95,9 @@ def run() -> None:
     print(f"whole tick (app tick + bus I/O, static torques included): mean {whole} instructions = "
           f"{whole / BUDGET:.2f} x the 30,000 budget, worst {worst} = {worst / BUDGET:.2f} x "
           f"({whole / CPU_HZ * 1e6:.0f} / {worst / CPU_HZ * 1e6:.0f} us at 168 MHz, 1 instruction per cycle)")
+    polls, nbytes = st["buspolls"][0], st["busbytes"][0]
+    print(f"bus I/O: {polls} polls with bytes waiting per tick for {nbytes} bytes received, "
+          f"{st['bus'][0] / max(polls, 1):.0f} instructions per poll (the USART interrupts in it included)")
     bc = st["balance"][0] + st["comfort"][0]
     print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
           f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
