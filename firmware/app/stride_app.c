@@ -205,7 +205,8 @@ static void telemetry(stride_app *a, uint32_t now_ms)
             stride_link_send_reaction(l, (uint8_t)s, f);
         }
         /* balance control's correction, with the balance vectors */
-        stride_link_send_balance_corr(l, c->bal.pelvis[0], c->bal.pelvis[1], c->bal.torso[0], c->bal.torso[1]);
+        stride_link_send_balance_corr(l, c->bal.applied_pelvis[0], c->bal.applied_pelvis[1], c->bal.applied_torso[0],
+                                      c->bal.applied_torso[1]);
     }
     /* comfort control: the parameters the next step uses, once per finished step */
     if (c->cf.steps_ended != a->comfort_reported) {

@@ -70,10 +70,10 @@ enum {
     R_LEN_SCALE, R_DZ, R_WIDTH_SCALE, R_LAST_SWAY, R_GAVE_UP, R_STEPS_ENDED, R_LAST_VIOL,
     R_STEP_LENGTH, R_FOOT_ANGLE, R_WIDTH, R_PELVIS_HEIGHT,
     R_COM_X, R_COM_Y, R_COM_Z, R_ZMP_X, R_ZMP_Y, R_ZMP_VALID, R_BASE_X, R_BASE_Y, R_BASE_Z, R_WORST_JOINT, R_OVERLOAD,
-    R_Q /* then n_joints targets, then n_joints tau */
+    R_Q /* then n_joints targets, tau, static tau, available +, available - */
 };
 
-int stride_bind_ctl_row_width(const stride_model *m) { return R_Q + 2 * m->n_joints; }
+int stride_bind_ctl_row_width(const stride_model *m) { return R_Q + 5 * m->n_joints; }
 
 void stride_bind_ctl_row(const stride_controller *c, float *row)
 {
@@ -88,8 +88,8 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     row[R_WORST] = c->worst_ratio;
     row[R_BX] = c->bal.b[0]; row[R_BY] = c->bal.b[1]; row[R_BZ] = c->bal.b[2];
     row[R_ZMP_ERR_X] = c->bal.zmp_err[0]; row[R_ZMP_ERR_Y] = c->bal.zmp_err[1];
-    row[R_PELVIS_X] = c->bal.pelvis[0]; row[R_PELVIS_Y] = c->bal.pelvis[1];
-    row[R_TORSO_ROLL] = c->bal.torso[0]; row[R_TORSO_PITCH] = c->bal.torso[1];
+    row[R_PELVIS_X] = c->bal.applied_pelvis[0]; row[R_PELVIS_Y] = c->bal.applied_pelvis[1];
+    row[R_TORSO_ROLL] = c->bal.applied_torso[0]; row[R_TORSO_PITCH] = c->bal.applied_torso[1];
     row[R_LEN_SCALE] = c->cf.len_scale; row[R_DZ] = c->cf.dz; row[R_WIDTH_SCALE] = c->cf.width_scale;
     row[R_LAST_SWAY] = c->bal.last_sway; row[R_GAVE_UP] = c->cf.gave_up;
     row[R_STEPS_ENDED] = (float)c->cf.steps_ended; row[R_LAST_VIOL] = c->cf.last_viol_ticks;
@@ -112,5 +112,8 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     for (int j = 0; j < m->n_joints; j++) {
         row[R_Q + j] = c->q_target[j];
         row[R_Q + m->n_joints + j] = c->dyn.tau[j];
+        row[R_Q + 2 * m->n_joints + j] = c->dyn.tau_static[j];
+        row[R_Q + 3 * m->n_joints + j] = c->avail_pos[j];
+        row[R_Q + 4 * m->n_joints + j] = c->avail_neg[j];
     }
 }

@@ -4,6 +4,9 @@
 #include <string.h>
 
 #define HUMAN_LEG 0.9f          /* m: the paper's figure, whose pelvis limits are 5 / 10 / 2 cm */
+#define PELVIS_SPEED 1.0f        /* 1/s: fastest pelvis correction, in lateral limits per second */
+#define TORSO_SPEED 0.5f         /* rad/s: fastest torso correction */
+#define SMOOTH_S 0.05f           /* s: smoothing of the applied correction */
 #define FILTER_MIN 0.25f        /* s: shortest low-pass of b: about half a step, so the step's own
                                    rhythm mostly averages out and a steady load or push remains */
 
@@ -83,7 +86,11 @@ void stride_balance_reset(stride_balance *bal)
     memset(bal->pelvis, 0, sizeof bal->pelvis);
     memset(bal->torso, 0, sizeof bal->torso);
     memset(bal->zmp_err, 0, sizeof bal->zmp_err);
+    memset(bal->applied_pelvis, 0, sizeof bal->applied_pelvis);
+    memset(bal->applied_torso, 0, sizeof bal->applied_torso);
 }
+
+static void smooth(stride_balance *bal, float dt);
 
 /* Per-step lateral sway of the whole-body centre of mass (loads included). */
 static void track_sway(stride_balance *bal, const stride_dyn *dyn, const stride_gait_out *out)
@@ -108,6 +115,12 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
 {
     (void)m;
     track_sway(bal, dyn, out);
+    /* anti-windup: when the leg IK could apply only part of the micro parameters this tick,
+     * the correction beyond that part did nothing; keep what took effect */
+    if (out->micro_scale < 0.999f && out->micro_scale >= 0.0f) {
+        for (int i = 0; i < 3; i++) bal->pelvis[i] *= out->micro_scale;
+        for (int i = 0; i < 2; i++) bal->torso[i] *= out->micro_scale;
+    }
     float alpha = isfinite(k->alpha) ? fmaxf(k->alpha, 0.0f) : 0.0f;
     float beta = isfinite(k->beta) ? fmaxf(k->beta, 0.0f) : 0.0f;
     /* b about the gait's planned ZMP, in single and double stance alike: the planned ZMP
@@ -145,8 +158,8 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
      * the load's moment rather than winding up to its limits */
     float yaw0 = stride_floor_of_pose(&out->base).yaw;
     float c0 = cosf(yaw0), s0 = sinf(yaw0);
-    float ux = bal->com_share * bal->pelvis[0] + bal->torso_share[1] * bal->torso[1];
-    float uy = bal->com_share * bal->pelvis[1] + bal->torso_share[0] * bal->torso[0];
+    float ux = bal->com_share * bal->applied_pelvis[0] + bal->torso_share[1] * bal->applied_torso[1];
+    float uy = bal->com_share * bal->applied_pelvis[1] + bal->torso_share[0] * bal->applied_torso[0];
     float cx = c0 * ux - s0 * uy, cy = s0 * ux + c0 * uy;
     float fz_robot = dyn->ground.f.z - df.z;
     stride_vec3 bcorr = stride_v3(cy * fz_robot, -cx * fz_robot, 0.0f);
@@ -161,6 +174,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
         float d = expf(-dt / 0.2f);
         for (int i = 0; i < 3; i++) bal->pelvis[i] *= d, bal->b_filt[i] = 0.0f;
         for (int i = 0; i < 2; i++) bal->torso[i] *= d;
+        smooth(bal, dt);
         return;
     }
     /* low-pass b: its time constant must exceed alpha z_com / g (see the header) */
@@ -171,7 +185,10 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
      * it; the centre of mass must move the opposite way, i.e. along b rotated 90 degrees
      * clockwise, b' = (b_y, -b_x) */
     float fz = fmaxf(dyn->ground.f.z, 0.2f * dyn->total_mass * STRIDE_GRAVITY);
-    if (!(fz > 0.0f)) return;
+    if (!(fz > 0.0f)) {
+        smooth(bal, dt);
+        return;
+    }
     float ex = -bal->b_filt[1] / fz, ey = bal->b_filt[0] / fz;   /* ZMP error, world */
     /* a spike (an impact, a jump of the pose) must not throw the correction: no error
      * larger than the sole counts */
@@ -190,6 +207,9 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     float rest[2];
     for (int i = 0; i < 2; i++) {
         float step = gain * alpha * dt * want[i] / bal->com_share;
+        /* bounded speed: a correction that lurches accelerates the body, which the ZMP feels */
+        float vmax = PELVIS_SPEED * bal->lim[1] * dt;
+        step = clampf(step, -vmax, vmax);
         float p = bal->pelvis[i] + step;
         float pc = clampf(p, -bal->lim[i], bal->lim[i]);
         bal->pelvis[i] = pc;
@@ -209,18 +229,30 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
         if (bal->torso_lim[t] <= 0.0f || fabsf(share) < 1e-4f) continue;
         float r = rest[axis_of[t]];
         if (r != 0.0f) {
-            bal->torso[t] = clampf(bal->torso[t] + bg * r / share, -bal->torso_lim[t], bal->torso_lim[t]);
+            float d = clampf(bg * r / share, -TORSO_SPEED * dt, TORSO_SPEED * dt);
+            bal->torso[t] = clampf(bal->torso[t] + d, -bal->torso_lim[t], bal->torso_lim[t]);
         } else {
             /* not needed: straighten up at the same rate */
             bal->torso[t] *= 1.0f - fminf(1.0f, beta * bphase * dt);
         }
     }
+    smooth(bal, dt);
+}
+
+/* First-order smoothing of the correction into what the pose gets. */
+static void smooth(stride_balance *bal, float dt)
+{
+    float a = dt / (SMOOTH_S + dt);
+    for (int i = 0; i < 2; i++) {
+        bal->applied_pelvis[i] += a * (bal->pelvis[i] - bal->applied_pelvis[i]);
+        bal->applied_torso[i] += a * (bal->torso[i] - bal->applied_torso[i]);
+    }
 }
 
 void stride_balance_apply(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO])
 {
-    micro[STRIDE_GP_PELVIS_X] += bal->pelvis[0];
-    micro[STRIDE_GP_PELVIS_Y] += bal->pelvis[1];
-    micro[STRIDE_GP_TORSO_ROLL] += bal->torso[0];
-    micro[STRIDE_GP_TORSO_PITCH] += bal->torso[1];
+    micro[STRIDE_GP_PELVIS_X] += bal->applied_pelvis[0];
+    micro[STRIDE_GP_PELVIS_Y] += bal->applied_pelvis[1];
+    micro[STRIDE_GP_TORSO_ROLL] += bal->applied_torso[0];
+    micro[STRIDE_GP_TORSO_PITCH] += bal->applied_torso[1];
 }

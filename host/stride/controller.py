@@ -104,4 +104,7 @@ class Controller:
         k = len(FIELDS)
         d["q_target"] = self._row[k:k + self.n].astype(float)
         d["tau"] = self._row[k + self.n:k + 2 * self.n].astype(float)
+        d["tau_static"] = self._row[k + 2 * self.n:k + 3 * self.n].astype(float)
+        d["avail_pos"] = self._row[k + 3 * self.n:k + 4 * self.n].astype(float)
+        d["avail_neg"] = self._row[k + 4 * self.n:k + 5 * self.n].astype(float)
         return d
