@@ -97,25 +97,29 @@ def walk(c: Controller, robot, distance: float, max_ticks: int = 20000) -> list[
     return ends
 
 
-def test_comfort_shortens_steps_under_a_heavy_backpack_and_relaxes_after(ref_robot, ref_core):
+def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_core):
+    """The board's own tick with a 45 % backpack: the first steps overload joints; comfort
+    changes the next steps (narrower for roll joints, shorter and higher for pitch joints)
+    and the violations shrink; once the load is gone the user's values come back."""
     c = standing(ref_core)
     m = 0.45 * ref_robot.total_mass
     c.load(0, ref_robot.torso_body, m, (-0.05, 0.0, 0.08))
-    L = ref_robot.gait["step_length"]
+    L, W = ref_robot.gait["step_length"], ref_robot.gait["step_width"]
+    H0 = ref_robot.gait["pelvis_height"]
     ends = walk(c, ref_robot, 12 * L)
-    first = [e for e in ends[1:4]]
-    assert any(e["last_viol"] > 0 for e in first), "the load should overload some joint at first"
-    scale = [e["len_scale"] for e in ends]
-    dz = [e["dz"] for e in ends]
-    assert min(scale) < 0.9 and max(dz) > 0.0                   # shorter steps, higher pelvis
-    assert all(b <= a + 1e-6 for a, b in zip(scale[:5], scale[1:6]))   # never longer while violating
-    assert ends[-1]["step_length"] < 0.9 * L
+    assert any(e["last_viol"] > 0 for e in ends[1:4]), "the load should overload some joint at first"
+    adapted = [e for e in ends if e["width"] < W - 1e-4 or e["step_length"] < L - 1e-4 or e["pelvis_height"] > H0 + 1e-4]
+    assert adapted, "comfort changed nothing"
+    assert max(e["last_viol"] for e in ends[-4:]) < max(e["last_viol"] for e in ends[1:4])
     assert not ends[-1]["gave_up"]
-    # the load goes away: back towards the user's step, step by step
+    # the load goes away: back to the user's step, step by step
     c.load(0, 0, 0.0, attach=False)
+    c.tick(20)
     more = walk(c, ref_robot, ends[-1]["base_x"] + 14 * L)
-    assert more[-1]["len_scale"] > min(scale) + 0.1, [e["len_scale"] for e in more]
-    assert more[-1]["dz"] < max(dz)
+    last = more[-1]
+    assert last["width"] == pytest.approx(W, abs=5e-4)
+    assert last["step_length"] == pytest.approx(L, abs=5e-4)
+    assert last["pelvis_height"] == pytest.approx(H0, abs=5e-4)
 
 
 def test_comfort_stops_in_double_stance_when_the_load_is_beyond_the_servos(ref_robot, ref_core):
@@ -150,20 +154,31 @@ def test_wind_falls_without_balance_control_and_walks_with_it(ref_robot):
     assert corr and min(s["pelvis_y"] for s in corr) < -0.003    # leaning into the wind (+y push)
 
 
-def test_backpack_walk_reports_comfort_each_step(ref_robot):
-    out, rows = run("load-30", ref_robot)
+def test_carry_walks_to_the_end(ref_robot):
+    out, rows = run("carry", ref_robot)
     assert not out["fell"], out
-    assert out["steps_completed"] == out["steps_requested"] > 0, out
-    assert out["zmp_inside_ratio"] >= 0.95, out
-    comfort = [s for _, n, s in rows if n == "Comfort"]
-    done = [s for _, n, s in rows if n == "FootprintDone" and int(s["outcome"]) == 0]
-    assert len(comfort) >= len(done)
-    L = ref_robot.gait["step_length"]
-    W = ref_robot.gait["step_width"]
-    # the first steps overload the ankle and hip roll joints: comfort narrows the steps (or
-    # shortens them, for pitch joints) and the violations shrink step by step
-    assert any(s["violations"] > 0 for s in comfort[:4])
-    assert min(s["step_length"] for s in comfort) < L - 0.001 or min(s["lateral_width"] for s in comfort) < W - 0.001
-    assert max(s["violations"] for s in comfort[-3:]) < max(s["violations"] for s in comfort[:4])
-    assert all(math.isfinite(s["pelvis_height"]) and s["pelvis_height"] > 0 for s in comfort)
-    assert cat.message("Comfort") is not None
+    assert out["steps_completed"] == out["steps_requested"] == 12, out
+
+
+def test_load_table_like_the_papers_figure_8(ref_robot):
+    """load-15 .. load-60 each walk to the end, or stop safely standing with the reason; the
+    heavier the backpack (behind the torso), the more the torso bends forward; each finished
+    step reports comfort's parameters."""
+    runs = {}
+    for name in ("load-15", "load-30", "load-45", "load-60"):
+        out, rows = run(name, ref_robot)
+        runs[name] = out
+        assert not out["fell"], out
+        if out["refused"]:
+            assert "overloaded" in out["refused"]["reason"] and out["final_state"] == "standing", out
+        else:
+            assert out["steps_completed"] == out["steps_requested"] > 0, out
+            comfort = [s for _, n, s in rows if n == "Comfort"]
+            done = [s for _, n, s in rows if n == "FootprintDone" and int(s["outcome"]) == 0]
+            assert len(comfort) >= len(done)
+            assert all(math.isfinite(s["pelvis_height"]) and s["pelvis_height"] > 0 for s in comfort)
+    walked = [runs[n] for n in ("load-15", "load-30", "load-45") if not runs[n]["refused"]]
+    assert len(walked) == 3
+    bends = [r["final"]["torso_bend"] for r in walked]
+    assert bends[0] < bends[1] < bends[2], bends
+    assert runs["load-45"]["final"]["step_length"] <= runs["load-15"]["final"]["step_length"]

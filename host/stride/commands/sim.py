@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--scenario", choices=SCENARIOS, help="a shipped scenario")
     g.add_argument("--script", help="a file of console commands (and wait / wait-idle / world-* lines)")
+    g.add_argument("--compare", metavar="NAME,NAME,...",
+                   help="run several scenarios and print them side by side (e.g. load-15,load-30,load-45,load-60)")
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
@@ -49,8 +51,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.realtime:
         raise UserError("--realtime runs interactively; scenarios and scripts run in lockstep (drop --realtime)")
+    if args.compare:
+        return compare(args)
     if not args.scenario and not args.script:
-        raise UserError("give --scenario NAME, --script FILE or --realtime")
+        raise UserError("give --scenario NAME, --script FILE, --compare NAMES or --realtime")
     try:
         robot = load_robot(args.model)
         sess = (scenario_session(args.scenario, robot, target=args.target) if args.scenario
@@ -85,4 +89,47 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(sess.log))
         for k, v in summary.items():
             print(f"{k:>20s}: {v}")
+    return 0
+
+
+COLUMNS = (("scenario", "{}"), ("fell", "{}"), ("steps", "{}"), ("step length m", "{:.4f}"),
+           ("lateral width m", "{:.4f}"), ("pelvis height m", "{:.4f}"), ("torso bend rad", "{:.3f}"),
+           ("violation steps", "{}"), ("stopped", "{}"))
+
+
+def compare(args: argparse.Namespace) -> int:
+    """The paper's figure 8 as a table: each scenario's outcome and the parameters comfort and
+    balance control ended with, side by side."""
+    from ..sim.scenarios import SCENARIOS
+    from ..sim.session import scenario_session
+
+    names = [n.strip() for n in args.compare.split(",") if n.strip()]
+    bad = [n for n in names if n not in SCENARIOS]
+    if bad or not names:
+        raise UserError(f"--compare: unknown scenario(s) {', '.join(bad) or '(none given)'} (known: {', '.join(SCENARIOS)})")
+    try:
+        robot = load_robot(args.model)
+    except ModelError as exc:
+        raise UserError(str(exc)) from None
+    rows = []
+    for name in names:
+        with scenario_session(name, robot) as sess:
+            s = sess.run()
+        rows.append(s)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    table = []
+    for s in rows:
+        f = s["final"]
+        stopped = s["refused"]["reason"] if s["refused"] else (", ".join(s["errors"]) or "-")
+        v = s["violation_steps"]
+        table.append([s["scenario"], s["fell"], f"{s['steps_completed']}/{s['steps_requested']}", f["step_length"],
+                      f["lateral_width"], f["pelvis_height"], f["torso_bend"],
+                      f"{len(v)} (last {v[-1]})" if v else "0", stopped])
+    cells = [[fmt.format(v) for (_, fmt), v in zip(COLUMNS, row)] for row in table]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, (h, _) in enumerate(COLUMNS)]
+    print("  ".join(h.ljust(w) for (h, _), w in zip(COLUMNS, widths)))
+    for r in cells:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths)))
     return 0

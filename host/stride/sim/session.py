@@ -155,6 +155,15 @@ class Session:
                 k = int(s["step"])
                 if k not in violation_steps:
                     violation_steps.append(k)
+        comfort = [s for _, name, s in self.telemetry.rows if name == "Comfort"]
+        corr = [s for _, name, s in self.telemetry.rows if name == "BalanceCorr"]
+        final = {
+            "step_length": comfort[-1]["step_length"] if comfort else self.robot.gait["step_length"],
+            "lateral_width": comfort[-1]["lateral_width"] if comfort else self.robot.gait["step_width"],
+            "pelvis_height": comfort[-1]["pelvis_height"] if comfort else self.robot.gait["pelvis_height"],
+            "torso_bend": corr[-1]["torso_pitch"] if corr else 0.0,
+            "pelvis_shift": corr[-1]["pelvis_x"] if corr else 0.0,
+        }
         requested = self.requested_steps or len(done)
         wall = self.runner.wall_seconds
         return {
@@ -170,6 +179,7 @@ class Session:
             "refused": self.refused,
             "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
             "final_state": self._state(),
+            "final": {k: round(float(v), 4) for k, v in final.items()},
             "sim_seconds": round(self.runner.sim_time, 3),
             "wall_seconds": round(wall, 3),
             "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,

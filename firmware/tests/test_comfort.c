@@ -1,0 +1,166 @@
+/* Comfort control's step-by-step adaptation on the default (reference) model, driven with
+ * synthetic step ends: pitch-joint violations shorten the step and the foot angle and raise
+ * the pelvis, step after step down to the limits; roll-joint violations narrow the step, never
+ * below the feet's clearance; clean steps relax back to the user's values; severe violations
+ * with nothing left to adapt give up after STRIDE_COMFORT_GIVE_UP steps, mild ones never do;
+ * lateral sway beyond the limit narrows the next step. */
+#include <stdarg.h>
+#include <stddef.h>
+#include <setjmp.h>
+#include <stdint.h>
+#include <math.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "stride_comfort.h"
+
+static stride_model model;
+static stride_gait gait;
+static stride_gait_params user, run;
+static stride_comfort cf;
+static const stride_comfort_gains gains = {0.15f, 1.5f};
+
+static int setup(void **state)
+{
+    (void)state;
+    stride_model_result r = stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len);
+    if (r.status != STRIDE_MODEL_OK) return -1;
+    stride_gait_params_default(&model, &user);
+    user.v[STRIDE_GP_FOOT_ANGLE] = 0.1f;
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, &user, &o);
+    return 0;
+}
+
+static int fresh(void **state)
+{
+    (void)state;
+    stride_comfort_init(&model, &gait, &user, &cf);
+    return 0;
+}
+
+/* One step of 100 walking ticks with n_sag / n_lat violating joints on `bad` of them and a
+ * worst ratio; returns what the update said at the step end. */
+static int step(int bad, int n_sag, int n_lat, float worst, float sway)
+{
+    static uint32_t index = 0;
+    stride_gait_out out;
+    memset(&out, 0, sizeof out);
+    out.mode = STRIDE_GAIT_WALKING;
+    out.step_index = index;
+    cf.step_index = index;
+    int give = 0;
+    for (int t = 0; t < 100; t++) {
+        int v = t < bad;
+        give |= stride_comfort_update(&cf, &gains, &out, v ? n_sag : 0, v ? n_lat : 0, worst, sway, &user);
+    }
+    out.step_index = ++index;
+    give |= stride_comfort_update(&cf, &gains, &out, 0, 0, 0.0f, sway, &user);
+    stride_comfort_apply(&model, &cf, &user, &run);
+    return give;
+}
+
+static void pitch_violations_shorten_and_raise(void **state)
+{
+    (void)state;
+    float last_len = user.v[STRIDE_GP_STEP_LENGTH], last_h = user.v[STRIDE_GP_PELVIS_HEIGHT];
+    for (int k = 0; k < 6; k++) {
+        assert_int_equal(step(10, 2, 0, 1.2f, 0.0f), 0);
+        assert_true(run.v[STRIDE_GP_STEP_LENGTH] < last_len);
+        assert_true(run.v[STRIDE_GP_PELVIS_HEIGHT] > last_h || cf.dz >= cf.dz_max - 1e-6f);
+        assert_true(run.v[STRIDE_GP_FOOT_ANGLE] < user.v[STRIDE_GP_FOOT_ANGLE]);
+        assert_float_equal(run.v[STRIDE_GP_STEP_WIDTH], user.v[STRIDE_GP_STEP_WIDTH], 1e-6f);
+        last_len = run.v[STRIDE_GP_STEP_LENGTH];
+        last_h = run.v[STRIDE_GP_PELVIS_HEIGHT];
+    }
+    for (int k = 0; k < 20; k++) step(10, 2, 0, 1.2f, 0.0f);
+    /* the limits: 0.4 of the step, the pelvis raise inside the leg's reach */
+    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], 0.4f * user.v[STRIDE_GP_STEP_LENGTH], 1e-5f);
+    float H = -model.leg_geom[0].sole0.p.z;
+    assert_true(run.v[STRIDE_GP_PELVIS_HEIGHT] < 0.97f * H);
+    assert_true(cf.dz > 0.0f);
+    assert_int_equal(cf.gave_up, 0);    /* mild violations (1.2) are lived with */
+}
+
+static void clean_steps_relax_back(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 5; k++) step(10, 2, 0, 1.2f, 0.0f);
+    float shortened = run.v[STRIDE_GP_STEP_LENGTH];
+    step(0, 0, 0, 0.5f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], shortened, 1e-7f);   /* one clean step: not yet */
+    for (int k = 0; k < 40; k++) step(0, 0, 0, 0.5f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], user.v[STRIDE_GP_STEP_LENGTH], 1e-6f);
+    assert_float_equal(run.v[STRIDE_GP_PELVIS_HEIGHT], user.v[STRIDE_GP_PELVIS_HEIGHT], 1e-6f);
+}
+
+static void no_relaxing_near_the_limit(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 5; k++) step(10, 2, 0, 1.2f, 0.0f);
+    float shortened = run.v[STRIDE_GP_STEP_LENGTH];
+    for (int k = 0; k < 10; k++) step(0, 0, 0, 0.95f, 0.0f);   /* clean but close to strength */
+    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], shortened, 1e-7f);
+}
+
+static void roll_violations_narrow_the_step(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 30; k++) step(10, 0, 2, 1.2f, 0.0f);
+    float w = user.v[STRIDE_GP_STEP_WIDTH];
+    assert_true(run.v[STRIDE_GP_STEP_WIDTH] < w - 1e-4f);
+    assert_true(run.v[STRIDE_GP_STEP_WIDTH] >= gait.lim.min_lateral - 1e-6f);   /* feet never collide */
+    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], user.v[STRIDE_GP_STEP_LENGTH], 1e-6f);
+}
+
+static void severe_at_the_limits_gives_up(void **state)
+{
+    (void)state;
+    int gave = 0, at = -1;
+    for (int k = 0; k < 40 && !gave; k++) {
+        gave = step(50, 2, 0, 1.8f, 0.0f);
+        if (gave) at = k;
+    }
+    assert_int_equal(gave, 1);
+    assert_true(at >= STRIDE_COMFORT_GIVE_UP);   /* not before trying every remedy */
+    assert_int_equal(cf.gave_up, 1);
+    assert_int_equal(step(50, 2, 0, 1.8f, 0.0f), 0); /* said once */
+}
+
+static void sway_beyond_the_limit_narrows(void **state)
+{
+    (void)state;
+    float w = user.v[STRIDE_GP_STEP_WIDTH];
+    step(0, 0, 0, 0.5f, 2.0f * 1.5f * w);
+    assert_true(run.v[STRIDE_GP_STEP_WIDTH] < w);
+}
+
+static void rate_zero_switches_comfort_off(void **state)
+{
+    (void)state;
+    stride_comfort_gains off = {0.0f, 0.0f};
+    stride_gait_out out;
+    memset(&out, 0, sizeof out);
+    out.mode = STRIDE_GAIT_WALKING;
+    for (uint32_t s = 1; s < 20; s++) {
+        for (int t = 0; t < 50; t++) stride_comfort_update(&cf, &off, &out, 3, 3, 1.9f, 1.0f, &user);
+        out.step_index = s;
+    }
+    stride_comfort_apply(&model, &cf, &user, &run);
+    assert_memory_equal(run.v + STRIDE_GP_STEP_LENGTH, user.v + STRIDE_GP_STEP_LENGTH, 3 * sizeof(float));
+    assert_float_equal(run.v[STRIDE_GP_PELVIS_HEIGHT], user.v[STRIDE_GP_PELVIS_HEIGHT], 0.0f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(pitch_violations_shorten_and_raise, fresh),
+        cmocka_unit_test_setup(clean_steps_relax_back, fresh),
+        cmocka_unit_test_setup(no_relaxing_near_the_limit, fresh),
+        cmocka_unit_test_setup(roll_violations_narrow_the_step, fresh),
+        cmocka_unit_test_setup(severe_at_the_limits_gives_up, fresh),
+        cmocka_unit_test_setup(sway_beyond_the_limit_narrows, fresh),
+        cmocka_unit_test_setup(rate_zero_switches_comfort_off, fresh),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}
