@@ -1,7 +1,7 @@
 /* bench_tick: cost of the whole control tick (stride_ctl_tick) and of its stages on the
  * reference robot: it stands up, a load is declared on the torso (a backpack behind it, as
  * the load-N simulation scenarios do) so balance and comfort control do real work, then it
- * walks (velocity walk) and each walking tick is measured.
+ * walks towards a goal far ahead and each walking tick is measured.
  *   bench_tick walk N [LOAD]   N walking ticks with a load of LOAD x the robot's mass
  *                              (default 0.45). Every other tick the stages are timed in
  *                              place (stride_tick_probe: link-time wrappers around the
@@ -68,9 +68,11 @@ static int walk(long n, float load_share, int timed)
     }
     for (int i = 0; i < 20; i++) stride_ctl_tick(&ctl, &params); /* the overload estimate sees the load */
     const stride_gait_params *gp = &ctl.gp;
-    float v = 0.8f * gp->v[STRIDE_GP_STEP_LENGTH] / gp->v[STRIDE_GP_STEP_DURATION];
+    /* a goal far ahead, as the load-N scenarios walk to one: comfort control may then
+     * shorten the steps (a velocity walk sets them from the speed) */
+    float goal = 400.0f * gp->v[STRIDE_GP_STEP_LENGTH];
     stride_fp_status fs;
-    stride_ctl_result r = stride_ctl_velocity(&ctl, v, 0.0f, 0.0f, &fs);
+    stride_ctl_result r = stride_ctl_walk_to(&ctl, goal, 0.0f, 0.0f, &fs);
     if (r != STRIDE_CTL_OK) return fail(r == STRIDE_CTL_OVERLOADED ? "walk refused: overloaded" : "walk refused");
     while (ctl.gait.mode != STRIDE_GAIT_WALKING) stride_ctl_tick(&ctl, &params);
 
@@ -78,7 +80,7 @@ static int walk(long n, float load_share, int timed)
     double sum[STRIDE_PROBE_N] = {0}, plain = 0.0;
     uint32_t mx[STRIDE_PROBE_N] = {0};
     long probed = 0, unprobed = 0, walking = 0;
-    float pel_max = 0.0f, torso_max = 0.0f, len_min = 1.0f, dz_max = 0.0f;
+    float pel_max = 0.0f, torso_max = 0.0f, len_min = 1.0f, width_min = 1.0f, dz_max = 0.0f;
     uint32_t viol0 = ctl.violation_ticks, steps0 = ctl.out.step_index;
     for (long i = 0; walking < n && i < 4 * n; i++) {
         if (ctl.gait.mode != STRIDE_GAIT_WALKING) break;
@@ -106,6 +108,7 @@ static int walk(long n, float load_share, int timed)
         pel_max = fmaxf(pel_max, fmaxf(fabsf(ctl.bal.pelvis[0]), fabsf(ctl.bal.pelvis[1])));
         torso_max = fmaxf(torso_max, fmaxf(fabsf(ctl.bal.torso[0]), fabsf(ctl.bal.torso[1])));
         len_min = fminf(len_min, ctl.cf.len_scale);
+        width_min = fminf(width_min, ctl.cf.width_scale);
         dz_max = fmaxf(dz_max, ctl.cf.dz);
         stride_gait_event e;
         while (stride_gait_pop_event(&ctl.gait, &e)) {
@@ -113,9 +116,17 @@ static int walk(long n, float load_share, int timed)
     }
     printf("ticks %ld\nrate_hz %.0f\nload_kg %.3f\nsteps %u\nviolation_ticks %u\n", walking,
            (double)model.gait.control_rate_hz, (double)mass, ctl.out.step_index - steps0, ctl.violation_ticks - viol0);
-    printf("balance_pelvis_max_m %.4f\nbalance_torso_max_rad %.4f\ncomfort_len_scale_min %.3f\ncomfort_dz_max_m %.4f\n",
-           (double)pel_max, (double)torso_max, (double)len_min, (double)dz_max);
+    printf("balance_pelvis_max_m %.4f\nbalance_torso_max_rad %.4f\ncomfort_len_scale_min %.3f\n"
+           "comfort_width_scale_min %.3f\ncomfort_dz_max_m %.4f\n",
+           (double)pel_max, (double)torso_max, (double)len_min, (double)width_min, (double)dz_max);
     printf("state %u\nerrors %u\n", ctl.state, ctl.errors);
+    /* what one clock read adds to a timed stage (each timed call carries about one) */
+    uint32_t best = UINT32_MAX;
+    for (int i = 0; i < 1000; i++) {
+        uint32_t a = now_ns32(), b = now_ns32();
+        if (b - a < best) best = b - a;
+    }
+    printf("clock_read_ns %u\n", best);
     if (timed && probed > 0 && unprobed > 0) {
         long k = probed < MAX_SAMPLES ? probed : MAX_SAMPLES;
         for (int s = 0; s < STRIDE_PROBE_N; s++) {

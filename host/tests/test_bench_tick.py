@@ -23,7 +23,9 @@ def figures():
 def test_walks_loaded_and_balance_and_comfort_act(figures):
     assert figures["ticks"] == 800 and figures["state"] == 3 and figures["errors"] == 0  # still walking
     assert figures["steps"] >= 3
-    assert figures["violation_ticks"] > 0 and figures["comfort_len_scale_min"] < 1.0
+    # the load shows in the strength check, comfort adapts a step, balance moves the pelvis
+    assert figures["violation_ticks"] > 0
+    assert min(figures["comfort_len_scale_min"], figures["comfort_width_scale_min"]) < 1.0
     assert figures["balance_pelvis_max_m"] > 0.001
 
 

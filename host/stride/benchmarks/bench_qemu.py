@@ -1,16 +1,20 @@
-"""Instruction budget of the STM32F4 image: the image runs in QEMU with `-icount shift=0`
-(virtual time advances 1 ns per instruction, so its TIM5 counts instructions) in lockstep +
-bench mode against `stride mock-servos`, stands and walks; each walking tick it times the
-controller's stages as stride_ctl_tick calls them (on a copy of its state) and prints
-mean/max per stage on its console. Target: the whole tick at most 30,000 instructions
-(a 1 kHz loop with room on a 168 MHz Cortex-M4F). Prints figures; asserts nothing.
+"""Instruction budget of the STM32F4 image: the bench image (build/stm32f4/stride_fw_bench.elf,
+the shipped image plus the per-stage probe, built by `make firmware`) runs in QEMU with
+`-icount shift=0` (virtual time advances 1 ns per instruction, so its TIM5 counts
+instructions) in lockstep + bench mode against `stride mock-servos`; it stands, gets a
+backpack of 45 % of the robot's mass declared (as bench_tick) and walks to a goal far
+ahead. Each walking tick the stages are timed inside the real tick (firmware/bench/
+stride_tick_probe: link-time wrappers around the stage functions stride_ctl_tick calls) and
+the image prints mean/max (and window medians) per stage on its console. Target: the whole
+tick, static torques included, at most 30,000 instructions (a 1 kHz loop with room on a
+168 MHz Cortex-M4F). Prints figures; asserts nothing. docs/performance.md explains them.
 
-Stages: gait = stride_gait_tick; dynamics = stride_kin_forward, the derivative push,
-stride_dyn_plan_soles, stride_dyn_tick (static and dynamic torques) and
-stride_strength_check; controller = stride_ctl_tick as a whole; bus I/O = the servo driver's
-work of a tick (stride_dxl_poll: sending the goal write, parsing the fast sync read reply),
-without the wire time; tick = stride_app_tick (commands, controller, the bus cycle start,
-telemetry). Balance and comfort stages appear here once the controller has them."""
+Stages: gait = stride_gait_tick (leg IK included); dynamics = from the gait tick's return to
+balance control (kinematics, derivatives, inverse dynamics with static and dynamic torques,
+strength check); balance and comfort = their update + apply; other = the rest of
+stride_ctl_tick; controller = stride_ctl_tick; app = stride_app_tick (commands, controller,
+the bus cycle start, telemetry); bus I/O = the servo driver's work of a tick (the
+stride_dxl_poll calls with bytes waiting, or that send), without the wire time."""
 
 from __future__ import annotations
 
@@ -53,7 +57,7 @@ def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str,
                 _wait_state(c, "standing", 120)
                 robot = load_robot(REF)
                 c.load(0, robot.torso_body, LOAD * robot.total_mass, (-0.05, 0.0, 0.08))
-                c.velocity(0.8 * robot.gait["step_length"] / robot.gait["step_duration"], 0.0, 0.0)
+                c.walk_to(400 * robot.gait["step_length"], 0.0, 0.0)  # far ahead, as bench_tick
                 end = time.monotonic() + walk_s
                 line, meds = None, []
                 while time.monotonic() < end:

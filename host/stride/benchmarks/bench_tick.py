@@ -1,7 +1,8 @@
 """The whole control tick (stride_ctl_tick: gait with leg IK, inverse dynamics and strength,
 balance, comfort, compliance compensation) and its stages, in ns and in instructions, on
 the reference robot walking with a backpack of 45 % of its mass declared (so balance and
-comfort control do real work: comfort shortens the steps, balance moves pelvis and torso).
+comfort control do real work: comfort counts violations and adapts the steps, balance moves
+pelvis and torso), walking towards a goal far ahead.
 
 The stages are measured in place, on the controller's own data: the bench driver
 (firmware/bench/bench_tick.c) is linked with -Wl,--wrap for the stage functions the
@@ -82,9 +83,9 @@ def run() -> None:
     ns = measure_ns(exe)
     ins = measure_instructions(exe)
     rate = ns["rate_hz"]
-    print(f"control tick (ref_biped at {rate:.0f} Hz, velocity walk with a {ns['load_kg']:.2f} kg backpack declared; "
+    print(f"control tick (ref_biped at {rate:.0f} Hz, walk to a far goal with a {ns['load_kg']:.2f} kg backpack declared; "
           f"{int(ns['ticks'])} walking ticks, {int(ns['steps'])} steps, violations in {int(ns['violation_ticks'])} ticks, "
-          f"comfort step-length factor down to {ns['comfort_len_scale_min']:.2f}, "
+          f"comfort step-length factor down to {ns['comfort_len_scale_min']:.2f}, width factor to {ns['comfort_width_scale_min']:.2f}, "
           f"balance pelvis up to {1000 * ns['balance_pelvis_max_m']:.0f} mm, torso up to {ns['balance_torso_max_rad']:.3f} rad)")
     print("  stages measured in place (link-time wrappers around the controller's calls, same data)")
     head = f"  {'stage':28s} {'ns median':>9s} {'ns mean':>9s} {'share':>6s}"
@@ -108,6 +109,8 @@ def run() -> None:
           f"(gait-only tick {ns['median_ns_gait']:.0f} ns; tick without balance and comfort {rest:.0f} ns); "
           f"the frame rate they cost: {1e9 / tick:.0f} vs {1e9 / rest:.0f} ticks/s "
           f"(the paper: about half)")
+    print(f"  (each timed call carries about one clock read, {ns['clock_read_ns']:.0f} ns: balance and comfort are "
+          f"3 calls each a tick, so their ns share is high; the instruction share is exact)")
     if ins is not None:
         ibc = ins["balance"] + ins["comfort"]
         print(f"  instructions: balance + comfort {ibc:.0f} of {ins['tick']:.0f} = {ibc / ins['tick']:.1%}; "
