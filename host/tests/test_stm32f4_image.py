@@ -76,3 +76,22 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
     assert not q["fell"] and q["steps_landed"] >= 2
     assert q["steps_landed"] == p["steps_landed"] and q["steps_completed"] == p["steps_completed"]
     assert q["footprint_error_m"] == pytest.approx(p["footprint_error_m"], abs=1e-3)
+
+
+def test_bench_probe_only_in_the_bench_image(elf):
+    """The per-stage probe (link-time wrappers) is in stride_fw_bench.elf alone, and neither
+    image puts anything in CCM, which QEMU's netduinoplus2 does not map."""
+    from stride.qemu import bench_image_path
+
+    bench = bench_image_path()
+    if not bench.exists():
+        pytest.fail(f"{bench} missing: run `make firmware` (or `make build`)")
+
+    def syms(path) -> set[str]:
+        out = subprocess.run(["arm-none-eabi-nm", str(path)], check=True, capture_output=True, text=True).stdout
+        return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+    shipped, probed = syms(elf), syms(bench)
+    assert "__wrap_stride_ctl_tick" in probed and "stride_probe" in probed
+    assert not any(s.startswith("__wrap_") or s == "stride_probe" for s in shipped)
+    assert sections(elf).get(".ccm", 0) == 0 and sections(bench).get(".ccm", 0) == 0
