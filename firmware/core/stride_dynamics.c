@@ -331,7 +331,19 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
 
 void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
 {
-    stride_support_shares(m, kin, dyn->support, dyn->com_world, dyn->share);
+    /* shares judged from where the centre of mass projects (the paper), or share_zmp of the
+     * way towards the ZMP of the required wrench (where the weight really goes while it
+     * moves from foot to foot) */
+    v3 judge = dyn->com_world;
+    const float kz = dyn->share_zmp > 0.0f ? (dyn->share_zmp < 1.0f ? dyn->share_zmp : 1.0f) : 0.0f;
+    if (kz > 0.0f && dyn->support == STRIDE_SUPPORT_BOTH && dyn->ground.f.z > 0.2f * dyn->total_mass * STRIDE_GRAVITY) {
+        const float h0 = 0.5f * (stride_kin_sole(m, kin, 0).p.z + stride_kin_sole(m, kin, 1).p.z);
+        const float zx = (h0 * dyn->ground.f.x - dyn->ground.n.y) / dyn->ground.f.z;
+        const float zy = (h0 * dyn->ground.f.y + dyn->ground.n.x) / dyn->ground.f.z;
+        judge.x += kz * (zx - judge.x);
+        judge.y += kz * (zy - judge.y);
+    }
+    stride_support_shares(m, kin, dyn->support, judge, dyn->share);
     const v3 F = dyn->f[0], N = dyn->n[0], Fs = dyn->fs[0], Ns = dyn->ns[0];
     float zsum = 0.0f, zmin = INFINITY;
     for (int s = 0; s < 2; s++) {

@@ -47,6 +47,9 @@ typedef struct {
     stride_support support;
     stride_vec3 zmp_plan[2];         /* planned ZMP per foot (the fake joint), world */
     stride_vec3 gravity;             /* world, set to (0, 0, -9.81) by stride_dyn_init */
+    float share_zmp;                 /* double stance: 0 judges the feet's shares from the centre of
+                                        mass projection (the paper, stride_dyn_init's default), 1 from
+                                        the required wrench's ZMP, between: that far towards it */
 
     /* ---- effective inertials, stride_dyn_bodies (model + loads) ---- */
     float mass[STRIDE_MAX_BODIES];
