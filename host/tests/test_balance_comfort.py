@@ -98,12 +98,11 @@ def walk(c: Controller, robot, distance: float, max_ticks: int = 20000) -> list[
 
 
 def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_core):
-    """The board's own tick with a 45 % backpack, walking comfortably (strength_scale 0.8): the
-    first steps overload joints; comfort
+    """The board's own tick with a 45 % backpack: the first steps overload joints; comfort
     changes the next steps (narrower for roll joints, shorter and higher for pitch joints);
-    once the load is gone the user's values come back. (The stance hip-roll violations of
-    this case do not go away: docs/balance-comfort.md.)"""
-    c = standing(ref_core, strength_scale=0.8)      # comfortable walking: 80 % of continuous strength
+    once the load is gone the user's values come back. (The double-stance ankle-roll
+    violations of this case do not go away: docs/balance-comfort.md.)"""
+    c = standing(ref_core)
     m = 0.45 * ref_robot.total_mass
     c.load(0, ref_robot.torso_body, m, (-0.05, 0.0, 0.08))
     L, W = ref_robot.gait["step_length"], ref_robot.gait["step_width"]
@@ -145,10 +144,10 @@ def run(name, robot, extra=()):
     return out, rows
 
 
-@pytest.mark.parametrize("name", ["load-45", "carry"])
+@pytest.mark.parametrize("name", ["wind", "load-45"])
 def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
-    """The 45 % backpack and the box in a sideways wind: with balance control switched off
-    (alpha = beta = 0) the robot falls; with it, it walks every step."""
+    """A steady sideways wind on the torso, and the 45 % backpack: with balance control
+    switched off (alpha = beta = 0) the robot falls; with it, it walks every step."""
     off, _ = run(name, ref_robot, ["param alpha 0", "param beta 0"])
     on, rows = run(name, ref_robot)
     assert off["fell"], off
@@ -158,12 +157,10 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
     assert corr and max(abs(s["pelvis_x"]) + abs(s["pelvis_y"]) for s in corr) > 0.003
 
 
-def test_wind_walks_to_the_end(ref_robot):
+def test_wind_is_met_by_leaning_into_it(ref_robot):
     out, rows = run("wind", ref_robot)
-    assert not out["fell"], out
-    assert out["steps_completed"] == out["steps_requested"] == 12, out
     corr = [s for _, n, s in rows if n == "BalanceCorr"]
-    assert min(s["pelvis_y"] for s in corr) < -0.003               # leaning into the wind (+y push)
+    assert min(s["pelvis_y"] for s in corr) < -0.003               # the push is +y: lean to -y
 
 
 def test_carry_walks_to_the_end(ref_robot):
