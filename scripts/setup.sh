@@ -7,7 +7,8 @@ cd "$(dirname "$0")/.."
 
 # Debian packages the build and tests need. Extend DEB_PKGS as later layers need them.
 DEB_PKGS=(cmake make gcc g++ libcmocka-dev python3-venv libosmesa6
-          gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm)  # the STM32F4 port, run under QEMU
+          gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm   # the STM32F4 port, run under QEMU
+          valgrind)                                                   # instruction counts in make bench
 missing=()
 for p in "${DEB_PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
