@@ -16,7 +16,7 @@
 #include "stride_gait.h"
 
 #define STRIDE_COMFORT_GIVE_UP 3   /* severe violating steps at the adaptation limits before stopping */
-#define STRIDE_COMFORT_SEVERE 1.4f /* required / continuous strength counted severe (the default
+#define STRIDE_COMFORT_SEVERE 1.8f /* required / continuous strength counted severe: near stall (the default
                                       continuous-duty derating is half of stall) */
 
 typedef struct {

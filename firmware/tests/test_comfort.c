@@ -118,13 +118,13 @@ static void severe_at_the_limits_gives_up(void **state)
     (void)state;
     int gave = 0, at = -1;
     for (int k = 0; k < 40 && !gave; k++) {
-        gave = step(50, 2, 0, 1.8f, 0.0f);
+        gave = step(50, 2, 0, 1.9f, 0.0f);
         if (gave) at = k;
     }
     assert_int_equal(gave, 1);
     assert_true(at >= STRIDE_COMFORT_GIVE_UP);   /* not before trying every remedy */
     assert_int_equal(cf.gave_up, 1);
-    assert_int_equal(step(50, 2, 0, 1.8f, 0.0f), 0); /* said once */
+    assert_int_equal(step(50, 2, 0, 1.9f, 0.0f), 0); /* said once */
 }
 
 static void sway_beyond_the_limit_narrows(void **state)
