@@ -191,3 +191,29 @@ def test_load_table_like_the_papers_figure_8(ref_robot):
     bends = [r["final"]["torso_bend"] for r in walked]
     assert bends[0] < bends[1] < bends[2], bends
     assert runs["load-45"]["final"]["step_length"] <= runs["load-15"]["final"]["step_length"]
+
+
+def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_ends(ref_robot, ref_core):
+    c = standing(ref_core)
+    L = ref_robot.gait["step_length"]
+    c.walk_to(10 * L, 0.0, 0.0)
+    c.tick(150)
+    before = c.row()
+    assert before["mode"] == 3                                   # walking
+    c.force(0, ref_robot.torso_body, (0.0, 0.05 * ref_robot.total_mass * 9.81, 0.0))
+    c.load(1, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    seen, meta_changes = [], []
+    last = (before["step_length"], before["width"], before["pelvis_height"], before["steps_ended"])
+    for _ in range(300):
+        c.tick()
+        d = c.row()
+        seen.append(d)
+        now = (d["step_length"], d["width"], d["pelvis_height"], d["steps_ended"])
+        if now[:3] != last[:3]:
+            meta_changes.append(now[3] != last[3])                 # changed on a step end?
+        last = now
+    # balance: the correction moves within a tenth of a second of the push
+    k = int(0.1 * ref_robot.gait["control_rate_hz"])
+    assert abs(seen[k]["pelvis_y"] - before["pelvis_y"]) > 1e-4 or abs(seen[k]["pelvis_x"] - before["pelvis_x"]) > 1e-4
+    # comfort: the next step's parameters change only when a step ends
+    assert meta_changes and all(meta_changes)
