@@ -55,6 +55,8 @@ class LinkClient:
         self._waiters: dict[tuple[int, int], list] = {}
         self._param_waiters: dict[tuple[int, int], list] = {}
         self._subscribers: list[Callable[[cat.Decoded, float], None]] = []
+        # called with (can_id, data) for every frame this client sends (logs of what was commanded)
+        self.sent_hooks: list[Callable[[int, bytes], None]] = []
         self.latest: dict[tuple, cat.Decoded] = {}
         self.heartbeat: cat.Decoded | None = None
         self._hb_event = threading.Event()
@@ -101,6 +103,8 @@ class LinkClient:
     def send_raw(self, can_id: int, data: bytes) -> None:
         with self._send_lock:
             self.transport.send(can_id, data)
+        for fn in list(self.sent_hooks):
+            fn(can_id, data)
 
     def send(self, name: str, **signals: Any) -> None:
         self.send_raw(*cat.encode(name, self.node, **signals))
