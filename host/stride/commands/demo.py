@@ -115,9 +115,7 @@ def run(args: argparse.Namespace) -> int:
         summary = sess.run()
         table = step_table(sess)
         args.out.mkdir(parents=True, exist_ok=True)
-        with open(args.out / "demo-telemetry.jsonl", "w") as f:
-            for t, name, s in sess.telemetry.rows:
-                f.write(json.dumps({"t": round(t, 4), "msg": name, **s}) + "\n")
+        sess.write_log(args.out / "demo-telemetry.jsonl")
     print(f"{'step':>4s} {'foot':<5s} {'requested x,y mm  yaw deg':>27s} {'landed x,y mm  yaw deg':>27s} "
           f"{'err mm':>6s} {'torque/strength':>15s} {'|balance| N.m':>13s}  violations")
     for r in table:

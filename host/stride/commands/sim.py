@@ -25,6 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
+    p.add_argument("--log", type=Path, metavar="FILE.jsonl",
+                   help="write the run's telemetry, the commands sent and the measured landings (for `stride plot`)")
     p.add_argument("--record-size", default="640x480", metavar="WxH", help="video and snapshot size (default 640x480)")
     p.add_argument("--realtime", action="store_true",
                    help="run on the wall clock until stopped; prints LINK <spec> first for `stride console --link`")
@@ -61,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise UserError(f"--record-size '{args.record_size}' is not WIDTHxHEIGHT") from None
         recorder = Recorder(sess.world, args.record, args.snapshot, (w, h),
-                            control_rate=robot.gait["control_rate_hz"])
+                            control_rate=robot.gait["control_rate_hz"], session=sess)
         sess.runner.on_tick.append(recorder)
     with sess:
         try:
@@ -74,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if recorder is not None:
                 recorder.close()
+            if args.log:
+                sess.write_log(args.log)
     if args.json:
         print(json.dumps(summary))
     else:

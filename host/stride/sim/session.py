@@ -57,8 +57,33 @@ class Session:
         self.telemetry.now = lambda: self.runner.sim_time
         self.client = self.runner.client
         self.client.subscribe(self.telemetry)
+        self.sent: list[tuple[float, str, dict]] = []   # the commands this session sent
+        self.client.sent_hooks.append(self._sent)
         self.requested_steps = 0
         self.log: list[str] = []
+
+    def _sent(self, can_id: int, data: bytes) -> None:
+        msg = cat.decode(can_id, data)
+        if msg is not None and msg.name != "HostHeartbeat":
+            self.sent.append((self.runner.sim_time, msg.name, dict(msg.signals)))
+
+    def log_rows(self) -> list[dict]:
+        """The run as log rows (the `stride log` format, simulated time): telemetry, the
+        commands sent (`"dir": "host"`) and the referee's measured landings (SimLanding)."""
+        rows = [(t, 1, {"t": round(t, 4), "msg": n, **s}) for t, n, s in self.telemetry.rows]
+        rows += [(t, 0, {"t": round(t, 4), "msg": n, "dir": "host", **s}) for t, n, s in self.sent]
+        rows += [(land.t, 2, {"t": round(land.t, 4), "msg": "SimLanding", "side": land.side, "x": land.x,
+                              "y": land.y, "yaw": land.yaw}) for land in self.runner.referee.landings]
+        rows.sort(key=lambda r: (round(r[0], 4), r[1]))
+        return [r[2] for r in rows]
+
+    def write_log(self, path: Path) -> None:
+        import json
+
+        from ..fileio import atomic_write
+
+        rows = self.log_rows()
+        atomic_write(Path(path), lambda f: f.writelines(json.dumps(r) + "\n" for r in rows))
 
     def _tick(self, runner: SimRunner) -> None:
         for end, body in list(self._pushes):

@@ -136,8 +136,7 @@ def steps(log: Log) -> list[Step]:
     commands: dict[int, dict] = {}
     landings: dict[int, list] = {0: [], 1: []}
     out: list[Step] = []
-    viol: dict[int, list[int]] = {}
-    step_counts: list[int] = []
+    pending: list[int] = []
     last: tuple[float, float, float] | None = None
     for r in log.rows:
         m = r["msg"]
@@ -146,11 +145,9 @@ def steps(log: Log) -> list[Step]:
         elif m == "SimLanding":
             landings[int(r["side"])].append((r["x"], r["y"], r["yaw"]))
         elif m == "StrengthViolation":
-            viol.setdefault(int(r["step"]), [])
-            if int(r["joint"]) not in viol[int(r["step"])]:
-                viol[int(r["step"])].append(int(r["joint"]))
-        elif m == "Heartbeat":
-            step_counts.append(int(r["step_count"]))
+            # sent during the step in progress: it belongs to the next FootprintDone
+            if int(r["joint"]) not in pending:
+                pending.append(int(r["joint"]))
         elif m == "FootprintDone":
             seq = int(r["seq"])
             reached = (r["x"], r["y"], r["heading"])
@@ -160,7 +157,9 @@ def steps(log: Log) -> list[Step]:
                 req = (cmd["x"], cmd["y"], cmd["heading"])
                 if int(cmd.get("frame", 0)) == 1:
                     req = _compose(last or (0.0, 0.0, 0.0), req)
-            out.append(Step(len(out) + 1, seq, int(r["foot"]), r["t"], int(r["outcome"]), reached, req, None))
+            out.append(Step(len(out) + 1, seq, int(r["foot"]), r["t"], int(r["outcome"]), reached, req, None,
+                            sorted(pending)))
+            pending = []
             if int(r["outcome"]) != 2:
                 last = reached
     used = {0: 0, 1: 0}
@@ -170,10 +169,6 @@ def steps(log: Log) -> list[Step]:
         if used[s.foot] < len(landings[s.foot]):
             s.measured = landings[s.foot][used[s.foot]]
         used[s.foot] += 1
-    # StrengthViolation.step is the board's step count while it happened: steps completed before
-    base = min(step_counts) if step_counts else 0
-    for s in out:
-        s.violations = sorted(viol.get(base + s.index - 1, []))
     return out
 
 
