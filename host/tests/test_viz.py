@@ -177,7 +177,10 @@ def test_dashboard_draws_known_telemetry(ref_robot, ref_core):
             {"t": 5.0, "msg": "StrengthViolation", "joint": knee, "step": 8, "excess": 1.2, "count": 3},
             {"t": 5.0, "msg": "FootprintDone", "seq": 3, "foot": 1, "outcome": 0, "x": 0.1, "y": -0.035, "heading": 0.0},
             {"t": 5.0, "msg": "Load", "dir": "host", "seq": 4, "slot": 0, "attach": 1, "link": ref_robot.torso_body,
-             "mass": 0.5}]
+             "mass": 0.5},
+            {"t": 5.0, "msg": "ForcePoint", "dir": "host", "seq": 5, "slot": 1, "link": ref_robot.torso_body,
+             "px": 0.0, "py": 0.0, "pz": 0.0},
+            {"t": 5.0, "msg": "Force", "dir": "host", "seq": 6, "slot": 1, "set": 1, "fx": 0.0, "fy": 2.0, "fz": 0.0}]
     for r in rows:
         st.on_row(r)
     snap = st.snapshot()
@@ -189,6 +192,11 @@ def test_dashboard_draws_known_telemetry(ref_robot, ref_core):
     assert "bx  +0.123" in text and "fx   +1.50" in text and "-4.20" in text
     assert "R" in text.split("footprints")[1]    # the landed right footprint
     assert "■" in text                          # the declared load
+    # the force to the robot's left: along the line of sight from the right, to the right seen from ahead
+    fig = RobotView(ref_robot, ref_core).views(snap).plain.splitlines()
+    side = "\n".join(line[:30] for line in fig)
+    front = "\n".join(line[32:] for line in fig)
+    assert "⊙" in side and ">" not in side and "─>" in front
     # the knee's name is drawn red (violation), the joint dot in red too
     html = con.export_html(inline_styles=True)
     name = ref_robot.joint_names[knee][:14]
@@ -309,3 +317,30 @@ def test_dashboard_live_against_the_firmware(ref_robot, ref_core):
     text = Console(file=io.StringIO(), width=150, record=True)
     text.print(dash.frame())
     assert "state standing" in text.export_text()
+
+
+def test_displays_follow_the_model(variant, tmp_path):
+    """Other robots of the class (no arms, no waist, other legs): joint names, legs and
+    soles come from the model, nothing from the reference robot."""
+    robot, core = variant
+    n = len(robot.joints)
+    knee = robot.legs["left"][3]
+    rows = [r for j in range(n) for r in torque_rows(j, [0.1, 0.2])] + \
+        [{"t": 0.1, "msg": "ServoStatus", "joint": j, "servo_id": j + 1, "hw_error": 0, "temperature": 40,
+          "voltage": 12.0, "position": robot.joints[j].q_rest} for j in range(n)] + \
+        [{"t": 0.1, "msg": "Reaction", "leg": 0, "fx": 0.0, "fy": 0.0, "fz": 10.0}]
+    log = read_log(write_log(tmp_path / "v.jsonl", rows))
+    fig = plots.torque(log, plots.RobotInfo.from_robot(robot))
+    assert set(fig.axes_by_joint) == set(range(n))
+    assert fig.axes_by_joint[knee].get_title() == robot.joints[knee].name
+    st = LiveState()
+    for r in rows:
+        st.on_row(r)
+    con = Console(file=io.StringIO(), width=160, record=True)
+    con.print(render(st.snapshot(), robot, RobotView(robot, core)))
+    text = con.export_text()
+    assert all(j.name[:14] in text for j in robot.joints)
+    # the stance sole (left: it carries the reaction) lies on the floor at the stance width
+    P, _, fp = RobotView(robot, core).pose(st.snapshot())
+    assert fp[1] == pytest.approx(robot.gait["step_width"] / 2)
+    assert min(p[2] for p in P) > -0.02

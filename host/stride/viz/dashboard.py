@@ -236,7 +236,7 @@ class RobotView:
         yaw = fp[2]
         c, s = math.cos(-yaw), math.sin(-yaw)
         # robot-heading frame: forward u, left v, up z
-        rel = P - P[0] * np.array([1, 1, 0])
+        rel = P - P[0] * np.array([1.0, 1.0, 0.0])
         u = c * rel[:, 0] - s * rel[:, 1]
         v = s * rel[:, 0] + c * rel[:, 1]
         z = P[:, 2]
@@ -244,11 +244,18 @@ class RobotView:
         m_per_row = hmax / (height - 1)
         m_per_col = m_per_row / 2.0    # terminal cells are about twice as tall as wide
         out = []
-        for name, horiz, sign in (("side (from the right)", u, 1.0), ("front (from ahead)", v, 1.0)):
+        origin = P[0] * np.array([1.0, 1.0, 0.0])
+        # seen from the robot's right its forward axis runs to the right; seen from ahead, its left does
+        project = (("side (from the right)", u, np.array([c, -s, 0.0])),
+                   ("front (from ahead)", v, np.array([s, c, 0.0])))
+        for name, horiz, axis in project:
             fig = Figure(width, height)
 
             def px(h: float, zz: float) -> tuple[int, int]:
-                return (int(round(width / 2 + sign * h / m_per_col)), int(round(height - 1 - zz / m_per_row)))
+                return (int(round(width / 2 + h / m_per_col)), int(round(height - 1 - zz / m_per_row)))
+
+            def hz(w_: np.ndarray) -> float:
+                return float(axis @ (w_ - origin))
             for col in range(width):
                 fig.put(col, height - 1, "─", "grey50")
             for b, p in enumerate(self.parent):
@@ -264,10 +271,8 @@ class RobotView:
                 if not 0 <= b < len(P):
                     continue
                 w = P[b] + R[b] @ np.asarray(load["offset"])
-                rw = w - P[0] * np.array([1, 1, 0])
-                hh = (c * rw[0] - s * rw[1]) if sign > 0 else (s * rw[0] + c * rw[1])
                 e = load_edge(load["mass"])
-                cx, cy = px(hh, w[2])
+                cx, cy = px(hz(w), w[2])
                 nc, nr = max(1, int(round(e / m_per_col))), max(1, int(round(e / m_per_row)))
                 for dr in range(nr):
                     for dc in range(nc):
@@ -282,9 +287,7 @@ class RobotView:
                 if n < 1e-9:
                     continue
                 tip = a + f / n * hmax * (0.3 + 3.0 * n / self.weight)
-                ra, rt = a - P[0] * np.array([1, 1, 0]), tip - P[0] * np.array([1, 1, 0])
-                hz = (lambda w_: c * w_[0] - s * w_[1]) if sign > 0 else (lambda w_: s * w_[0] + c * w_[1])
-                pa, pt = px(hz(ra), a[2]), px(hz(rt), tip[2])
+                pa, pt = px(hz(a), a[2]), px(hz(tip), tip[2])
                 if pa == pt:   # along the line of sight
                     fig.put(*pa, "⊙", "bold magenta")
                     continue
