@@ -250,7 +250,12 @@ def test_real_sim_run_log_plot_replay_and_colours(tmp_path, ref_robot):
     assert res.returncode == 0, res.stderr
     for name in ("footprints", "balance", "zmp", "torque"):
         assert (out / f"0-run-{name}.png").stat().st_size > 10_000
-    assert (out / "loads.png").exists() and "no Comfort telemetry" in res.stdout
+    assert (out / "loads.png").exists()
+    # the firmware sends Comfort at each step end: figure 7 from a real run
+    comfort = log.of("Comfort")
+    assert len(comfort) == 2 and (out / "comfort.png").exists()
+    fig = plots.comfort([log])
+    assert list(fig.axes[0].lines[0].get_ydata()) == [r["step_length"] for r in comfort]
     res = subprocess.run([sys.executable, "-m", "stride", "dashboard", "--replay", str(path), "--once", "--width", "150"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

@@ -52,6 +52,7 @@ class LiveState:
         self.violation: dict[int, float] = {}          # joint -> time of its latest StrengthViolation
         self.heartbeat: dict[str, Any] | None = None
         self.comfort: dict[str, Any] | None = None
+        self.correction: dict[str, Any] | None = None
         self.landed: deque = deque(maxlen=24)            # (foot, x, y, yaw)
         self.requested: deque = deque(maxlen=24)         # (foot, x, y, yaw) from Footprint commands
         self.feet: dict[int, tuple[float, float, float]] = {}
@@ -87,6 +88,8 @@ class LiveState:
                 self.heartbeat = dict(r)
             elif m == "Comfort":
                 self.comfort = dict(r)
+            elif m == "BalanceCorr":
+                self.correction = dict(r)
             elif m == "FootprintDone" and int(r["outcome"]) != 2:
                 pose = (r["x"], r["y"], r["heading"])
                 self.landed.append((int(r["foot"]),) + pose)
@@ -101,6 +104,7 @@ class LiveState:
             return {"balance": dict(self.balance), "reaction": dict(self.reaction), "torque": dict(self.torque),
                     "strength": dict(self.strength), "position": dict(self.position),
                     "violation": dict(self.violation), "heartbeat": self.heartbeat, "comfort": self.comfort,
+                    "correction": self.correction,
                     "landed": list(self.landed), "requested": list(self.requested), "feet": dict(self.feet),
                     "loads": {k: dict(v) for k, v in self.payload.loads.items()},
                     "forces": {k: dict(v) for k, v in self.payload.forces.items()},
@@ -411,6 +415,10 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
     from rich.columns import Columns
 
     extra = []
+    if snap.get("correction"):
+        k = snap["correction"]
+        extra.append(Text(f"balance correction: pelvis x {k['pelvis_x'] * 1000:+.1f} mm, y {k['pelvis_y'] * 1000:+.1f} mm; "
+                          f"torso roll {math.degrees(k['torso_roll']):+.1f}°, pitch {math.degrees(k['torso_pitch']):+.1f}°"))
     if snap["comfort"]:
         c = snap["comfort"]
         extra.append(Text(f"comfort after step {int(c['step'])}: step length {c['step_length']:.3f} m, foot angle "

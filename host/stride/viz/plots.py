@@ -118,8 +118,9 @@ def _step_lines(ax, log: Log) -> None:
 
 
 def balance(log: Log) -> Figure:
-    fig = Figure(figsize=(10, 7), dpi=DPI)
-    axes = fig.subplots(3, 1, sharex=True)
+    corr = log.of("BalanceCorr")
+    fig = Figure(figsize=(10, 9 if corr else 7), dpi=DPI)
+    axes = fig.subplots(4 if corr else 3, 1, sharex=True)
     fig.suptitle(f"Balance vector (torque at the planned ZMP; 0 = balanced): {log.name}")
     rows = log.of("Balance")
     for leg in (0, 1, 2):
@@ -132,6 +133,16 @@ def balance(log: Log) -> Figure:
     for ax, key, what in zip(axes, ("bx", "by", "bz"), ("x (roll imbalance)", "y (pitch imbalance)",
                                                       "z (twisting reaction)")):
         ax.set_ylabel(f"{key} N·m\n{what}", fontsize=8)
+    if corr:
+        ax = axes[3]
+        t = [r["t"] for r in corr]
+        for key, style in (("pelvis_x", "-"), ("pelvis_y", "--")):
+            ax.plot(t, [r[key] * 1000 for r in corr], style, color="k", lw=1, label=f"{key} (mm)")
+        for key, style in (("torso_roll", "-"), ("torso_pitch", "--")):
+            ax.plot(t, [math.degrees(r[key]) for r in corr], style, color=RED, lw=1, label=f"{key} (deg)")
+        ax.set_ylabel("balance control's\ncorrection", fontsize=8)
+        ax.legend(loc="upper right", fontsize=7, ncol=4)
+    for ax in axes:
         ax.axhline(0, color="k", lw=0.5)
         ax.grid(alpha=0.3)
         _step_lines(ax, log)
