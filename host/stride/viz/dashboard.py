@@ -37,6 +37,7 @@ RED_HEX = hex_colour(RED)
 BLUE_HEX = hex_colour(BLUE)
 BAND = "grey30"
 LEG_NAMES = ("left", "right")
+NAME = 14          # joint name characters in the torque panels
 
 
 class LiveState:
@@ -157,7 +158,10 @@ def torque_bar(dyn: float, static: float, pos: float, neg: float, scale: float, 
             ch, st = "█", (BLUE_HEX if inside or i == half else RED_HEX)
         else:
             ch, st = (" " if i != half else "│"), None
-        if i == smark and ch == " ":
+        if i == smark:   # the static torque: a white mark, over the bar where they overlap
+            if ch == "█":
+                t.append("┃", style=f"bold white on {st}")
+                continue
             ch, st = "┃", "bold white"
         t.append(ch, style=(f"{st} on {BAND}" if st else f"on {BAND}") if inside else st)
     return t
@@ -333,7 +337,7 @@ def plan_view(snap: dict, width: int = 62, height: int = 12) -> Text:
 
 # --- the whole screen -----------------------------------------------------------------------------
 
-def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0.9, bar: int = 25,
+def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0.9, bar: int = 31,
            render_hz: float | None = None) -> Group:
     names = robot.joint_names
     hb = snap["heartbeat"]
@@ -349,7 +353,8 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
             head.append("  errors: " + ", ".join(errs), style=RED_HEX)
     else:
         head.append("waiting for the board's heartbeat", style="grey50")
-    head.append(f"   t {snap['t']:.2f} s  frames {snap['frames']}" +
+    head.append("   torque bars: grey = strength band, ┃ = static torque, red = beyond strength\n", style="grey50")
+    head.append(f"t {snap['t']:.2f} s  frames {snap['frames']}" +
                 (f"  display {render_hz:.0f} Hz" if render_hz else ""), style="grey50")
 
     # balance and reaction
@@ -401,9 +406,9 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
                                scale, bar)
             over = (math.isfinite(pos) and d > pos) or (math.isfinite(neg) and d < neg)
             style = RED_HEX if over or j in snap["violation"] else None
-            tt.add_row(Text(names[j][:14], style=style), bar_t, Text(f"{d:+6.2f}", style=style),
+            tt.add_row(Text(names[j][:NAME], style=style), bar_t, Text(f"{d:+6.2f}", style=style),
                        Text(f"{r:4.2f}", style=hex_colour(torque_colour(r))))
-        panels.append(Panel(tt, title=f"{title}: torque ±{scale:.1f} N·m (grey: strength, ┃ static)",
+        panels.append(Panel(tt, title=f"{title}: ±{scale:.1f} N·m",
                             title_align="left", expand=False))
 
     figs = []
@@ -425,7 +430,7 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
                           f"{c['foot_angle']:.3f} rad, width {c['lateral_width']:.3f} m, pelvis "
                           f"{c['pelvis_height']:.3f} m, violations {int(c['violations'])}"))
     return Group(head, Panel(bt, title="balance and reaction per leg", title_align="left", expand=False),
-                 Columns(panels[:2]), panels[2] if others else Text(""), Columns(figs), *extra)
+                 Columns(panels if others else panels[:2]), Columns(figs), *extra)
 
 
 class Dashboard:
