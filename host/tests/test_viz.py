@@ -206,7 +206,7 @@ def test_dashboard_draws_known_telemetry(ref_robot, ref_core):
     assert html.count("#db1414") >= 3
 
 
-def test_real_sim_run_log_plot_replay_and_colours(tmp_path, ref_robot):
+def test_real_sim_run_log_plot_replay_and_colours(tmp_path, ref_robot, ref_core):
     """One short real simulation: the firmware walks two steps with a load and a force;
     its log feeds the plots and the dashboard replay, and the renderer colours the links."""
     from stride.sim.record import Recorder
@@ -233,6 +233,16 @@ def test_real_sim_run_log_plot_replay_and_colours(tmp_path, ref_robot):
             rec.close()
         path = tmp_path / "run.jsonl"
         sess.write_log(path)
+        # the dashboard's figure (firmware FK, base on the stance footprint) where MuJoCo has the robot
+        live = LiveState()
+        for r in sess.log_rows():
+            live.on_row(r)
+        P, _, _ = RobotView(ref_robot, ref_core).pose(live.snapshot())
+        world = sess.world
+        foot = ref_robot.bodies.index(ref_robot.joints[ref_robot.legs["left"][5]].body)
+        for b in (0, foot):
+            truth = world.data.xpos[world.model.body(ref_robot.bodies[b].name).id]
+            assert np.linalg.norm(P[b] - truth) < 0.02, (ref_robot.bodies[b].name, P[b], truth)
     assert img.shape == (120, 160, 3)
     assert payload.loads[0]["mass"] == pytest.approx(0.3) and payload.forces[1]["force"][1] == pytest.approx(0.5)
     assert scene_geoms > 0
@@ -248,7 +258,7 @@ def test_real_sim_run_log_plot_replay_and_colours(tmp_path, ref_robot):
     res = subprocess.run([sys.executable, "-m", "stride", "plot", str(path), str(path), "--out", str(out)],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    for name in ("footprints", "balance", "zmp", "torque"):
+    for name in ("footprints", "balance", "zmp", "torque", "robot"):
         assert (out / f"0-run-{name}.png").stat().st_size > 10_000
     assert (out / "loads.png").exists()
     # the firmware sends Comfort at each step end: figure 7 from a real run
@@ -349,3 +359,17 @@ def test_displays_follow_the_model(variant, tmp_path):
     P, _, fp = RobotView(robot, core).pose(st.snapshot())
     assert fp[1] == pytest.approx(robot.gait["step_width"] / 2)
     assert min(p[2] for p in P) > -0.02
+
+
+def test_robot_figure_colours_joints_by_torque(tmp_path, ref_robot, ref_core):
+    knee, hip = ref_robot.legs["left"][3], ref_robot.legs["left"][2]
+    rows = [{"t": 0.1, "msg": "JointTorque", "joint": knee, "dynamic_torque": 4.0, "static_torque": 3.0, "ratio": 1.6},
+            {"t": 0.1, "msg": "JointTorque", "joint": hip, "dynamic_torque": 0.5, "static_torque": 0.4, "ratio": 0.5},
+            {"t": 0.2, "msg": "FootprintDone", "seq": 1, "foot": 0, "outcome": 0, "x": 0.05, "y": 0.035, "heading": 0.0},
+            {"t": 0.2, "msg": "Load", "dir": "host", "seq": 2, "slot": 0, "attach": 1, "link": ref_robot.torso_body,
+             "mass": 0.4}]
+    fig = plots.robot(read_log(write_log(tmp_path / "r.jsonl", rows)), RobotView(ref_robot, ref_core))
+    cols = fig.joint_colours[-1]
+    assert cols[knee] == RED and cols[hip] == torque_colour(0.5)
+    assert cols[ref_robot.legs["right"][3]] == (1.0, 1.0, 1.0)
+    plots.save(fig, tmp_path / "robot.png")

@@ -1,6 +1,7 @@
 """`stride plot LOG [LOG...] --out DIR`: PNG figures from telemetry logs (`stride log`,
 `stride sim --log`, `stride demo`): per log footprints (table and plan view, requested vs
-landed), balance vector, ZMP in the support polygon, torque over strength per joint; the
+landed), balance vector, ZMP in the support polygon, torque over strength per joint, the
+robot at step ends; the
 comfort adaptation over steps when the logs hold Comfort telemetry; the load comparison
 when given several logs."""
 
@@ -27,8 +28,14 @@ def run(args: argparse.Namespace) -> int:
     from ..viz import plots
     from ..viz.log import LogError, read_log
 
+    from ..core import CoreModel
+    from ..model.compiler import pack
+    from ..viz.dashboard import RobotView
+
     try:
-        info = plots.RobotInfo.from_robot(load_robot(args.model))
+        robot = load_robot(args.model)
+        info = plots.RobotInfo.from_robot(robot)
+        view = RobotView(robot, CoreModel(pack(robot)))
     except ModelError as exc:
         raise UserError(str(exc)) from None
     try:
@@ -43,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
         if len(set(names)) < len(names):
             prefix = f"{logs.index(lg)}-{lg.name}-"
         for kind, fig in (("footprints", plots.footprints(lg, info)), ("balance", plots.balance(lg)),
-                          ("zmp", plots.zmp(lg, info)), ("torque", plots.torque(lg, info))):
+                          ("zmp", plots.zmp(lg, info)), ("torque", plots.torque(lg, info)),
+                          ("robot", plots.robot(lg, view))):
             written.append(plots.save(fig, args.out / f"{prefix}{kind}.png"))
     fig = plots.comfort(logs)
     if fig is not None:

@@ -314,3 +314,75 @@ def loads(logs: list[Log]) -> Figure:
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("step")
     return fig
+
+
+def robot(log: Log, view, max_poses: int = 6) -> Figure:
+    """The robot at step ends along the walk (3-D stick figures from the firmware's
+    kinematics, as on the dashboard): joints coloured by torque ratio (white -> blue, red
+    beyond strength), declared loads as boxes sized by mass, forces as arrows sized by
+    magnitude, footprints on the floor (requested dashed, landed filled)."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from .colour import load_edge, torque_colour
+    from .dashboard import LiveState
+
+    state = LiveState()
+    snaps = []
+    for r in log.rows:
+        state.on_row(r)
+        if r["msg"] == "FootprintDone":
+            snaps.append(state.snapshot())
+    if not snaps:
+        snaps = [state.snapshot()]
+    pick = sorted({round(k * (len(snaps) - 1) / max(1, max_poses - 1)) for k in range(min(max_poses, len(snaps)))})
+    fig = Figure(figsize=(11, 7), dpi=DPI)
+    ax = fig.add_subplot(projection="3d")
+    fig.suptitle(f"The robot at step ends (joints white → blue with torque, red beyond strength): {log.name}")
+    L, W = view.robot.soles["left"].length, view.robot.soles["left"].width
+    for s in steps(log):
+        for pose, style in ((s.requested, dict(fc="none", ec=REQUESTED, ls="--")),
+                            (s.reached, dict(fc=REACHED + (0.25,), ec=REACHED))):
+            if pose is not None:
+                poly = np.c_[sole_polygon(*pose, L, W), np.zeros(4)]
+                ax.add_collection3d(Poly3DCollection([poly], lw=0.8, **style))
+    pts = []
+    fig.joint_colours = []   # type: ignore[attr-defined]
+    weight = 9.81 * view.robot.total_mass
+    for k in pick:
+        snap = snaps[k]
+        P, R, _ = view.pose(snap)
+        P = np.array(P)
+        pts.append(P)
+        for b, p in enumerate(view.parent):
+            if p >= 0:
+                ax.plot(*zip(P[p], P[b]), color="0.45", lw=1.2)
+        cols = [torque_colour(snap["torque"].get(j, (0, 0, 0.0))[2]) for j in range(len(view.joint_body))]
+        fig.joint_colours.append(cols)   # type: ignore[attr-defined]
+        jp = P[view.joint_body]
+        ax.scatter(jp[:, 0], jp[:, 1], jp[:, 2], c=cols, edgecolors="0.3", s=22, depthshade=False)
+        for load in snap["loads"].values():
+            if 0 <= load["link"] < len(P):
+                c = P[load["link"]] + R[load["link"]] @ np.asarray(load["offset"])
+                e = load_edge(load["mass"])
+                ax.bar3d(c[0] - e / 2, c[1] - e / 2, c[2] - e / 2, e, e, e, color=(0.9, 0.5, 0.1), alpha=0.5)
+        for force in snap["forces"].values():
+            if 0 <= force["link"] < len(P):
+                a = P[force["link"]] + R[force["link"]] @ np.asarray(force["point"])
+                f = np.asarray(force["force"], float)
+                n = float(np.linalg.norm(f))
+                if n > 1e-9:
+                    d = f / n * float(P[:, 2].max()) * (0.3 + 3.0 * n / weight)
+                    ax.quiver(*a, *d, color="m", lw=1.5)
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    mid = (lo + hi) / 2
+    half = max(hi - lo) / 2 + 0.05
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(0, 2 * half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.view_init(elev=20, azim=-60)
+    return fig
