@@ -140,6 +140,8 @@ def test_console_completion_and_help(monkeypatch):
     from stride.commands.console import Console
 
     class FakeClient:
+        sent_hooks: list = []
+
         def subscribe(self, fn):
             pass
 

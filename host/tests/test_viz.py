@@ -323,6 +323,15 @@ def test_dashboard_live_against_the_firmware(ref_robot, ref_core):
             snap = st.snapshot()
         finally:
             client.close()
+        # the console's `dashboard` view on the same link (the firmware takes the next TCP
+        # client): it draws the load this console declared, which the board does not echo
+        torso = ref_robot.torso_body
+        res = subprocess.run([sys.executable, "-m", "stride", "console", "--link", line.split()[1]], text=True,
+                             input=f"load 0 {torso} 0.4 --offset 0.08 0 0.05\ndashboard 1\n", capture_output=True,
+                             timeout=60)
+        assert res.returncode == 0, res.stderr
+        # (the state may have become a fault: host lost while the console started)
+        assert "state " in res.stdout and "■" in res.stdout and "left leg" in res.stdout
     finally:
         proc.terminate()
         proc.wait(10)

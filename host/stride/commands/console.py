@@ -39,14 +39,24 @@ class _Parser(argparse.ArgumentParser):
 EXTRA = {
     "help": "help [COMMAND]: list the commands, or one command's arguments with units",
     "watch": "watch [SECONDS]: live status line until Ctrl-C (or SECONDS)",
+    "dashboard": "dashboard [SECONDS]: the live displays (balance, reaction, torque/strength, robot) until Ctrl-C",
     "quit": "quit (or exit, Ctrl-D): leave the console",
 }
 
 
 class Console:
-    def __init__(self, client: LinkClient, out: TextIO = sys.stdout) -> None:
+    def __init__(self, client: LinkClient, out: TextIO = sys.stdout, model: str | None = None) -> None:
+        from ..viz.dashboard import LiveState
+
         self.client = client
         self.out = out
+        self.model = model
+        # the dashboard's state follows the link from the start, and the loads, forces and
+        # footprints this console sends (the board does not echo them)
+        self.live = LiveState()
+        client.subscribe(self.live)
+        client.sent_hooks.append(self._sent)
+        self._view = None
         self.events: queue.Queue[str] = queue.Queue()
         self._last_state: str | None = None
         self.parser = _Parser(prog="", add_help=False)
@@ -75,6 +85,34 @@ class Console:
             self._last_state = state
         elif msg.name == "Ack" and int(s["result"]) != 0 and (int(s["cmd"]), int(s["seq"])) not in self.client._waiters:
             self.events.put(f"{cat.type_name(int(s['cmd']))} (seq {int(s['seq'])}) refused: {cat.result_words(int(s['result']))}")
+
+    def _sent(self, can_id: int, data: bytes) -> None:
+        msg = cat.decode(can_id, data)
+        if msg is not None and msg.name != "HostHeartbeat":
+            self.live.on_row({"t": time.time(), "msg": msg.name, "dir": "host", **msg.signals})
+
+    def dashboard(self, seconds: float | None) -> None:
+        from rich.console import Console as RichConsole
+
+        from ..core import CoreModel
+        from ..model import ModelError, load_robot
+        from ..model.compiler import pack
+        from ..native import REPO_ROOT
+        from ..viz.dashboard import Dashboard, RobotView
+
+        if self._view is None:
+            try:
+                robot = load_robot(self.model or REPO_ROOT / "models" / "ref_biped")
+                self._view = RobotView(robot, CoreModel(pack(robot)))
+            except ModelError as exc:
+                print(f"dashboard: {exc}", file=self.out)
+                return
+        end = None if seconds is None else time.monotonic() + seconds
+        dash = Dashboard(self.live, self._view.robot, self._view)
+        try:
+            dash.run(RichConsole(file=self.out), lambda: end is not None and time.monotonic() >= end)
+        except KeyboardInterrupt:
+            pass
 
     def flush_events(self) -> None:
         while True:
@@ -110,8 +148,13 @@ class Console:
         if head in ("help", "?"):
             print(self.help_text(words[1] if len(words) > 1 else None), file=self.out)
             return True
-        if head == "watch":
-            self.watch(float(words[1]) if len(words) > 1 else None)
+        if head in ("watch", "dashboard"):
+            try:
+                seconds = float(words[1]) if len(words) > 1 else None
+            except ValueError:
+                print(f"{head}: '{words[1]}' is not a number of seconds", file=self.out)
+                return True
+            (self.watch if head == "watch" else self.dashboard)(seconds)
             return True
         if head not in BY_NAME:
             print(f"unknown command '{head}' (try `help`)", file=self.out)
@@ -173,6 +216,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__.split("\n\n")[0])
     add_link_args(p)
     p.add_argument("--history", default=str(Path.home() / ".stride_history"), help="readline history file")
+    p.add_argument("--model", help="model folder for the `dashboard` view (default: the reference robot)")
     p.set_defaults(func=run)
 
 
@@ -181,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
         client = connect(args.link, args.timeout)
     except LinkError as exc:
         return report("stride console", exc)
-    console = Console(client)
+    console = Console(client, model=args.model)
     interactive = sys.stdin.isatty()
     try:
         client.wait_heartbeat(1.0)  # one sent after our first host heartbeat: host_ok is current
