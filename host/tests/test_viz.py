@@ -168,7 +168,11 @@ def test_torque_bar_red_beyond_strength_only():
 def test_dashboard_draws_known_telemetry(ref_robot, ref_core):
     knee = ref_robot.legs["right"][3]
     st = LiveState()
-    rows = [{"t": 5.0, "msg": "Heartbeat", "state": 3, "host_ok": 1, "torque_on": 1, "protocol": 1, "errors": 16,
+    other = ref_robot.joint_names[ref_robot.legs["left"][3]]
+    # the left knee's violation is 2 s old: no longer shown
+    rows = [{"t": 3.0, "msg": "StrengthViolation", "joint": ref_robot.legs["left"][3], "step": 1, "excess": 0.2,
+             "count": 1},
+            {"t": 5.0, "msg": "Heartbeat", "state": 3, "host_ok": 1, "torque_on": 1, "protocol": 1, "errors": 16,
              "queue_depth": 2, "step_count": 7, "worst_ratio": 1.3},
             {"t": 5.0, "msg": "Balance", "leg": 0, "support": 1, "bx": 0.123, "by": -0.045, "bz": 0.006},
             {"t": 5.0, "msg": "Reaction", "leg": 0, "fx": 1.5, "fy": -0.25, "fz": 30.0},
@@ -201,7 +205,6 @@ def test_dashboard_draws_known_telemetry(ref_robot, ref_core):
     html = con.export_html(inline_styles=True)
     name = ref_robot.joint_names[knee][:14]
     assert re.search(f"#db1414[^>]*>{name} *<", html), "the violating joint's name is not red"
-    other = ref_robot.joint_names[ref_robot.legs["left"][3]]
     assert other in text and not re.search(f"#db1414[^>]*>{other} *<", html)
     assert html.count("#db1414") >= 3
 

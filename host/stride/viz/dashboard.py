@@ -38,6 +38,7 @@ BLUE_HEX = hex_colour(BLUE)
 BAND = "grey30"
 LEG_NAMES = ("left", "right")
 NAME = 14          # joint name characters in the torque panels
+VIOLATION_SHOWN = 1.0   # s: a joint's name stays red this long after a StrengthViolation
 
 
 class LiveState:
@@ -50,7 +51,7 @@ class LiveState:
         self.torque: dict[int, tuple[float, float, float]] = {}
         self.strength: dict[int, tuple[float, float]] = {}
         self.position: dict[int, float] = {}
-        self.violation: dict[int, float] = {}          # joint -> time of its latest StrengthViolation
+        self.violation: dict[int, float] = {}          # joint -> self.t of its latest StrengthViolation
         self.heartbeat: dict[str, Any] | None = None
         self.comfort: dict[str, Any] | None = None
         self.correction: dict[str, Any] | None = None
@@ -84,7 +85,7 @@ class LiveState:
             elif m == "ServoStatus":
                 self.position[int(r["joint"])] = r["position"]
             elif m == "StrengthViolation":
-                self.violation[int(r["joint"])] = r["t"]
+                self.violation[int(r["joint"])] = self.t
             elif m == "Heartbeat":
                 self.heartbeat = dict(r)
             elif m == "Comfort":
@@ -361,7 +362,7 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
     bal = snap["balance"]
     rea = snap["reaction"]
     bscale = _scale([v for b in bal.values() for v in b[:3]], 0.05)
-    weight = 9.81 * robot.total_mass
+    weight = 9.81 * (robot.total_mass + sum(ld["mass"] for ld in snap["loads"].values()))
     fscale = _scale([v for f in rea.values() for v in f[:2]] + [friction * f[2] for f in rea.values()], 0.05 * weight)
     bt = Table(box=None, show_header=True, pad_edge=False, expand=False)
     bt.add_column("leg")
@@ -405,7 +406,8 @@ def render(snap: dict, robot, view: RobotView | None = None, friction: float = 0
             bar_t = torque_bar(d, s_, pos if math.isfinite(pos) else 0.0, neg if math.isfinite(neg) else 0.0,
                                scale, bar)
             over = (math.isfinite(pos) and d > pos) or (math.isfinite(neg) and d < neg)
-            style = RED_HEX if over or j in snap["violation"] else None
+            recent = snap["t"] - snap["violation"].get(j, -math.inf) <= VIOLATION_SHOWN
+            style = RED_HEX if over or recent else None
             tt.add_row(Text(names[j][:NAME], style=style), bar_t, Text(f"{d:+6.2f}", style=style),
                        Text(f"{r:4.2f}", style=hex_colour(torque_colour(r))))
         panels.append(Panel(tt, title=f"{title}: ±{scale:.1f} N·m",
