@@ -34,6 +34,11 @@ class Log:
     def name(self) -> str:
         return self.path.stem
 
+    @property
+    def t0(self) -> float:
+        """Time of the first frame (figures count from it: `stride log` writes unix time)."""
+        return float(self.rows[0]["t"])
+
 
 def read_log(path: str | Path) -> Log:
     """Rows in time order; a clear error naming the file and line for anything malformed."""

@@ -114,7 +114,7 @@ def footprints(log: Log, info: RobotInfo) -> Figure:
 
 def _step_lines(ax, log: Log) -> None:
     for r in log.of("FootprintDone"):
-        ax.axvline(r["t"], color="0.8", lw=0.6, zorder=0)
+        ax.axvline(r["t"] - log.t0, color="0.8", lw=0.6, zorder=0)
 
 
 def balance(log: Log) -> Figure:
@@ -127,7 +127,7 @@ def balance(log: Log) -> Figure:
         rr = [r for r in rows if int(r["leg"]) == leg]
         if not rr:
             continue
-        t = np.array([r["t"] for r in rr])
+        t = np.array([r["t"] - log.t0 for r in rr])
         for ax, key in zip(axes, ("bx", "by", "bz")):
             ax.plot(t, [r[key] for r in rr], lw=1, color=LEG_COLOURS[leg], label=LEG_NAMES[leg])
     for ax, key, what in zip(axes, ("bx", "by", "bz"), ("x (roll imbalance)", "y (pitch imbalance)",
@@ -135,7 +135,7 @@ def balance(log: Log) -> Figure:
         ax.set_ylabel(f"{key} N·m\n{what}", fontsize=8)
     if corr:
         ax = axes[3]
-        t = [r["t"] for r in corr]
+        t = [r["t"] - log.t0 for r in corr]
         for key, style in (("pelvis_x", "-"), ("pelvis_y", "--")):
             ax.plot(t, [r[key] * 1000 for r in corr], style, color="k", lw=1, label=f"{key} (mm)")
         for key, style in (("torso_roll", "-"), ("torso_pitch", "--")):
@@ -147,7 +147,7 @@ def balance(log: Log) -> Figure:
         ax.grid(alpha=0.3)
         _step_lines(ax, log)
     axes[0].legend(loc="upper right", fontsize=7)
-    axes[-1].set_xlabel("t (s); grey lines: steps completed")
+    axes[-1].set_xlabel("t (s from the log's first frame); grey lines: steps completed")
     return fig
 
 
@@ -169,7 +169,7 @@ def zmp(log: Log, info: RobotInfo) -> Figure:
     ok = [s for s in track if s.zmp is not None]
     if ok:
         z = np.array([s.zmp for s in ok])
-        t = np.array([s.t for s in ok])
+        t = np.array([s.t - log.t0 for s in ok])
         inside = np.array([s.inside for s in ok])
         plan.scatter(z[:, 0], z[:, 1], c=t, cmap="viridis", s=4, zorder=3)
         if (~inside).any():
@@ -187,7 +187,7 @@ def zmp(log: Log, info: RobotInfo) -> Figure:
             ax.grid(alpha=0.3)
         ax_x.legend(fontsize=7, loc="best")
         share = inside.mean()
-        ax_y.set_xlabel(f"t (s); ZMP inside {share * 100:.0f} % of {len(ok)} samples")
+        ax_y.set_xlabel(f"t (s from the log's first frame); ZMP inside {share * 100:.0f} % of {len(ok)} samples")
     else:
         plan.text(0.5, 0.5, "no Balance/Reaction telemetry with support", transform=plan.transAxes, ha="center")
     plan.set_aspect("equal", adjustable="datalim")
@@ -209,13 +209,13 @@ def torque(log: Log, info: RobotInfo) -> Figure:
     fig.suptitle(f"Required torque over available strength per joint (red: beyond strength): {log.name}")
     viol: dict[int, list[float]] = {}
     for r in log.of("StrengthViolation"):
-        viol.setdefault(int(r["joint"]), []).append(r["t"])
+        viol.setdefault(int(r["joint"]), []).append(r["t"] - log.t0)
     fig.axes_by_joint = {}   # type: ignore[attr-defined]
     for k, j in enumerate(order):
         ax = fig.add_subplot(nrow, ncol, k + 1)
         fig.axes_by_joint[j] = ax   # type: ignore[attr-defined]
         d = joint_series(log, j)
-        t = d["t"]
+        t = d["t"] - log.t0
         if len(t) == 0:
             continue
         ax.fill_between(t, d["negative"], d["positive"], color="0.9", step="post", lw=0)
@@ -235,7 +235,8 @@ def torque(log: Log, info: RobotInfo) -> Figure:
         ax.axhline(0, color="k", lw=0.4)
     if order:
         fig.axes[0].set_ylabel("N·m", fontsize=7)
-    fig.text(0.01, 0.005, "grey band: available (positive/negative strength); blue: dynamic torque; dashed: static; "
+    fig.text(0.01, 0.005, "x: s from the log's first frame; grey band: available (positive/negative strength); "
+             "blue: dynamic torque; dashed: static; "
              "red: the part beyond strength, red lines: StrengthViolation", fontsize=7)
     fig.subplots_adjust(hspace=0.55, wspace=0.3, top=0.9, bottom=0.08)
     return fig
