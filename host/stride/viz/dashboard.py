@@ -115,6 +115,20 @@ class LiveState:
 
 # --- bars --------------------------------------------------------------------------------------
 
+def _runs(cells: list[str], styles: list[str | None]) -> Text:
+    """Text from per-cell characters and styles, one span per run of equal style (a redraw
+    has a few thousand cells: per-cell spans would dominate its time)."""
+    t = Text()
+    i = 0
+    while i < len(cells):
+        k = i
+        while k < len(cells) and styles[k] == styles[i]:
+            k += 1
+        t.append("".join(cells[i:k]), style=styles[i] or None)
+        i = k
+    return t
+
+
 def centred_bar(value: float, scale: float, width: int, marks: tuple[float, ...] = (),
                 limit: float | None = None) -> Text:
     """A bar from the centre of `width` cells spanning [-scale, scale]; beyond +-limit red."""
@@ -135,17 +149,15 @@ def centred_bar(value: float, scale: float, width: int, marks: tuple[float, ...]
         i = cell(m)
         cells[i] = "┃"
         styles[i] = "bold white"
-    t = Text()
-    for c, s in zip(cells, styles):
-        t.append(c, style=s or None)
-    return t
+    return _runs(cells, styles)
 
 
 def torque_bar(dyn: float, static: float, pos: float, neg: float, scale: float, width: int) -> Text:
     """One DOF: the available band [neg, pos] in grey, dynamic torque as a bar (blue, red
     beyond strength), static torque as a white mark."""
     half = width // 2
-    t = Text()
+    cells: list[str] = []
+    styles: list[str | None] = []
 
     def val(i: int) -> float:
         return (i - half + 0.5 * np.sign(i - half)) / half * scale if i != half else 0.0
@@ -161,11 +173,13 @@ def torque_bar(dyn: float, static: float, pos: float, neg: float, scale: float, 
             ch, st = (" " if i != half else "│"), None
         if i == smark:   # the static torque: a white mark, over the bar where they overlap
             if ch == "█":
-                t.append("┃", style=f"bold white on {st}")
+                cells.append("┃")
+                styles.append(f"bold white on {st}")
                 continue
             ch, st = "┃", "bold white"
-        t.append(ch, style=(f"{st} on {BAND}" if st else f"on {BAND}") if inside else st)
-    return t
+        cells.append(ch)
+        styles.append((f"{st} on {BAND}" if st else f"on {BAND}") if inside else st)
+    return _runs(cells, styles)
 
 
 def _scale(values, floor: float) -> float:
@@ -196,8 +210,7 @@ class Figure:
     def text(self) -> Text:
         t = Text()
         for r in range(self.height):
-            for c in range(self.width):
-                t.append(self.cells[r][c], style=self.styles[r][c])
+            t.append_text(_runs(self.cells[r], self.styles[r]))
             if r < self.height - 1:
                 t.append("\n")
         return t
