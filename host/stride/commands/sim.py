@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
     p.add_argument("--log", type=Path, metavar="FILE.jsonl",
-                   help="write the run's telemetry, the commands sent and the measured landings (for `stride plot`)")
+                   help="write the run's telemetry, the commands sent and the measured landings (for `stride plot`); "
+                        "with --compare a folder, one log per scenario")
     p.add_argument("--record-size", default="640x480", metavar="WxH", help="video and snapshot size (default 640x480)")
     p.add_argument("--target", choices=("posix", "qemu"), default="posix",
                    help="firmware to run: the POSIX build (default) or the STM32F4 image in QEMU (lockstep)")
@@ -119,6 +120,8 @@ def compare(args: argparse.Namespace) -> int:
     for name in names:
         with scenario_session(name, robot) as sess:
             s = sess.run()
+            if args.log:   # a folder here: one log per scenario, for `stride plot` (figures 7 and 8)
+                sess.write_log(args.log / f"{name}.jsonl")
         rows.append(s)
     if args.json:
         print(json.dumps(rows))
