@@ -149,6 +149,9 @@ def test_bad_log_lines_are_named(tmp_path):
     p.write_text('{"msg": "Heartbeat"}\n')
     with pytest.raises(LogError, match='needs "t" and "msg"'):
         read_log(p)
+    res = subprocess.run([sys.executable, "-m", "stride", "plot", str(p), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "bad.jsonl:1" in res.stderr and not (tmp_path / "out").exists()
 
 
 def test_torque_bar_red_beyond_strength_only():

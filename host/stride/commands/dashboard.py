@@ -62,7 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, default=1.0, help="replay speed (default 1 = as recorded)")
     p.add_argument("--hz", type=float, default=10.0, help="redraws per second (default 10)")
     p.add_argument("--duration", type=float, help="stop after this many seconds (default: until Ctrl-C)")
-    p.add_argument("--once", action="store_true", help="print one frame after --duration (or the replay) and exit")
+    p.add_argument("--once", action="store_true",
+                   help="print one frame and exit: after the replay, or after --duration (default 2 s) on a link")
     p.add_argument("--width", type=int, help="terminal width to draw for (default: the terminal's)")
     p.add_argument("--friction", type=float, default=0.9, help="floor friction coefficient for the reaction limits")
     p.add_argument("--rate", type=_rate, action="append", default=[], metavar="GROUP=HZ",
@@ -98,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
         state.payload.forces[100 + k] = force
     console = Console(width=args.width) if args.width else Console()
     dash = Dashboard(state, robot, view, args.friction, args.hz)
+    if args.once and args.link and args.duration is None:
+        args.duration = 2.0   # one frame of what two seconds of telemetry brought
     end = None if args.duration is None else time.monotonic() + args.duration
     client = None
     done = threading.Event()
