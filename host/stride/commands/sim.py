@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
+    p.add_argument("--log", type=Path, metavar="FILE.jsonl",
+                   help="write the run's telemetry, the commands sent and the measured landings (for `stride plot`); "
+                        "with --compare a folder, one log per scenario")
     p.add_argument("--record-size", default="640x480", metavar="WxH", help="video and snapshot size (default 640x480)")
     p.add_argument("--target", choices=("posix", "qemu"), default="posix",
                    help="firmware to run: the POSIX build (default) or the STM32F4 image in QEMU (lockstep)")
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise UserError(f"--record-size '{args.record_size}' is not WIDTHxHEIGHT") from None
         recorder = Recorder(sess.world, args.record, args.snapshot, (w, h),
-                            control_rate=robot.gait["control_rate_hz"])
+                            control_rate=robot.gait["control_rate_hz"], session=sess)
         sess.runner.on_tick.append(recorder)
     with sess:
         try:
@@ -83,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if recorder is not None:
                 recorder.close()
+            if args.log:
+                sess.write_log(args.log)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -115,6 +120,8 @@ def compare(args: argparse.Namespace) -> int:
     for name in names:
         with scenario_session(name, robot) as sess:
             s = sess.run()
+            if args.log:   # a folder here: one log per scenario, for `stride plot` (figures 7 and 8)
+                sess.write_log(args.log / f"{name}.jsonl")
         rows.append(s)
     if args.json:
         print(json.dumps(rows))
