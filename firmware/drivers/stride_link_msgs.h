@@ -1495,7 +1495,7 @@ struct stride_link_msgs_joint_strength_t {
     int16_t positive;
 
     /**
-     * extension limit (<= 0)
+     * extension limit, a magnitude (>= 0)
      *
      * Range: -32768..32767 (-32.768..32.767 N.m)
      * Scale: 0.001
@@ -1777,7 +1777,7 @@ struct stride_link_msgs_tick_mark_t {
 /**
  * Signals in message BalanceCorr.
  *
- * Balance control's correction of the nominal pose (world axes), sent at rate_balance.
+ * Balance control's correction of the nominal pose (heading frame of the walk: x forward, y left), sent at rate_balance.
  *
  * All signal values are as on the CAN bus.
  */

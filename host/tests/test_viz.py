@@ -284,7 +284,8 @@ def test_comfort_figure_plots_the_comfort_rows(tmp_path):
             for k, (v, sl, ph) in enumerate([(5, 0.05, 0.28), (3, 0.045, 0.285), (0, 0.04, 0.29)])]
     rows.append({"t": 0.5, "msg": "Load", "dir": "host", "seq": 1, "slot": 0, "attach": 1, "link": 15, "mass": 1.2})
     fig = plots.comfort([read_log(write_log(tmp_path / "c.jsonl", rows))])
-    ax_len, _, ax_pel, ax_v = fig.axes
+    ax_len, _, ax_w, ax_pel, ax_v = fig.axes
+    assert list(ax_w.lines[0].get_ydata()) == [0.07, 0.07, 0.07]
     assert list(ax_len.lines[0].get_ydata()) == [0.05, 0.045, 0.04]
     assert list(ax_pel.lines[0].get_ydata()) == [0.28, 0.285, 0.29]
     assert "load 1.20 kg" in ax_len.get_legend().get_texts()[0].get_text()

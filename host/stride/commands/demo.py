@@ -134,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"{k:>20s}: {v}")
     (args.out / "demo-summary.json").write_text(json.dumps({"summary": summary, "steps": table}, indent=1))
     print(f"\nlog: {args.out / 'demo-telemetry.jsonl'}, summary: {args.out / 'demo-summary.json'}")
-    print(f"figures: stride plot {args.out / 'demo-telemetry.jsonl'} --out {args.out / 'plots'}; "
-          f"replayed live: stride dashboard --replay {args.out / 'demo-telemetry.jsonl'}")
+    from . import plot
+
+    print(f"plots ({args.out / 'plots'}):")
+    plot.run(argparse.Namespace(logs=[args.out / "demo-telemetry.jsonl"], out=args.out / "plots", model=args.model))
+    print(f"replayed live: stride dashboard --replay {args.out / 'demo-telemetry.jsonl'}")
     return 1 if summary["fell"] else 0

@@ -243,7 +243,8 @@ def torque(log: Log, info: RobotInfo) -> Figure:
 
 
 COMFORT_KEYS = (("step_length", "step length (m)"), ("foot_angle", "foot angle (rad)"),
-                ("pelvis_height", "pelvis height (m)"), ("violations", "violation ticks"))
+                ("lateral_width", "lateral width (m)"), ("pelvis_height", "pelvis height (m)"),
+                ("violations", "violation ticks"))
 
 
 def comfort(logs: list[Log]) -> Figure | None:
@@ -252,8 +253,8 @@ def comfort(logs: list[Log]) -> Figure | None:
     data = [(lg, rows) for lg, rows in data if rows]
     if not data:
         return None
-    fig = Figure(figsize=(9, 8), dpi=DPI)
-    axes = fig.subplots(4, 1, sharex=True)
+    fig = Figure(figsize=(9, 9.5), dpi=DPI)
+    axes = fig.subplots(len(COMFORT_KEYS), 1, sharex=True)
     fig.suptitle("Comfort adaptation over steps (paper's figure 7)")
     for lg, rows in data:
         k = np.arange(1, len(rows) + 1)
