@@ -30,10 +30,24 @@ int stride_ctl_param_ok(const stride_controller *c, int index, float value)
 
 /* The parameters the gait runs on: the user's, the meta ones as comfort control adapted
  * them (latched by the gait at step boundaries), plus balance control's micro correction. */
+static const int8_t comfort_meta[4] = {STRIDE_GP_STEP_LENGTH, STRIDE_GP_FOOT_ANGLE, STRIDE_GP_STEP_WIDTH,
+                                        STRIDE_GP_PELVIS_HEIGHT};
+
+/* Take comfort's values for the meta parameters. Done only when no step is under way or
+ * one has just begun: the next step is checked ahead (a few samples a tick) against the
+ * parameters in force, and a change late in a step would leave that check unfinished when
+ * the step is due, so the gait would have to do it all in one tick. */
+static void latch_comfort(stride_controller *c)
+{
+    stride_gait_params tmp = c->gp;
+    stride_comfort_apply(c->m, &c->cf, &c->gp, &tmp);
+    for (int i = 0; i < 4; i++) c->comfort_meta[i] = tmp.v[comfort_meta[i]];
+}
+
 static void compose_run(stride_controller *c)
 {
     c->gp_run = c->gp;
-    stride_comfort_apply(c->m, &c->cf, &c->gp, &c->gp_run);
+    for (int i = 0; i < 4; i++) c->gp_run.v[comfort_meta[i]] = c->comfort_meta[i];
     stride_balance_apply(&c->bal, c->gp_run.v);
 }
 
@@ -46,6 +60,7 @@ void stride_ctl_params(stride_controller *c, const stride_params *p)
             (void)stride_gait_param_set(c->m, &c->gp, param_map[i].gait, v);
         }
     }
+    if (c->gait.mode != STRIDE_GAIT_WALKING) latch_comfort(c);
     compose_run(c);
 }
 
@@ -103,6 +118,7 @@ stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
         stride_floor_pose origin = stride_floor_of_pose(&c->out.base);
         stride_balance_reset(&c->bal);
         stride_comfort_reset(&c->cf);
+        latch_comfort(c);
         compose_run(c);
         stride_gait_init(c->m, &c->gait, &c->gp_run, &origin);
         c->hold = 0;
@@ -318,6 +334,7 @@ static void correct(stride_controller *c, const stride_params *p)
         c->errors |= STRIDE_CTL_ERR_STRENGTH;
         stride_gait_stop(&c->gait);
     }
+    if (c->out.mode != STRIDE_GAIT_WALKING || c->gait.step_tick == 1) latch_comfort(c);
     compose_run(c);
 }
 

@@ -53,6 +53,8 @@ typedef struct {
     const stride_model *m;
     stride_gait_params gp;                  /* the user's parameters (from the link's) */
     stride_gait_params gp_run;              /* what the gait runs on: gp + balance + comfort */
+    float comfort_meta[4];                  /* comfort's step length, foot angle, width, pelvis
+                                               height, latched when a step begins */
     stride_gait gait;
     stride_gait_out out;
     stride_kin kin;

@@ -193,7 +193,7 @@ def test_load_table_like_the_papers_figure_8(ref_robot):
     assert runs["load-45"]["final"]["step_length"] <= runs["load-15"]["final"]["step_length"]
 
 
-def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_ends(ref_robot, ref_core):
+def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_boundaries(ref_robot, ref_core):
     c = standing(ref_core)
     L = ref_robot.gait["step_length"]
     c.walk_to(10 * L, 0.0, 0.0)
@@ -210,10 +210,27 @@ def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_ends(ref
         seen.append(d)
         now = (d["step_length"], d["width"], d["pelvis_height"], d["steps_ended"])
         if now[:3] != last[:3]:
-            meta_changes.append(now[3] != last[3])                 # changed on a step end?
+            # decided when a step ended, in force from the first tick of the next one
+            meta_changes.append(d["phase"] < 0.02 or d["mode"] != 3)
         last = now
     # balance: the correction moves within a tenth of a second of the push
     k = int(0.1 * ref_robot.gait["control_rate_hz"])
     assert abs(seen[k]["pelvis_y"] - before["pelvis_y"]) > 1e-4 or abs(seen[k]["pelvis_x"] - before["pelvis_x"]) > 1e-4
-    # comfort: the next step's parameters change only when a step ends
+    # comfort: the next step's parameters change only as a step begins
     assert meta_changes and all(meta_changes)
+
+
+def test_comfort_changes_never_force_a_whole_step_check_into_one_tick(ref_robot, ref_core):
+    """Comfort changes the next step's parameters; the gait checks each step ahead a few
+    samples a tick, so a change must come when a step begins, never late in one (else the
+    check is unfinished when the step is due and one tick does it all: ~1.3 M instructions
+    on the board, an overrun)."""
+    c = standing(ref_core)
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.tick(20)
+    s0, ik0 = c.row()["sync_checks"], c.row()["ik_solves"]
+    ends = walk(c, ref_robot, 20 * ref_robot.gait["step_length"])
+    d = c.row()
+    assert any(e["last_viol"] > 0 for e in ends)                     # comfort had work to do
+    assert d["sync_checks"] == s0
+    assert d["ik_solves"] > ik0
