@@ -65,6 +65,30 @@ def test_crc_check_value(lib):
     assert lib.stride_bind_dxl_crc16(b"123456789", 9) == 0xFEE8
 
 
+def _crc_bitwise(data: bytes) -> int:
+    """The CRC's definition (polynomial 0x8005, MSB first, initial 0), bit by bit."""
+    crc = 0
+    for b in data:
+        crc ^= b << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x8005) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.binary(max_size=300))
+def test_table_crc_equals_the_bitwise_definition(lib, data):
+    """The firmware's table-driven CRC (one lookup per byte) against the definition; every
+    single byte value and the table's 256 entries are covered by the one-byte inputs."""
+    assert lib.stride_bind_dxl_crc16(data, len(data)) == _crc_bitwise(data)
+
+
+def test_table_crc_every_byte(lib):
+    for v in range(256):
+        assert lib.stride_bind_dxl_crc16(bytes([v]), 1) == _crc_bitwise(bytes([v]))
+        assert lib.stride_bind_dxl_crc16(bytes([0xA5, v]), 2) == _crc_bitwise(bytes([0xA5, v]))
+
+
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.integers(0, 0xFE), st.sampled_from([int(x) for x in P.Inst if x != P.Inst.STATUS]),
        st.binary(max_size=80))
