@@ -80,9 +80,16 @@ void stride_dxl_decoder_init(stride_dxl_decoder *d)
     memset(d, 0, sizeof *d);
 }
 
+static void forget_scan(stride_dxl_decoder *d)
+{
+    d->scan = 0;
+    d->n_cand = d->cand_overflow = 0;
+}
+
 void stride_dxl_decoder_reset(stride_dxl_decoder *d)
 {
     d->len = 0;
+    forget_scan(d);
 }
 
 size_t stride_dxl_decoder_push(stride_dxl_decoder *d, const uint8_t *data, size_t n)
@@ -102,6 +109,7 @@ static void drop(stride_dxl_decoder *d, size_t n)
     memmove(d->buf, &d->buf[n], d->len - n);
     d->len = (uint16_t)(d->len - n);
     d->discarded += (uint32_t)n;
+    forget_scan(d);
 }
 
 /* Offset of the first full header at or after start, or d->len when none. */
@@ -160,13 +168,36 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
         if (d->len < total) {
             /* unfinished: give it up only when a complete packet after it proves it truncated,
              * or when it can never finish because the buffer is full */
-            size_t nx = find_header(d, 1);
+            size_t nx = d->len;
             bool later = false;
-            for (; nx < d->len; nx = find_header(d, nx + 1))
-                if (complete_at(d, nx)) {
-                    later = true;
-                    break;
+            if (d->cand_overflow) {
+                /* too many to remember: search it all again */
+                for (nx = find_header(d, 1); nx < d->len; nx = find_header(d, nx + 1))
+                    if (complete_at(d, nx)) {
+                        later = true;
+                        break;
+                    }
+            } else {
+                /* the ones seen before, in order (they may have completed since), then the
+                 * new bytes: the first complete one by position, as a full search finds */
+                for (int k = 0; k < d->n_cand && !later; k++)
+                    if (complete_at(d, d->cand[k])) {
+                        later = true;
+                        nx = d->cand[k];
+                    }
+                for (size_t c = find_header(d, d->scan > 1 ? d->scan : 1); !later && c < d->len;
+                     c = find_header(d, c + 1)) {
+                    if (complete_at(d, c)) {
+                        later = true;
+                        nx = c;
+                    } else if (d->n_cand < STRIDE_DXL_MAX_CAND) {
+                        d->cand[d->n_cand++] = (uint16_t)c;
+                    } else {
+                        d->cand_overflow = 1;
+                    }
                 }
+                if (!later) d->scan = (uint16_t)(d->len >= 4 ? d->len - 3 : 1);
+            }
             if (later) {
                 drop(d, nx);
                 continue;

@@ -54,9 +54,17 @@ typedef struct {
     uint8_t params[STRIDE_DXL_MAX_PARAMS];
 } stride_dxl_packet;
 
+#define STRIDE_DXL_MAX_CAND 8 /* later headers remembered inside an unfinished packet */
+
 typedef struct {
     uint8_t buf[STRIDE_DXL_RX_BUF];
     uint16_t len;
+    /* while a packet is unfinished: positions 1..scan-1 have been searched for a later header
+     * (a truncated packet followed by a good one), and these are the ones found, so each
+     * call looks only at the new bytes (a long reply arrives a few bytes at a time) */
+    uint16_t scan;
+    uint8_t n_cand, cand_overflow;
+    uint16_t cand[STRIDE_DXL_MAX_CAND];
     uint32_t crc_errors;   /* packets dropped for a bad CRC */
     uint32_t discarded;    /* bytes skipped while hunting for a header */
     uint32_t packets;      /* packets decoded */
