@@ -214,15 +214,20 @@ static int ik_polish(const stride_model *m, int side, const stride_pose *sole, f
     return 0;
 }
 
-/* 1 when every angle (wrapped) lies inside its joint's limits; clamps rounding slack. */
-static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF])
+/* 1 when every angle (wrapped) lies inside its joint's limits; clamps rounding slack and
+ * counts in *clamped the angles that moved. */
+static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF], int *clamped)
 {
+    int n = 0;
     for (int k = 0; k < STRIDE_LEG_DOF; k++) {
         const stride_joint *j = &m->joints[m->leg[side][k]];
         float a = wrap(q[k]);
         if (!isfinite(a) || a < j->lower - LIMIT_EPS || a > j->upper + LIMIT_EPS) return 0;
-        q[k] = clampf(a, j->lower, j->upper);
+        float c = clampf(a, j->lower, j->upper);
+        n += c != a;
+        q[k] = c;
     }
+    if (clamped) *clamped = n;
     return 1;
 }
 
@@ -240,14 +245,19 @@ stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pos
             if (why == STRIDE_IK_UNREACHABLE) why = STRIDE_IK_NO_CONVERGENCE;
             continue;
         }
-        if (!within_limits(m, side, q)) {
+        int clamped = 0;
+        if (!within_limits(m, side, q, &clamped)) {
             why = STRIDE_IK_LIMITS;
             continue;
         }
-        /* clamping by up to LIMIT_EPS must not spoil the accuracy promised */
-        stride_pose T = leg_chain(m, side, q, NULL, NULL);
-        float e[6];
-        if (!pose_error(sole, &T, e) && (!ik_polish(m, side, sole, q) || !within_limits(m, side, q))) continue;
+        /* clamping by up to LIMIT_EPS must not spoil the accuracy promised (wrapping by 2 pi
+         * alone does not move the pose, so nothing to check when nothing was clamped) */
+        if (clamped) {
+            stride_pose T = leg_chain(m, side, q, NULL, NULL);
+            float e[6];
+            if (!pose_error(sole, &T, e) && (!ik_polish(m, side, sole, q) || !within_limits(m, side, q, NULL)))
+                continue;
+        }
         memcpy(q_out, q, sizeof q);
         return STRIDE_IK_OK;
     }
