@@ -10,6 +10,24 @@ set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wdouble-promotion -fno-math-errno)
 
+# Reliability builds (docs/reliability.md), each in its own build folder:
+#  STRIDE_SANITIZE: everything with AddressSanitizer + UndefinedBehaviorSanitizer, any error
+#    fatal (build/asan: the POSIX firmware the host tests run with STRIDE_FW / STRIDE_POSIX_DIR);
+#  STRIDE_FUZZ: the same plus libFuzzer coverage, and the fuzz targets in fuzz/ (clang only).
+option(STRIDE_SANITIZE "build with -fsanitize=address,undefined" OFF)
+option(STRIDE_FUZZ "build the libFuzzer targets in fuzz/ (clang; implies STRIDE_SANITIZE)" OFF)
+if(STRIDE_SANITIZE OR STRIDE_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(STRIDE_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "STRIDE_FUZZ needs clang (libFuzzer): configure with CC=clang")
+  endif()
+  # clang also flags unused static inline helpers in .c files, which gcc (the build of record) accepts
+  add_compile_options(-fsanitize=fuzzer-no-link -Wno-unused-function)
+endif()
+
 # Portable code: every .c in these folders, no per-file lists to keep in sync.
 file(GLOB STRIDE_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.c)
 add_library(stride_core STATIC ${STRIDE_CORE_SOURCES})
@@ -48,3 +66,6 @@ add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)
+if(STRIDE_FUZZ)
+  add_subdirectory(fuzz)
+endif()

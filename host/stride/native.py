@@ -24,6 +24,14 @@ def lib() -> ctypes.CDLL:
     return ctypes.CDLL(str(path))
 
 
+def posix_dir() -> Path:
+    """Folder of the POSIX port's executables (stride_fw, stride_dxl_probe, tools/): $STRIDE_POSIX_DIR
+    (e.g. build/asan/ports/posix, the sanitizer build), else the host build's."""
+    env = os.environ.get("STRIDE_POSIX_DIR")
+    return Path(env) if env else build_dir() / "ports" / "posix"
+
+
 def posix_firmware() -> Path:
-    """Path of the POSIX firmware executable."""
-    return build_dir() / "ports" / "posix" / "stride_fw"
+    """Path of the POSIX firmware executable: $STRIDE_FW, else stride_fw in posix_dir()."""
+    env = os.environ.get("STRIDE_FW")
+    return Path(env) if env else posix_dir() / "stride_fw"

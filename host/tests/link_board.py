@@ -7,13 +7,13 @@ import subprocess
 from contextlib import contextmanager
 
 from stride.link.client import LinkClient
-from stride.native import build_dir
+from stride.native import posix_dir
 
 TRANSPORTS = ("serial", "tcp", "can")
 
 
 def echo_path():
-    path = build_dir() / "ports" / "posix" / "tools" / "stride_link_echo"
+    path = posix_dir() / "tools" / "stride_link_echo"
     if not path.exists():
         raise FileNotFoundError(f"{path} not built: run `make build`")
     return path

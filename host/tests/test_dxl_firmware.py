@@ -19,7 +19,7 @@ from stride.dxl.testing import MockServos
 
 pytestmark = pytest.mark.timeout(180)
 
-PROBE = native.build_dir() / "ports" / "posix" / "stride_dxl_probe"
+PROBE = native.posix_dir() / "stride_dxl_probe"
 REF = Path(__file__).resolve().parents[2] / "models" / "ref_biped"
 # A Python mock on a PTY answers in about a millisecond; the reply margin leaves room for a
 # loaded machine (other test runs on the same 2 cores), so no assertion here hangs on timing.

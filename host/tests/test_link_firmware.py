@@ -33,7 +33,7 @@ pytestmark = pytest.mark.timeout(60)
 
 REPO = Path(__file__).resolve().parents[2]
 REF = REPO / "models" / "ref_biped"
-FW = native.build_dir() / "ports" / "posix" / "stride_fw"
+FW = native.posix_firmware()
 N_JOINTS, N_BODIES, TORSO, MASS, G = 21, 22, 15, 3.5, 9.81
 TRANSPORTS = ("serial", "can")
 
