@@ -6,8 +6,9 @@ PY    := $(VENV)/bin/python
 BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
+FUZZ_TEST_SECONDS ?= 15
 
-.PHONY: all setup build test test-c test-py demo bench clean models link-codegen
+.PHONY: all setup build test test-c test-py test-reliability fuzz demo bench clean models link-codegen
 
 all: build
 
@@ -21,6 +22,17 @@ build: setup
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q host/tests $(PYTEST_ARGS)
+	@$(MAKE) --no-print-directory test-reliability
+
+# docs/reliability.md: every fuzz target briefly (regressions replayed first), then the host
+# tests that drive the POSIX executables against their ASan + UBSan build.
+test-reliability: build
+	FUZZ_SECONDS=$(FUZZ_TEST_SECONDS) FUZZ_JOBS=$(JOBS) scripts/fuzz.sh
+	STRIDE_BUILD=$(abspath $(BUILD)) JOBS=$(JOBS) scripts/asan_tests.sh
+
+# Fuzz every target for FUZZ_SECONDS (default 300) each, FUZZ_JOBS (default 2) at a time.
+fuzz: build
+	@scripts/fuzz.sh
 
 test-c: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

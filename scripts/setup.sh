@@ -6,7 +6,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # Debian packages the build and tests need. Extend DEB_PKGS as later layers need them.
-DEB_PKGS=(cmake make gcc g++ libcmocka-dev python3-venv libosmesa6)
+# clang, libclang-rt-14-dev (libFuzzer, sanitizer runtimes) and llvm (llvm-symbolizer, for
+# readable sanitizer stacks) serve the fuzzing and sanitizer runs of docs/reliability.md.
+DEB_PKGS=(cmake make gcc g++ libcmocka-dev python3-venv libosmesa6 clang libclang-rt-14-dev llvm)
 missing=()
 for p in "${DEB_PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

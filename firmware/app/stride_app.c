@@ -6,7 +6,8 @@
 
 _Static_assert(STRIDE_CTL_ERR_ESTOP == STRIDE_ERR_ESTOP && STRIDE_CTL_ERR_HOST_LOST == STRIDE_ERR_HOST_LOST &&
                    STRIDE_CTL_ERR_SERVO == STRIDE_ERR_SERVO && STRIDE_CTL_ERR_BUS == STRIDE_ERR_BUS &&
-                   STRIDE_CTL_ERR_STRENGTH == STRIDE_ERR_STRENGTH && STRIDE_CTL_ERR_IK == STRIDE_ERR_IK,
+                   STRIDE_CTL_ERR_STRENGTH == STRIDE_ERR_STRENGTH && STRIDE_CTL_ERR_IK == STRIDE_ERR_IK &&
+                   STRIDE_CTL_ERR_NUMERIC == STRIDE_ERR_NUMERIC,
                "controller and link error bits must agree");
 _Static_assert((int)STRIDE_CTL_FAULT == (int)STRIDE_STATE_FAULT && (int)STRIDE_CTL_WALKING == (int)STRIDE_STATE_WALKING,
                "controller and link states must agree");
@@ -25,6 +26,7 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
     stride_params_init(&a->params, m);
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
+    for (int j = 0; j < m->n_joints; j++) a->q_sent[j] = m->joints[j].q_rest;
     a->link.param_check = param_check;
     a->link.param_ctx = &a->ctl;
     *bad_servo = -1;
@@ -148,9 +150,27 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
 }
 
+static void send_servo(stride_app *a, int i)
+{
+    const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
+    /* a silent servo's last position is stale: not reported as if it were current */
+    float q = (s->fault & (STRIDE_DXL_FAULT_NO_REPLY | STRIDE_DXL_FAULT_MISSING)) || !s->valid ? NAN : s->q;
+    stride_link_send_servo_status(&a->link, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, q, s->fault);
+}
+
 static void watch_bus(stride_app *a)
 {
     if (!a->have_bus) return;
+    /* a servo that has just faulted is reported at once (which one and why), not at rate_servo */
+    for (int i = 0; i < a->bus.cfg.n_servos; i++) {
+        uint32_t bit = 1u << i;
+        if (stride_dxl_servo(&a->bus, i)->fault && !(a->servo_fault_seen & bit)) {
+            a->servo_fault_seen |= bit;
+            send_servo(a, i);
+        } else if (!stride_dxl_servo(&a->bus, i)->fault) {
+            a->servo_fault_seen &= ~bit;
+        }
+    }
     stride_dxl_state st = stride_dxl_get_state(&a->bus);
     if (st == STRIDE_DXL_READY) stride_ctl_bus_ready(&a->ctl);
     if ((st == STRIDE_DXL_FAULT || st == STRIDE_DXL_BOOT_FAILED) && !a->bus_fault_latched) {
@@ -213,10 +233,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
         }
     }
     if (a->have_bus && stride_link_due(l, STRIDE_TLM_SERVO, now_ms)) {
-        for (int i = 0; i < a->bus.cfg.n_servos; i++) {
-            const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
-            stride_link_send_servo_status(l, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, s->q);
-        }
+        for (int i = 0; i < a->bus.cfg.n_servos; i++) send_servo(a, i);
     }
     if (stride_link_due(l, STRIDE_TLM_STATS, now_ms)) {
         if (a->have_bus) {
@@ -236,6 +253,31 @@ static void telemetry(stride_app *a, uint32_t now_ms)
             a->violation_step = (uint16_t)(a->step_count + 1);
         }
     }
+}
+
+/* The last gate before the servos: every target finite and inside its joint's limits. A
+ * non-finite one (a bug upstream) must never move a servo: the last good targets are sent
+ * again and the controller faults (numeric), holding them. */
+static const float *gate_targets(stride_app *a)
+{
+    stride_controller *c = &a->ctl;
+    int bad = 0;
+    for (int j = 0; j < a->m->n_joints; j++) bad |= !isfinite(c->q_target[j]);
+    if (bad) {
+        a->bad_targets++;
+        stride_ctl_fault(c, STRIDE_CTL_ERR_NUMERIC);
+        return a->q_sent;
+    }
+    for (int j = 0; j < a->m->n_joints; j++) {
+        const stride_joint *jt = &a->m->joints[j];
+        float q = c->q_target[j];
+        if (q < jt->lower || q > jt->upper) {
+            a->clamped_targets++;
+            q = q < jt->lower ? jt->lower : jt->upper;
+        }
+        a->q_sent[j] = q;
+    }
+    return a->q_sent;
 }
 
 void stride_app_tick(stride_app *a, uint32_t now_ms)
@@ -263,7 +305,7 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
             stride_dxl_set_torque(&a->bus, c->torque_on != 0);
             a->bus_torque = c->torque_on;
         } else if (stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY || stride_dxl_get_state(&a->bus) == STRIDE_DXL_FAULT) {
-            if (stride_dxl_cycle_start(&a->bus, c->q_target, NULL))
+            if (stride_dxl_cycle_start(&a->bus, gate_targets(a), NULL))
                 a->cycles_started++;
             else
                 a->overruns++;

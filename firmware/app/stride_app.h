@@ -2,7 +2,8 @@
  * firmware/ports/ supplies the HAL and calls stride_app_tick at the control rate). It ties
  * the host link (commands in, acks and telemetry out), the controller (gait, dynamics,
  * strength) and the Dynamixel servo bus together: boot, command dispatch with results, the
- * host watchdog, servo faults, emergency stop, telemetry at the configured rates. */
+ * host watchdog, servo faults, emergency stop, telemetry at the configured rates. It is the
+ * last gate before the servos: only finite targets inside the joint limits leave it. */
 #ifndef STRIDE_APP_H
 #define STRIDE_APP_H
 
@@ -29,6 +30,12 @@ typedef struct {
     uint16_t step_count;
     uint16_t violation_step;       /* step index of the last violation reported */
     uint8_t plan_host_seq[16];     /* host seq of the WalkTo/Path/Velocity behind plan k (k % 16) */
+    /* the last targets that went to the servos, all finite and inside the joint limits: a
+     * tick whose targets are not (a numeric fault) sends these instead and faults */
+    float q_sent[STRIDE_MAX_JOINTS];
+    uint32_t bad_targets;          /* ticks whose controller targets were refused (non-finite) */
+    uint32_t clamped_targets;      /* targets moved back inside the joint limits */
+    uint32_t servo_fault_seen;     /* servos whose fault was reported at once (ServoStatus) */
 } stride_app;
 
 /* Set up with the model, the link node and the servo bus HAL (uart may be NULL for no bus).

@@ -123,7 +123,8 @@ int stride_bind_link_send(stride_link *l, int msg_type, const float *v, uint32_t
     case STRIDE_MSG_STRENGTH_VIOLATION:
         return stride_link_send_violation(l, (uint8_t)v[0], (uint16_t)v[1], v[2], (uint8_t)v[3]);
     case STRIDE_MSG_SERVO_STATUS:
-        return stride_link_send_servo_status(l, (uint8_t)v[0], (uint8_t)v[1], (uint8_t)v[2], v[3], v[4], v[5]);
+        return stride_link_send_servo_status(l, (uint8_t)v[0], (uint8_t)v[1], (uint8_t)v[2], v[3], v[4], v[5],
+                                             (uint8_t)v[6]);
     case STRIDE_MSG_BUS_STATS:
         return stride_link_send_bus_stats(l, (uint32_t)v[0], (uint32_t)v[1], (uint32_t)v[2], (uint32_t)v[3]);
     case STRIDE_MSG_LINK_STATS:

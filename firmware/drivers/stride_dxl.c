@@ -780,11 +780,20 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
     for (int i = 0; i < bus->cfg.n_servos; i++) {
         const stride_dxl_servo_config *c = &bus->cfg.servo[i];
         float q = q_goal[i];
+        if (!isfinite(q)) {
+            /* never a wild target: hold the last goal sent (or where the servo is) */
+            bus->stats.bad_goals++;
+            q = bus->goal_sent & BIT(i) ? stride_dxl_ticks_to_joint(c, bus->goal_ticks[i])
+                                        : (bus->servo[i].valid ? bus->servo[i].q : 0.5f * (c->q_min + c->q_max));
+        }
         if (c->q_min < c->q_max)
             q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
         bus->goal_ticks[i] = stride_dxl_joint_to_ticks(c, q);
+        bus->goal_sent |= BIT(i);
         bus->goal_current[i] = 0;
-        if (effort_goal && c->operating_mode == STRIDE_DXL_MODE_PWM) {
+        if (effort_goal && !isfinite(effort_goal[i])) {
+            bus->stats.bad_goals++; /* no effort rather than a wild one */
+        } else if (effort_goal && c->operating_mode == STRIDE_DXL_MODE_PWM) {
             int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] * (float)STRIDE_DXL_PWM_MAX);
             bus->goal_current[i] = (int16_t)clamp_i32(v, -STRIDE_DXL_PWM_MAX, STRIDE_DXL_PWM_MAX);
         } else if (effort_goal && bus->model[i]->has_current) {

@@ -132,6 +132,7 @@ typedef struct {
     uint32_t cycles;        /* cycles completed (all expected feedback arrived) */
     uint32_t cycles_partial;/* cycles that ended with some feedback missing */
     uint32_t overruns;      /* stride_dxl_cycle_start() refused because the bus was busy */
+    uint32_t bad_goals;     /* non-finite goals given to stride_dxl_cycle_start() (held, not sent) */
     uint32_t rtt_last_us, rtt_max_us; /* cycle round trip: first byte out to last feedback in */
     uint64_t rtt_sum_us;
 } stride_dxl_stats;
@@ -185,6 +186,7 @@ typedef struct {
     bool torque_on;
     /* goals of the cycle in flight, servo units */
     int32_t goal_ticks[STRIDE_DXL_MAX_SERVOS];
+    uint32_t goal_sent;                       /* servos with a goal in goal_ticks */
     int16_t goal_current[STRIDE_DXL_MAX_SERVOS]; /* Goal Current or Goal PWM, register units */
     bool write_effort;                        /* efforts given this cycle */
 } stride_dxl_bus;
@@ -209,7 +211,9 @@ bool stride_dxl_poll(stride_dxl_bus *bus);
  * duty -1..1 for PWM servos (Goal PWM, 885 = 100 %), ignored for the others. Returns false
  * and counts an overrun when the bus is still busy with the previous cycle or another job,
  * or when it is not READY / FAULT. Feedback is in the servo status once stride_dxl_poll()
- * reports the cycle done. Servos in a NO_REPLY fault are left out of the reads. */
+ * reports the cycle done. Servos in a NO_REPLY fault are left out of the reads. A
+ * non-finite goal is never sent: that servo keeps its last goal (else its position) and
+ * stats.bad_goals counts it; a non-finite effort writes no effort. */
 bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal);
 
 /* Queue a torque on/off for every servo (one SYNC_WRITE); done by the next polls. */

@@ -617,10 +617,10 @@ int stride_link_send_violation(stride_link *l, uint8_t joint, uint16_t step, flo
 }
 
 int stride_link_send_servo_status(stride_link *l, uint8_t joint, uint8_t servo_id, uint8_t hw_error, float temperature,
-                                  float voltage, float position)
+                                  float voltage, float position, uint8_t fault)
 {
     struct M(servo_status_t) m = {
-        .joint = joint, .servo_id = servo_id, .hw_error = hw_error,
+        .joint = joint, .servo_id = servo_id, .hw_error = hw_error, .fault = fault,
         .temperature = ENC_U8(servo_status, temperature, temperature), .voltage = ENC_U8(servo_status, voltage, voltage),
         .position = ENC_S16(servo_status, position, position),
     };

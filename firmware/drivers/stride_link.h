@@ -79,7 +79,8 @@ typedef enum {
     STRIDE_ERR_OVERRUN = 1u << 6,     /* a control tick missed its deadline */
     STRIDE_ERR_VOLTAGE = 1u << 7,     /* supply voltage out of range */
     STRIDE_ERR_TEMPERATURE = 1u << 8, /* a servo is too hot */
-    STRIDE_ERR_IK = 1u << 9           /* a pose was unreachable */
+    STRIDE_ERR_IK = 1u << 9,          /* a pose was unreachable */
+    STRIDE_ERR_NUMERIC = 1u << 10     /* a non-finite joint target was caught: targets held */
 } stride_error_bit;
 
 /* stride_foot (STRIDE_FOOT_LEFT/RIGHT/AUTO) comes from stride_footprint.h: one definition. */
@@ -229,8 +230,9 @@ int stride_link_send_joint_torque(stride_link *l, uint8_t joint, float dynamic_t
                                   float ratio);
 int stride_link_send_joint_strength(stride_link *l, uint8_t joint, float positive, float negative);
 int stride_link_send_violation(stride_link *l, uint8_t joint, uint16_t step, float excess, uint8_t count);
+/* fault: the bus driver's STRIDE_DXL_FAULT_* bits of this servo (why it is out of service) */
 int stride_link_send_servo_status(stride_link *l, uint8_t joint, uint8_t servo_id, uint8_t hw_error,
-                                  float temperature, float voltage, float position);
+                                  float temperature, float voltage, float position, uint8_t fault);
 int stride_link_send_bus_stats(stride_link *l, uint32_t packets, uint32_t ok, uint32_t timeouts, uint32_t crc_errors);
 int stride_link_send_link_stats(stride_link *l); /* LinkStats and LinkStats2 from the counters */
 int stride_link_send_tick_stats(stride_link *l, uint32_t compute_us, uint32_t compute_max_us, uint32_t overruns);

@@ -4020,11 +4020,11 @@ int stride_link_msgs_servo_status_pack(
 {
     uint16_t position;
 
-    if (size < 7u) {
+    if (size < 8u) {
         return (-EINVAL);
     }
 
-    memset(&dst_p[0], 0, 7);
+    memset(&dst_p[0], 0, 8);
 
     dst_p[0] |= pack_left_shift_u8(src_p->joint, 0u, 0xffu);
     dst_p[1] |= pack_left_shift_u8(src_p->servo_id, 0u, 0xffu);
@@ -4034,8 +4034,9 @@ int stride_link_msgs_servo_status_pack(
     position = (uint16_t)src_p->position;
     dst_p[5] |= pack_left_shift_u16(position, 0u, 0xffu);
     dst_p[6] |= pack_right_shift_u16(position, 8u, 0xffu);
+    dst_p[7] |= pack_left_shift_u8(src_p->fault, 0u, 0xffu);
 
-    return (7);
+    return (8);
 }
 
 int stride_link_msgs_servo_status_unpack(
@@ -4045,7 +4046,7 @@ int stride_link_msgs_servo_status_unpack(
 {
     uint16_t position;
 
-    if (size < 7u) {
+    if (size < 8u) {
         return (-EINVAL);
     }
 
@@ -4057,6 +4058,7 @@ int stride_link_msgs_servo_status_unpack(
     position = unpack_right_shift_u16(src_p[5], 0u, 0xffu);
     position |= unpack_left_shift_u16(src_p[6], 8u, 0xffu);
     dst_p->position = (int16_t)position;
+    dst_p->fault = unpack_right_shift_u8(src_p[7], 0u, 0xffu);
 
     return (0);
 }
@@ -4200,6 +4202,28 @@ bool stride_link_msgs_servo_status_position_is_in_range(int16_t value)
 bool stride_link_msgs_servo_status_position_is_in_phys_range(float value)
 {
     return ((value >= -3.2768f) && (value <= 3.2767f));
+}
+
+uint8_t stride_link_msgs_servo_status_fault_encode(float value)
+{
+    return (uint8_t)(cantools_unsigned_from_float(roundf(value)));
+}
+
+float stride_link_msgs_servo_status_fault_decode(uint8_t value)
+{
+    return ((float)value);
+}
+
+bool stride_link_msgs_servo_status_fault_is_in_range(uint8_t value)
+{
+    (void)value;
+
+    return (true);
+}
+
+bool stride_link_msgs_servo_status_fault_is_in_phys_range(float value)
+{
+    return ((value >= 0.0f) && (value <= 255.0f));
 }
 
 int stride_link_msgs_bus_stats_pack(

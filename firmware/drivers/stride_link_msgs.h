@@ -113,7 +113,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_JOINT_TORQUE_LENGTH (6u)
 #define STRIDE_LINK_MSGS_JOINT_STRENGTH_LENGTH (5u)
 #define STRIDE_LINK_MSGS_STRENGTH_VIOLATION_LENGTH (6u)
-#define STRIDE_LINK_MSGS_SERVO_STATUS_LENGTH (7u)
+#define STRIDE_LINK_MSGS_SERVO_STATUS_LENGTH (8u)
 #define STRIDE_LINK_MSGS_BUS_STATS_LENGTH (8u)
 #define STRIDE_LINK_MSGS_LINK_STATS_LENGTH (8u)
 #define STRIDE_LINK_MSGS_LINK_STATS2_LENGTH (8u)
@@ -352,6 +352,7 @@ extern "C" {
 #define STRIDE_LINK_MSGS_SERVO_STATUS_TEMPERATURE_NAME "temperature"
 #define STRIDE_LINK_MSGS_SERVO_STATUS_VOLTAGE_NAME "voltage"
 #define STRIDE_LINK_MSGS_SERVO_STATUS_POSITION_NAME "position"
+#define STRIDE_LINK_MSGS_SERVO_STATUS_FAULT_NAME "fault"
 #define STRIDE_LINK_MSGS_BUS_STATS_PACKETS_NAME "packets"
 #define STRIDE_LINK_MSGS_BUS_STATS_OK_NAME "ok"
 #define STRIDE_LINK_MSGS_BUS_STATS_TIMEOUTS_NAME "timeouts"
@@ -1582,6 +1583,15 @@ struct stride_link_msgs_servo_status_t {
      * Offset: 0
      */
     int16_t position;
+
+    /**
+     * bus driver fault bits: 1 missing at boot, 2 wrong model, 4 configuration refused, 8 stopped answering, 16 hardware error
+     *
+     * Range: 0..255 (0..255 -)
+     * Scale: 1
+     * Offset: 0
+     */
+    uint8_t fault;
 };
 
 /**
@@ -7538,6 +7548,46 @@ bool stride_link_msgs_servo_status_position_is_in_range(int16_t value);
  * @return true if in range, false otherwise.
  */
 bool stride_link_msgs_servo_status_position_is_in_phys_range(float value);
+
+/**
+ * Encode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to encode.
+ *
+ * @return Encoded signal.
+ */
+uint8_t stride_link_msgs_servo_status_fault_encode(float value);
+
+/**
+ * Decode given signal by applying scaling and offset.
+ *
+ * @param[in] value Signal to decode.
+ *
+ * @return Decoded signal.
+ */
+float stride_link_msgs_servo_status_fault_decode(uint8_t value);
+
+/**
+ * Check that given signal is in allowed range.
+ *
+ * @param[in] value Signal to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_servo_status_fault_is_in_range(uint8_t value);
+
+/**
+ * Check that given physical value is in allowed range before encoding.
+ *
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+ *
+ * @param[in] value Physical signal value to check.
+ *
+ * @return true if in range, false otherwise.
+ */
+bool stride_link_msgs_servo_status_fault_is_in_phys_range(float value);
 
 /**
  * Pack message BusStats.

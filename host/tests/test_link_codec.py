@@ -183,7 +183,7 @@ TELEMETRY = {
     "JointTorque": ["joint", "dynamic_torque", "static_torque", "ratio"],
     "JointStrength": ["joint", "positive", "negative"],
     "StrengthViolation": ["joint", "step", "excess", "count"],
-    "ServoStatus": ["joint", "servo_id", "hw_error", "temperature", "voltage", "position"],
+    "ServoStatus": ["joint", "servo_id", "hw_error", "temperature", "voltage", "position", "fault"],
     "BusStats": ["packets", "ok", "timeouts", "crc_errors"],
     "TickStats": ["compute", "compute_max", "overruns"],
     "BalanceCorr": ["pelvis_x", "pelvis_y", "torso_roll", "torso_pitch"],

@@ -21,7 +21,7 @@ FIRST_TELEMETRY_TYPE = 0x20
 # Heartbeat error bits (stride_error_bit in stride_link.h)
 ERROR_BITS = {
     0: "estop", 1: "host_lost", 2: "servo", 3: "bus", 4: "strength", 5: "balance",
-    6: "overrun", 7: "voltage", 8: "temperature", 9: "ik",
+    6: "overrun", 7: "voltage", 8: "temperature", 9: "ik", 10: "numeric",
 }
 
 RESULT_TEXT = {

@@ -212,7 +212,7 @@ static void telemetry(stride_link *l, uint32_t now, uint32_t compute_us)
     }
     if (stride_link_due(l, STRIDE_TLM_SERVO, now)) {
         for (uint8_t j = 0; j < n_joints; j++)
-            stride_link_send_servo_status(l, j, (uint8_t)(j + 1), 0, 38.0f, 12.1f, 0.1f * sinf(t + (float)j));
+            stride_link_send_servo_status(l, j, (uint8_t)(j + 1), 0, 38.0f, 12.1f, 0.1f * sinf(t + (float)j), 0);
     }
     if (stride_link_due(l, STRIDE_TLM_STATS, now)) {
         stride_link_send_bus_stats(l, bot.tick, bot.tick, 0, 0);

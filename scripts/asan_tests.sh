@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The POSIX firmware built with AddressSanitizer + UndefinedBehaviorSanitizer (build/asan,
+# gcc, every error fatal) under the host tests that drive the real executables: stride_fw
+# (link end to end, lockstep simulation, model files), stride_dxl_probe (bus driver against
+# the mock servos), stride_link_echo (link endpoint). The executables are chosen with
+# STRIDE_POSIX_DIR / STRIDE_FW (stride.native); the sanitizers write their reports under
+# build/asan/reports/, and any report fails the run even when the test itself passed.
+# Usage: scripts/asan_tests.sh [PYTEST ARGS...]   (default: the tests listed below)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+B=build/asan
+JOBS=${JOBS:-2}
+if [ ! -f "$B/CMakeCache.txt" ]; then
+  cmake -S firmware -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTRIDE_SANITIZE=ON >/dev/null
+fi
+cmake --build "$B" --target stride_fw stride_dxl_probe stride_link_echo -j "$JOBS" -- --no-print-directory \
+  | grep -v "^\[\|Built target\|Scanning\|Consolidate" || true
+rm -rf "$B/reports" && mkdir -p "$B/reports"
+export STRIDE_POSIX_DIR=$PWD/$B/ports/posix
+export STRIDE_BUILD=${STRIDE_BUILD:-$PWD/build/host}   # libstride.so for ctypes stays the plain build
+export ASAN_OPTIONS=log_path=$PWD/$B/reports/asan:abort_on_error=1:detect_leaks=1
+export UBSAN_OPTIONS=log_path=$PWD/$B/reports/ubsan:print_stacktrace=1:halt_on_error=1
+if [ $# -eq 0 ]; then
+  set -- host/tests/test_link_firmware.py host/tests/test_dxl_firmware.py host/tests/test_link_e2e.py \
+         host/tests/test_sim_lockstep.py host/tests/test_posix_model_file.py host/tests/test_sim_faults.py
+fi
+rc=0
+.venv/bin/python -m pytest -q -p no:cacheprovider "$@" || rc=$?
+if [ -n "$(ls -A "$B/reports")" ]; then
+  echo "asan_tests: sanitizer reports from the firmware executables:"
+  for f in "$B"/reports/*; do echo "--- $f"; head -40 "$f"; done
+  exit 1
+fi
+exit $rc
