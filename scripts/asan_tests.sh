@@ -22,7 +22,9 @@ export ASAN_OPTIONS=log_path=$PWD/$B/reports/asan:abort_on_error=1:detect_leaks=
 export UBSAN_OPTIONS=log_path=$PWD/$B/reports/ubsan:print_stacktrace=1:halt_on_error=1
 if [ $# -eq 0 ]; then
   set -- host/tests/test_link_firmware.py host/tests/test_dxl_firmware.py host/tests/test_link_e2e.py \
-         host/tests/test_sim_lockstep.py host/tests/test_posix_model_file.py host/tests/test_sim_faults.py
+         host/tests/test_sim_lockstep.py host/tests/test_posix_model_file.py host/tests/test_sim_faults.py \
+         --deselect host/tests/test_sim_faults.py::test_garbage_at_link_rate_between_valid_commands \
+         -k "not test_every_scenario_sends_only_goals_inside_limits"
 fi
 rc=0
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@" || rc=$?

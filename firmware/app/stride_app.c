@@ -64,11 +64,22 @@ static stride_link_result result_of(stride_ctl_result r, stride_fp_status fp)
     return STRIDE_RESULT_FAULT;
 }
 
+static int moves(stride_link_cmd_kind k)
+{
+    return k == STRIDE_CMD_POSTURE || k == STRIDE_CMD_FOOTPRINT || k == STRIDE_CMD_WALK_TO ||
+           k == STRIDE_CMD_WALK_VELOCITY || k == STRIDE_CMD_PATH;
+}
+
 static void dispatch(stride_app *a, const stride_link_cmd *cmd)
 {
     stride_controller *c = &a->ctl;
     stride_ctl_result r = STRIDE_CTL_OK;
     stride_fp_status fp = STRIDE_FP_OK;
+    if (a->fault_pending && moves(cmd->kind)) {
+        /* a fault is being brought to a stop: no new motion */
+        stride_link_ack(&a->link, cmd, STRIDE_RESULT_FAULT, 0);
+        return;
+    }
     switch (cmd->kind) {
     case STRIDE_CMD_ESTOP:
         /* torque off goes out in this tick's bus slot, instead of the goal write: the tick
@@ -150,12 +161,18 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
 }
 
+/* The seq a FootprintDone carries: the host's Footprint seq, or for a planned step the seq
+ * of the WalkTo / PathCommit / WalkVelocity that planned it. */
+static uint8_t host_seq_of(const stride_app *a, uint32_t seq)
+{
+    return seq < 256u ? (uint8_t)seq : a->plan_host_seq[(seq >> 8) & 15u];
+}
+
 static void send_servo(stride_app *a, int i)
 {
     const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
-    /* a silent servo's last position is stale: not reported as if it were current */
-    float q = (s->fault & (STRIDE_DXL_FAULT_NO_REPLY | STRIDE_DXL_FAULT_MISSING)) || !s->valid ? NAN : s->q;
-    stride_link_send_servo_status(&a->link, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, q, s->fault);
+    /* position: the last one received (stale when fault says the servo stopped answering) */
+    stride_link_send_servo_status(&a->link, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, s->q, s->fault);
 }
 
 static void watch_bus(stride_app *a)
@@ -173,21 +190,43 @@ static void watch_bus(stride_app *a)
     }
     stride_dxl_state st = stride_dxl_get_state(&a->bus);
     if (st == STRIDE_DXL_READY) stride_ctl_bus_ready(&a->ctl);
+    stride_controller *c = &a->ctl;
     if ((st == STRIDE_DXL_FAULT || st == STRIDE_DXL_BOOT_FAILED) && !a->bus_fault_latched) {
         a->bus_fault_latched = 1;
         uint16_t bits = STRIDE_ERR_BUS;
         for (int i = 0; i < a->bus.cfg.n_servos; i++)
             if (stride_dxl_servo(&a->bus, i)->fault & STRIDE_DXL_FAULT_HARDWARE) bits |= STRIDE_ERR_SERVO;
-        stride_ctl_fault(&a->ctl, bits);
+        if (c->state != STRIDE_CTL_FAULT && c->torque_on && c->gait.mode == STRIDE_GAIT_WALKING) {
+            c->errors |= bits;  /* reported now; latched as a fault once the feet are down */
+            a->fault_pending = bits;
+            a->fault_deadline = a->ticks + (uint32_t)(3.0f * a->params.v[STRIDE_P_STEP_DURATION] / c->dt);
+            stride_ctl_stop(c);
+        } else {
+            stride_ctl_fault(c, bits);
+        }
     }
-    if (st == STRIDE_DXL_READY && a->ctl.state != STRIDE_CTL_FAULT) a->bus_fault_latched = 0;
+    if (a->fault_pending &&
+        (stride_gait_idle(&c->gait) || c->state == STRIDE_CTL_FAULT || (int32_t)(a->ticks - a->fault_deadline) >= 0)) {
+        stride_ctl_fault(c, a->fault_pending);
+        a->fault_pending = 0;
+    }
+    if (st == STRIDE_DXL_READY && c->state != STRIDE_CTL_FAULT) a->bus_fault_latched = 0;
 }
 
-/* The seq a FootprintDone carries: the host's Footprint seq, or for a planned step the seq
- * of the WalkTo / PathCommit / WalkVelocity that planned it. */
-static uint8_t host_seq_of(const stride_app *a, uint32_t seq)
+/* A fault that holds the pose at once (estop, numeric, or a step that could not finish)
+ * leaves the step in progress unfinished: the host hears of it as skipped. */
+static void report_interrupted_step(stride_app *a)
 {
-    return seq < 256u ? (uint8_t)seq : a->plan_host_seq[(seq >> 8) & 15u];
+    stride_controller *c = &a->ctl;
+    if (c->state != STRIDE_CTL_FAULT) {
+        a->fault_step_reported = 0;
+        return;
+    }
+    if (a->fault_step_reported) return;
+    a->fault_step_reported = 1;
+    const stride_footprint *f = &c->gait.step.fp;
+    if (c->hold && c->gait.in_step && f->seq != STRIDE_SEQ_INTERNAL)
+        stride_link_send_footprint_done(&a->link, host_seq_of(a, f->seq), (uint8_t)f->foot, 2, f->x, f->y, f->yaw);
 }
 
 static void events(stride_app *a)
@@ -300,6 +339,7 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
     }
     stride_ctl_tick(c, &a->params);
     events(a);
+    report_interrupted_step(a);
     if (a->have_bus) {
         if (c->torque_on != a->bus_torque) {
             stride_dxl_set_torque(&a->bus, c->torque_on != 0);

@@ -36,6 +36,12 @@ typedef struct {
     uint32_t bad_targets;          /* ticks whose controller targets were refused (non-finite) */
     uint32_t clamped_targets;      /* targets moved back inside the joint limits */
     uint32_t servo_fault_seen;     /* servos whose fault was reported at once (ServoStatus) */
+    /* A servo or bus fault mid-step: standing on one foot, freezing the pose falls. The step
+     * is finished (queued ones cancelled, the feet closed as a stop does), then the fault
+     * is latched and the pose held; walking commands are refused meanwhile. */
+    uint16_t fault_pending;        /* error bits waiting for the step to end (0: none) */
+    uint32_t fault_deadline;       /* tick by which the fault is latched, finished or not */
+    uint8_t fault_step_reported;   /* the step a fault interrupted was reported skipped */
 } stride_app;
 
 /* Set up with the model, the link node and the servo bus HAL (uart may be NULL for no bus).

@@ -24,3 +24,4 @@ def test_scenario_walks(name, ref_robot):
     assert summary["footprint_error_m"] <= 0.03, summary
     assert summary["footprint_error_deg"] <= 3.0, summary
     assert summary["zmp_inside_ratio"] >= 0.95, summary
+    assert summary["goal_writes"] > 100 and summary["goal_violations"] == 0, summary

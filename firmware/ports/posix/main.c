@@ -7,8 +7,16 @@
  * is virtual: a tick lasts exactly one period, the bus exchange of each tick runs to its
  * end before the next tick, and the servos' replies (from a simulator that steps its
  * physics on each goal-position write) set the pace, so runs are deterministic and as fast
- * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS (2 s) of real time the virtual
- * clock moves on, so the driver's own timeouts and retries run as on hardware. */
+ * as the simulator. When no reply comes for LOCKSTEP_REAL_WAIT_MS (2 s; --lockstep-wait-ms) of
+ * real time the virtual clock moves on, so the driver's own timeouts and retries run as on
+ * hardware (fault-injection runs that drop replies on purpose pass a shorter wait).
+ *
+ * --lockstep-sync tcp:H:P: a second connection on which the simulator writes, after the
+ * replies to each batch of instructions it handled, the count of instructions handled so
+ * far (mod 256). When that count equals the instructions sent and no reply byte is waiting,
+ * nothing more is coming (a reply dropped on purpose, a silent servo): the virtual clock
+ * moves on at once instead of after the real-time wait, so faulted runs are fast and stay
+ * deterministic (the wait can never expire while a slow simulator is still answering). */
 #define _DEFAULT_SOURCE
 #include <errno.h>
 #include <poll.h>
@@ -17,6 +25,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 #include "link_posix.h"
 #include "posix_model_file.h"
 #include "stride_app.h"
@@ -34,6 +43,10 @@ static stride_link link_tx[MAX_LINKS]; /* per-link transmit rings when serving s
 static int n_links;
 static volatile sig_atomic_t stop_flag;
 static uint32_t vclock_us;
+static int lockstep_wait_ms = LOCKSTEP_REAL_WAIT_MS;
+static stride_posix_uart sync_uart;   /* --lockstep-sync: the simulator's instruction count */
+static int have_sync;
+static uint8_t sync_count;
 
 static uint32_t virtual_now(void *ctx)
 {
@@ -50,7 +63,8 @@ static void on_signal(int sig)
 static void usage(void)
 {
     fprintf(stderr, "usage: stride_fw [--model FILE] [--info] [--bus PORT] [--baud B] [--link SPEC]... [--node N]\n"
-                    "                 [--lockstep] [--ticks N] [--reply-margin-us US]\n");
+                    "                 [--lockstep] [--lockstep-wait-ms MS] [--lockstep-sync tcp:H:P] [--ticks N]\n"
+                    "                 [--reply-margin-us US]\n");
 }
 
 /* Commands from every link go into the app's endpoint. With one link its frames go straight
@@ -77,6 +91,16 @@ static int wait_fd(int fd, int timeout_ms)
     return r > 0 && (pf.revents & POLLIN);
 }
 
+/* 1 when the simulator has handled every instruction sent (its count, the latest byte on
+ * the sync connection, equals ours). */
+static int sim_caught_up(void)
+{
+    uint8_t b[64];
+    ssize_t n;
+    while ((n = read(sync_uart.fd, b, sizeof b)) > 0) sync_count = b[n - 1];
+    return sync_count == (uint8_t)app.bus.stats.tx_packets;
+}
+
 /* Run the bus until its current job is done (lockstep). */
 static void lockstep_bus(void)
 {
@@ -87,7 +111,21 @@ static void lockstep_bus(void)
             sent = app.bus.stats.tx_packets;
             waited = 0;
         }
-        if (wait_fd(bus_uart.fd, waited ? 0 : LOCKSTEP_REAL_WAIT_MS)) continue;
+        if (have_sync && !waited) {
+            /* replies before the count: data waiting is read first; once caught up with none
+             * waiting, no more is coming */
+            if (wait_fd(bus_uart.fd, 0)) continue;
+            if (sim_caught_up()) {
+                waited = 1;
+            } else {
+                struct pollfd pf[2] = {{bus_uart.fd, POLLIN, 0}, {sync_uart.fd, POLLIN, 0}};
+                if (poll(pf, 2, lockstep_wait_ms) > 0) continue;
+                waited = 1;
+            }
+            vclock_us += LOCKSTEP_STEP_US;
+            continue;
+        }
+        if (wait_fd(bus_uart.fd, waited ? 0 : lockstep_wait_ms)) continue;
         waited = 1;
         vclock_us += LOCKSTEP_STEP_US;  /* nothing is coming: let the driver's timeout run */
     }
@@ -109,7 +147,7 @@ static uint64_t mono_us(void)
 
 int main(int argc, char **argv)
 {
-    const char *model_path = NULL, *bus_path = NULL;
+    const char *model_path = NULL, *bus_path = NULL, *sync_path = NULL;
     const char *link_specs[MAX_LINKS];
     int info = 0, lockstep = 0, node = 1;
     long max_ticks = -1;
@@ -124,6 +162,8 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--link") && more && n_links < MAX_LINKS) link_specs[n_links++] = argv[++i];
         else if (!strcmp(a, "--node") && more) node = atoi(argv[++i]);
         else if (!strcmp(a, "--lockstep")) lockstep = 1;
+        else if (!strcmp(a, "--lockstep-wait-ms") && more) lockstep_wait_ms = atoi(argv[++i]);
+        else if (!strcmp(a, "--lockstep-sync") && more) sync_path = argv[++i];
         else if (!strcmp(a, "--ticks") && more) max_ticks = atol(argv[++i]);
         else if (!strcmp(a, "--reply-margin-us") && more) reply_margin_us = (uint32_t)strtoul(argv[++i], NULL, 10);
         else {
@@ -131,6 +171,10 @@ int main(int argc, char **argv)
             usage();
             return 2;
         }
+    }
+    if (lockstep_wait_ms < 1 || lockstep_wait_ms > 60000) {
+        fprintf(stderr, "stride_fw: --lockstep-wait-ms %d outside 1..60000\n", lockstep_wait_ms);
+        return 2;
     }
     if (node < 1 || node > 15) {
         fprintf(stderr, "stride_fw: --node %d outside 1..15\n", node);
@@ -158,6 +202,15 @@ int main(int argc, char **argv)
             return 1;
         }
         uart_hal = stride_posix_uart_hal(&bus_uart);
+        if (sync_path) {
+            if (!lockstep || strncmp(sync_path, "tcp:", 4) != 0 ||
+                !stride_posix_uart_open(&sync_uart, sync_path, baud, err, sizeof err)) {
+                fprintf(stderr, "stride_fw: --lockstep-sync %s: %s\n", sync_path,
+                        lockstep ? (strncmp(sync_path, "tcp:", 4) ? "want tcp:HOST:PORT" : err) : "needs --lockstep");
+                return 1;
+            }
+            have_sync = 1;
+        }
     }
     /* a PTY to a host process adds scheduling delay the wire does not have */
     if (reply_margin_us == 0) reply_margin_us = bus_path ? 20000u : 300u;
@@ -215,5 +268,6 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < n_links; i++) stride_posix_link_close(&links[i]);
     if (bus_path) stride_posix_uart_close(&bus_uart);
+    if (have_sync) stride_posix_uart_close(&sync_uart);
     return 0;
 }

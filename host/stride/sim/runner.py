@@ -32,6 +32,7 @@ from ..link.transports import TcpTransport
 from ..model.compiler import pack
 from ..model.spec import RobotDescription
 from ..native import posix_firmware
+from .faults import GoalAudit
 from .referee import Referee
 from .servos import MujocoServos
 from .world import SimWorld
@@ -53,9 +54,12 @@ class LockstepBus(Bus):
         self.period = period
         self.on_tick = on_tick
         self.ticked = False
+        self.observers: list[Callable[[P.Packet], None]] = []   # see every instruction (sim/faults.py)
         super().__init__(servos, backend=backend, clock=lambda: self.vtime, faults=faults)
 
     def handle(self, pkt: P.Packet):
+        for fn in self.observers:
+            fn(pkt)
         if pkt.inst == P.Inst.SYNC_WRITE and len(pkt.params) >= 2:
             addr = pkt.params[0] | (pkt.params[1] << 8)
             if addr in (GOAL_POSITION, INDIRECT_DATA):
@@ -83,16 +87,23 @@ class SimRunner:
             s = EmulatedServo(j.servo.id, table(j.servo.model), position=self.backend.servo_angle(j.index, q0[j.index]))
             servos.append(s)
         self.bus = LockstepBus(servos, self.backend, self.period, self.faults, self._boundary)
+        self.goal_audit = GoalAudit(self.robot, lambda: self.bus.vtime)
+        self.bus.observers.append(self.goal_audit)
+        self.host_heartbeats = True     # False: the host goes silent (fault injection)
         # the bus runs over loopback TCP here: a PTY's line discipline costs more per byte than
         # the rest of a tick (the firmware's UART HAL takes tcp:HOST:PORT as a serial port)
         self.listener = socket.create_server(("127.0.0.1", 0))
         self.bus_sock: socket.socket | None = None
+        self.sync_sock: socket.socket | None = None
+        self._sync_held: int | None = None
         self.tmp = tempfile.TemporaryDirectory(prefix="stride-sim-")
         blob = Path(self.tmp.name) / "model.stridemodel"
         blob.write_bytes(pack(self.robot))
         bus_addr = "tcp:127.0.0.1:%d" % self.listener.getsockname()[1]
+        # --lockstep-sync: a second connection where we tell the firmware how many instructions
+        # we have answered (so a reply we drop on purpose costs no real-time wait)
         cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
-               "--lockstep", *self.fw_args]
+               "--lockstep", "--lockstep-sync", bus_addr, *self.fw_args]
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.link_spec = None
         try:
@@ -102,6 +113,8 @@ class SimRunner:
             except TimeoutError:
                 raise SimError(f"the firmware did not open its servo bus: {self.proc.stderr.read().strip()}") from None
             self.bus_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.sync_sock, _ = self.listener.accept()
+            self.sync_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             while True:
                 line = self.proc.stdout.readline()
                 if not line:
@@ -140,7 +153,7 @@ class SimRunner:
                 break
             if not select.select([sock], [], [], 5.0)[0]:
                 raise SimError(f"no TickMark for bus cycle {self.cycles} from the firmware within 5 s")
-        if self.bus.vtime >= self._next_hb:
+        if self.host_heartbeats and self.bus.vtime >= self._next_hb:
             self._hb_seq = (self._hb_seq + 1) & 0xFF
             self.client.send("HostHeartbeat", seq=self._hb_seq, protocol=cat.PROTOCOL_VERSION)
             self._next_hb = self.bus.vtime + HEARTBEAT_PERIOD
@@ -151,6 +164,9 @@ class SimRunner:
         if self._pending:
             sock.sendall(b"".join(self._pending))
         self._pending = []
+        if self._sync_held is not None:
+            self.sync_sock.sendall(bytes([self._sync_held]))
+            self._sync_held = None
         self.bus.ticked = False
         while not self.bus.ticked:
             r, _, _ = select.select([sock], [], [], 5.0)
@@ -167,6 +183,12 @@ class SimRunner:
                     out.append(reply.data)
             if out:
                 sock.sendall(b"".join(out))
+            # after the replies: every instruction so far answered (held with the replies)
+            count = self.bus.instructions & 0xFF
+            if self.bus.ticked:
+                self._sync_held = count
+            else:
+                self.sync_sock.sendall(bytes([count]))
         for sid in sorted(self.backend.overloaded):
             self.bus.raise_hardware_error(sid, "overload")
         self.backend.overloaded.clear()
@@ -210,8 +232,9 @@ class SimRunner:
         for f in (self.proc.stdout, self.proc.stderr):
             if f:
                 f.close()
-        if self.bus_sock is not None:
-            self.bus_sock.close()
+        for s in (self.bus_sock, self.sync_sock):
+            if s is not None:
+                s.close()
         self.listener.close()
         self.tmp.cleanup()
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..dxl.faults import Faults
 from ..link import catalogue as cat
 from ..link.client import LinkError
 from ..link.operations import BY_NAME
@@ -43,7 +44,8 @@ def _parser(op) -> argparse.ArgumentParser:
 
 
 class Session:
-    def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None):
+    def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None,
+                 faults: Faults | None = None):
         self.robot = robot
         self.name = name
         self.lines = [ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
@@ -52,7 +54,7 @@ class Session:
         self.world = world
         self._loads_seen = 0
         self._pushes: list[tuple[float, str]] = []
-        self.runner = SimRunner(robot, world, fw_args=fw_args or [], on_tick=[self._tick])
+        self.runner = SimRunner(robot, world, faults=faults or Faults(), fw_args=fw_args or [], on_tick=[self._tick])
         self.telemetry = Telemetry()
         self.telemetry.now = lambda: self.runner.sim_time
         self.client = self.runner.client
@@ -161,6 +163,10 @@ class Session:
             "footprint_error_deg": round(err_deg, 3),
             "zmp_inside_ratio": round(ref.zmp_inside_ratio, 4),
             "violation_steps": sorted(violation_steps),
+            # every goal write audited on the wire: a goal outside its joint's limits (or a
+            # non-finite target turned into ticks) is counted here (sim/faults.py GoalAudit)
+            "goal_writes": self.runner.goal_audit.writes,
+            "goal_violations": len(self.runner.goal_audit.violations),
             "sim_seconds": round(self.runner.sim_time, 3),
             "wall_seconds": round(wall, 3),
             "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,
