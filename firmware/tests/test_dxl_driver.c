@@ -577,6 +577,29 @@ static void test_without_sequence_check(void **st)
     assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[0], 0.3f));
 }
 
+/* A NaN or infinite goal (a bug upstream) never reaches a servo: it keeps its last goal,
+ * and the count says it happened; a NaN effort writes no effort. */
+static void test_non_finite_goals_are_never_sent(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, -1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    float q[2] = {0.3f, -0.2f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    int32_t t0 = (int32_t)stride_dxl_get32(&S[0].reg[116]), t1 = (int32_t)stride_dxl_get32(&S[1].reg[116]);
+    assert_int_equal(t0, stride_dxl_joint_to_ticks(&cfg.servo[0], 0.3f));
+    float bad[2] = {NAN, -INFINITY}, effort[2] = {NAN, NAN};
+    assert_true(stride_dxl_cycle_start(&bus, bad, effort));
+    run(100000);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), t0);
+    assert_int_equal((int32_t)stride_dxl_get32(&S[1].reg[116]), t1);
+    assert_int_equal(stride_dxl_get_stats(&bus)->bad_goals, 4);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -593,6 +616,7 @@ int main(void)
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
+        cmocka_unit_test_setup(test_non_finite_goals_are_never_sent, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
