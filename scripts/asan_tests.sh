@@ -17,6 +17,7 @@ cmake --build "$B" --target stride_fw stride_dxl_probe stride_link_echo -j "$JOB
   | grep -v "^\[\|Built target\|Scanning\|Consolidate" || true
 rm -rf "$B/reports" && mkdir -p "$B/reports"
 export STRIDE_POSIX_DIR=$PWD/$B/ports/posix
+export STRIDE_FW=$STRIDE_POSIX_DIR/stride_fw            # also what hil_tests takes (or --fw)
 export STRIDE_BUILD=${STRIDE_BUILD:-$PWD/build/host}   # libstride.so for ctypes stays the plain build
 export ASAN_OPTIONS=log_path=$PWD/$B/reports/asan:abort_on_error=1:detect_leaks=1
 export UBSAN_OPTIONS=log_path=$PWD/$B/reports/ubsan:print_stacktrace=1:halt_on_error=1

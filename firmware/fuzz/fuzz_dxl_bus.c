@@ -5,8 +5,10 @@
  * asks for non-finite goals; bit 2 = efforts too. The rest: a stream of reply chunks, each
  * a length byte L then L bytes handed to the driver's next read (L = 0: nothing comes
  * now, time passes). Properties: no out-of-bounds access or UB; every goal position the
- * driver writes (SYNC_WRITE, decoded from what it sent) is a joint angle inside the
- * joint's limits, whatever goals it was given; feedback taken is finite. */
+ * driver writes (SYNC_WRITE, decoded from what it sent) is the goal it was given, clamped
+ * to the joint's limits, and where that goal was not finite the servo's previous goal (a
+ * NaN must not become a position: on x86 it would turn into the centre tick, 0 rad);
+ * feedback taken is finite. */
 #include "fuzz_common.h"
 #include "stride_dxl.h"
 #include "stride_dxl_robot.h"
@@ -18,6 +20,9 @@ static fuzz_in in;
 static uint32_t clock_us;
 static stride_dxl_decoder wdec;
 static stride_dxl_packet wpkt;
+static float given[STRIDE_DXL_MAX_SERVOS];        /* goals of the cycle in flight */
+static int32_t last_ticks[STRIDE_DXL_MAX_SERVOS];
+static uint32_t have_last;
 
 static void check_goal_write(const stride_dxl_packet *p)
 {
@@ -31,8 +36,18 @@ static void check_goal_write(const stride_dxl_packet *p)
         for (int s = 0; s < cfg.n_servos; s++)
             if (cfg.servo[s].id == id) i = s;
         FUZZ_CHECK(i >= 0);
-        float q = stride_dxl_ticks_to_joint(&cfg.servo[i], (int32_t)stride_dxl_get32(&p->params[k + 1]));
+        int32_t ticks = (int32_t)stride_dxl_get32(&p->params[k + 1]);
+        float q = stride_dxl_ticks_to_joint(&cfg.servo[i], ticks);
         FUZZ_CHECK(q >= cfg.servo[i].q_min - 0.002f && q <= cfg.servo[i].q_max + 0.002f);
+        float g = given[i];
+        if (isfinite(g)) {
+            g = g < cfg.servo[i].q_min ? cfg.servo[i].q_min : (g > cfg.servo[i].q_max ? cfg.servo[i].q_max : g);
+            FUZZ_CHECK(ticks == stride_dxl_joint_to_ticks(&cfg.servo[i], g));
+        } else if (have_last & (1u << i)) {
+            FUZZ_CHECK(ticks == last_ticks[i]);
+        }
+        last_ticks[i] = ticks;
+        have_last |= 1u << i;
     }
 }
 
@@ -81,6 +96,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     in = (fuzz_in){data, size};
     uint8_t mode = fz_u8(&in);
     clock_us = 0;
+    have_last = 0;
     stride_dxl_decoder_init(&wdec);
     stride_hal_uart uart = {uart_write, uart_read, uart_tx_done, NULL, NULL, STRIDE_DXL_DEFAULT_BAUD};
     stride_hal_clock clk = {now, NULL};
@@ -111,6 +127,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         if (cycle == 10) stride_dxl_set_torque(&bus, true);
         if (cycle == 20) (void)stride_dxl_reboot(&bus, 3);
+        if (stride_dxl_get_state(&bus) == STRIDE_DXL_READY || stride_dxl_get_state(&bus) == STRIDE_DXL_FAULT) {
+            if (!stride_dxl_busy(&bus)) memcpy(given, goal, sizeof given);
+        }
         (void)stride_dxl_cycle_start(&bus, goal, (mode & 4u) ? effort : NULL);
         for (int i = 0; i < cfg.n_servos; i++) {
             const stride_dxl_servo_status *s = stride_dxl_servo(&bus, i);

@@ -1,9 +1,10 @@
 """Fault injection and safety audits for the lockstep simulation (docs/reliability.md).
 
 GoalAudit watches every goal-position SYNC_WRITE the firmware sends to the mock bus and
-checks each servo's goal, decoded back to a joint angle, against the joint's limits: a NaN
-or infinite target turned into ticks lands far outside them, so "every target finite and
-inside its limits" is checked on the wire, where it matters. It keeps the last goals (to
+checks each servo's goal, decoded back to a joint angle, against the joint's limits, on the
+wire, where it matters. (A non-finite target cannot be told from the wire alone: on x86 a
+NaN would become the centre tick, 0 rad, inside most limits. The firmware's own gate and the
+driver catch those; cmocka and the fuzzers test them.) It keeps the last goals (to
 check that a faulted controller holds them) and a list of violations; SimRunner attaches one
 to every run, and the scenario tests assert it stays empty.
 
