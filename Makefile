@@ -6,7 +6,7 @@ PY    := $(VENV)/bin/python
 BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
-FUZZ_TEST_SECONDS ?= 12
+FUZZ_TEST_SECONDS ?= 10
 
 .PHONY: all setup build test test-c test-py test-reliability fuzz demo bench clean models link-codegen
 

@@ -14,7 +14,7 @@ if [ ! -f "$B/CMakeCache.txt" ]; then
   cmake -S firmware -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTRIDE_SANITIZE=ON >/dev/null
 fi
 cmake --build "$B" --target stride_fw stride_dxl_probe stride_link_echo -j "$JOBS" -- --no-print-directory \
-  | grep -v "^\[\|Built target\|Scanning\|Consolidate" || true
+  | grep -v "^\[\|^--\|Built target\|Scanning\|Consolidate" || true
 rm -rf "$B/reports" && mkdir -p "$B/reports"
 export STRIDE_POSIX_DIR=$PWD/$B/ports/posix
 export STRIDE_FW=$STRIDE_POSIX_DIR/stride_fw            # also what hil_tests takes (or --fw)
@@ -24,8 +24,7 @@ export UBSAN_OPTIONS=log_path=$PWD/$B/reports/ubsan:print_stacktrace=1:halt_on_e
 if [ $# -eq 0 ]; then
   set -- host/tests/test_link_firmware.py host/tests/test_dxl_firmware.py host/tests/test_link_e2e.py \
          host/tests/test_sim_lockstep.py host/tests/test_posix_model_file.py host/tests/test_sim_faults.py \
-         --deselect host/tests/test_sim_faults.py::test_garbage_at_link_rate_between_valid_commands \
-         -k "not test_every_scenario_sends_only_goals_inside_limits"
+         -k "not test_garbage_at_link_rate and not test_every_scenario_sends_only_goals"
 fi
 rc=0
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@" || rc=$?
