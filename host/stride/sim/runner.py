@@ -28,7 +28,7 @@ from ..dxl.server import PtyTransport
 from ..dxl.servo import EmulatedServo
 from ..link import catalogue as cat
 from ..link.client import LinkClient
-from ..link.transports import TcpTransport
+from ..link.transports import LinkSpecError, TcpTransport
 from ..model.compiler import pack
 from ..model.spec import RobotDescription
 from ..native import posix_firmware
@@ -76,6 +76,7 @@ class SimRunner:
     faults: Faults = field(default_factory=Faults)
     fw_args: list[str] = field(default_factory=list)
     on_tick: list[Callable[["SimRunner"], None]] = field(default_factory=list)
+    target: str = "posix"   # "qemu": the STM32F4 image in QEMU, lockstep mode (stride.qemu)
 
     def __post_init__(self) -> None:
         self.period = 1.0 / self.robot.gait["control_rate_hz"]
@@ -100,12 +101,23 @@ class SimRunner:
         blob = Path(self.tmp.name) / "model.stridemodel"
         blob.write_bytes(pack(self.robot))
         bus_addr = "tcp:127.0.0.1:%d" % self.listener.getsockname()[1]
-        # --lockstep-sync: a second connection where we tell the firmware how many instructions
-        # we have answered (so a reply we drop on purpose costs no real-time wait)
-        cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
-               "--lockstep", "--lockstep-sync", bus_addr, *self.fw_args]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.board = None
         self.link_spec = None
+        if self.target == "qemu":
+            from ..qemu import MODE_LOCKSTEP, QemuBoard
+
+            # the machine starts once its link has a host (wait_for_link), so no output is lost
+            self.board = QemuBoard(bus_addr[4:], mode=MODE_LOCKSTEP, model_blob=blob.read_bytes(), wait_for_link=True)
+            self.proc = self.board.proc
+            self.link_spec = self.board.link
+        elif self.target == "posix":
+            # --lockstep-sync: a second connection where we tell the firmware how many
+            # instructions we have answered (so a reply we drop on purpose costs no real-time wait)
+            cmd = [str(posix_firmware()), "--model", str(blob), "--bus", bus_addr, "--link", "tcp:127.0.0.1:0",
+                   "--lockstep", "--lockstep-sync", bus_addr, *self.fw_args]
+            self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        else:
+            raise SimError(f"unknown target '{self.target}' (posix or qemu)")
         try:
             self.listener.settimeout(10.0)
             try:
@@ -113,18 +125,24 @@ class SimRunner:
             except TimeoutError:
                 raise SimError(f"the firmware did not open its servo bus: {self.proc.stderr.read().strip()}") from None
             self.bus_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.sync_sock, _ = self.listener.accept()
-            self.sync_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            while True:
-                line = self.proc.stdout.readline()
-                if not line:
-                    raise SimError(f"firmware exited at start: {self.proc.stderr.read().strip()}")
-                if line.startswith("LINK "):
-                    self.link_spec = "tcp:" + line.split()[2]
-                if line.startswith("READY"):
-                    break
-            self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
-                                     ack_timeout=1.0, driver=self.drive)
+            if self.target == "posix":
+                self.sync_sock, _ = self.listener.accept()
+                self.sync_sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            if self.board is not None:
+                self.client = LinkClient(_connect(self.link_spec[4:]), node=1, heartbeat_period=0,
+                                         ack_timeout=1.0, driver=self.drive)
+                self.board.read_until("READY")
+            else:
+                while True:
+                    line = self.proc.stdout.readline()
+                    if not line:
+                        raise SimError(f"firmware exited at start: {self.proc.stderr.read().strip()}")
+                    if line.startswith("LINK "):
+                        self.link_spec = "tcp:" + line.split()[2]
+                    if line.startswith("READY"):
+                        break
+                self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
+                                         ack_timeout=1.0, driver=self.drive)
         except BaseException:
             self.close()
             raise
@@ -164,9 +182,9 @@ class SimRunner:
         if self._pending:
             sock.sendall(b"".join(self._pending))
         self._pending = []
-        if self._sync_held is not None:
+        if self._sync_held is not None and self.sync_sock is not None:
             self.sync_sock.sendall(bytes([self._sync_held]))
-            self._sync_held = None
+        self._sync_held = None
         self.bus.ticked = False
         while not self.bus.ticked:
             r, _, _ = select.select([sock], [], [], 5.0)
@@ -187,7 +205,7 @@ class SimRunner:
             count = self.bus.instructions & 0xFF
             if self.bus.ticked:
                 self._sync_held = count
-            else:
+            elif self.sync_sock is not None:
                 self.sync_sock.sendall(bytes([count]))
         for sid in sorted(self.backend.overloaded):
             self.bus.raise_hardware_error(sid, "overload")
@@ -222,7 +240,9 @@ class SimRunner:
                 self.client.close()
             except Exception:
                 pass
-        if self.proc.poll() is None:
+        if getattr(self, "board", None) is not None:
+            self.board.close()
+        elif self.proc.poll() is None:
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=3)
@@ -230,7 +250,7 @@ class SimRunner:
                 self.proc.kill()
                 self.proc.wait()
         for f in (self.proc.stdout, self.proc.stderr):
-            if f:
+            if f and not f.closed:
                 f.close()
         for s in (self.bus_sock, self.sync_sock):
             if s is not None:
@@ -243,6 +263,18 @@ class SimRunner:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _connect(target: str, timeout: float = 10.0) -> TcpTransport:
+    """A TcpTransport to a listener that may not be up yet (QEMU opens it while starting)."""
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return TcpTransport(target)
+        except LinkSpecError:
+            if time.monotonic() > end:
+                raise SimError(f"nothing listens on the firmware's link {target}") from None
+            time.sleep(0.05)
 
 
 def run_realtime(robot: RobotDescription, announce=print) -> None:

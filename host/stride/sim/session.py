@@ -45,7 +45,7 @@ def _parser(op) -> argparse.ArgumentParser:
 
 class Session:
     def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None,
-                 faults: Faults | None = None):
+                 target: str = "posix", faults: Faults | None = None):
         self.robot = robot
         self.name = name
         self.lines = [ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
@@ -54,13 +54,15 @@ class Session:
         self.world = world
         self._loads_seen = 0
         self._pushes: list[tuple[float, str]] = []
-        self.runner = SimRunner(robot, world, faults=faults or Faults(), fw_args=fw_args or [], on_tick=[self._tick])
+        self.runner = SimRunner(robot, world, faults=faults or Faults(), fw_args=fw_args or [], on_tick=[self._tick],
+                                target=target)
         self.telemetry = Telemetry()
         self.telemetry.now = lambda: self.runner.sim_time
         self.client = self.runner.client
         self.client.subscribe(self.telemetry)
         self.requested_steps = 0
         self.log: list[str] = []
+        self.refused: dict | None = None   # the command the board refused, which ended the script
 
     def _tick(self, runner: SimRunner) -> None:
         for end, body in list(self._pushes):
@@ -118,8 +120,12 @@ class Session:
                 try:
                     self.run_line(line)
                 except LinkError as exc:
+                    # a refusal ends the script the way it ends on hardware: the board stays
+                    # where it is (standing, holding) and says why
                     self.log.append(f"{self.runner.sim_time:8.3f} {line}: refused: {exc}")
-                    raise
+                    self.refused = {"command": line, "reason": str(exc)}
+                    self.runner.run_for(1.0)
+                    break
         finally:
             summary = self.summary()
         return summary
@@ -167,6 +173,9 @@ class Session:
             # non-finite target turned into ticks) is counted here (sim/faults.py GoalAudit)
             "goal_writes": self.runner.goal_audit.writes,
             "goal_violations": len(self.runner.goal_audit.violations),
+            "refused": self.refused,
+            "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
+            "final_state": self._state(),
             "sim_seconds": round(self.runner.sim_time, 3),
             "wall_seconds": round(wall, 3),
             "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,
@@ -182,13 +191,13 @@ class Session:
         self.close()
 
 
-def scenario_session(name: str, robot: RobotDescription) -> Session:
-    return Session(robot, scenarios.script(name, robot), name=name)
+def scenario_session(name: str, robot: RobotDescription, target: str = "posix") -> Session:
+    return Session(robot, scenarios.script(name, robot), name=name, target=target)
 
 
-def script_session(path: Path, robot: RobotDescription) -> Session:
+def script_session(path: Path, robot: RobotDescription, target: str = "posix") -> Session:
     try:
         lines = Path(path).read_text().splitlines()
     except OSError as exc:
         raise ScriptError(f"cannot read script {path}: {exc}") from None
-    return Session(robot, lines, name=Path(path).stem)
+    return Session(robot, lines, name=Path(path).stem, target=target)
