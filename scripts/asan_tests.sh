@@ -16,7 +16,7 @@ if [ ! -f "$B/CMakeCache.txt" ]; then
   cmake -S firmware -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTRIDE_SANITIZE=ON >/dev/null
 fi
 cmake --build "$B" --target stride_fw stride_dxl_probe stride_link_echo -j "$JOBS" -- --no-print-directory 2>&1 \
-  | grep -v "^\[\|^--\|Built target\|Scanning\|Consolidate" || true
+  | { grep -v "^\[\|^--\|Built target\|Scanning\|Consolidate" || true; }
 rm -rf "$B/reports" && mkdir -p "$B/reports"
 export STRIDE_POSIX_DIR=$PWD/$B/ports/posix
 export STRIDE_FW=$STRIDE_POSIX_DIR/stride_fw            # also what hil_tests takes (or --fw)

@@ -13,7 +13,7 @@ B=build/fuzz
 if [ ! -f "$B/CMakeCache.txt" ]; then
   CC=clang cmake -S firmware -B "$B" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTRIDE_FUZZ=ON >/dev/null
 fi
-cmake --build "$B" --target fuzz_targets -j "$JOBS" -- --no-print-directory 2>&1 | grep -v "^\[\|^--\|Built target\|Scanning\|Consolidate" || true
+cmake --build "$B" --target fuzz_targets -j "$JOBS" -- --no-print-directory 2>&1 | { grep -v "^\[\|^--\|Built target\|Scanning\|Consolidate" || true; }
 if [ $# -gt 0 ]; then targets=("$@"); else
   targets=(); for f in firmware/fuzz/fuzz_*.c; do targets+=("$(basename "$f" .c)"); done
 fi

@@ -255,12 +255,19 @@ int main(int argc, char **argv)
             next_us += period_us;
             uint64_t now = mono_us();
             if (now > next_us + 10u * period_us) next_us = now; /* fell far behind: do not burst */
-            while (!stop_flag && mono_us() < next_us) {
+            /* A tick that ran past its slot (a slow machine, a sanitizer build) still lets the
+             * bus finish its cycle, for up to one more period: not polling it would time every
+             * servo out and fault the bus. The loop then runs slower (overruns are counted). */
+            uint64_t bus_deadline = next_us > now ? next_us : now + period_us;
+            for (;;) {
+                uint64_t tn = mono_us();
+                int busy = app.have_bus && stride_dxl_busy(&app.bus);
+                if (stop_flag || (tn >= next_us && (!busy || tn >= bus_deadline))) break;
                 if (app.have_bus) stride_dxl_poll(&app.bus);
-                uint64_t left = next_us > mono_us() ? next_us - mono_us() : 0;
+                uint64_t until = tn < next_us ? next_us : bus_deadline;
                 if (app.have_bus && stride_dxl_busy(&app.bus)) {
-                    wait_fd(bus_uart.fd, left > 1000 ? 1 : 0);
-                } else {
+                    wait_fd(bus_uart.fd, until - tn > 1000 ? 1 : 0);
+                } else if (tn < next_us) {
                     sleep_until_us(next_us);
                 }
             }
