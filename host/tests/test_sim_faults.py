@@ -271,7 +271,7 @@ def test_faulted_walk_runs_are_identical(ref_robot):
 def test_every_scenario_sends_only_goals_inside_limits(name, ref_robot):
     """Every shipped scenario (the walks judged by test_sim_scenarios.py assert the same there):
     each goal write of the whole run, decoded on the wire, finite and inside the joint limits,
-    whatever the run's outcome (some heavy-load scenarios still fall: docs/simulation.md)."""
+    whatever the run's outcome (a refused walk or a fall included)."""
     with scenario_session(name, ref_robot) as s:
         summary = s.run()
     assert summary["goal_writes"] > 100 and summary["goal_violations"] == 0, s.runner.goal_audit.violations[:5]
