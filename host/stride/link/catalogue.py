@@ -4,11 +4,13 @@ tables of the DBC give the words for result codes, states and feet."""
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
 import cantools
+from cantools.database.conversion import IdentityConversion, LinearConversion, LinearIntegerConversion
 
 from ..native import REPO_ROOT
 
@@ -77,8 +79,8 @@ class Decoded:
         return self.signals[key]
 
 
-def decode(can_id: int, data: bytes) -> Decoded | None:
-    """Decode a frame; None for IDs not in the catalogue or wrong lengths."""
+def decode_reference(can_id: int, data: bytes) -> Decoded | None:
+    """decode() through cantools' own Message.decode: the reference the fast path is tested against."""
     try:
         msg = database().get_message_by_frame_id(can_id & ~NODE_MASK)
     except KeyError:
@@ -87,6 +89,68 @@ def decode(can_id: int, data: bytes) -> Decoded | None:
         return None
     values = msg.decode(data, decode_choices=False, scaling=True)
     return Decoded(msg.name, can_id & NODE_MASK, dict(values))
+
+
+_FLOAT = {32: struct.Struct("<f"), 64: struct.Struct("<d")}
+
+
+class _FastDecoder:
+    """One message's decode as cantools does it (decode_choices=False, scaling=True), from
+    the same database: every signal of the DBC is Intel byte order and unmultiplexed, so
+    a signal is a shift and mask of the frame read as one little-endian integer, then the
+    signal's own conversion (the same `raw * scale + offset` expression). Several times
+    faster than Message.decode, which the lockstep simulation pays for every telemetry frame."""
+
+    def __init__(self, msg) -> None:
+        self.name = msg.name
+        self.length = msg.length
+        self.signals = []
+        for sig in msg.signals:
+            if sig.byte_order != "little_endian" or sig.multiplexer_ids or sig.is_multiplexer:
+                raise ValueError(f"{msg.name}.{sig.name}: only unmultiplexed Intel signals have a fast decode")
+            if sig.is_float and sig.length not in _FLOAT:
+                raise ValueError(f"{msg.name}.{sig.name}: float of {sig.length} bits")
+            conv = sig.conversion
+            if type(conv) in (LinearConversion, LinearIntegerConversion):
+                kind, a, b = 1, conv.scale, conv.offset
+            elif type(conv) is IdentityConversion:
+                kind, a, b = 0, None, None
+            else:  # named values and anything else: the conversion itself, choices not decoded
+                kind, a, b = 2, conv.raw_to_scaled, None
+            mask = (1 << sig.length) - 1
+            self.signals.append((sig.name, sig.start, mask, sig.is_signed and not sig.is_float,
+                                 _FLOAT[sig.length].unpack if sig.is_float else None, kind, a, b))
+
+    def __call__(self, data: bytes) -> dict[str, Any]:
+        word = int.from_bytes(data, "little")
+        out: dict[str, Any] = {}
+        for name, start, mask, signed, unpack_float, kind, a, b in self.signals:
+            raw = (word >> start) & mask
+            if signed and raw > mask >> 1:
+                raw -= mask + 1
+            elif unpack_float is not None:
+                raw = unpack_float(raw.to_bytes((mask.bit_length() + 7) // 8, "little"))[0]
+            if kind == 1:
+                out[name] = raw * a + b
+            elif kind == 0:
+                out[name] = raw
+            else:
+                out[name] = a(raw, False)
+        return out
+
+
+@lru_cache(maxsize=1)
+def _fast_decoders() -> dict[int, _FastDecoder]:
+    return {m.frame_id: _FastDecoder(m) for m in database().messages}
+
+
+def decode(can_id: int, data: bytes) -> Decoded | None:
+    """Decode a frame; None for IDs not in the catalogue or wrong lengths. Same values, types
+    and signal order as decode_reference (cantools), by a precomputed shift-and-mask per signal."""
+    dec = _fast_decoders().get(can_id & ~NODE_MASK)
+    if dec is None or len(data) != dec.length:
+        return None
+    return Decoded(dec.name, can_id & NODE_MASK, dec(data))
 
 
 def choices(message_name: str, signal: str) -> dict[int, str]:

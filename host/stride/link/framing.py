@@ -4,6 +4,7 @@ delimiters; the streaming decoder resynchronises at the next zero after noise.""
 
 from __future__ import annotations
 
+import binascii
 from dataclasses import dataclass, field
 
 MAX_ID = 0x7FF
@@ -11,6 +12,12 @@ COBS_MAX = 14  # record of 13 bytes plus the COBS overhead byte
 
 
 def crc16_ccitt(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection): binascii's crc_hqx is
+    this CRC (in C); crc16_ccitt_bitwise is the definition it is tested against."""
+    return binascii.crc_hqx(data, crc)
+
+
+def crc16_ccitt_bitwise(data: bytes, crc: int = 0xFFFF) -> int:
     for b in data:
         crc ^= b << 8
         for _ in range(8):
@@ -67,6 +74,32 @@ class Deframer:
     _overflow: bool = False
 
     def feed(self, data: bytes) -> list[tuple[int, bytes]]:
+        # split at the delimiters (in C) rather than a loop per byte: the first piece continues
+        # the record in progress, the last one starts the next; a run of more than COBS_MAX
+        # bytes is an overflow (malformed at its closing zero), of which COBS_MAX are kept
+        frames = []
+        pieces = bytes(data).split(b"\x00")
+        buf = self._buf
+        for k, piece in enumerate(pieces):
+            if len(buf) + len(piece) > COBS_MAX:
+                self._overflow = True
+                buf += piece[:COBS_MAX - len(buf)]
+            else:
+                buf += piece
+            if k == len(pieces) - 1:
+                break  # no zero after it yet
+            if self._overflow:
+                self.malformed += 1
+            elif buf:
+                f = self._finish(bytes(buf))
+                if f:
+                    frames.append(f)
+            buf.clear()
+            self._overflow = False
+        return frames
+
+    def feed_bytewise(self, data: bytes) -> list[tuple[int, bytes]]:
+        """feed() one byte per step: the definition it is tested against."""
         frames = []
         for b in data:
             if b:
