@@ -51,3 +51,28 @@ def test_variant_stands_and_pushed_robot_falls(variant):
         w.set_targets(q)
         w.step(0.005)
     assert w.fallen()
+
+
+def test_referee_float_paths_equal_the_world_arrays(ref_robot, ref_core):
+    """foot_loads / sole_xy_yaw / sole_corners (the referee's per-tick floats) give what
+    foot_contacts / sole_pose / sole_rectangle give, through standing, a foot lifting off
+    and a fall."""
+    w, q = stand(ref_robot, ref_core, seconds=0.3)
+    w.apply_force(ref_robot.bodies[0].name, [0.0, 25.0 * ref_robot.total_mass, 0.0])
+    seen = set()
+    for k in range(300):
+        if k == 30:
+            w.clear_forces()
+        w.set_targets(q)
+        w.step(0.005)
+        fz, cop = w.foot_loads()
+        for side, f in enumerate(w.foot_contacts()):
+            assert fz[side] == pytest.approx(f.force[2], rel=1e-9, abs=1e-9)
+            assert (cop[side] is None) == (f.cop is None)
+            if f.cop is not None:
+                assert cop[side] == pytest.approx(tuple(f.cop), abs=1e-9)
+            seen.add((side, f.in_contact))
+            p, yaw = w.sole_pose(side)
+            assert w.sole_xy_yaw(side) == pytest.approx((*p, yaw), abs=1e-12)
+            assert np.array(w.sole_corners(side)) == pytest.approx(w.sole_rectangle(side), abs=1e-12)
+    assert {(0, True), (0, False), (1, True)} <= seen  # both loaded and airborne feet were compared

@@ -7,8 +7,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .world import SimWorld
 
 LIFT_FORCE = 0.5          # N: below this a foot counts as airborne
@@ -25,7 +23,7 @@ class Landing:
     yaw: float
 
 
-def point_in_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
+def point_in_polygon(p, poly) -> bool:
     """Convex polygon (corners in order) contains p, border included."""
     sign = 0.0
     n = len(poly)
@@ -52,18 +50,20 @@ class Referee:
     min_pelvis_height: float = math.inf
     _airborne: list[bool] = field(default_factory=lambda: [False, False])
     _settle: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    _last_pos: list[np.ndarray | None] = field(default_factory=lambda: [None, None])
+    _last_pos: list[tuple[float, float, float] | None] = field(default_factory=lambda: [None, None])
 
     def observe(self, dt: float) -> None:
-        """Call once per control tick after the physics advanced."""
+        """Call once per control tick after the physics advanced. Works in plain floats (the
+        world's foot_loads, sole_xy_yaw, sole_corners): numpy on arrays of three costs more
+        per tick than the physics step it judges."""
         w = self.world
-        feet = w.foot_contacts()
-        loaded = [f.force[2] > LIFT_FORCE for f in feet]
+        fz, cops = w.foot_loads()
+        loaded = (fz[0] > LIFT_FORCE, fz[1] > LIFT_FORCE)
         for side in (0, 1):
-            pos, yaw = w.sole_pose(side)
+            x, y, z, yaw = w.sole_xy_yaw(side)
             last = self._last_pos[side]
-            speed = 0.0 if last is None else float(np.linalg.norm(pos - last)) / dt
-            self._last_pos[side] = pos
+            speed = 0.0 if last is None else math.sqrt((x - last[0]) ** 2 + (y - last[1]) ** 2 + (z - last[2]) ** 2) / dt
+            self._last_pos[side] = (x, y, z)
             if not loaded[side]:
                 self._airborne[side] = True
                 self._settle[side] = 0.0
@@ -71,14 +71,16 @@ class Referee:
                 self._settle[side] = self._settle[side] + dt if speed < SETTLE_SPEED else 0.0
                 if self._settle[side] >= SETTLE_TIME:
                     self._airborne[side] = False
-                    self.landings.append(Landing(side, w.time, float(pos[0]), float(pos[1]), yaw))
+                    self.landings.append(Landing(side, w.time, x, y, yaw))
         if loaded[0] != loaded[1]:
             stance = 0 if loaded[0] else 1
             self.single_support_ticks += 1
-            cop = feet[stance].cop
-            if cop is not None and point_in_polygon(cop, w.sole_rectangle(stance)):
+            cop = cops[stance]
+            if cop is not None and point_in_polygon(cop, w.sole_corners(stance)):
                 self.zmp_inside_ticks += 1
-        self.min_pelvis_height = min(self.min_pelvis_height, w.pelvis_height())
+        h = w.pelvis_height()
+        if h < self.min_pelvis_height:
+            self.min_pelvis_height = h
         if not self.fell and w.fallen():
             self.fell = True
             self.fell_at = w.time

@@ -262,6 +262,74 @@ class SimWorld:
             out.append(FootContact(F, cop, fz > 1e-6))
         return out
 
+    def foot_loads(self) -> tuple[list[float], list[tuple[float, float] | None]]:
+        """Per foot (left, right): the floor's normal push (N, foot_contacts' force[2]) and
+        the centre of pressure (x, y) or None, as foot_contacts finds them, for what the
+        referee needs each tick: one pass over the contacts in plain floats instead of
+        small arrays per contact (for an elliptic cone mj_contactForce is the contact's
+        rows of efc_force, normal first)."""
+        d = self.data
+        fz = [0.0, 0.0]
+        mx = [0.0, 0.0]
+        my = [0.0, 0.0]
+        n = d.ncon
+        if n:
+            con = d.contact
+            floor = self.floor_id
+            soles = self.sole_ids
+            efc = d.efc_force
+            pyramidal = self.model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+            f6 = np.zeros(6)
+            for g1, g2, adr, dim, fr, pos, i in zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist(),
+                                                   con.dim.tolist(), con.frame.tolist(), con.pos.tolist(), range(n)):
+                if g1 == floor:
+                    other = g2
+                elif g2 == floor:
+                    other = g1
+                else:
+                    continue
+                if other == soles[0]:
+                    side = 0
+                elif other == soles[1]:
+                    side = 1
+                else:
+                    continue
+                if adr < 0:
+                    continue  # no force (mj_contactForce gives zeros)
+                if pyramidal:
+                    mujoco.mj_contactForce(self.model, d, i, f6)
+                    f0, f1, f2 = float(f6[0]), float(f6[1]), float(f6[2])
+                else:
+                    f0 = float(efc[adr])
+                    f1, f2 = (float(efc[adr + 1]), float(efc[adr + 2])) if dim >= 3 else (0.0, 0.0)
+                # world z of the force (frame rows: normal, tangent1, tangent2); the floor's
+                # push on the foot is the one pointing up
+                z = abs(fr[2] * f0 + fr[5] * f1 + fr[8] * f2)
+                fz[side] += z
+                mx[side] += z * pos[0]
+                my[side] += z * pos[1]
+        cop = [(mx[k] / fz[k], my[k] / fz[k]) if fz[k] > 1e-6 else None for k in (0, 1)]
+        return fz, cop
+
+    def sole_xy_yaw(self, side: int) -> tuple[float, float, float, float]:
+        """sole_pose in plain floats: (x, y, z, yaw)."""
+        gid = self.sole_ids[side]
+        d = self.data
+        x, y, z = d.geom_xpos[gid].tolist()
+        r = d.geom_xmat[gid].tolist()
+        h = -SOLE_THICKNESS / 2
+        return x + r[2] * h, y + r[5] * h, z + r[8] * h, math.atan2(r[3], r[0])
+
+    def sole_corners(self, side: int) -> list[tuple[float, float]]:
+        """sole_rectangle as (x, y) tuples."""
+        gid = self.sole_ids[side]
+        d = self.data
+        cx, cy, _ = d.geom_xpos[gid].tolist()
+        r = d.geom_xmat[gid].tolist()
+        hx, hy = self.model.geom_size[gid][:2].tolist()
+        return [(cx + r[0] * sx * hx + r[1] * sy * hy, cy + r[3] * sx * hx + r[4] * sy * hy)
+                for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+
     def sole_pose(self, side: int) -> tuple[np.ndarray, float]:
         """World position of a sole's centre on its contact face and its heading (yaw)."""
         gid = self.sole_ids[side]
