@@ -248,3 +248,18 @@ def test_decoder_gives_up_a_cut_packet_when_any_later_packet_is_complete():
     d = P.Decoder()
     d.feed(stream)
     assert [(p.id, p.inst, p.error, p.params) for p in d.packets()] == [(0, 0x55, 0, bytes(5)), (0, 0x55, 0, b"")]
+
+
+def test_fast_status_block_equals_the_definition():
+    """The fast reply with its CRCs from the linear tables (fast_status_block) against the
+    reply with every CRC computed from the packet's start (fast_status_reference)."""
+    rng = random.Random(9)
+    for _ in range(300):
+        n, length = rng.randint(1, 30), rng.choice((1, 2, 4, 11, 20))
+        ids = bytes(rng.randrange(253) for _ in range(n))
+        errs = bytes(rng.choice((0, 0x80, 0x83, 7)) for _ in range(n))
+        block = rng.randbytes(n * length)
+        parts = [(ids[k], errs[k], block[k * length:(k + 1) * length]) for k in range(n)]
+        assert P.fast_status_block(ids, errs, block, length) == P.fast_status_reference(parts)
+    with pytest.raises(ValueError):
+        P.fast_status_block(b"\x01\x02", b"\x00", b"\x00\x00", 1)

@@ -11,12 +11,15 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+import numpy as np
+
+from . import control_table as ct
 from . import protocol as P
 from .control_table import HW_ERROR_NAMES
 from .faults import Faults
-from .motion import FirstOrderServo, MotionBackend
+from .motion import ArrayMotion, FirstOrderServo, MotionBackend
 from .protocol import Err, Inst
-from .servo import EmulatedServo
+from .servo import _LIMIT_ABS, _LIMIT_POSITION, EmulatedServo
 
 CLEAR_MULTI_TURN = bytes((0x01, 0x44, 0x58, 0x4C, 0x22))
 _GROUP = frozenset((Inst.SYNC_READ, Inst.FAST_SYNC_READ, Inst.BULK_READ, Inst.FAST_BULK_READ,
@@ -29,6 +32,279 @@ class Reply:
     data: bytes
 
 
+_UNSET = object()
+_DTYPES = {(1, False): "u1", (1, True): "i1", (2, False): "<u2", (2, True): "<i2", (4, False): "<u4", (4, True): "<i4"}
+
+
+class _ArrayAdvance:
+    """Bus.advance for a backend with the ArrayMotion face: the registers a position servo
+    follows (Torque Enable, Goal Position, Homing Offset) gathered from every servo's
+    memory at once, one step_arrays call, and the Present registers, Moving and Realtime
+    Tick computed as arrays with the very expressions of EmulatedServo.command and
+    sync_present (numpy's rint rounds half to even as Python's round does) and written back
+    as one slice per servo. Only for plain EmulatedServos whose tables put these registers
+    at the same addresses; the bus falls back to the per-servo path otherwise, and after
+    any change of its servos (IDs, additions). test_sim_servos holds the two paths to
+    byte-identical memory and replies."""
+
+    NAMES = ("Torque Enable", "Goal Position", "Homing Offset", "Moving Threshold", "Realtime Tick", "Moving",
+             "Moving Status", "Present PWM", "Present Current", "Present Velocity", "Present Position")
+
+    def __init__(self, bus: "Bus") -> None:
+        ids = bus.backend.array_ids()
+        servos = [bus.servos.get(i) for i in ids]
+        if set(ids) != set(bus.servos) or any(type(s) is not EmulatedServo for s in servos):
+            raise ValueError("not every servo is a plain EmulatedServo of the backend")
+        layouts = set()
+        for s in servos:
+            c = s.table.codecs
+            fields = [s.table.field(n if n != "Present Current" or s._has_current else "Present Load") for n in self.NAMES]
+            layouts.add(tuple((f.addr, f.size, f.signed) for f in fields))
+        if len(layouts) != 1:
+            raise ValueError("the servos' tables differ in the registers the array path uses")
+        (torque, goal, homing, threshold, tick, moving, mstatus, pwm, cur, vel, pos), = layouts
+        if torque[1] != 1 or homing[0] + homing[1] != threshold[0] or not \
+                tick[0] + tick[1] == moving[0] == mstatus[0] - 1 and mstatus[0] + 1 == pwm[0] == cur[0] - 2 \
+                and cur[0] + 2 == vel[0] and vel[0] + 4 == pos[0] and pos[1] == 4 and vel[1] == 4:
+            raise ValueError("the registers are not laid out as in the X series")
+        self.servos = servos
+        self.mems = [s.mem for s in servos]
+        self.states = [s.state for s in servos]
+        self.torque_addr = torque[0]
+        self.goal = slice(goal[0], goal[0] + goal[1])
+        self.goal_dtype = _DTYPES[goal[1], goal[2]]
+        self.inputs = slice(homing[0], threshold[0] + threshold[1])   # Homing Offset, Moving Threshold
+        self.inputs_dtype = np.dtype([("homing", _DTYPES[homing[1], homing[2]]),
+                                      ("threshold", _DTYPES[threshold[1], threshold[2]])])
+        self.out = slice(tick[0], pos[0] + pos[1])                     # Realtime Tick .. Present Position
+        self.mstatus_addr = mstatus[0]
+        self.tick_mask = (1 << (8 * tick[1])) - 1
+        self.has_current = np.array([s._has_current for s in servos])
+        self.all_current = bool(self.has_current.all())
+        self.size = self.out.stop - self.out.start
+        self._last: tuple | None = None    # (present arrays, now, inputs bytes, written bytes)
+        self._inputs_raw = b""
+        self._centre = self._threshold = np.zeros(0, np.int64)
+
+    def advance(self, now: float, dt: float, backend: ArrayMotion) -> None:
+        mems = self.mems
+        inputs_raw = b"".join([m[self.inputs] for m in mems])
+        if inputs_raw != self._inputs_raw:   # Homing Offset, Moving Threshold: as arrays once per change
+            inputs = np.frombuffer(inputs_raw, self.inputs_dtype)
+            self._centre = ct.POSITION_CENTRE + inputs["homing"].astype(np.int64)
+            self._threshold = inputs["threshold"].astype(np.int64)
+            self._inputs_raw = inputs_raw
+        centre = self._centre
+        if dt > 0:
+            ta = self.torque_addr
+            torque = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) != 0
+            g = self.goal
+            goal = np.frombuffer(b"".join([m[g] for m in mems]), self.goal_dtype).astype(np.int64)
+            # EmulatedServo.command: (goal - centre - homing) * unit, in exact integers first
+            present = backend.step_arrays(torque, (goal - centre) * ct.POSITION_UNIT, dt)
+        else:
+            present = backend.step_arrays(None, None, 0.0)
+        st = self.states
+        if present is not None:   # new states: into the servos' MotionState objects
+            values = tuple(a.tolist() for a in present)
+            for s, p, v, c, w in zip(st, *values):
+                s.position, s.velocity, s.current, s.pwm = p, v, c, w
+        else:                     # nothing moved: the states as they are (a pose may have set one)
+            values = ([s.position for s in st], [s.velocity for s in st], [s.current for s in st], [s.pwm for s in st])
+        last = self._last
+        if last is not None and last[0] == values and last[1] == now and last[2] == inputs_raw and \
+                b"".join([m[self.out] for m in mems]) == last[3]:
+            return  # the same bytes would be written again (the read after the goal write)
+        position, velocity, current, pwm = present if present is not None else \
+            (np.array(v, dtype=float) for v in values)
+        # EmulatedServo.sync_present and tick_ms, as arrays: four little-endian words per
+        # servo, Realtime Tick | Moving | Moving Status, PWM | Current, Velocity, Position
+        vel = np.rint(velocity / ct.VELOCITY_UNIT).astype(np.int64)
+        if self.all_current:
+            cur = np.rint(current / ct.CURRENT_UNIT).astype(np.int64)
+        else:
+            cur = np.where(self.has_current, np.rint(current / ct.CURRENT_UNIT),
+                           np.rint(np.clip(current, -1.0, 1.0) / ct.LOAD_UNIT)).astype(np.int64)
+        words = np.empty((len(mems), 4), np.int64)
+        # Moving compares Present Velocity as the register holds it (wrapped to 32 bits, signed)
+        wrapped = vel.astype(np.int32).astype(np.int64)
+        ma = self.mstatus_addr
+        mstatus = np.frombuffer(bytes([m[ma] for m in mems]), np.uint8).astype(np.int64)
+        words[:, 0] = ((np.abs(wrapped) > self._threshold) << 16) | (mstatus << 24) | \
+            ((int(now * 1000.0) % 32768) & self.tick_mask)
+        words[:, 1] = (np.rint(pwm * 885).astype(np.int64) & 0xFFFF) | ((cur & 0xFFFF) << 16)
+        words[:, 2] = vel
+        words[:, 3] = np.rint(position / ct.POSITION_UNIT).astype(np.int64) + centre
+        blob = words.astype("<u4").tobytes()
+        o, n = self.out, self.size
+        for k, m in enumerate(mems):
+            m[o] = blob[k * n:(k + 1) * n]
+        self._last = (values, now, inputs_raw, blob)
+
+
+def _source_dtype(unpack_from) -> np.dtype:
+    """The numpy dtype of a register codec's struct (its unpack_from)."""
+    return np.dtype(unpack_from.__self__.format)
+
+
+class _GroupWrite:
+    """SYNC_WRITE of (addr, length) to one list of servos, as arrays: every servo's write
+    plan (servo._write_plan) with the same segments and the same compiled checks, the
+    checks evaluated for all servos at once (a servo whose data fails one is not written,
+    as EmulatedServo.write leaves it), then one slice assignment per segment and servo.
+    Valid while the Indirect Address bytes the plans were made from are unchanged (all of
+    them compared as one string each time). Raises ValueError for what it does not
+    cover (then the per-servo path runs): checks other than range, EEPROM lock, position
+    and absolute limits; a write that covers Torque Enable; servos missing or repeated."""
+
+    def __init__(self, bus: "Bus", addr: int, length: int, ids: bytes) -> None:
+        servos = [bus.servos.get(i) for i in ids]
+        if len(set(ids)) != len(ids) or any(s is None or type(s) is not EmulatedServo for s in servos):
+            raise ValueError("servos missing, repeated or not plain")
+        plans = [s._write_plan(addr, length) for s in servos]
+        p0 = plans[0]
+        if any(p.parts != p0.parts or p.key_span != p0.key_span for p in plans):
+            raise ValueError("the servos' write plans differ")
+        torque_addrs = {s._torque_addr for s in servos}
+        if len(torque_addrs) != 1:
+            raise ValueError("Torque Enable at different addresses")
+        ta = torque_addrs.pop()
+        self.torque_addr = ta
+        self.mems = [s.mem for s in servos]
+        self.key_span = p0.key_span
+        self.key = b"".join([bytes(m[p0.key_span]) for m in self.mems])
+        self.parts = [(t, o, n) for t, o, n, _ in p0.parts]
+        self.stride = length + 1
+        self.eeprom = False
+        checks = []
+        for t, o, n, cs in p0.parts:
+            if t <= ta < t + n:
+                raise ValueError("the write covers Torque Enable")
+            for c in cs:
+                if len(c) == 1:
+                    raise ValueError("a structural error")
+                signed, co, ce, eeprom, lo, hi, limit = c
+                dtype = np.dtype({(1, False): "u1", (1, True): "i1", (2, False): "<u2", (2, True): "<i2",
+                                  (4, False): "<u4", (4, True): "<i4"}[ce - co, signed])
+                if limit is not None and limit[0] not in (_LIMIT_POSITION, _LIMIT_ABS):
+                    raise ValueError("a mode or torque rule")
+                # each limit source: ("data", offset in the row, dtype) or ("mem", slice, dtype)
+                sources = []
+                for src in (limit[1:] if limit is not None else ()):
+                    in_data, at, unpack_from = src
+                    dt = _source_dtype(unpack_from)
+                    sources.append(("data", 1 + o + at, dt) if in_data else ("mem", slice(at, at + dt.itemsize), dt))
+                self.eeprom = self.eeprom or eeprom
+                checks.append((1 + o + co, dtype, eeprom, lo, hi, limit[0] if limit is not None else None, sources))
+        self.checks = checks
+
+    def current(self) -> bool:
+        span = self.key_span
+        return b"".join([m[span] for m in self.mems]) == self.key
+
+    def _column(self, rows: np.ndarray, at: int, dtype: np.dtype) -> np.ndarray:
+        return np.ascontiguousarray(rows[:, at:at + dtype.itemsize]).view(dtype)[:, 0].astype(np.int64)
+
+    def _mem(self, where: slice, dtype: np.dtype) -> np.ndarray:
+        return np.frombuffer(b"".join([m[where] for m in self.mems]), dtype).astype(np.int64)
+
+    def write(self, body: bytes) -> None:
+        mems = self.mems
+        rows = np.frombuffer(body, np.uint8).reshape(len(mems), self.stride)
+        ok = None
+        if self.checks:
+            ok = np.ones(len(mems), dtype=bool)
+            if self.eeprom:
+                ta = self.torque_addr
+                torque_off = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) == 0
+            for at, dtype, eeprom, lo, hi, kind, sources in self.checks:
+                v = self._column(rows, at, dtype)
+                if eeprom:
+                    ok &= torque_off
+                if lo is not None:
+                    ok &= (lo <= v) & (v <= hi)
+                if kind is None:
+                    continue
+                vals = [self._column(rows, w, d) if src == "data" else self._mem(w, d) for src, w, d in sources]
+                if kind == _LIMIT_POSITION:
+                    mode, low, high = vals
+                    ok &= (mode != ct.MODE_POSITION) | ((low <= v) & (v <= high))
+                else:  # _LIMIT_ABS
+                    ok &= np.abs(v) <= vals[0]
+            if ok.all():
+                ok = None
+        stride = self.stride
+        parts = self.parts
+        if len(parts) == 2 and ok is None:   # the firmware's goal window (goal + sequence tag)
+            (t0, o0, n0), (t1, o1, n1) = parts
+            for k, m in enumerate(mems):
+                base = k * stride + 1
+                m[t0:t0 + n0] = body[base + o0:base + o0 + n0]
+                m[t1:t1 + n1] = body[base + o1:base + o1 + n1]
+            return
+        for k, m in enumerate(mems):
+            if ok is not None and not ok[k]:
+                continue
+            base = k * stride + 1
+            for t, o, n in parts:
+                m[t:t + n] = body[base + o:base + o + n]
+
+
+class _GroupRead:
+    """FAST_SYNC_READ of (addr, length) from one list of servos: every servo's read plan
+    the same runs of memory (one itemgetter for all), kept while the Indirect Address bytes
+    are unchanged. The per-servo path runs when a servo is silent or answers no reads."""
+
+    def __init__(self, bus: "Bus", addr: int, length: int, ids: bytes) -> None:
+        servos = [bus.servos.get(i) for i in ids]
+        if any(s is None or type(s) is not EmulatedServo for s in servos) or \
+                length < 1 or addr < 0 or addr + length > ct.TABLE_SIZE:
+            raise ValueError("servos missing or not plain, or a read error")
+        for s in servos:
+            s.read(addr, length)   # builds the plans
+        plans = [s._plans[(addr, length, False)] for s in servos]
+        p0 = plans[0]
+        if any(p.parts != p0.parts or p.key_span != p0.key_span for p in plans):
+            raise ValueError("the servos' read plans differ")
+        tables = {s.table for s in servos}
+        codecs = [t.codecs for t in tables]
+        self.srl, self.rdt, self.hw = (
+            {c[name][2] for c in codecs} for name in ("Status Return Level", "Return Delay Time", "Hardware Error Status"))
+        if len(self.srl) != 1 or len(self.rdt) != 1 or len(self.hw) != 1:
+            raise ValueError("the tables differ")
+        self.srl, self.rdt, self.hw = self.srl.pop(), self.rdt.pop(), self.hw.pop()
+        self.id_bytes = bytes(ids)
+        self.length = length
+        self.idset = set(ids)
+        self.mems = [s.mem for s in servos]
+        self.key_span = p0.key_span
+        self.key = b"".join([bytes(m[p0.key_span]) for m in self.mems])
+        self.fetch = p0.fetch
+        self.single = len(p0.parts) == 1
+
+    def current(self) -> bool:
+        span = self.key_span
+        return b"".join([m[span] for m in self.mems]) == self.key
+
+    def answered(self, silent: set[int]) -> bool:
+        """Every servo answers (none silent, none at Status Return Level 0)."""
+        srl = self.srl
+        return (not silent or not self.idset & silent) and min([m[srl] for m in self.mems]) >= 1
+
+    def reply(self) -> tuple[bytes, float]:
+        """The fast reply (P.fast_status's bytes) and its delay (the servos' Return Delay Times)."""
+        fetch, hw, rdt, mems = self.fetch, self.hw, self.rdt, self.mems
+        if self.single:
+            block = b"".join([fetch(m) for m in mems])
+        else:
+            block = b"".join([b"".join(fetch(m)) for m in mems])
+        errs = bytes([0x80 if m[hw] else 0 for m in mems])   # ALERT while a hardware error stands
+        delay = 0.0
+        for m in mems:
+            delay += m[rdt] * 2e-6   # as the per-servo loop adds them
+        return P.fast_status_block(self.id_bytes, errs, block, self.length), delay
+
+
 class Bus:
     def __init__(self, servos: Iterable[EmulatedServo], backend: MotionBackend | None = None,
                  clock: Callable[[], float] = time.monotonic, faults: Faults | None = None) -> None:
@@ -39,6 +315,11 @@ class Bus:
         self.decoder = P.Decoder()
         self.t_last = clock()
         self.instructions = 0
+        self.version = 0   # counts changes of self.servos (the array path is made for one set)
+        self._array: _ArrayAdvance | None = None
+        self._array_version = -1   # the version self._array was decided for
+        self._groups: dict[tuple, _GroupWrite | _GroupRead | None] = {}   # (inst, addr, length, ids) -> path
+        self._groups_version = 0
         for s in servos:
             self.add(s)
 
@@ -46,13 +327,30 @@ class Bus:
         if servo.id in self.servos:
             raise ValueError(f"two servos with ID {servo.id} on the bus")
         self.servos[servo.id] = servo
+        self.version += 1
         self.backend.attach(servo.id, servo.spec, servo.state)
+
+    def _array_path(self) -> _ArrayAdvance | None:
+        """The array path for the servos as they are now, or None (decided once per change)."""
+        if self._array_version != self.version:
+            self._array = None
+            self._array_version = self.version
+            if isinstance(self.backend, ArrayMotion):
+                try:
+                    self._array = _ArrayAdvance(self)
+                except ValueError:
+                    pass
+        return self._array
 
     # --- time ---------------------------------------------------------------------------
     def advance(self) -> None:
         now = self.clock()
         dt = min(max(now - self.t_last, 0.0), 0.5)
         self.t_last = now
+        array = self._array if self._array_version == self.version else self._array_path()
+        if array is not None:
+            array.advance(now, dt, self.backend)  # type: ignore[arg-type]
+            return
         servos = self.servos
         cmds = {sid: s.command() for sid, s in servos.items()}
         states = self.backend.step(cmds, dt)
@@ -211,6 +509,7 @@ class Bus:
         s.apply_write(addr, data)
         del self.servos[old_id]
         self.servos[s.id] = s
+        self.version += 1
         self.backend.rename(old_id, s.id)
         if old_id in self.faults.silent:
             self.faults.silent.discard(old_id)
@@ -224,6 +523,7 @@ class Bus:
                 return
             del self.servos[old_id]
             self.servos[s.id] = s
+            self.version += 1
             self.backend.rename(old_id, s.id)
 
     # --- group instructions (always broadcast) ------------------------------------------
@@ -243,6 +543,10 @@ class Bus:
             addr, length = struct.unpack("<HH", params[:4])
             body = params[4:]
             if length == 0 or len(body) % (length + 1):
+                return []
+            group = self._group_path(_GroupWrite, inst, addr, length, body[::length + 1])
+            if group is not None:
+                group.write(body)
                 return []
             for k in range(0, len(body), length + 1):
                 s = self.servos.get(body[k])
@@ -270,6 +574,12 @@ class Bus:
             return self._emit(replies)
         # fast reads: one packet, each servo appends its segment in turn; a servo that does
         # not answer ends the chain (the ones after it wait for it), so the packet is short
+        if inst == Inst.FAST_SYNC_READ:
+            group = self._group_path(_GroupRead, inst, addr, length, params[4:])
+            if group is not None and group.answered(self.faults.silent):
+                data, delay = group.reply()
+                wire = self.faults.apply(data)
+                return [] if wire is None else [Reply(delay + self.faults.latency, wire)]
         parts: list[tuple[int, int, bytes]] = []
         delay = 0.0
         broken = False
@@ -294,6 +604,25 @@ class Bus:
         if wire is None:
             return []
         return [Reply(delay + self.faults.latency, wire)]
+
+    def _group_path(self, cls, inst: int, addr: int, length: int, ids: bytes):
+        """The array path of a group instruction to these servos (made on first use, made
+        again when the plans it was made from went stale, forgotten when the bus's servos
+        change), or None where it does not apply."""
+        if self._groups_version != self.version:
+            self._groups.clear()
+            self._groups_version = self.version
+        key = (inst, addr, length, bytes(ids))
+        group = self._groups.get(key, _UNSET)
+        if group is _UNSET or (group is not None and not group.current()):
+            if len(self._groups) >= 64:
+                self._groups.clear()
+            try:
+                group = cls(self, addr, length, ids)
+            except ValueError:
+                group = None
+            self._groups[key] = group
+        return group
 
     # --- run-time control lines ---------------------------------------------------------
     def control(self, line: str) -> str:

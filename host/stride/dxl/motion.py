@@ -58,6 +58,25 @@ class MotionBackend(ABC):
         raise NotImplementedError
 
 
+class ArrayMotion(ABC):
+    """Optional second face of a MotionBackend that models position servos only (it reads
+    nothing of a command but torque_on and goal_position): the bus then moves all servos
+    as arrays, in array_ids() order, instead of building a MotionCommand per servo and
+    copying a MotionState back per servo (bus._ArrayAdvance). step_arrays must give what
+    step() gives for the same commands; a backend that offers it keeps the servos' own
+    MotionState objects as its states (attach's `initial`), so there is nothing to copy."""
+
+    @abstractmethod
+    def array_ids(self) -> tuple[int, ...]: ...
+
+    @abstractmethod
+    def step_arrays(self, torque_on, goal_position, dt: float) -> tuple | None:
+        """torque_on (bool array), goal_position (rad, float array) -> position, velocity,
+        current, pwm arrays, as step() with those commands would set the states; None when
+        step() would leave the states as they are (dt 0, nothing moved; the inputs are
+        None then)."""
+
+
 class FirstOrderServo(MotionBackend):
     """A first-order position loop (time constant tau) with the servo's velocity limit
     (the smaller of no-load speed, Velocity Limit and Profile Velocity) and an

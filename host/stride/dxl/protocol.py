@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
+
+import numpy as np
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -174,6 +176,77 @@ def fast_status(parts: list[tuple[int, int, bytes]]) -> bytes:
         pkt += crc.to_bytes(2, "little")
         done = len(pkt) - 2
     return bytes(pkt)
+
+
+class _FastStatusTables:
+    """CRC-16/BUYPASS is linear (init 0, no final XOR): the register after a message is the
+    XOR of each byte's own contribution, and continuing from a register r over bytes m is
+    (r over zeros) XOR (0 over m). For a fast reply with segments of one size S (ERR, ID,
+    data), the running CRC after segment k+1 is therefore F[R_k] ^ c_{k+1}: F[r] = r
+    continued over its own two CRC bytes and S zeros (a table of the 65536 registers),
+    c = the segment's CRC from zero, for all segments at once from Z[i][b] (byte b at
+    position i of a segment, followed by S-1-i zeros). One table lookup per servo instead
+    of a CRC loop over its bytes."""
+
+    def __init__(self, seg: int) -> None:
+        table = np.array(_CRC_TABLE, dtype=np.int64)
+
+        def step(r, b):
+            return ((r << 8) & 0xFFFF) ^ table[((r >> 8) ^ b) & 0xFF]
+
+        r = np.arange(65536, dtype=np.int64)
+        f = step(step(r, r & 0xFF), r >> 8)
+        for _ in range(seg):
+            f = step(f, 0)
+        self.F = f.tolist()
+        z = np.zeros((seg, 256), dtype=np.int64)
+        for i in range(seg):
+            c = step(np.zeros(256, dtype=np.int64), np.arange(256))
+            for _ in range(seg - 1 - i):
+                c = step(c, 0)
+            z[i] = c
+        self.Z = z
+        self.cols = np.arange(seg)
+
+
+_FAST_TABLES: dict[int, _FastStatusTables] = {}
+
+
+def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> bytes:
+    """fast_status for servos that all answer `length` bytes: ids and errs one byte per
+    servo, block their data one after the other. The same bytes as fast_status (tested
+    against fast_status_reference), the CRCs through _FastStatusTables."""
+    n = len(ids)
+    if n == 0 or len(errs) != n or len(block) != n * length:
+        raise ValueError("fast status needs one ERR, ID and `length` data bytes per servo")
+    seg = length + 2
+    tables = _FAST_TABLES.get(seg)
+    if tables is None:
+        tables = _FAST_TABLES[seg] = _FastStatusTables(seg)
+    rows = np.empty((n, seg + 2), dtype=np.uint8)
+    rows[:, 0] = np.frombuffer(errs, np.uint8)
+    rows[:, 1] = np.frombuffer(ids, np.uint8)
+    rows[:, 2:seg] = np.frombuffer(block, np.uint8).reshape(n, length)
+    segs = np.bitwise_xor.reduce(tables.Z[tables.cols, rows[:, :seg]], axis=1).tolist()
+    total = 1 + n * (seg + 2)
+    head = HEADER + bytes((BROADCAST_ID, total & 0xFF, total >> 8, STATUS_INST))
+    r = _crc16_span(head, 0, len(head), 0)
+    F = tables.F
+    crcs = []
+    for c in segs:                 # the first continues the header's register over zeros the same way
+        r = (_crc_shift(r, seg) if not crcs else F[r]) ^ c
+        crcs.append(r)
+    cr = np.array(crcs, dtype=np.uint16)
+    rows[:, seg] = cr & 0xFF
+    rows[:, seg + 1] = cr >> 8
+    return head + rows.tobytes()
+
+
+def _crc_shift(r: int, n: int) -> int:
+    """Register r continued over n zero bytes."""
+    for _ in range(n):
+        r = ((r << 8) & 0xFFFF) ^ _CRC_TABLE[r >> 8]
+    return r
 
 
 def fast_status_reference(parts: list[tuple[int, int, bytes]]) -> bytes:

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .. import servo_data
-from ..dxl.motion import MotionBackend, MotionCommand, MotionState
+from ..dxl.motion import ArrayMotion, MotionBackend, MotionCommand, MotionState
 from ..model.spec import RobotDescription
 from ..servo_data import ServoSpec
 from .world import SimWorld
@@ -19,7 +19,7 @@ OVERLOAD_SHARE = 0.95     # of the speed-dependent torque limit
 OVERLOAD_TIME = 2.0       # s at the limit before the servo trips (Dynamixel: overload shutdown)
 
 
-class MujocoServos(MotionBackend):
+class MujocoServos(MotionBackend, ArrayMotion):
     def __init__(self, world: SimWorld, robot: RobotDescription) -> None:
         self.world = world
         self.joint_of = {j.servo.id: j.index for j in robot.joints}
@@ -35,6 +35,13 @@ class MujocoServos(MotionBackend):
         self.overloaded: set[int] = set()     # servo IDs that tripped (the runner raises them)
         self.states: dict[int, MotionState] = {}
         self._fresh = False      # states match the world (cleared when the world may have moved)
+        self._present: tuple | None = None   # (position, velocity, current, pwm) arrays of the last report
+        self._moved: tuple | None = None     # (velocity, torque) of the joints right after a step
+        self._pwm = np.zeros(n)
+        self._current_divisor = np.where(self.sensing & (self.kt > 0), np.where(self.kt > 0, self.kt, 1.0), self.stall)
+        self._ids = tuple(sorted(self.joint_of, key=self.joint_of.get))
+        if sorted(self.joint_of.values()) != list(range(n)):
+            raise ValueError("joint indices are not 0..n-1")
         self.world.set_torque(self.torque_on)
 
     def servo_angle(self, j: int, q: float) -> float:
@@ -44,13 +51,47 @@ class MujocoServos(MotionBackend):
         if servo_id not in self.joint_of:
             raise ValueError(f"servo ID {servo_id} is not a joint of the simulated robot")
         j = self.joint_of[servo_id]
-        self.states[servo_id] = MotionState(self.servo_angle(j, self.world.joint_positions()[j]), 0.0, 0.0, 0.0)
+        # the servo's own state object is the backend's (ArrayMotion): at rest where the joint is
+        initial.position = self.servo_angle(j, self.world.joint_positions()[j])
+        initial.velocity = initial.current = initial.pwm = 0.0
+        self.states[servo_id] = initial
+        self._fresh = False
 
     def detach(self, servo_id: int) -> None:
         self.states.pop(servo_id, None)
 
-    def step(self, commands: Mapping[int, MotionCommand], dt: float) -> Mapping[int, MotionState]:
+    def _advance(self, dt: float) -> None:
+        """The physics one period on: targets, torque, then the overload timers."""
         w = self.world
+        w.set_torque(self.torque_on)
+        w.set_targets(self.goal)
+        w.step(dt)
+        qd, tau = w.joint_velocities(), w.joint_torques()
+        limit = w.stall * np.clip(1.0 - np.abs(qd) / w.noload, 0.05, 1.0)
+        hot = self.torque_on & (np.abs(tau) >= OVERLOAD_SHARE * limit)
+        self.at_limit = np.where(hot, self.at_limit + dt, 0.0)
+        if (self.at_limit >= OVERLOAD_TIME).any():
+            for sid, j in self.joint_of.items():
+                if self.at_limit[j] >= OVERLOAD_TIME:
+                    self.overloaded.add(sid)
+        self._fresh = False
+        self._moved = (qd, tau)   # the report that follows reads the same
+
+    def _report(self) -> tuple:
+        """Position, velocity, current (or load share) and PWM per joint, servo frame."""
+        if self._fresh and self._present is not None:
+            return self._present   # nothing moved since the last report
+        w = self.world
+        q = w.joint_positions()
+        qd, tau = self._moved if self._moved is not None else (w.joint_velocities(), w.joint_torques())
+        self._moved = None
+        d = self.direction
+        # servos without current sensing report load as a share of the maximum (t / stall)
+        self._present = (d * q + self.offset, d * qd, (d * tau) / self._current_divisor, self._pwm)
+        self._fresh = True
+        return self._present
+
+    def step(self, commands: Mapping[int, MotionCommand], dt: float) -> Mapping[int, MotionState]:
         if dt > 0:
             for sid, cmd in commands.items():
                 j = self.joint_of.get(sid)
@@ -59,27 +100,24 @@ class MujocoServos(MotionBackend):
                 self.torque_on[j] = cmd.torque_on
                 if cmd.torque_on:
                     self.goal[j] = (cmd.goal_position - self.offset[j]) / self.direction[j]
-            w.set_torque(self.torque_on)
-            w.set_targets(self.goal)
-            w.step(dt)
-            tau = np.abs(w.joint_torques())
-            speed = np.abs(w.joint_velocities())
-            limit = w.stall * np.clip(1.0 - speed / w.noload, 0.05, 1.0)
-            hot = self.torque_on & (tau >= OVERLOAD_SHARE * limit)
-            self.at_limit = np.where(hot, self.at_limit + dt, 0.0)
-            for sid, j in self.joint_of.items():
-                if self.at_limit[j] >= OVERLOAD_TIME:
-                    self.overloaded.add(sid)
-        if dt <= 0 and self._fresh:
-            return self.states   # nothing moved since the last report
-        q, qd, tau = w.joint_positions(), w.joint_velocities(), w.joint_torques()
-        pos = (self.direction * q + self.offset).tolist()
-        vel = (self.direction * qd).tolist()
-        t = self.direction * tau
-        # servos without current sensing report load as a share of the maximum
-        cur = np.where(self.sensing & (self.kt > 0), t / np.where(self.kt > 0, self.kt, 1.0), t / self.stall).tolist()
+            self._advance(dt)
+        elif self._fresh:
+            return self.states
+        pos, vel, cur, _ = (a.tolist() for a in self._report())
         for sid, st in self.states.items():
             j = self.joint_of[sid]
             st.position, st.velocity, st.current = pos[j], vel[j], cur[j]
-        self._fresh = True
         return self.states
+
+    # --- ArrayMotion: every servo at once, in joint order ----------------------------------
+    def array_ids(self) -> tuple[int, ...]:
+        return self._ids
+
+    def step_arrays(self, torque_on, goal_position, dt: float) -> tuple | None:
+        if dt > 0:
+            self.torque_on = np.array(torque_on, dtype=bool)
+            self.goal = np.where(self.torque_on, (goal_position - self.offset) / self.direction, self.goal)
+            self._advance(dt)
+        elif self._fresh:
+            return None   # as step(): the states stand
+        return self._report()
