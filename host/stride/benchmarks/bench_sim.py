@@ -1,24 +1,111 @@
 """The lockstep simulation's speed: simulated seconds per wall second for the reference
-robot at its default control rate (target: 20x real time), with the share of the wall
-time spent in the mock bus, the physics and the firmware process."""
+robot at its default control rate walking the `straight` scenario (target: 20x real time),
+side by side in one run with
+- the same walk with the mock bus's array paths off (every servo through its own
+  MotionCommand, write and read: the mock as it was before them),
+- where the wall time of a tick goes (a second, instrumented run: physics, mock bus, host
+  link, referee, and the rest: socket calls and the firmware's own tick),
+- the physics alone (the same number of MuJoCo steps, nothing else): the ceiling.
+Prints figures; asserts nothing."""
 
 from __future__ import annotations
 
+import os
 import time
+from collections import defaultdict
 
+import mujoco
+
+from ..dxl.bus import Bus
 from ..model import load_robot
 from ..native import REPO_ROOT
-from ..sim.session import Session
+from ..sim.session import scenario_session
+
+SCENARIO = "straight"
+
+
+def _fw_cpu(pid: int) -> float:
+    """CPU seconds (user + system) the firmware process used so far."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _timed(acc: dict, label: str, fn):
+    def wrapper(*a, **k):
+        t = time.perf_counter()
+        try:
+            return fn(*a, **k)
+        finally:
+            acc[label] += time.perf_counter() - t
+    return wrapper
+
+
+def _walk(robot, instrument: bool = False, per_servo: bool = False) -> dict:
+    acc: dict[str, float] = defaultdict(float)
+    saved = Bus._array_path, Bus._group_path
+    if per_servo:
+        Bus._array_path = lambda self: None                # type: ignore[method-assign]
+        Bus._group_path = lambda self, *a: None            # type: ignore[method-assign]
+    try:
+        with scenario_session(SCENARIO, robot) as s:
+            r = s.runner
+            if instrument:
+                s.world.step = _timed(acc, "physics", s.world.step)
+                r.bus.receive = _timed(acc, "bus", r.bus.receive)
+                r.referee.observe = _timed(acc, "referee", r.referee.observe)
+                r.bus.on_tick = _timed(acc, "link", r.bus.on_tick)
+                r.tick = _timed(acc, "tick", r.tick)
+            pid = r.proc.pid
+            c0, p0, t0 = _fw_cpu(pid), time.process_time(), time.perf_counter()
+            out = s.run()
+            wall = time.perf_counter() - t0
+            host, fw = time.process_time() - p0, _fw_cpu(pid) - c0
+            ticks = r.ticks
+            result = {"sim": r.sim_time, "wall": wall, "ticks": ticks, "host_us": 1e6 * host / ticks,
+                      "fw_us": 1e6 * fw / ticks, "fell": out["fell"], "steps": out["steps_completed"],
+                      "world": s.world}
+    finally:
+        Bus._array_path, Bus._group_path = saved
+    result["acc"] = {k: 1e6 * v / result["ticks"] for k, v in acc.items()}
+    return result
+
+
+def _physics_only(world, ticks: int, nstep: int) -> float:
+    """Wall seconds for `ticks` control periods of MuJoCo steps on a copy of the world."""
+    m = world.model
+    d = mujoco.MjData(m)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        mujoco.mj_step(m, d, nstep=nstep)
+    return time.perf_counter() - t0
 
 
 def run() -> None:
     robot = load_robot(REPO_ROOT / "models" / "ref_biped")
-    lines = ["torque on", "stand", "wait-idle 10", "wait 3"]
-    with Session(robot, lines, name="bench") as s:
-        t0 = time.perf_counter()
-        s.run()
-        wall = time.perf_counter() - t0
-        sim = s.runner.sim_time
-        print(f"lockstep sim: {sim:.2f} s simulated in {wall:.2f} s wall = {sim / wall:.1f}x real time "
-              f"({s.runner.ticks} ticks at {robot.gait['control_rate_hz']:.0f} Hz, "
-              f"{1e6 * wall / max(1, s.runner.ticks):.0f} us per tick; target 20x)")
+    rate = robot.gait["control_rate_hz"]
+    period_us = 1e6 / rate
+    fast = _walk(robot)
+    slow = _walk(robot, per_servo=True)
+    parts = _walk(robot, instrument=True)
+    w = fast["world"]
+    nstep = max(1, int(round(1.0 / rate / w.model.opt.timestep)))
+    phys = _physics_only(w, fast["ticks"], nstep)
+
+    def line(name: str, r: dict) -> str:
+        return (f"  {name:34s} {r['sim'] / r['wall']:5.1f}x real time  {1e6 * r['wall'] / r['ticks']:6.0f} us/tick "
+                f"(host CPU {r['host_us']:4.0f} us, firmware CPU {r['fw_us']:3.0f} us)")
+
+    print(f"lockstep sim, reference robot, '{SCENARIO}' ({fast['sim']:.1f} s simulated, {fast['ticks']} ticks at "
+          f"{rate:.0f} Hz, {nstep} MuJoCo steps a tick; {fast['steps']} steps, fell: {fast['fell']}); target 20x "
+          f"= {period_us / 20:.0f} us/tick:")
+    print(line("full loop", fast))
+    print(line("full loop, mock per-servo paths", slow) + f"   (array paths: {slow['wall'] / fast['wall']:.2f}x the speed)")
+    print(f"  {'physics alone (mj_step only)':34s} {fast['sim'] / phys:5.1f}x real time  "
+          f"{1e6 * phys / fast['ticks']:6.0f} us/tick")
+    a = parts["acc"]
+    mock = a["bus"] - a["physics"] - a["link"]
+    rest = parts["wall"] * 1e6 / parts["ticks"] - a["bus"] - a["referee"]
+    print(f"  where a tick's wall time goes (instrumented run, {parts['sim'] / parts['wall']:.1f}x): "
+          f"physics {a['physics']:.0f} us, mock bus {mock:.0f} us, host link {a['link']:.0f} us, "
+          f"referee {a['referee']:.0f} us, sockets + firmware + script {rest:.0f} us")

@@ -193,10 +193,13 @@ class _GroupWrite:
                 for src in (limit[1:] if limit is not None else ()):
                     in_data, at, unpack_from = src
                     dt = _source_dtype(unpack_from)
-                    sources.append(("data", 1 + o + at, dt) if in_data else ("mem", slice(at, at + dt.itemsize), dt))
+                    sources.append(("data", 1 + o + at, dt) if in_data else ("mem", at, dt))
                 self.eeprom = self.eeprom or eeprom
                 checks.append((1 + o + co, dtype, eeprom, lo, hi, limit[0] if limit is not None else None, sources))
         self.checks = checks
+        # the registers the checks read from memory, gathered as one span per servo
+        mem_at = [(w, d.itemsize) for *_, sources in checks for src, w, d in sources if src == "mem"]
+        self.mem_span = slice(min(w for w, _ in mem_at), max(w + n for w, n in mem_at)) if mem_at else None
 
     def current(self) -> bool:
         span = self.key_span
@@ -205,8 +208,6 @@ class _GroupWrite:
     def _column(self, rows: np.ndarray, at: int, dtype: np.dtype) -> np.ndarray:
         return np.ascontiguousarray(rows[:, at:at + dtype.itemsize]).view(dtype)[:, 0].astype(np.int64)
 
-    def _mem(self, where: slice, dtype: np.dtype) -> np.ndarray:
-        return np.frombuffer(b"".join([m[where] for m in self.mems]), dtype).astype(np.int64)
 
     def write(self, body: bytes) -> None:
         mems = self.mems
@@ -217,6 +218,9 @@ class _GroupWrite:
             if self.eeprom:
                 ta = self.torque_addr
                 torque_off = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) == 0
+            span = self.mem_span
+            if span is not None:
+                regs = np.frombuffer(b"".join([m[span] for m in mems]), np.uint8).reshape(len(mems), -1)
             for at, dtype, eeprom, lo, hi, kind, sources in self.checks:
                 v = self._column(rows, at, dtype)
                 if eeprom:
@@ -225,7 +229,8 @@ class _GroupWrite:
                     ok &= (lo <= v) & (v <= hi)
                 if kind is None:
                     continue
-                vals = [self._column(rows, w, d) if src == "data" else self._mem(w, d) for src, w, d in sources]
+                vals = [self._column(rows, w, d) if src == "data" else self._column(regs, w - span.start, d)
+                        for src, w, d in sources]
                 if kind == _LIMIT_POSITION:
                     mode, low, high = vals
                     ok &= (mode != ct.MODE_POSITION) | ((low <= v) & (v <= high))

@@ -207,6 +207,18 @@ class _FastStatusTables:
             z[i] = c
         self.Z = z
         self.cols = np.arange(seg)
+        self.seg = seg
+        self._heads: dict[int, tuple[bytes, int]] = {}
+
+    def head(self, n: int) -> tuple[bytes, int]:
+        """The reply's first 8 bytes for n servos, and their CRC register continued over
+        `seg` zero bytes (what the first segment's own CRC is XORed onto)."""
+        got = self._heads.get(n)
+        if got is None:
+            total = 1 + n * (self.seg + 2)
+            head = HEADER + bytes((BROADCAST_ID, total & 0xFF, total >> 8, STATUS_INST))
+            got = self._heads[n] = (head, _crc_shift(_crc16_span(head, 0, len(head), 0), self.seg))
+        return got
 
 
 _FAST_TABLES: dict[int, _FastStatusTables] = {}
@@ -228,13 +240,12 @@ def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> byt
     rows[:, 1] = np.frombuffer(ids, np.uint8)
     rows[:, 2:seg] = np.frombuffer(block, np.uint8).reshape(n, length)
     segs = np.bitwise_xor.reduce(tables.Z[tables.cols, rows[:, :seg]], axis=1).tolist()
-    total = 1 + n * (seg + 2)
-    head = HEADER + bytes((BROADCAST_ID, total & 0xFF, total >> 8, STATUS_INST))
-    r = _crc16_span(head, 0, len(head), 0)
+    head, r = tables.head(n)
     F = tables.F
-    crcs = []
-    for c in segs:                 # the first continues the header's register over zeros the same way
-        r = (_crc_shift(r, seg) if not crcs else F[r]) ^ c
+    crcs = [r ^ segs[0]]           # the header's register continued over the first segment
+    r = crcs[0]
+    for c in segs[1:]:
+        r = F[r] ^ c
         crcs.append(r)
     cr = np.array(crcs, dtype=np.uint16)
     rows[:, seg] = cr & 0xFF

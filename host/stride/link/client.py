@@ -37,6 +37,7 @@ class VersionMismatch(LinkError):
 
 
 FOOT = {"left": 0, "right": 1, "auto": 2}
+_KEY_FIELDS: dict[str, tuple[str, ...]] = {}   # message name -> its signals that key `latest` (leg, joint)
 
 
 class LinkClient:
@@ -113,13 +114,10 @@ class LinkClient:
 
     def poll(self) -> int:
         """Dispatch every frame already received (driver mode); returns how many."""
-        n = 0
-        while True:
-            frame = self.transport.recv(0.0)
-            if frame is None:
-                return n
+        frames = self.transport.recv_ready()
+        for frame in frames:
             self._accept(*frame)
-            n += 1
+        return len(frames)
 
     def _accept(self, can_id: int, data: bytes) -> None:
         node = can_id & cat.NODE_MASK
@@ -166,7 +164,10 @@ class LinkClient:
         elif msg.name == "Heartbeat":
             self.heartbeat = msg
             self._hb_event.set()
-        key = (msg.name,) + tuple(int(s[k]) for k in ("leg", "joint") if k in s)
+        fields = _KEY_FIELDS.get(msg.name)
+        if fields is None:
+            fields = _KEY_FIELDS[msg.name] = tuple(k for k in ("leg", "joint") if k in s)
+        key = (msg.name,) + tuple(int(s[k]) for k in fields) if fields else (msg.name,)
         self.latest[key] = msg
         for fn in list(self._subscribers):
             fn(msg, t)

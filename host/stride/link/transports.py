@@ -76,11 +76,20 @@ class Transport:
     def recv(self, timeout: float) -> tuple[int, bytes] | None:
         raise NotImplementedError
 
+    def recv_ready(self) -> list[tuple[int, bytes]]:
+        """Every frame already received, without waiting."""
+        out = []
+        while (frame := self.recv(0.0)) is not None:
+            out.append(frame)
+        return out
+
     def close(self) -> None:
         pass
 
 
 class _FramedStream(Transport):
+    READ_SIZE = 4096   # bytes a _read asks for at most
+
     def __init__(self) -> None:
         self.deframer = Deframer()
         self._frames: deque[tuple[int, bytes]] = deque()
@@ -104,6 +113,20 @@ class _FramedStream(Transport):
             elif left <= 0:
                 return None
         return self._frames.popleft()
+
+    def recv_ready(self) -> list[tuple[int, bytes]]:
+        # what the stream holds now, in as few reads as it takes (one, a tick's telemetry
+        # being far below a read's size), instead of a read per frame and one more to
+        # find the stream empty
+        while True:
+            chunk = self._read(0.0)
+            if chunk:
+                self._frames.extend(self.deframer.feed(chunk))
+            if len(chunk) < self.READ_SIZE:
+                break
+        out = list(self._frames)
+        self._frames.clear()
+        return out
 
 
 class SerialTransport(_FramedStream):
@@ -145,7 +168,7 @@ class TcpTransport(_FramedStream):
     def _read(self, timeout: float) -> bytes:
         self.sock.settimeout(min(timeout, 0.05))
         try:
-            data = self.sock.recv(4096)
+            data = self.sock.recv(self.READ_SIZE)
         except (TimeoutError, BlockingIOError):
             return b""
         if not data:
