@@ -81,6 +81,7 @@ class _ArrayAdvance:
         self.tick_mask = (1 << (8 * tick[1])) - 1
         self.has_current = np.array([s._has_current for s in servos])
         self.all_current = bool(self.has_current.all())
+        self.units = np.array([[ct.POSITION_UNIT], [ct.VELOCITY_UNIT], [ct.CURRENT_UNIT]])
         self.size = self.out.stop - self.out.start
         self._last: tuple | None = None    # (present arrays, now, inputs bytes, written bytes)
         self._inputs_raw = b""
@@ -106,7 +107,7 @@ class _ArrayAdvance:
             present = backend.step_arrays(None, None, 0.0)
         st = self.states
         if present is not None:   # new states: into the servos' MotionState objects
-            values = tuple(a.tolist() for a in present)
+            values = tuple(present.tolist()) if isinstance(present, np.ndarray) else tuple(a.tolist() for a in present)
             for s, p, v, c, w in zip(st, *values):
                 s.position, s.velocity, s.current, s.pwm = p, v, c, w
         else:                     # nothing moved: the states as they are (a pose may have set one)
@@ -115,27 +116,27 @@ class _ArrayAdvance:
         if last is not None and last[0] == values and last[1] == now and last[2] == inputs_raw and \
                 b"".join([m[self.out] for m in mems]) == last[3]:
             return  # the same bytes would be written again (the read after the goal write)
-        position, velocity, current, pwm = present if present is not None else \
-            (np.array(v, dtype=float) for v in values)
-        # EmulatedServo.sync_present and tick_ms, as arrays: four little-endian words per
-        # servo, Realtime Tick | Moving | Moving Status, PWM | Current, Velocity, Position
-        vel = np.rint(velocity / ct.VELOCITY_UNIT).astype(np.int64)
-        if self.all_current:
-            cur = np.rint(current / ct.CURRENT_UNIT).astype(np.int64)
-        else:
-            cur = np.where(self.has_current, np.rint(current / ct.CURRENT_UNIT),
-                           np.rint(np.clip(current, -1.0, 1.0) / ct.LOAD_UNIT)).astype(np.int64)
-        words = np.empty((len(mems), 4), np.int64)
+        if not isinstance(present, np.ndarray) or present.shape != (4, len(mems)):
+            present = np.array(values, dtype=float)
+        # EmulatedServo.sync_present and tick_ms, as arrays: position, velocity and current
+        # over their units in one division (row by row, the same quotients), then four
+        # little-endian words per servo: Realtime Tick | Moving | Moving Status, PWM |
+        # Current, Velocity, Position
+        raw = np.rint(present[:3] / self.units).astype(np.int64)
+        if not self.all_current:
+            raw[2] = np.where(self.has_current, raw[2],
+                              np.rint(np.minimum(np.maximum(present[2], -1.0), 1.0) / ct.LOAD_UNIT).astype(np.int64))
+        words = np.empty((4, len(mems)), np.int64)
+        vel = raw[1]
         # Moving compares Present Velocity as the register holds it (wrapped to 32 bits, signed)
-        wrapped = vel.astype(np.int32).astype(np.int64)
+        moving = np.abs(vel.astype(np.int32).astype(np.int64)) > self._threshold
         ma = self.mstatus_addr
         mstatus = np.frombuffer(bytes([m[ma] for m in mems]), np.uint8).astype(np.int64)
-        words[:, 0] = ((np.abs(wrapped) > self._threshold) << 16) | (mstatus << 24) | \
-            ((int(now * 1000.0) % 32768) & self.tick_mask)
-        words[:, 1] = (np.rint(pwm * 885).astype(np.int64) & 0xFFFF) | ((cur & 0xFFFF) << 16)
-        words[:, 2] = vel
-        words[:, 3] = np.rint(position / ct.POSITION_UNIT).astype(np.int64) + centre
-        blob = words.astype("<u4").tobytes()
+        np.bitwise_or((moving << 16) | (mstatus << 24), (int(now * 1000.0) % 32768) & self.tick_mask, out=words[0])
+        np.bitwise_or(np.rint(present[3] * 885).astype(np.int64) & 0xFFFF, (raw[2] & 0xFFFF) << 16, out=words[1])
+        words[2] = vel
+        np.add(raw[0], centre, out=words[3])
+        blob = words.T.astype("<u4").tobytes()
         o, n = self.out, self.size
         for k, m in enumerate(mems):
             m[o] = blob[k * n:(k + 1) * n]
@@ -200,6 +201,8 @@ class _GroupWrite:
         # the registers the checks read from memory, gathered as one span per servo
         mem_at = [(w, d.itemsize) for *_, sources in checks for src, w, d in sources if src == "mem"]
         self.mem_span = slice(min(w for w, _ in mem_at), max(w + n for w, n in mem_at)) if mem_at else None
+        self._regs_raw = b""
+        self._regs: dict = {}
 
     def current(self) -> bool:
         span = self.key_span
@@ -220,7 +223,12 @@ class _GroupWrite:
                 torque_off = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) == 0
             span = self.mem_span
             if span is not None:
-                regs = np.frombuffer(b"".join([m[span] for m in mems]), np.uint8).reshape(len(mems), -1)
+                regs_raw = b"".join([m[span] for m in mems])
+                if regs_raw != self._regs_raw:   # the limit registers (EEPROM): as arrays once per change
+                    regs = np.frombuffer(regs_raw, np.uint8).reshape(len(mems), -1)
+                    self._regs = {(w, d): self._column(regs, w - span.start, d)
+                                  for *_, sources in self.checks for src, w, d in sources if src == "mem"}
+                    self._regs_raw = regs_raw
             for at, dtype, eeprom, lo, hi, kind, sources in self.checks:
                 v = self._column(rows, at, dtype)
                 if eeprom:
@@ -229,8 +237,7 @@ class _GroupWrite:
                     ok &= (lo <= v) & (v <= hi)
                 if kind is None:
                     continue
-                vals = [self._column(rows, w, d) if src == "data" else self._column(regs, w - span.start, d)
-                        for src, w, d in sources]
+                vals = [self._column(rows, w, d) if src == "data" else self._regs[w, d] for src, w, d in sources]
                 if kind == _LIMIT_POSITION:
                     mode, low, high = vals
                     ok &= (mode != ct.MODE_POSITION) | ((low <= v) & (v <= high))

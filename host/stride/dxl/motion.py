@@ -72,7 +72,8 @@ class ArrayMotion(ABC):
     @abstractmethod
     def step_arrays(self, torque_on, goal_position, dt: float) -> tuple | None:
         """torque_on (bool array), goal_position (rad, float array) -> position, velocity,
-        current, pwm arrays, as step() with those commands would set the states; None when
+        current, pwm (the rows of one array, or a tuple of four arrays), as step() with
+        those commands would set the states; None when
         step() would leave the states as they are (dt 0, nothing moved; the inputs are
         None then)."""
 

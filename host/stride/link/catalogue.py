@@ -154,12 +154,17 @@ def decode(can_id: int, data: bytes) -> Decoded | None:
 
 
 def choices(message_name: str, signal: str) -> dict[int, str]:
+    return dict(_choices(message_name, signal))
+
+
+@lru_cache(maxsize=None)
+def _choices(message_name: str, signal: str) -> dict[int, str]:
     sig = message(message_name).get_signal_by_name(signal)
     return {int(k): str(v) for k, v in (sig.choices or {}).items()}
 
 
 def result_name(code: int) -> str:
-    return choices("Ack", "result").get(int(code), f"result {code}")
+    return _choices("Ack", "result").get(int(code), f"result {code}")
 
 
 def result_words(code: int) -> str:
@@ -168,7 +173,7 @@ def result_words(code: int) -> str:
 
 
 def state_name(code: int) -> str:
-    return choices("Heartbeat", "state").get(int(code), f"state {code}")
+    return _choices("Heartbeat", "state").get(int(code), f"state {code}")
 
 
 def error_names(bits: int) -> list[str]:

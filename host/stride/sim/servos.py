@@ -35,9 +35,8 @@ class MujocoServos(MotionBackend, ArrayMotion):
         self.overloaded: set[int] = set()     # servo IDs that tripped (the runner raises them)
         self.states: dict[int, MotionState] = {}
         self._fresh = False      # states match the world (cleared when the world may have moved)
-        self._present: tuple | None = None   # (position, velocity, current, pwm) arrays of the last report
+        self._present: np.ndarray | None = None   # rows position, velocity, current, pwm of the last report
         self._moved: tuple | None = None     # (velocity, torque) of the joints right after a step
-        self._pwm = np.zeros(n)
         self._current_divisor = np.where(self.sensing & (self.kt > 0), np.where(self.kt > 0, self.kt, 1.0), self.stall)
         self._ids = tuple(sorted(self.joint_of, key=self.joint_of.get))
         if sorted(self.joint_of.values()) != list(range(n)):
@@ -67,7 +66,7 @@ class MujocoServos(MotionBackend, ArrayMotion):
         w.set_targets(self.goal)
         w.step(dt)
         qd, tau = w.joint_velocities(), w.joint_torques()
-        limit = w.stall * np.clip(1.0 - np.abs(qd) / w.noload, 0.05, 1.0)
+        limit = w.stall * np.minimum(np.maximum(1.0 - np.abs(qd) / w.noload, 0.05), 1.0)   # np.clip
         hot = self.torque_on & (np.abs(tau) >= OVERLOAD_SHARE * limit)
         self.at_limit = np.where(hot, self.at_limit + dt, 0.0)
         if (self.at_limit >= OVERLOAD_TIME).any():
@@ -77,7 +76,7 @@ class MujocoServos(MotionBackend, ArrayMotion):
         self._fresh = False
         self._moved = (qd, tau)   # the report that follows reads the same
 
-    def _report(self) -> tuple:
+    def _report(self) -> np.ndarray:
         """Position, velocity, current (or load share) and PWM per joint, servo frame."""
         if self._fresh and self._present is not None:
             return self._present   # nothing moved since the last report
@@ -86,10 +85,16 @@ class MujocoServos(MotionBackend, ArrayMotion):
         qd, tau = self._moved if self._moved is not None else (w.joint_velocities(), w.joint_torques())
         self._moved = None
         d = self.direction
-        # servos without current sensing report load as a share of the maximum (t / stall)
-        self._present = (d * q + self.offset, d * qd, (d * tau) / self._current_divisor, self._pwm)
+        # rows: position, velocity, current, pwm (0: the model has no PWM); servos without
+        # current sensing report load as a share of the maximum (t / stall)
+        p = np.empty((4, len(q)))
+        np.add(d * q, self.offset, out=p[0])
+        np.multiply(d, qd, out=p[1])
+        np.divide(d * tau, self._current_divisor, out=p[2])
+        p[3] = 0.0
+        self._present = p
         self._fresh = True
-        return self._present
+        return p
 
     def step(self, commands: Mapping[int, MotionCommand], dt: float) -> Mapping[int, MotionState]:
         if dt > 0:
@@ -103,7 +108,7 @@ class MujocoServos(MotionBackend, ArrayMotion):
             self._advance(dt)
         elif self._fresh:
             return self.states
-        pos, vel, cur, _ = (a.tolist() for a in self._report())
+        pos, vel, cur, _ = self._report().tolist()
         for sid, st in self.states.items():
             j = self.joint_of[sid]
             st.position, st.velocity, st.current = pos[j], vel[j], cur[j]
@@ -113,7 +118,7 @@ class MujocoServos(MotionBackend, ArrayMotion):
     def array_ids(self) -> tuple[int, ...]:
         return self._ids
 
-    def step_arrays(self, torque_on, goal_position, dt: float) -> tuple | None:
+    def step_arrays(self, torque_on, goal_position, dt: float) -> np.ndarray | None:
         if dt > 0:
             self.torque_on = np.array(torque_on, dtype=bool)
             self.goal = np.where(self.torque_on, (goal_position - self.offset) / self.direction, self.goal)

@@ -48,6 +48,13 @@ def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
                          noload=spec.noload_speed * s, armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
 
 
+def _as_index(idx: np.ndarray):
+    """idx as a slice when it is a run of consecutive indices, else idx itself."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 @dataclass
 class FootContact:
     force: np.ndarray      # total contact force on the foot, world axes (N)
@@ -133,6 +140,8 @@ class SimWorld:
         self.qadr = np.array([m.jnt_qposadr[m.joint(j.name).id] for j in robot.joints])
         self.vadr = np.array([m.jnt_dofadr[m.joint(j.name).id] for j in robot.joints])
         self.act = np.array([m.actuator(f"servo_{j.name}").id for j in robot.joints])
+        # the same indices as slices where they run contiguously (views instead of gathers)
+        self._q, self._v, self._a = (_as_index(a) for a in (self.qadr, self.vadr, self.act))
         self.stall = np.array([s.stall for s in self.servo])
         self.noload = np.array([s.noload for s in self.servo])
         self.sole_ids = [m.geom(n).id for n in self.sole_geoms]
@@ -141,6 +150,8 @@ class SimWorld:
         self.torso_id = m.body(robot.bodies[robot.torso_body].name).id
         self.standing_height = 0.0
         self.enabled = np.ones(len(robot.joints), dtype=bool)
+        self._forcerange = m.actuator_forcerange
+        self._step_dt, self._nstep = None, 1
 
     # --- state -------------------------------------------------------------------------
     @property
@@ -173,17 +184,17 @@ class SimWorld:
         return float((d.geom_xpos[gid] + corners @ R.T)[:, 2].min())
 
     def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self.qadr].copy()
+        return self.data.qpos[self._q].copy()
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self.vadr].copy()
+        return self.data.qvel[self._v].copy()
 
     def joint_torques(self) -> np.ndarray:
         """Torque each servo produces now (N.m), from the actuator forces."""
-        return self.data.actuator_force[self.act].copy()
+        return self.data.actuator_force[self._a].copy()
 
     def set_targets(self, q_goal: np.ndarray) -> None:
-        self.data.ctrl[self.act] = q_goal
+        self.data.ctrl[self._a] = q_goal
 
     def set_torque(self, enabled: np.ndarray) -> None:
         """Per joint: servo torque on (True) or off (the joint is then only geared friction)."""
@@ -192,15 +203,17 @@ class SimWorld:
     def step(self, dt: float) -> None:
         """Advance dt seconds; each servo's torque limit follows its torque-speed line."""
         m, d = self.model, self.data
-        n = max(1, int(round(dt / m.opt.timestep)))
+        if dt != self._step_dt:
+            self._step_dt, self._nstep = dt, max(1, int(round(dt / m.opt.timestep)))
         # the limit follows the speed once per control period (a servo's own current loop
-        # is not faster than that); the physics steps run in one call
-        speed = np.abs(d.qvel[self.vadr])
-        lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0) * self.enabled
-        fr = m.actuator_forcerange
-        fr[self.act, 0] = -lim
-        fr[self.act, 1] = lim
-        mujoco.mj_step(m, d, nstep=n)
+        # is not faster than that); the physics steps run in one call. min/max are np.clip
+        # without its Python-level dispatch (the same values)
+        speed = np.abs(d.qvel[self._v])
+        lim = self.stall * np.minimum(np.maximum(1.0 - speed / self.noload, 0.05), 1.0) * self.enabled
+        fr = self._forcerange
+        fr[self._a, 0] = -lim
+        fr[self._a, 1] = lim
+        mujoco.mj_step(m, d, nstep=self._nstep)
 
     # --- loads and forces ----------------------------------------------------------------
     def set_load_mass(self, index: int, mass: float) -> None:
