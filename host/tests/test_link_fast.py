@@ -69,3 +69,15 @@ def test_deframer_split_equals_bytewise_on_noisy_streams():
         assert (fast.frames_ok, fast.bad_crc, fast.malformed) == (slow.frames_ok, slow.bad_crc, slow.malformed)
         assert (bytes(fast._buf), fast._overflow) == (bytes(slow._buf), slow._overflow)
     assert got == want and len(got) > 150 and fast.bad_crc > 0 and fast.malformed > 0
+
+
+def test_cobs_decode_equals_the_definition():
+    from stride.link.framing import cobs_decode, cobs_decode_reference
+    rng = random.Random(14)
+    for _ in range(3000):
+        kind = rng.randrange(3)
+        if kind == 0:
+            data = cobs_encode(bytes(rng.choice([0, rng.randrange(256)]) for _ in range(rng.randrange(0, 300))))
+        else:   # garbage, with or without zeros and 0xFF codes
+            data = bytes(rng.choice([0, 0xFF, 1, 2, rng.randrange(256)]) for _ in range(rng.randrange(0, 20)))
+        assert cobs_decode(data) == cobs_decode_reference(data), data.hex()

@@ -41,6 +41,25 @@ def cobs_encode(data: bytes) -> bytes:
 
 
 def cobs_decode(data: bytes) -> bytes | None:
+    """COBS-decoded `data`, None when malformed. Each code byte but the first stands for a
+    zero in the result, so the common case (no 0xFF code, as in every record of the link)
+    zeroes the code positions in a copy and drops the first byte: a step per zero instead
+    of a slice per run. cobs_decode_reference is the definition (tested equal)."""
+    out = bytearray(data)
+    n = len(out)
+    i = 0
+    while i < n:
+        code = out[i]
+        if code == 0 or code == 0xFF:
+            return cobs_decode_reference(data)
+        out[i] = 0
+        i += code
+    if i != n:
+        return None   # the last run claims bytes that are not there
+    return bytes(out[1:])
+
+
+def cobs_decode_reference(data: bytes) -> bytes | None:
     out = bytearray()
     i = 0
     while i < len(data):
