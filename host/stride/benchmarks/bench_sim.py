@@ -2,10 +2,11 @@
 robot at its default control rate walking the `straight` scenario (target: 20x real time),
 side by side in one run with
 - the same walk with the mock bus's array paths off (every servo through its own
-  MotionCommand, write and read: the mock as it was before them),
+  MotionCommand, write and read: the mock as it was before them; the link, referee and
+  physics speed-ups stay),
 - where the wall time of a tick goes (a second, instrumented run: physics, mock bus, host
   link, referee, and the rest: socket calls and the firmware's own tick),
-- the physics alone (the same number of MuJoCo steps, nothing else): the ceiling.
+- the physics alone (the walk's MuJoCo steps replayed, nothing else): the ceiling.
 Prints figures; asserts nothing."""
 
 from __future__ import annotations
@@ -15,11 +16,14 @@ import time
 from collections import defaultdict
 
 import mujoco
+import numpy as np
 
 from ..dxl.bus import Bus
 from ..model import load_robot
 from ..native import REPO_ROOT
+from ..sim import scenarios
 from ..sim.session import scenario_session
+from ..sim.world import SimWorld
 
 SCENARIO = "straight"
 
@@ -41,7 +45,7 @@ def _timed(acc: dict, label: str, fn):
     return wrapper
 
 
-def _walk(robot, instrument: bool = False, per_servo: bool = False) -> dict:
+def _walk(robot, instrument: bool = False, per_servo: bool = False, record: list | None = None) -> dict:
     acc: dict[str, float] = defaultdict(float)
     saved = Bus._array_path, Bus._group_path
     if per_servo:
@@ -50,6 +54,13 @@ def _walk(robot, instrument: bool = False, per_servo: bool = False) -> dict:
     try:
         with scenario_session(SCENARIO, robot) as s:
             r = s.runner
+            if record is not None:
+                w, step = s.world, s.world.step
+
+                def recorded(dt: float) -> None:
+                    step(dt)   # sets the limits, then steps: keep what the step used
+                    record.append((w.data.ctrl.copy(), w.model.actuator_forcerange.copy()))
+                w.step = recorded
             if instrument:
                 s.world.step = _timed(acc, "physics", s.world.step)
                 r.bus.receive = _timed(acc, "bus", r.bus.receive)
@@ -71,12 +82,16 @@ def _walk(robot, instrument: bool = False, per_servo: bool = False) -> dict:
     return result
 
 
-def _physics_only(world, ticks: int, nstep: int) -> float:
-    """Wall seconds for `ticks` control periods of MuJoCo steps on a copy of the world."""
-    m = world.model
-    d = mujoco.MjData(m)
+def _physics_only(robot, inputs: list, nstep: int) -> float:
+    """Wall seconds for the walk's physics alone: its actuator targets and torque limits,
+    recorded per tick, replayed on a fresh world from the same start (the same steps)."""
+    world = SimWorld(robot, extra_bodies=scenarios.world_loads(scenarios.script(SCENARIO, robot)))
+    world.reset(np.array([j.q_rest for j in robot.joints]))
+    m, d = world.model, world.data
     t0 = time.perf_counter()
-    for _ in range(ticks):
+    for ctrl, forcerange in inputs:
+        d.ctrl[:] = ctrl
+        m.actuator_forcerange[:] = forcerange
         mujoco.mj_step(m, d, nstep=nstep)
     return time.perf_counter() - t0
 
@@ -85,12 +100,14 @@ def run() -> None:
     robot = load_robot(REPO_ROOT / "models" / "ref_biped")
     rate = robot.gait["control_rate_hz"]
     period_us = 1e6 / rate
-    fast = _walk(robot)
-    slow = _walk(robot, per_servo=True)
-    parts = _walk(robot, instrument=True)
+    # best of two runs each (the machine is shared: a run that lost the CPU to others tells little)
+    fast = min((_walk(robot) for _ in range(2)), key=lambda r: r["wall"])
+    slow = min((_walk(robot, per_servo=True) for _ in range(2)), key=lambda r: r["wall"])
+    inputs: list = []
+    parts = _walk(robot, instrument=True, record=inputs)
     w = fast["world"]
     nstep = max(1, int(round(1.0 / rate / w.model.opt.timestep)))
-    phys = _physics_only(w, fast["ticks"], nstep)
+    phys = min(_physics_only(robot, inputs, nstep) for _ in range(3))
 
     def line(name: str, r: dict) -> str:
         return (f"  {name:34s} {r['sim'] / r['wall']:5.1f}x real time  {1e6 * r['wall'] / r['ticks']:6.0f} us/tick "
@@ -98,11 +115,11 @@ def run() -> None:
 
     print(f"lockstep sim, reference robot, '{SCENARIO}' ({fast['sim']:.1f} s simulated, {fast['ticks']} ticks at "
           f"{rate:.0f} Hz, {nstep} MuJoCo steps a tick; {fast['steps']} steps, fell: {fast['fell']}); target 20x "
-          f"= {period_us / 20:.0f} us/tick:")
+          f"= {period_us / 20:.0f} us/tick; best of 2 runs (physics: of 3):")
     print(line("full loop", fast))
     print(line("full loop, mock per-servo paths", slow) + f"   (array paths: {slow['wall'] / fast['wall']:.2f}x the speed)")
-    print(f"  {'physics alone (mj_step only)':34s} {fast['sim'] / phys:5.1f}x real time  "
-          f"{1e6 * phys / fast['ticks']:6.0f} us/tick")
+    print(f"  {'physics alone (the walk replayed)':34s} {len(inputs) / rate / phys:5.1f}x real time  "
+          f"{1e6 * phys / len(inputs):6.0f} us/tick")
     a = parts["acc"]
     mock = a["bus"] - a["physics"] - a["link"]
     rest = parts["wall"] * 1e6 / parts["ticks"] - a["bus"] - a["referee"]

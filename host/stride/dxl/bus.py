@@ -138,8 +138,9 @@ class _ArrayAdvance:
         np.add(raw[0], centre, out=words[3])
         blob = words.T.astype("<u4").tobytes()
         o, n = self.out, self.size
+        view = memoryview(blob)
         for k, m in enumerate(mems):
-            m[o] = blob[k * n:(k + 1) * n]
+            m[o] = view[k * n:(k + 1) * n]
         self._last = (values, now, inputs_raw, blob)
 
 
