@@ -57,15 +57,15 @@ class _ArrayAdvance:
             raise ValueError("not every servo is a plain EmulatedServo of the backend")
         layouts = set()
         for s in servos:
-            c = s.table.codecs
             fields = [s.table.field(n if n != "Present Current" or s._has_current else "Present Load") for n in self.NAMES]
             layouts.add(tuple((f.addr, f.size, f.signed) for f in fields))
         if len(layouts) != 1:
             raise ValueError("the servos' tables differ in the registers the array path uses")
         (torque, goal, homing, threshold, tick, moving, mstatus, pwm, cur, vel, pos), = layouts
-        if torque[1] != 1 or homing[0] + homing[1] != threshold[0] or not \
-                tick[0] + tick[1] == moving[0] == mstatus[0] - 1 and mstatus[0] + 1 == pwm[0] == cur[0] - 2 \
-                and cur[0] + 2 == vel[0] and vel[0] + 4 == pos[0] and pos[1] == 4 and vel[1] == 4:
+        # Realtime Tick .. Present Position as four 32-bit words, Homing Offset then Moving Threshold
+        out_layout = [(f[0] - tick[0], f[1]) for f in (tick, moving, mstatus, pwm, cur, vel, pos)]
+        if torque[1] != 1 or homing[0] + homing[1] != threshold[0] or \
+                out_layout != [(0, 2), (2, 1), (3, 1), (4, 2), (6, 2), (8, 4), (12, 4)]:
             raise ValueError("the registers are not laid out as in the X series")
         self.servos = servos
         self.mems = [s.mem for s in servos]
