@@ -81,3 +81,8 @@ def test_cobs_decode_equals_the_definition():
         else:   # garbage, with or without zeros and 0xFF codes
             data = bytes(rng.choice([0, 0xFF, 1, 2, rng.randrange(256)]) for _ in range(rng.randrange(0, 20)))
         assert cobs_decode(data) == cobs_decode_reference(data), data.hex()
+
+
+def test_every_message_has_the_fast_decode():
+    """The shipped DBC is all Intel, unmultiplexed: no message falls back to cantools."""
+    assert all(isinstance(d, cat._FastDecoder) for d in cat._fast_decoders().values())

@@ -139,9 +139,25 @@ class _FastDecoder:
         return out
 
 
+class _CantoolsDecoder:
+    """A message the fast decode does not cover (multiplexed, Motorola byte order): cantools."""
+
+    def __init__(self, msg) -> None:
+        self.name, self.length, self._msg = msg.name, msg.length, msg
+
+    def __call__(self, data: bytes) -> dict[str, Any]:
+        return dict(self._msg.decode(data, decode_choices=False, scaling=True))
+
+
 @lru_cache(maxsize=1)
-def _fast_decoders() -> dict[int, _FastDecoder]:
-    return {m.frame_id: _FastDecoder(m) for m in database().messages}
+def _fast_decoders() -> dict[int, _FastDecoder | _CantoolsDecoder]:
+    out: dict[int, _FastDecoder | _CantoolsDecoder] = {}
+    for m in database().messages:
+        try:
+            out[m.frame_id] = _FastDecoder(m)
+        except ValueError:
+            out[m.frame_id] = _CantoolsDecoder(m)
+    return out
 
 
 def decode(can_id: int, data: bytes) -> Decoded | None:
