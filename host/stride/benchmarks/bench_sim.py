@@ -110,8 +110,11 @@ def run() -> None:
     phys = min(_physics_only(robot, inputs, nstep) for _ in range(3))
 
     def line(name: str, r: dict) -> str:
+        # the CPU figure: what the two processes used per tick, as a factor (less moved by
+        # other load on the machine than the wall time, which includes waiting for a CPU)
+        cpu = r["host_us"] + r["fw_us"]
         return (f"  {name:34s} {r['sim'] / r['wall']:5.1f}x real time  {1e6 * r['wall'] / r['ticks']:6.0f} us/tick "
-                f"(host CPU {r['host_us']:4.0f} us, firmware CPU {r['fw_us']:3.0f} us)")
+                f"(host CPU {r['host_us']:4.0f} us + firmware CPU {r['fw_us']:3.0f} us = {period_us / cpu:4.1f}x)")
 
     print(f"lockstep sim, reference robot, '{SCENARIO}' ({fast['sim']:.1f} s simulated, {fast['ticks']} ticks at "
           f"{rate:.0f} Hz, {nstep} MuJoCo steps a tick; {fast['steps']} steps, fell: {fast['fell']}); target 20x "
