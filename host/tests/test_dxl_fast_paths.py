@@ -263,3 +263,48 @@ def test_fast_status_block_equals_the_definition():
         assert P.fast_status_block(ids, errs, block, length) == P.fast_status_reference(parts)
     with pytest.raises(ValueError):
         P.fast_status_block(b"\x01\x02", b"\x00", b"\x00\x00", 1)
+
+
+def test_group_writes_refuse_what_the_reference_refuses():
+    """SYNC_WRITEs that the group path takes (the same plan for every servo), aimed at each
+    rule it evaluates: goal position against the position limits in and out of position
+    mode (direct and through the firmware's Indirect Data window), goal velocity and PWM
+    against their absolute limits, an EEPROM limit while some servos hold torque; values on
+    both sides of every bound."""
+    rng = random.Random(17)
+    fast, ca, ref, cb = _pair({})
+    ids = [e.id for e in load_servo_map(REF)]
+    setup = [P.instruction(i, P.Inst.WRITE, P.write_params(168, _firmware_map())) for i in ids]
+    for i in ids[::3]:   # some servos in velocity mode, with their own position limits
+        setup.append(P.instruction(i, P.Inst.WRITE, P.write_params(11, b"\x01")))
+    for i in ids[1::4]:
+        setup.append(P.instruction(i, P.Inst.WRITE, P.write_params(52, struct.pack("<i", 1000))))
+        setup.append(P.instruction(i, P.Inst.WRITE, P.write_params(48, struct.pack("<i", 3000))))
+    setup.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(64, 1, {i: b"\x01" for i in ids[::2]})))
+    stream = list(setup)
+    near = lambda *bounds: rng.choice([b + d for b in bounds for d in (-1, 0, 1)] + [rng.randrange(-6000, 6000)])  # noqa: E731
+    for k in range(300):
+        kind = rng.randrange(5)
+        if kind == 0:
+            goals = {i: struct.pack("<i", near(0, 1000, 3000, 4095)) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(116, 4, goals)))
+        elif kind == 1:
+            goals = {i: struct.pack("<iB", near(0, 1000, 3000, 4095), k & 0xFF) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(224, 5, goals)))
+        elif kind == 2:   # Goal Velocity against Velocity Limit (its default and negatives)
+            vals = {i: struct.pack("<i", near(-265, 265, -1023, 1023)) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(104, 4, vals)))
+        elif kind == 3:   # Goal PWM against PWM Limit
+            vals = {i: struct.pack("<h", near(-885, 885)) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(100, 2, vals)))
+        else:             # Velocity Limit: EEPROM (refused where torque is on), range 0..1023
+            vals = {i: struct.pack("<I", near(0, 200, 1023) & 0xFFFFFFFF) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(44, 4, vals)))
+    for k, pkt in enumerate(stream):
+        ca.t += 0.005
+        cb.t += 0.005
+        a, b = fast.receive(pkt), ref.receive(pkt)
+        assert [(x.delay, x.data) for x in a] == [(x.delay, x.data) for x in b], f"packet {k}"
+        _same(fast, ref, f"after packet {k} ({pkt.hex()})")
+    taken = {key[1] for key, g in fast._groups.items() if g is not None}
+    assert {116, 224, 104, 100, 44} <= taken   # the group path ran for each kind

@@ -150,10 +150,10 @@ def _source_dtype(unpack_from) -> np.dtype:
 
 
 class _GroupWrite:
-    """SYNC_WRITE of (addr, length) to one list of servos, as arrays: every servo's write
-    plan (servo._write_plan) with the same segments and the same compiled checks, the
-    checks evaluated for all servos at once (a servo whose data fails one is not written,
-    as EmulatedServo.write leaves it), then one slice assignment per segment and servo.
+    """SYNC_WRITE of (addr, length) to one list of servos: every servo's write plan
+    (servo._write_plan) with the same segments and the same compiled checks, the checks
+    as one range per servo (a servo whose data fails one is not written, as
+    EmulatedServo.write leaves it), then one slice assignment per segment and servo.
     Valid while the Indirect Address bytes the plans were made from are unchanged (all of
     them compared as one string each time). Raises ValueError for what it does not
     cover (then the per-servo path runs): checks other than range, EEPROM lock, position
@@ -204,6 +204,23 @@ class _GroupWrite:
         self.mem_span = slice(min(w for w, _ in mem_at), max(w + n for w, n in mem_at)) if mem_at else None
         self._regs_raw = b""
         self._regs: dict = {}
+        # Every limit a check compares against is in memory (a write that also carried the
+        # limit registers would cover Torque Enable): the checks come down to a range per
+        # servo and check, kept until those registers (or Torque Enable, for the EEPROM
+        # lock) change. The written values are taken out of the packet with one struct
+        # call and compared in plain Python, cheaper than numpy for a bus of servos.
+        if any(src != "mem" for *_, sources in checks for src, _, _ in sources):
+            raise ValueError("a limit from the written data")
+        fmt, pos = "", 0
+        for at, dtype, *_ in checks:
+            if at < pos:
+                raise ValueError("checks out of order")
+            fmt += "x" * (at - pos) + dtype.char
+            pos = at + dtype.itemsize
+        self.unpack_rows = struct.Struct("<" + (fmt + "x" * (self.stride - pos)) * len(servos)).unpack
+        self._ranges_key: tuple | None = None
+        self._lows: list[list] = []
+        self._highs: list[list] = []
 
     def current(self) -> bool:
         span = self.key_span
@@ -212,43 +229,67 @@ class _GroupWrite:
     def _column(self, rows: np.ndarray, at: int, dtype: np.dtype) -> np.ndarray:
         return np.ascontiguousarray(rows[:, at:at + dtype.itemsize]).view(dtype)[:, 0].astype(np.int64)
 
+    def _limit_registers(self, regs_raw: bytes) -> None:
+        if regs_raw != self._regs_raw:   # the limit registers (EEPROM): as arrays once per change
+            span = self.mem_span
+            regs = np.frombuffer(regs_raw, np.uint8).reshape(len(self.mems), -1)
+            self._regs = {(w, d): self._column(regs, w - span.start, d)
+                          for *_, sources in self.checks for src, w, d in sources if src == "mem"}
+            self._regs_raw = regs_raw
+
+    def _make_ranges(self, torque: bytes) -> None:
+        """Per check and servo, the values _run_checks lets through: the static range,
+        narrowed by the position limits in position mode or by the absolute limit; empty
+        for an EEPROM field while torque is on."""
+        inf = float("inf")
+        self._lows, self._highs = [], []
+        n = len(self.mems)
+        for at, dtype, eeprom, lo, hi, kind, sources in self.checks:
+            regs = [self._regs[w, d].tolist() for _, w, d in sources]
+            lows, highs = [], []
+            for k in range(n):
+                low, high = (lo, hi) if lo is not None else (-inf, inf)
+                if eeprom and torque[k]:
+                    low, high = 1, 0
+                if kind == _LIMIT_POSITION:
+                    mode, min_limit, max_limit = (r[k] for r in regs)
+                    if mode == ct.MODE_POSITION:
+                        low, high = max(low, min_limit), min(high, max_limit)
+                elif kind == _LIMIT_ABS:
+                    x = regs[0][k]
+                    low, high = max(low, -x), min(high, x)
+                lows.append(low)
+                highs.append(high)
+            self._lows.append(lows)
+            self._highs.append(highs)
+
+    def _refused_ranges(self, body: bytes, mems: list) -> set[int] | None:
+        span = self.mem_span
+        regs_raw = b"".join([m[span] for m in mems]) if span is not None else b""
+        ta = self.torque_addr
+        torque = bytes([m[ta] for m in mems]) if self.eeprom else b""
+        key = (regs_raw, torque)
+        if key != self._ranges_key:
+            if span is not None:
+                self._limit_registers(regs_raw)
+            self._make_ranges(torque)
+            self._ranges_key = key
+        vals = self.unpack_rows(body)
+        nc = len(self.checks)
+        refused: set[int] | None = None
+        for ci in range(nc):
+            column, lows, highs = vals[ci::nc], self._lows[ci], self._highs[ci]
+            if not all([low <= v <= high for v, low, high in zip(column, lows, highs)]):
+                refused = (refused or set()) | {k for k, (v, low, high) in enumerate(zip(column, lows, highs))
+                                                if not low <= v <= high}
+        return refused
 
     def write(self, body: bytes) -> None:
         mems = self.mems
-        rows = np.frombuffer(body, np.uint8).reshape(len(mems), self.stride)
-        ok = None
-        if self.checks:
-            ok = np.ones(len(mems), dtype=bool)
-            if self.eeprom:
-                ta = self.torque_addr
-                torque_off = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) == 0
-            span = self.mem_span
-            if span is not None:
-                regs_raw = b"".join([m[span] for m in mems])
-                if regs_raw != self._regs_raw:   # the limit registers (EEPROM): as arrays once per change
-                    regs = np.frombuffer(regs_raw, np.uint8).reshape(len(mems), -1)
-                    self._regs = {(w, d): self._column(regs, w - span.start, d)
-                                  for *_, sources in self.checks for src, w, d in sources if src == "mem"}
-                    self._regs_raw = regs_raw
-            for at, dtype, eeprom, lo, hi, kind, sources in self.checks:
-                v = self._column(rows, at, dtype)
-                if eeprom:
-                    ok &= torque_off
-                if lo is not None:
-                    ok &= (lo <= v) & (v <= hi)
-                if kind is None:
-                    continue
-                vals = [self._column(rows, w, d) if src == "data" else self._regs[w, d] for src, w, d in sources]
-                if kind == _LIMIT_POSITION:
-                    mode, low, high = vals
-                    ok &= (mode != ct.MODE_POSITION) | ((low <= v) & (v <= high))
-                else:  # _LIMIT_ABS
-                    ok &= np.abs(v) <= vals[0]
-            if ok.all():
-                ok = None
+        refused = self._refused_ranges(body, mems) if self.checks else None
         stride = self.stride
         parts = self.parts
-        if len(parts) == 2 and ok is None:   # the firmware's goal window (goal + sequence tag)
+        if len(parts) == 2 and not refused:   # the firmware's goal window (goal + sequence tag)
             (t0, o0, n0), (t1, o1, n1) = parts
             for k, m in enumerate(mems):
                 base = k * stride + 1
@@ -256,7 +297,7 @@ class _GroupWrite:
                 m[t1:t1 + n1] = body[base + o1:base + o1 + n1]
             return
         for k, m in enumerate(mems):
-            if ok is not None and not ok[k]:
+            if refused and k in refused:
                 continue
             base = k * stride + 1
             for t, o, n in parts:

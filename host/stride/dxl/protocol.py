@@ -190,13 +190,18 @@ class _FastStatusTables:
 
     def __init__(self, seg: int) -> None:
         table = np.array(_CRC_TABLE, dtype=np.int64)
+        table16 = _crc_table16_array()
 
         def step(r, b):
             return ((r << 8) & 0xFFFF) ^ table[((r >> 8) ^ b) & 0xFF]
 
+        # F: every register over its own two bytes (one 16-bit step: the word lo hi), then
+        # over seg zero bytes (16-bit steps of a zero word, one byte step if seg is odd)
         r = np.arange(65536, dtype=np.int64)
-        f = step(step(r, r & 0xFF), r >> 8)
-        for _ in range(seg):
+        f = table16[r ^ (((r & 0xFF) << 8) | (r >> 8))]
+        for _ in range(seg // 2):
+            f = table16[f]
+        if seg & 1:
             f = step(f, 0)
         self.F = f.tolist()
         z = np.zeros((seg, 256), dtype=np.int64)
@@ -222,6 +227,14 @@ class _FastStatusTables:
 
 
 _FAST_TABLES: dict[int, _FastStatusTables] = {}
+_FAST_USES: dict[int, int] = {}   # fast_status_block calls per segment size before its tables exist
+_TABLE16_ARRAY: list[np.ndarray] = []
+
+
+def _crc_table16_array() -> np.ndarray:
+    if not _TABLE16_ARRAY:
+        _TABLE16_ARRAY.append(np.array(_CRC_TABLE16, dtype=np.int64))
+    return _TABLE16_ARRAY[0]
 
 
 def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> bytes:
@@ -234,6 +247,11 @@ def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> byt
     seg = length + 2
     tables = _FAST_TABLES.get(seg)
     if tables is None:
+        # the tables take milliseconds to build: not for a one-off read (a client's timeout
+        # may be shorter), only for a read that repeats, as a controller's does every tick
+        uses = _FAST_USES[seg] = _FAST_USES.get(seg, 0) + 1
+        if uses < 3:
+            return fast_status([(ids[k], errs[k], block[k * length:(k + 1) * length]) for k in range(n)])
         tables = _FAST_TABLES[seg] = _FastStatusTables(seg)
     rows = np.empty((n, seg + 2), dtype=np.uint8)
     rows[:, 0] = np.frombuffer(errs, np.uint8)
