@@ -284,7 +284,7 @@ def test_group_writes_refuse_what_the_reference_refuses():
     stream = list(setup)
     near = lambda *bounds: rng.choice([b + d for b in bounds for d in (-1, 0, 1)] + [rng.randrange(-6000, 6000)])  # noqa: E731
     for k in range(300):
-        kind = rng.randrange(5)
+        kind = rng.randrange(6)
         if kind == 0:
             goals = {i: struct.pack("<i", near(0, 1000, 3000, 4095)) for i in ids}
             stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(116, 4, goals)))
@@ -297,9 +297,12 @@ def test_group_writes_refuse_what_the_reference_refuses():
         elif kind == 3:   # Goal PWM against PWM Limit
             vals = {i: struct.pack("<h", near(-885, 885)) for i in ids}
             stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(100, 2, vals)))
-        else:             # Velocity Limit: EEPROM (refused where torque is on), range 0..1023
+        elif kind == 4:   # Velocity Limit: EEPROM (refused where torque is on), range 0..1023
             vals = {i: struct.pack("<I", near(0, 200, 1023) & 0xFFFFFFFF) for i in ids}
             stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(44, 4, vals)))
+        else:             # Profile Acceleration and Velocity in one 8-byte segment, ranges 0..32767
+            vals = {i: struct.pack("<ii", near(0, 32767), near(0, 32767)) for i in ids}
+            stream.append(P.instruction(P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(108, 8, vals)))
     for k, pkt in enumerate(stream):
         ca.t += 0.005
         cb.t += 0.005
@@ -307,4 +310,4 @@ def test_group_writes_refuse_what_the_reference_refuses():
         assert [(x.delay, x.data) for x in a] == [(x.delay, x.data) for x in b], f"packet {k}"
         _same(fast, ref, f"after packet {k} ({pkt.hex()})")
     taken = {key[1] for key, g in fast._groups.items() if g is not None}
-    assert {116, 224, 104, 100, 44} <= taken   # the group path ran for each kind
+    assert {116, 224, 104, 100, 44, 108} <= taken   # the group path ran for each kind

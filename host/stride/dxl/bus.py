@@ -218,6 +218,18 @@ class _GroupWrite:
             fmt += "x" * (at - pos) + dtype.char
             pos = at + dtype.itemsize
         self.unpack_rows = struct.Struct("<" + (fmt + "x" * (self.stride - pos)) * len(servos)).unpack
+        # the segments' bytes out of the packet in one struct call, as the integers (or
+        # strings) that pack_into / an index / a slice put back: cheaper than a slice of the
+        # packet and a slice assignment per segment and servo
+        fmt, pos, self.writers = "x", 1, []   # x: the row's ID byte
+        for t, o, n in self.parts:
+            code = {1: "B", 2: "H", 4: "I"}.get(n, f"{n}s")
+            fmt += "x" * (1 + o - pos) + code
+            pos = 1 + o + n
+            self.writers.append((t, 0 if n == 1 else 1 if n in (2, 4) else 2,
+                                 struct.Struct("<" + code).pack_into if n in (2, 4) else None))
+        self.unpack_parts = struct.Struct("<" + (fmt + "x" * (self.stride - pos)) * len(servos)).unpack
+        self.goal_window = [w[1] for w in self.writers] == [1, 0]
         self._ranges_key: tuple | None = None
         self._lows: list[list] = []
         self._highs: list[list] = []
@@ -287,21 +299,27 @@ class _GroupWrite:
     def write(self, body: bytes) -> None:
         mems = self.mems
         refused = self._refused_ranges(body, mems) if self.checks else None
-        stride = self.stride
-        parts = self.parts
-        if len(parts) == 2 and not refused:   # the firmware's goal window (goal + sequence tag)
-            (t0, o0, n0), (t1, o1, n1) = parts
-            for k, m in enumerate(mems):
-                base = k * stride + 1
-                m[t0:t0 + n0] = body[base + o0:base + o0 + n0]
-                m[t1:t1 + n1] = body[base + o1:base + o1 + n1]
+        vals = self.unpack_parts(body)
+        writers = self.writers
+        if not refused and self.goal_window:   # the firmware's goal window: goal (4 bytes) + tag
+            (t0, _, put), (t1, _, _) = writers
+            it = iter(vals)
+            for m, goal, tag in zip(mems, it, it):
+                put(m, t0, goal)
+                m[t1] = tag
             return
+        np_ = len(writers)
         for k, m in enumerate(mems):
             if refused and k in refused:
                 continue
-            base = k * stride + 1
-            for t, o, n in parts:
-                m[t:t + n] = body[base + o:base + o + n]
+            for j, (t, kind, put) in enumerate(writers):
+                v = vals[k * np_ + j]
+                if kind == 0:
+                    m[t] = v
+                elif kind == 1:
+                    put(m, t, v)
+                else:
+                    m[t:t + len(v)] = v
 
 
 class _GroupRead:
