@@ -182,34 +182,33 @@ class _FastStatusTables:
     """CRC-16/BUYPASS is linear (init 0, no final XOR): the register after a message is the
     XOR of each byte's own contribution, and continuing from a register r over bytes m is
     (r over zeros) XOR (0 over m). For a fast reply with segments of one size S (ERR, ID,
-    data), the running CRC after segment k+1 is therefore F[R_k] ^ c_{k+1}: F[r] = r
-    continued over its own two CRC bytes and S zeros (a table of the 65536 registers),
-    c = the segment's CRC from zero, for all segments at once from Z[i][b] (byte b at
-    position i of a segment, followed by S-1-i zeros). One table lookup per servo instead
-    of a CRC loop over its bytes."""
+    data), the running CRC after segment k+1 is therefore F(R_k) ^ c_{k+1}: F(r) = r
+    continued over its own two CRC bytes and S zeros, itself linear in r, so the XOR of a
+    table for its low byte and one for its high byte (F_lo, F_hi: 256 entries each, built in
+    well under a millisecond); c = the segment's CRC from zero, for all segments at once
+    from Z[i][b] (byte b at position i of a segment, followed by S-1-i zeros). Two lookups
+    per servo instead of a CRC loop over its bytes."""
 
     def __init__(self, seg: int) -> None:
         table = np.array(_CRC_TABLE, dtype=np.int64)
-        table16 = _crc_table16_array()
 
         def step(r, b):
             return ((r << 8) & 0xFFFF) ^ table[((r >> 8) ^ b) & 0xFF]
 
-        # F: every register over its own two bytes (one 16-bit step: the word lo hi), then
-        # over seg zero bytes (16-bit steps of a zero word, one byte step if seg is odd)
-        r = np.arange(65536, dtype=np.int64)
-        f = table16[r ^ (((r & 0xFF) << 8) | (r >> 8))]
-        for _ in range(seg // 2):
-            f = table16[f]
-        if seg & 1:
-            f = step(f, 0)
-        self.F = f.tolist()
+        def f_of(r):
+            f = step(step(r, r & 0xFF), r >> 8)
+            for _ in range(seg):
+                f = step(f, 0)
+            return f
+
+        byte = np.arange(256, dtype=np.int64)
+        self.F_lo = f_of(byte).tolist()
+        self.F_hi = f_of(byte << 8).tolist()
+        # Z[seg-1][b] = b from a zero register; each position further from the end adds a zero byte
         z = np.zeros((seg, 256), dtype=np.int64)
-        for i in range(seg):
-            c = step(np.zeros(256, dtype=np.int64), np.arange(256))
-            for _ in range(seg - 1 - i):
-                c = step(c, 0)
-            z[i] = c
+        z[seg - 1] = table[byte]
+        for i in range(seg - 2, -1, -1):
+            z[i] = step(z[i + 1], 0)
         self.Z = z
         self.cols = np.arange(seg)
         self.seg = seg
@@ -227,14 +226,6 @@ class _FastStatusTables:
 
 
 _FAST_TABLES: dict[int, _FastStatusTables] = {}
-_FAST_USES: dict[int, int] = {}   # fast_status_block calls per segment size before its tables exist
-_TABLE16_ARRAY: list[np.ndarray] = []
-
-
-def _crc_table16_array() -> np.ndarray:
-    if not _TABLE16_ARRAY:
-        _TABLE16_ARRAY.append(np.array(_CRC_TABLE16, dtype=np.int64))
-    return _TABLE16_ARRAY[0]
 
 
 def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> bytes:
@@ -247,11 +238,6 @@ def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> byt
     seg = length + 2
     tables = _FAST_TABLES.get(seg)
     if tables is None:
-        # the tables take milliseconds to build: not for a one-off read (a client's timeout
-        # may be shorter), only for a read that repeats, as a controller's does every tick
-        uses = _FAST_USES[seg] = _FAST_USES.get(seg, 0) + 1
-        if uses < 3:
-            return fast_status([(ids[k], errs[k], block[k * length:(k + 1) * length]) for k in range(n)])
         tables = _FAST_TABLES[seg] = _FastStatusTables(seg)
     rows = np.empty((n, seg + 2), dtype=np.uint8)
     rows[:, 0] = np.frombuffer(errs, np.uint8)
@@ -259,11 +245,11 @@ def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> byt
     rows[:, 2:seg] = np.frombuffer(block, np.uint8).reshape(n, length)
     segs = np.bitwise_xor.reduce(tables.Z[tables.cols, rows[:, :seg]], axis=1).tolist()
     head, r = tables.head(n)
-    F = tables.F
+    f_lo, f_hi = tables.F_lo, tables.F_hi
     crcs = [r ^ segs[0]]           # the header's register continued over the first segment
     r = crcs[0]
     for c in segs[1:]:
-        r = F[r] ^ c
+        r = f_lo[r & 0xFF] ^ f_hi[r >> 8] ^ c
         crcs.append(r)
     cr = np.array(crcs, dtype=np.uint16)
     rows[:, seg] = cr & 0xFF
