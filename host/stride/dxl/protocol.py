@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
+
+import numpy as np
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -174,6 +176,92 @@ def fast_status(parts: list[tuple[int, int, bytes]]) -> bytes:
         pkt += crc.to_bytes(2, "little")
         done = len(pkt) - 2
     return bytes(pkt)
+
+
+class _FastStatusTables:
+    """CRC-16/BUYPASS is linear (init 0, no final XOR): the register after a message is the
+    XOR of each byte's own contribution, and continuing from a register r over bytes m is
+    (r over zeros) XOR (0 over m). For a fast reply with segments of one size S (ERR, ID,
+    data), the running CRC after segment k+1 is therefore F(R_k) ^ c_{k+1}: F(r) = r
+    continued over its own two CRC bytes and S zeros, itself linear in r, so the XOR of a
+    table for its low byte and one for its high byte (F_lo, F_hi: 256 entries each, built in
+    well under a millisecond); c = the segment's CRC from zero, for all segments at once
+    from Z[i][b] (byte b at position i of a segment, followed by S-1-i zeros). Two lookups
+    per servo instead of a CRC loop over its bytes."""
+
+    def __init__(self, seg: int) -> None:
+        table = np.array(_CRC_TABLE, dtype=np.int64)
+
+        def step(r, b):
+            return ((r << 8) & 0xFFFF) ^ table[((r >> 8) ^ b) & 0xFF]
+
+        def f_of(r):
+            f = step(step(r, r & 0xFF), r >> 8)
+            for _ in range(seg):
+                f = step(f, 0)
+            return f
+
+        byte = np.arange(256, dtype=np.int64)
+        self.F_lo = f_of(byte).tolist()
+        self.F_hi = f_of(byte << 8).tolist()
+        # Z[seg-1][b] = b from a zero register; each position further from the end adds a zero byte
+        z = np.zeros((seg, 256), dtype=np.int64)
+        z[seg - 1] = table[byte]
+        for i in range(seg - 2, -1, -1):
+            z[i] = step(z[i + 1], 0)
+        self.Z = z
+        self.cols = np.arange(seg)
+        self.seg = seg
+        self._heads: dict[int, tuple[bytes, int]] = {}
+
+    def head(self, n: int) -> tuple[bytes, int]:
+        """The reply's first 8 bytes for n servos, and their CRC register continued over
+        `seg` zero bytes (what the first segment's own CRC is XORed onto)."""
+        got = self._heads.get(n)
+        if got is None:
+            total = 1 + n * (self.seg + 2)
+            head = HEADER + bytes((BROADCAST_ID, total & 0xFF, total >> 8, STATUS_INST))
+            got = self._heads[n] = (head, _crc_shift(_crc16_span(head, 0, len(head), 0), self.seg))
+        return got
+
+
+_FAST_TABLES: dict[int, _FastStatusTables] = {}
+
+
+def fast_status_block(ids: bytes, errs: bytes, block: bytes, length: int) -> bytes:
+    """fast_status for servos that all answer `length` bytes: ids and errs one byte per
+    servo, block their data one after the other. The same bytes as fast_status (tested
+    against fast_status_reference), the CRCs through _FastStatusTables."""
+    n = len(ids)
+    if n == 0 or len(errs) != n or len(block) != n * length:
+        raise ValueError("fast status needs one ERR, ID and `length` data bytes per servo")
+    seg = length + 2
+    tables = _FAST_TABLES.get(seg)
+    if tables is None:
+        tables = _FAST_TABLES[seg] = _FastStatusTables(seg)
+    rows = np.empty((n, seg + 2), dtype=np.uint8)
+    rows[:, 0] = np.frombuffer(errs, np.uint8)
+    rows[:, 1] = np.frombuffer(ids, np.uint8)
+    rows[:, 2:seg] = np.frombuffer(block, np.uint8).reshape(n, length)
+    segs = np.bitwise_xor.reduce(tables.Z[tables.cols, rows[:, :seg]], axis=1).tolist()
+    head, r = tables.head(n)
+    f_lo, f_hi = tables.F_lo, tables.F_hi
+    crcs = [r ^ segs[0]]           # the header's register continued over the first segment
+    r = crcs[0]
+    for c in segs[1:]:
+        r = f_lo[r & 0xFF] ^ f_hi[r >> 8] ^ c
+        crcs.append(r)
+    cr = np.array(crcs, dtype=np.uint16)
+    rows[:, seg] = cr & 0xFF
+    rows[:, seg + 1] = cr >> 8
+    return head + rows.tobytes()
+
+
+def _crc_shift(r: int, n: int) -> int:
+    """Register r continued over n zero bytes."""
+    for _ in range(n):
+        r = ((r << 8) & 0xFFFF) ^ _CRC_TABLE[r >> 8]
+    return r
 
 
 def fast_status_reference(parts: list[tuple[int, int, bytes]]) -> bytes:

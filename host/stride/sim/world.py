@@ -48,6 +48,13 @@ def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
                          noload=spec.noload_speed * s, armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
 
 
+def _as_index(idx: np.ndarray):
+    """idx as a slice when it is a run of consecutive indices, else idx itself."""
+    if len(idx) and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
+
+
 @dataclass
 class FootContact:
     force: np.ndarray      # total contact force on the foot, world axes (N)
@@ -133,6 +140,8 @@ class SimWorld:
         self.qadr = np.array([m.jnt_qposadr[m.joint(j.name).id] for j in robot.joints])
         self.vadr = np.array([m.jnt_dofadr[m.joint(j.name).id] for j in robot.joints])
         self.act = np.array([m.actuator(f"servo_{j.name}").id for j in robot.joints])
+        # the same indices as slices where they run contiguously (views instead of gathers)
+        self._q, self._v, self._a = (_as_index(a) for a in (self.qadr, self.vadr, self.act))
         self.stall = np.array([s.stall for s in self.servo])
         self.noload = np.array([s.noload for s in self.servo])
         self.sole_ids = [m.geom(n).id for n in self.sole_geoms]
@@ -141,6 +150,8 @@ class SimWorld:
         self.torso_id = m.body(robot.bodies[robot.torso_body].name).id
         self.standing_height = 0.0
         self.enabled = np.ones(len(robot.joints), dtype=bool)
+        self._forcerange = m.actuator_forcerange
+        self._step_dt, self._nstep = None, 1
 
     # --- state -------------------------------------------------------------------------
     @property
@@ -173,17 +184,17 @@ class SimWorld:
         return float((d.geom_xpos[gid] + corners @ R.T)[:, 2].min())
 
     def joint_positions(self) -> np.ndarray:
-        return self.data.qpos[self.qadr].copy()
+        return self.data.qpos[self._q].copy()
 
     def joint_velocities(self) -> np.ndarray:
-        return self.data.qvel[self.vadr].copy()
+        return self.data.qvel[self._v].copy()
 
     def joint_torques(self) -> np.ndarray:
         """Torque each servo produces now (N.m), from the actuator forces."""
-        return self.data.actuator_force[self.act].copy()
+        return self.data.actuator_force[self._a].copy()
 
     def set_targets(self, q_goal: np.ndarray) -> None:
-        self.data.ctrl[self.act] = q_goal
+        self.data.ctrl[self._a] = q_goal
 
     def set_torque(self, enabled: np.ndarray) -> None:
         """Per joint: servo torque on (True) or off (the joint is then only geared friction)."""
@@ -192,15 +203,17 @@ class SimWorld:
     def step(self, dt: float) -> None:
         """Advance dt seconds; each servo's torque limit follows its torque-speed line."""
         m, d = self.model, self.data
-        n = max(1, int(round(dt / m.opt.timestep)))
+        if dt != self._step_dt:
+            self._step_dt, self._nstep = dt, max(1, int(round(dt / m.opt.timestep)))
         # the limit follows the speed once per control period (a servo's own current loop
-        # is not faster than that); the physics steps run in one call
-        speed = np.abs(d.qvel[self.vadr])
-        lim = self.stall * np.clip(1.0 - speed / self.noload, 0.05, 1.0) * self.enabled
-        fr = m.actuator_forcerange
-        fr[self.act, 0] = -lim
-        fr[self.act, 1] = lim
-        mujoco.mj_step(m, d, nstep=n)
+        # is not faster than that); the physics steps run in one call. min/max are np.clip
+        # without its Python-level dispatch (the same values)
+        speed = np.abs(d.qvel[self._v])
+        lim = self.stall * np.minimum(np.maximum(1.0 - speed / self.noload, 0.05), 1.0) * self.enabled
+        fr = self._forcerange
+        fr[self._a, 0] = -lim
+        fr[self._a, 1] = lim
+        mujoco.mj_step(m, d, nstep=self._nstep)
 
     # --- loads and forces ----------------------------------------------------------------
     def set_load_mass(self, index: int, mass: float) -> None:
@@ -261,6 +274,74 @@ class SimWorld:
             cop = mom / fz if fz > 1e-6 else None
             out.append(FootContact(F, cop, fz > 1e-6))
         return out
+
+    def foot_loads(self) -> tuple[list[float], list[tuple[float, float] | None]]:
+        """Per foot (left, right): the floor's normal push (N, foot_contacts' force[2]) and
+        the centre of pressure (x, y) or None, as foot_contacts finds them, for what the
+        referee needs each tick: one pass over the contacts in plain floats instead of
+        small arrays per contact (for an elliptic cone mj_contactForce is the contact's
+        rows of efc_force, normal first)."""
+        d = self.data
+        fz = [0.0, 0.0]
+        mx = [0.0, 0.0]
+        my = [0.0, 0.0]
+        n = d.ncon
+        if n:
+            con = d.contact
+            floor = self.floor_id
+            soles = self.sole_ids
+            efc = d.efc_force
+            pyramidal = self.model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+            f6 = np.zeros(6)
+            for g1, g2, adr, dim, fr, pos, i in zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist(),
+                                                   con.dim.tolist(), con.frame.tolist(), con.pos.tolist(), range(n)):
+                if g1 == floor:
+                    other = g2
+                elif g2 == floor:
+                    other = g1
+                else:
+                    continue
+                if other == soles[0]:
+                    side = 0
+                elif other == soles[1]:
+                    side = 1
+                else:
+                    continue
+                if adr < 0:
+                    continue  # no force (mj_contactForce gives zeros)
+                if pyramidal:
+                    mujoco.mj_contactForce(self.model, d, i, f6)
+                    f0, f1, f2 = float(f6[0]), float(f6[1]), float(f6[2])
+                else:
+                    f0 = float(efc[adr])
+                    f1, f2 = (float(efc[adr + 1]), float(efc[adr + 2])) if dim >= 3 else (0.0, 0.0)
+                # world z of the force (frame rows: normal, tangent1, tangent2); the floor's
+                # push on the foot is the one pointing up
+                z = abs(fr[2] * f0 + fr[5] * f1 + fr[8] * f2)
+                fz[side] += z
+                mx[side] += z * pos[0]
+                my[side] += z * pos[1]
+        cop = [(mx[k] / fz[k], my[k] / fz[k]) if fz[k] > 1e-6 else None for k in (0, 1)]
+        return fz, cop
+
+    def sole_xy_yaw(self, side: int) -> tuple[float, float, float, float]:
+        """sole_pose in plain floats: (x, y, z, yaw)."""
+        gid = self.sole_ids[side]
+        d = self.data
+        x, y, z = d.geom_xpos[gid].tolist()
+        r = d.geom_xmat[gid].tolist()
+        h = -SOLE_THICKNESS / 2
+        return x + r[2] * h, y + r[5] * h, z + r[8] * h, math.atan2(r[3], r[0])
+
+    def sole_corners(self, side: int) -> list[tuple[float, float]]:
+        """sole_rectangle as (x, y) tuples."""
+        gid = self.sole_ids[side]
+        d = self.data
+        cx, cy, _ = d.geom_xpos[gid].tolist()
+        r = d.geom_xmat[gid].tolist()
+        hx, hy = self.model.geom_size[gid][:2].tolist()
+        return [(cx + r[0] * sx * hx + r[1] * sy * hy, cy + r[3] * sx * hx + r[4] * sy * hy)
+                for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
 
     def sole_pose(self, side: int) -> tuple[np.ndarray, float]:
         """World position of a sole's centre on its contact face and its heading (yaw)."""
