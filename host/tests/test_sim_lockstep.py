@@ -67,3 +67,40 @@ def test_bad_script_line_is_named(ref_robot):
     with Session(ref_robot, ["torque on", "jump 3"], name="bad") as s:
         with pytest.raises(ScriptError, match="unknown command 'jump'"):
             s.run()
+
+
+@pytest.mark.parametrize("lockstep", [False, True])
+def test_firmware_exits_when_the_servo_bus_goes_away(lockstep):
+    """A simulator or mock that closes the TCP servo bus ends the firmware (an orphan would
+    spin on the dead socket)."""
+    import socket
+    import subprocess
+
+    from stride.native import posix_firmware
+
+    srv = socket.create_server(("127.0.0.1", 0))
+    srv.settimeout(10)
+    cmd = [str(posix_firmware()), "--bus", f"tcp:127.0.0.1:{srv.getsockname()[1]}", "--link", "tcp:127.0.0.1:0"]
+    if lockstep:
+        cmd.append("--lockstep")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    host = None
+    try:
+        conn, _ = srv.accept()
+        if lockstep:   # the lockstep run starts when its host is there
+            for line in proc.stdout:
+                if line.startswith("LINK "):
+                    host = socket.create_connection(("127.0.0.1", int(line.split()[2].rsplit(":", 1)[1])))
+                    break
+        conn.recv(64)  # the firmware talks to its servos
+        conn.close()
+        assert proc.wait(timeout=10) == 0
+        err = proc.stderr.read()
+        assert "servo bus" in err and "closed" in err, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        if host is not None:
+            host.close()
+        srv.close()

@@ -106,7 +106,7 @@ static void lockstep_bus(void)
 {
     uint32_t sent = app.bus.stats.tx_packets;
     int waited = 0;
-    while (!stop_flag && stride_dxl_poll(&app.bus)) {
+    while (!stop_flag && !bus_uart.closed && stride_dxl_poll(&app.bus)) {
         if (app.bus.stats.tx_packets != sent) {  /* a new request went out: its reply may come */
             sent = app.bus.stats.tx_packets;
             waited = 0;
@@ -242,6 +242,12 @@ int main(int argc, char **argv)
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     uint64_t next_us = mono_us();
     for (long t = 0; !stop_flag && (max_ticks < 0 || t < max_ticks); t++) {
+        if (bus_uart.closed) {
+            /* the servo bus over TCP is a simulator or a mock: without it there is nothing to
+             * drive, and spinning on a dead socket would outlive the run */
+            fprintf(stderr, "stride_fw: the servo bus %s closed: exiting\n", bus_path);
+            break;
+        }
         uint32_t tick_start = lockstep ? vclock_us : (uint32_t)mono_us();
         poll_links(tick_start / 1000u);
         stride_app_tick(&app, tick_start / 1000u);

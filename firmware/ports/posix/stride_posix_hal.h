@@ -19,6 +19,7 @@ typedef struct {
     uint32_t baud;
     stride_uart_dir dir;
     uint32_t direction_switches;
+    bool closed;            /* a socket whose peer hung up (the simulator or mock went away) */
 } stride_posix_uart;
 
 /* Open a serial path (/dev/ttyUSB0, /dev/pts/N) or "tcp:HOST:PORT". On failure returns false

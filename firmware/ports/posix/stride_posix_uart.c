@@ -124,6 +124,7 @@ static size_t uart_read(void *ctx, uint8_t *buf, size_t cap)
 {
     stride_posix_uart *u = ctx;
     ssize_t n = u->is_socket ? recv(u->fd, buf, cap, 0) : read(u->fd, buf, cap);
+    if (n == 0 && u->is_socket && cap > 0) u->closed = true; /* orderly shutdown by the peer */
     return n > 0 ? (size_t)n : 0;
 }
 
