@@ -25,6 +25,7 @@ import pytest
 from stride import native
 from stride.dxl.testing import MockServos
 from stride.link.client import LinkClient
+from stride.procs import start_firmware, stop
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "models" / "ref_biped"
@@ -82,18 +83,8 @@ class PosixTarget(Target):
         self.mock.__enter__()
         self.proc: subprocess.Popen[str] | None = None
         try:
-            self.proc = subprocess.Popen([str(fw), "--bus", self.mock.path, "--link", "pty", "--link", "slcan-pty"],
-                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            self.names: dict[str, str] = {}
-            assert self.proc.stdout is not None
-            for line in self.proc.stdout:
-                if line.startswith("LINK "):
-                    _, spec, name = line.split()
-                    self.names[spec] = name
-                elif line.startswith("READY"):
-                    break
-            else:
-                raise RuntimeError(f"{fw} did not start: {self.proc.stderr.read() if self.proc.stderr else ''}")
+            self.proc, self.names = start_firmware([str(fw), "--bus", self.mock.path, "--link", "pty",
+                                                    "--link", "slcan-pty"])
         except BaseException:
             self.close()
             raise
@@ -104,14 +95,8 @@ class PosixTarget(Target):
         return f"serial:{self.names['pty']}"
 
     def close(self) -> None:
-        if self.proc is not None:
-            self.proc.terminate()
-            try:
-                self.proc.communicate(timeout=3)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.communicate()
-            self.proc = None
+        stop(self.proc)
+        self.proc = None
         if self.mock is not None:
             self.mock.close()
 

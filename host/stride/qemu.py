@@ -124,16 +124,9 @@ class QemuBoard:
         raise QemuError(f"no '{prefix}' line on the console within {timeout} s; console: {self.lines[-5:]}")
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=3)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        for f in (self.proc.stdout, self.proc.stderr):
-            if f:
-                f.close()
+        from .procs import stop
+
+        stop(self.proc)
         self.tmp.cleanup()
 
     def __enter__(self) -> "QemuBoard":

@@ -28,6 +28,7 @@ from stride.dxl.testing import MockServos
 from stride.link import catalogue as cat
 from stride.link.client import LinkClient, Refused
 from stride.link.framing import encode_frame
+from stride.procs import start_firmware, stop
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -48,18 +49,8 @@ class Firmware:
         self.mock.__enter__()
         self.proc: subprocess.Popen[str] | None = None
         try:
-            self.proc = subprocess.Popen([str(FW), "--bus", self.mock.path, "--link", "pty", "--link", "slcan-pty"],
-                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            self.names: dict[str, str] = {}
-            assert self.proc.stdout is not None
-            for line in self.proc.stdout:
-                if line.startswith("LINK "):
-                    _, spec, name = line.split()
-                    self.names[spec] = name
-                elif line.startswith("READY"):
-                    break
-            else:
-                raise RuntimeError(f"stride_fw did not start: {self.proc.stderr.read() if self.proc.stderr else ''}")
+            self.proc, self.names = start_firmware([str(FW), "--bus", self.mock.path, "--link", "pty",
+                                                    "--link", "slcan-pty"])
             self.ids = [int(i) for i in self.mock.control("ids").split()]
         except BaseException:
             self.close()
@@ -75,15 +66,8 @@ class Firmware:
         return [self.mock.get(i, "Torque Enable") for i in self.ids]
 
     def close(self) -> str:
-        err = ""
-        if self.proc is not None:
-            self.proc.terminate()
-            try:
-                _, err = self.proc.communicate(timeout=3)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                _, err = self.proc.communicate()
-            self.proc = None
+        err = stop(self.proc)
+        self.proc = None
         self.mock.close()
         return err
 

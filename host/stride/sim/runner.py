@@ -32,6 +32,7 @@ from ..link.transports import LinkSpecError, TcpTransport
 from ..model.compiler import pack
 from ..model.spec import RobotDescription
 from ..native import posix_firmware
+from ..procs import stop
 from .faults import GoalAudit
 from .referee import Referee
 from .servos import MujocoServos
@@ -242,16 +243,8 @@ class SimRunner:
                 pass
         if getattr(self, "board", None) is not None:
             self.board.close()
-        elif self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=3)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        for f in (self.proc.stdout, self.proc.stderr):
-            if f and not f.closed:
-                f.close()
+        else:
+            stop(self.proc)
         for s in (self.bus_sock, self.sync_sock):
             if s is not None:
                 s.close()
@@ -299,10 +292,10 @@ def run_realtime(robot: RobotDescription, announce=print) -> None:
         proc = subprocess.Popen([str(posix_firmware()), "--model", str(blob), "--bus", pty.path,
                                  "--link", "tcp:127.0.0.1:0"], stdout=subprocess.PIPE, text=True)
 
-        def stop(*_):
+        def on_sigterm(*_):
             raise KeyboardInterrupt
 
-        old = signal.signal(signal.SIGTERM, stop)
+        old = signal.signal(signal.SIGTERM, on_sigterm)
         try:
             link = None
             for line in proc.stdout:
@@ -319,10 +312,5 @@ def run_realtime(robot: RobotDescription, announce=print) -> None:
             pass
         finally:
             signal.signal(signal.SIGTERM, old)
-            proc.terminate()
-            try:
-                proc.wait(timeout=3)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop(proc)
             pty.close()
