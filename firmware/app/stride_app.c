@@ -108,7 +108,8 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     case STRIDE_CMD_WALK_TO: {
         float x = cmd->u.walk_to.x, y = cmd->u.walk_to.y, yaw = cmd->u.walk_to.yaw;
         if (cmd->u.walk_to.relative) {
-            stride_floor_pose o = stride_floor_of_pose(&c->out.base);
+            stride_floor_pose ob = stride_floor_of_pose(&c->out.base);
+            stride_floor_pose o = stride_gait_to_user(&c->gait, &ob);
             float cx = cosf(o.yaw), sx = sinf(o.yaw);
             float wx = o.x + cx * x - sx * y, wy = o.y + sx * x + cx * y;
             x = wx;
@@ -251,6 +252,21 @@ static void telemetry(stride_app *a, uint32_t now_ms)
     }
 }
 
+/* The servos' present positions as the controller's measured joint angles (servo i drives
+ * joint i): valid only when every servo answered in the last cycle. */
+static void measured(stride_app *a)
+{
+    float q[STRIDE_MAX_JOINTS];
+    int n = a->have_bus ? a->bus.cfg.n_servos : 0;
+    int valid = n == a->m->n_joints && stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY;
+    for (int i = 0; valid && i < n; i++) {
+        const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
+        valid = s->valid && s->missed == 0 && s->fault == 0;
+        q[i] = s->q;
+    }
+    stride_ctl_measured(&a->ctl, q, n, valid);
+}
+
 void stride_app_tick(stride_app *a, uint32_t now_ms)
 {
     stride_controller *c = &a->ctl;
@@ -269,6 +285,7 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
     } else if (a->host_lost_latched && a->link.host_seen) {
         a->host_lost_latched = 0;  /* host back: the error bit stays latched until cleared */
     }
+    measured(a);
     stride_ctl_tick(c, &a->params);
     events(a);
     if (a->have_bus) {

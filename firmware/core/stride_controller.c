@@ -100,7 +100,8 @@ stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
     c->errors &= (uint16_t)~mask;
     if (c->state == STRIDE_CTL_FAULT && c->errors == 0) {
         /* start over from a known pose: at rest, torque as it is */
-        stride_floor_pose origin = stride_floor_of_pose(&c->out.base);
+        stride_floor_pose gen = stride_floor_of_pose(&c->out.base);
+        stride_floor_pose origin = stride_gait_to_user(&c->gait, &gen); /* the user's frame carries on */
         stride_balance_reset(&c->bal);
         stride_comfort_reset(&c->cf);
         compose_run(c);
@@ -316,6 +317,23 @@ static void correct(stride_controller *c, const stride_params *p)
     compose_run(c);
 }
 
+void stride_ctl_measured(stride_controller *c, const float *q, int n, int valid)
+{
+    c->meas_valid = 0;
+    if (!valid || !q || n != c->m->n_joints) return;
+    memcpy(c->q_meas, q, sizeof(float) * (size_t)n);
+    c->meas_valid = 1;
+}
+
+/* Placement feedback: the measured joint angles go to the gait, which corrects where the
+ * next steps are aimed from the measured landings (parameter placement_corr, 0 = off). The
+ * measurement is used once: the caller supplies it again each tick. */
+static void place_feedback(stride_controller *c, const stride_params *p)
+{
+    stride_gait_measured(&c->gait, c->q_meas, c->m->n_joints, c->meas_valid, p->v[STRIDE_P_PLACEMENT]);
+    c->meas_valid = 0;
+}
+
 void stride_ctl_tick(stride_controller *c, const stride_params *p)
 {
     const stride_model *m = c->m;
@@ -323,6 +341,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
     stride_ctl_params(c, p);
     if (c->state == STRIDE_CTL_BOOTING) return;
     if (!c->hold && c->torque_on) {
+        place_feedback(c, p);
         stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
         int finite = 1;
         for (int j = 0; j < m->n_joints; j++) finite &= isfinite(c->out.q[j]);

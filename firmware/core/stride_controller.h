@@ -74,6 +74,9 @@ typedef struct {
     float overload;                         /* standing: leg joints' static torque ratio x 2, the
                                                single-support estimate a walk is checked against */
     float overload_limit;                   /* from the overload_limit parameter */
+    /* measured joint angles (servo present positions), for the gait's placement feedback */
+    float q_meas[STRIDE_MAX_JOINTS];
+    uint8_t meas_valid;
     /* state */
     uint8_t state;                          /* stride_ctl_state */
     uint8_t torque_on;
@@ -111,6 +114,10 @@ stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int 
 int stride_ctl_param_ok(const stride_controller *c, int index, float value);
 /* Parameters changed by the host: copy the gait's share into the gait parameters. */
 void stride_ctl_params(stride_controller *c, const stride_params *p);
+/* The servos' present positions (rad, joint order) for the next tick; valid 0 when some
+ * servo's feedback is missing or stale. Without it the gait runs open loop (no placement
+ * feedback). */
+void stride_ctl_measured(stride_controller *c, const float *q, int n, int valid);
 /* One control tick. */
 void stride_ctl_tick(stride_controller *c, const stride_params *p);
 

@@ -130,6 +130,36 @@ stride_floor_pose stride_floor_of_pose(const stride_pose *pose)
     return f;
 }
 
+static stride_floor_pose floor_inv(const stride_floor_pose *a)
+{
+    stride_floor_pose z = {0.0f, 0.0f, 0.0f};
+    return stride_floor_relative(a, &z);
+}
+
+/* A user-frame footprint in the generator's frame (xf: see stride_gait.xf). */
+static stride_footprint fp_to_gen(const stride_floor_pose *xf, const stride_footprint *f)
+{
+    stride_footprint r = *f;
+    stride_floor_pose u = {f->x, f->y, f->yaw};
+    stride_floor_pose gp = stride_floor_compose(xf, &u);
+    r.x = gp.x;
+    r.y = gp.y;
+    r.yaw = gp.yaw;
+    return r;
+}
+
+stride_floor_pose stride_gait_to_user(const stride_gait *g, const stride_floor_pose *gen)
+{
+    stride_floor_pose inv = floor_inv(&g->xf);
+    return stride_floor_compose(&inv, gen);
+}
+
+/* `planned` (user frame) from where the generator's feet are. */
+static void planned_from_feet(stride_gait *g)
+{
+    for (int s = 0; s < 2; s++) g->planned[s] = stride_gait_to_user(g, &g->feet[s]);
+}
+
 static void emit(stride_gait *g, int kind, int status, const stride_footprint *fp, int prim,
                  const stride_floor_pose *req, const stride_floor_pose *ach)
 {
@@ -150,6 +180,18 @@ static void emit(stride_gait *g, int kind, int status, const stride_footprint *f
     else if (fp) { e->requested.x = fp->x; e->requested.y = fp->y; e->requested.yaw = fp->yaw; }
     if (ach) e->achieved = *ach;
     g->ev_count++;
+}
+
+void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, float gain)
+{
+    g->meas_valid = 0;
+    g->place_gain = isfinite(gain) ? clampf(gain, 0.0f, 1.0f) : 0.0f;
+    if (!valid || !q || n <= 0 || n > STRIDE_MAX_JOINTS) return;
+    for (int j = 0; j < n; j++) {
+        if (!isfinite(q[j])) return;
+        g->q_meas[j] = q[j];
+    }
+    g->meas_valid = 1;
 }
 
 int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev)
@@ -510,6 +552,7 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
     sp->ds0 = 1.0f;
     sp->ds1 = 0.0f;
     sp->primitive = STRIDE_PRIM_SETTLE;
+    sp->xf = g->xf;
     stride_floor_pose mid = stride_floor_mid(&g->feet[0], &g->feet[1]);
     for (int k = 0; k < 3; k++) {
         sp->p0[k] = g->pel[k];
@@ -692,8 +735,9 @@ void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_p
         for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[s][k]];
         stride_pose local = stride_leg_fk(m, s, q6);
         stride_pose w = stride_pose_mul(&g->base, &local);
-        g->feet[s] = g->planned[s] = stride_floor_of_pose(&w);
+        g->feet[s] = stride_floor_of_pose(&w);
     }
+    planned_from_feet(g);
 }
 
 /* Standing pose for the current feet and params; 0 when the IK cannot reach it. */
@@ -712,8 +756,7 @@ void stride_gait_init_standing(const stride_model *m, stride_gait *g, const stri
     reset_common(m, g, p, origin);
     g->mode = STRIDE_GAIT_STANDING;
     standing_feet(g, p, g->feet);
-    g->planned[0] = g->feet[0];
-    g->planned[1] = g->feet[1];
+    planned_from_feet(g);
     for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
     if (!standing_pose(m, g, p, 1.0f, g->q, &g->base)) standing_pose(m, g, p, 0.0f, g->q, &g->base);
 }
@@ -746,8 +789,7 @@ int stride_gait_stand_up(const stride_model *m, stride_gait *g, const stride_gai
         g->feet[1] = rest_feet[1];
         return 0;
     }
-    g->planned[0] = g->feet[0];
-    g->planned[1] = g->feet[1];
+    planned_from_feet(g);
     memcpy(g->tr_from, g->q, sizeof g->tr_from);
     g->tr_ticks = transition_ticks(m, g->tr_from, q);
     g->tr_tick = 0;
@@ -851,11 +893,11 @@ stride_fp_status stride_gait_walk_velocity(const stride_model *m, stride_gait *g
 
 static void replan_chain(stride_gait *g)
 {
-    g->planned[0] = g->feet[0];
-    g->planned[1] = g->feet[1];
+    planned_from_feet(g);
     g->planned_last_foot = g->last_foot;
     if (g->in_step) {
-        g->planned[(int)g->step.swing] = g->step.to;
+        stride_floor_pose inv = floor_inv(&g->step.xf);
+        g->planned[(int)g->step.swing] = stride_floor_compose(&inv, &g->step.to);
         if (g->step.primitive != STRIDE_PRIM_SETTLE) g->planned_last_foot = g->step.swing;
     }
     for (int i = 0; i < g->queue.count; i++) { /* bounded by the queue depth */
@@ -951,12 +993,18 @@ static int job_matches(const stride_step_job *j, const stride_gait *g, const str
 
 static void job_build(const stride_model *m, const stride_gait *g, stride_step_job *j, const stride_gait_params *p)
 {
-    stride_footprint f = j->head;
+    /* a next-step job plans in the generator's frame, a planner candidate in the user's */
+    stride_floor_pose id = {0.0f, 0.0f, 0.0f};
+    const stride_floor_pose *xf = j->kind == 0 ? &j->xf : &id;
+    stride_footprint f = fp_to_gen(xf, &j->head), nx = fp_to_gen(xf, &j->next);
     int side = f.foot;
     if (j->pass == 1) f.duration = j->plan.T_base * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
     int with_next = j->variant == 0 && j->has_next;
     build_plan(m, g, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
-               with_next ? &j->next : NULL, with_next ? j->next.foot : -1, j->last_foot, &j->plan);
+               with_next ? &nx : NULL, with_next ? j->next.foot : -1, j->last_foot, &j->plan);
+    j->plan.fp = j->head;
+    j->plan.fp.foot = (int8_t)side;
+    j->plan.xf = *xf;
     j->sample = 0;
     j->ratio = 0.0f;
 }
@@ -977,7 +1025,9 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
     plan_inputs(g, j->feet, j->pel, j->vel, j->style, &j->last_foot);
     memcpy(j->pv, p->v, sizeof j->pv);
     j->variant = j->has_next ? 0 : 1;
-    stride_floor_pose t = {head->x, head->y, head->yaw};
+    j->xf = g->xf;
+    stride_footprint hg = fp_to_gen(&j->xf, head);
+    stride_floor_pose t = {hg.x, hg.y, hg.yaw};
     stride_fp_status st = stride_footprint_check(m, &g->lim, head->foot, &j->feet[1 - head->foot], &j->feet[(int)head->foot], &t);
     if (st != STRIDE_FP_OK) {
         j->done = 1;
@@ -1117,10 +1167,19 @@ static int feet_side_by_side(const stride_gait *g, float w)
     return fabsf(rel.x) < 1e-4f && fabsf(rel.yaw) < 1e-4f && fabsf(rel.y - w) < 1e-4f;
 }
 
-static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_footprint *fp,
-                    int side, const stride_footprint *next, int next_side, int *budget, stride_fp_status *why)
+/* fp and next in the user's frame, or (user 0) already in the generator's (a closing step). */
+static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_footprint *fp_in,
+                    int side, const stride_footprint *next_in, int next_side, int user, int *budget, stride_fp_status *why)
 {
     stride_step_plan sp;
+    stride_floor_pose id = {0.0f, 0.0f, 0.0f};
+    const stride_floor_pose *xf = user ? &g->xf : &id;
+    stride_footprint fpg = fp_to_gen(xf, fp_in), nxg;
+    const stride_footprint *fp = &fpg, *next = NULL;
+    if (next_in) {
+        nxg = fp_to_gen(xf, next_in);
+        next = &nxg;
+    }
     stride_floor_pose t = {fp->x, fp->y, fp->yaw};
     *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
     if (*why != STRIDE_FP_OK) return 0;
@@ -1138,6 +1197,11 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
             if (*why != STRIDE_FP_OK) break;
             if (ratio <= STRIDE_GAIT_SPEED_SHARE || pass == 1) {
                 g->step = sp;
+                if (user) {
+                    g->step.fp = *fp_in;
+                    g->step.fp.foot = (int8_t)side;
+                }
+                g->step.xf = *xf;
                 return 1;
             }
             /* too fast for the servos: the same step, slower (the estimate is linear in 1/T) */
@@ -1164,7 +1228,7 @@ static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_p
                 stride_floor_pose t = stride_floor_compose(&g->feet[1 - c], &off);
                 stride_footprint fp = {STRIDE_SEQ_INTERNAL, (int8_t)c, t.x, t.y, t.yaw, 0.0f, 0.0f};
                 stride_fp_status why;
-                if (try_plan(m, g, p, &fp, c, NULL, -1, &budget, &why) == 1) goto started;
+                if (try_plan(m, g, p, &fp, c, NULL, -1, 0, &budget, &why) == 1) goto started;
             }
         }
         if (!moving) return 0;
@@ -1192,7 +1256,7 @@ static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_p
         const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
         int next_side = next ? next->foot : -1;
         stride_fp_status why;
-        int r = try_plan(m, g, p, &fp, side, next, next_side, &budget, &why);
+        int r = try_plan(m, g, p, &fp, side, next, next_side, 1, &budget, &why);
         if (r == 1) {
             stride_fp_queue_pop(&g->queue, NULL);
             goto started;
@@ -1289,6 +1353,44 @@ static void slew_style(const stride_model *m, stride_gait *g, const stride_gait_
     for (int k = 0; k < 3; k++) g->style[k] += clampf(want[k] - g->style[k], -rate[k] * dt, rate[k] * dt);
 }
 
+/* The landed swing sole in the generator's frame by the kinematic odometry: the stance sole
+ * stands where the generator put it, the swing sole relative to it from the forward
+ * kinematics of both legs' measured angles. 0 without valid measurements. */
+static int measured_landing(const stride_model *m, const stride_gait *g, int sw, stride_floor_pose *act)
+{
+    if (!g->meas_valid) return 0;
+    float qs[STRIDE_LEG_DOF], qt[STRIDE_LEG_DOF];
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+        qs[k] = g->q_meas[m->leg[sw][k]];
+        qt[k] = g->q_meas[m->leg[1 - sw][k]];
+    }
+    stride_pose ps = stride_leg_fk(m, sw, qs), pt = stride_leg_fk(m, 1 - sw, qt);
+    stride_pose ipt = stride_pose_inv(&pt);
+    stride_pose rel3 = stride_pose_mul(&ipt, &ps); /* swing sole in the stance sole's frame */
+    stride_floor_pose rel = stride_floor_of_pose(&rel3);
+    if (!isfinite(rel.x) || !isfinite(rel.y) || !isfinite(rel.yaw)) return 0;
+    *act = stride_floor_compose(&g->feet[1 - sw], &rel);
+    return 1;
+}
+
+/* A step ended: fold its measured landing error (a share place_gain of it, taken about the
+ * landed sole) into xf, so the next steps are aimed from where the foot really is. */
+static void place_update(const stride_model *m, stride_gait *g, const stride_step_plan *sp)
+{
+    stride_floor_pose act;
+    if (g->place_gain <= 0.0f || !measured_landing(m, g, sp->swing, &act)) return;
+    stride_floor_pose e = stride_floor_relative(&act, &sp->to); /* commanded sole in the landed one's frame */
+    g->place_err = e;
+    g->place_updates++;
+    /* an error this large is no landing error (a fall, a sensor fault): leave the frame */
+    if (hypotf(e.x, e.y) > 0.5f * g->lim.max_forward || fabsf(e.yaw) > 0.5f * g->lim.max_turn) return;
+    stride_floor_pose ek = {g->place_gain * e.x, g->place_gain * e.y, g->place_gain * e.yaw};
+    stride_floor_pose a = stride_floor_compose(&act, &ek);
+    stride_floor_pose ia = floor_inv(&act);
+    stride_floor_pose d = stride_floor_compose(&a, &ia);   /* act o ek o act^-1 */
+    g->xf = stride_floor_compose(&d, &g->xf);
+}
+
 static void finish_step(const stride_model *m, stride_gait *g)
 {
     stride_step_plan *sp = &g->step;
@@ -1298,8 +1400,13 @@ static void finish_step(const stride_model *m, stride_gait *g)
         for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[sw][k]];
         stride_pose local = stride_leg_fk(m, sw, q6);
         stride_pose world = stride_pose_mul(&g->base, &local);
-        stride_floor_pose ach = stride_floor_of_pose(&world);
-        emit(g, STRIDE_EV_STEP_DONE, STRIDE_FP_OK, &sp->fp, sp->primitive, &sp->to, &ach);
+        stride_floor_pose achg = stride_floor_of_pose(&world);
+        /* both in the user's frame: the footprint as requested, the commanded sole */
+        stride_floor_pose ixf = floor_inv(&sp->xf);
+        stride_floor_pose req = {sp->fp.x, sp->fp.y, sp->fp.yaw};
+        stride_floor_pose ach = stride_floor_compose(&ixf, &achg);
+        emit(g, STRIDE_EV_STEP_DONE, STRIDE_FP_OK, &sp->fp, sp->primitive, &req, &ach);
+        place_update(m, g, sp);
         g->feet[sw] = sp->to;
         g->last_foot = (int8_t)sw;
         g->steps_done++;
@@ -1382,8 +1489,9 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
                     stride_pose local = stride_leg_fk(m, s, q6);
                     stride_pose wpose = stride_pose_mul(&g->base, &local);
                     f = stride_floor_of_pose(&wpose);
-                    g->feet[s] = g->planned[s] = f;
+                    g->feet[s] = f;
                 }
+                planned_from_feet(g);
                 g->last_foot = g->planned_last_foot = -1;
                 emit(g, STRIDE_EV_AT_REST, STRIDE_FP_OK, NULL, STRIDE_PRIM_NONE, NULL, NULL);
             }

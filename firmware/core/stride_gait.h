@@ -124,6 +124,7 @@ typedef struct {
     float p0[3], v0[3], p1[3], v1[3]; /* pelvis (x, y, yaw) Hermite ends, per second */
     float z0, z1, sx0, sx1, tp0, tp1;   /* pelvis height, style pelvis x, style torso pitch */
     float flex, twist;
+    stride_floor_pose xf;       /* generator frame from the user's when it was planned (fp -> to) */
 } stride_step_plan;
 
 /* A step being checked a few samples per tick (so no tick carries a whole check):
@@ -140,8 +141,9 @@ typedef struct {
     stride_floor_pose feet[2];
     float pel[3], vel[5], style[3];
     float pv[STRIDE_GP_COUNT];
-    stride_footprint head, next;
+    stride_footprint head, next;    /* user frame */
     int8_t has_next, last_foot;
+    stride_floor_pose xf;           /* generator frame from the user's the step is planned in */
 } stride_step_job;
 
 typedef struct {
@@ -199,6 +201,16 @@ typedef struct {
     stride_step_job pjob;          /* the planner's candidate */
     uint32_t sync_checks;          /* whole-step checks a tick had to do at once (nothing checked ahead) */
     uint32_t ik_solves;            /* leg IK solves so far (ticks and pushes): the dominant cost, for budgets */
+    /* placement feedback (stride_gait_measured): footprints, `planned` and the planner are in
+     * the user's frame, the generator (feet, steps, pelvis, base) in its own; xf maps the
+     * first onto the second (footprint f is stepped to xf o f) and absorbs each landing's error
+     * as the servos' present positions measure it, so the generator's feet stay continuous */
+    stride_floor_pose xf;
+    float q_meas[STRIDE_MAX_JOINTS];
+    float place_gain;              /* share of a measured landing error corrected (0: off) */
+    uint8_t meas_valid;
+    uint32_t place_updates;        /* landings measured so far */
+    stride_floor_pose place_err;   /* last landing: commanded sole in the measured one's frame */
 } stride_gait;
 
 /* Start at rest (joints at q_rest) on the floor at `origin` (mid-point between the soles). */
@@ -228,6 +240,16 @@ void stride_gait_stop(stride_gait *g);
 void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out);
 
 int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev);
+
+/* Measured joint angles (servo present positions, rad; valid 0 when some leg servo's feedback
+ * is missing) for the next tick, and the share of a landing's error to correct (0..1). At
+ * each step's end the swing sole's measured pose relative to the stance sole (forward
+ * kinematics of both legs) gives the landing error, which xf absorbs: later steps are aimed
+ * in the generator's frame so that, by the kinematic odometry, they land on the footprints
+ * as requested in the user's frame. Stance-foot slip is not seen. */
+void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, float gain);
+/* A generator-frame floor pose (out.base, out.sole) in the user's frame. */
+stride_floor_pose stride_gait_to_user(const stride_gait *g, const stride_floor_pose *gen);
 /* 1 when standing or at rest with nothing queued or planned. */
 int stride_gait_idle(const stride_gait *g);
 
