@@ -154,10 +154,44 @@ stride_floor_pose stride_gait_to_user(const stride_gait *g, const stride_floor_p
     return stride_floor_compose(&inv, gen);
 }
 
+/* A user-frame footprint aimed in the generator's frame through xf, its reach relative to
+ * the stance sole (generator frame) kept inside the step limits: a correction is never what
+ * makes a step infeasible (what it cannot take now stays in xf for the next steps). */
+static stride_footprint aim(const stride_gait *g, const stride_floor_pose *xf, const stride_footprint *f,
+                            const stride_floor_pose *stance)
+{
+    stride_footprint r = fp_to_gen(xf, f);
+    if (xf->x == 0.0f && xf->y == 0.0f && xf->yaw == 0.0f) return r;
+    stride_floor_pose t = {r.x, r.y, r.yaw};
+    stride_floor_pose rel = stride_floor_relative(stance, &t);
+    const stride_step_limits *l = &g->lim;
+    float sgn = f->foot == STRIDE_LEFT ? 1.0f : -1.0f;
+    rel.x = clampf(rel.x, -l->max_backward, l->max_forward);
+    rel.y = sgn * clampf(sgn * rel.y, 0.0f, l->max_lateral);
+    rel.yaw = clampf(rel.yaw, -l->max_turn, l->max_turn);
+    t = stride_floor_compose(stance, &rel);
+    r.x = t.x;
+    r.y = t.y;
+    r.yaw = t.yaw;
+    return r;
+}
+
 /* `planned` (user frame) from where the generator's feet are. */
 static void planned_from_feet(stride_gait *g)
 {
-    for (int s = 0; s < 2; s++) g->planned[s] = stride_gait_to_user(g, &g->feet[s]);
+    for (int s = 0; s < 2; s++) g->planned[s] = g->req[s] = stride_gait_to_user(g, &g->feet[s]);
+}
+
+/* The frame that takes a step exactly as requested relative to its stance foot's own request
+ * (no correction): where a corrected target does not pass the checks the planner's did. */
+static stride_floor_pose uncorrected_frame(const stride_gait *g, int stance_side, const stride_floor_pose *stance_gen)
+{
+    stride_floor_pose r = g->req[stance_side];
+    if (g->in_step && g->step.primitive != STRIDE_PRIM_SETTLE && g->step.swing == stance_side) {
+        r.x = g->step.fp.x; r.y = g->step.fp.y; r.yaw = g->step.fp.yaw;
+    }
+    stride_floor_pose ir = floor_inv(&r);
+    return stride_floor_compose(stance_gen, &ir);
 }
 
 static void emit(stride_gait *g, int kind, int status, const stride_footprint *fp, int prim,
@@ -996,8 +1030,8 @@ static void job_build(const stride_model *m, const stride_gait *g, stride_step_j
     /* a next-step job plans in the generator's frame, a planner candidate in the user's */
     stride_floor_pose id = {0.0f, 0.0f, 0.0f};
     const stride_floor_pose *xf = j->kind == 0 ? &j->xf : &id;
-    stride_footprint f = fp_to_gen(xf, &j->head), nx = fp_to_gen(xf, &j->next);
-    int side = f.foot;
+    int side = j->head.foot;
+    stride_footprint f = j->kind == 0 ? aim(g, xf, &j->head, &j->feet[1 - side]) : j->head, nx = fp_to_gen(xf, &j->next);
     if (j->pass == 1) f.duration = j->plan.T_base * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
     int with_next = j->variant == 0 && j->has_next;
     build_plan(m, g, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
@@ -1026,9 +1060,15 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
     memcpy(j->pv, p->v, sizeof j->pv);
     j->variant = j->has_next ? 0 : 1;
     j->xf = g->xf;
-    stride_footprint hg = fp_to_gen(&j->xf, head);
+    stride_footprint hg = aim(g, &j->xf, head, &j->feet[1 - head->foot]);
     stride_floor_pose t = {hg.x, hg.y, hg.yaw};
     stride_fp_status st = stride_footprint_check(m, &g->lim, head->foot, &j->feet[1 - head->foot], &j->feet[(int)head->foot], &t);
+    if (st != STRIDE_FP_OK && g->place_gain > 0.0f) {
+        j->xf = uncorrected_frame(g, 1 - head->foot, &j->feet[1 - head->foot]);
+        hg = aim(g, &j->xf, head, &j->feet[1 - head->foot]);
+        t.x = hg.x; t.y = hg.y; t.yaw = hg.yaw;
+        st = stride_footprint_check(m, &g->lim, head->foot, &j->feet[1 - head->foot], &j->feet[(int)head->foot], &t);
+    }
     if (st != STRIDE_FP_OK) {
         j->done = 1;
         j->status = (uint8_t)st;
@@ -1172,17 +1212,24 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
                     int side, const stride_footprint *next_in, int next_side, int user, int *budget, stride_fp_status *why)
 {
     stride_step_plan sp;
-    stride_floor_pose id = {0.0f, 0.0f, 0.0f};
+    stride_floor_pose id = {0.0f, 0.0f, 0.0f}, fb;
     const stride_floor_pose *xf = user ? &g->xf : &id;
-    stride_footprint fpg = fp_to_gen(xf, fp_in), nxg;
+    stride_footprint fpg = user ? aim(g, xf, fp_in, &g->feet[1 - side]) : *fp_in, nxg;
     const stride_footprint *fp = &fpg, *next = NULL;
+    stride_floor_pose t = {fp->x, fp->y, fp->yaw};
+    *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
+    if (*why != STRIDE_FP_OK && user && g->place_gain > 0.0f) {
+        fb = uncorrected_frame(g, 1 - side, &g->feet[1 - side]);
+        xf = &fb;
+        fpg = aim(g, xf, fp_in, &g->feet[1 - side]);
+        t.x = fpg.x; t.y = fpg.y; t.yaw = fpg.yaw;
+        *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
+    }
+    if (*why != STRIDE_FP_OK) return 0;
     if (next_in) {
         nxg = fp_to_gen(xf, next_in);
         next = &nxg;
     }
-    stride_floor_pose t = {fp->x, fp->y, fp->yaw};
-    *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
-    if (*why != STRIDE_FP_OK) return 0;
     /* with the next footprint (continuous pelvis velocity), else ending at rest */
     for (int variant = next ? 0 : 1; variant < 2; variant++) {
         stride_footprint f = *fp;
@@ -1407,6 +1454,7 @@ static void finish_step(const stride_model *m, stride_gait *g)
         stride_floor_pose ach = stride_floor_compose(&ixf, &achg);
         emit(g, STRIDE_EV_STEP_DONE, STRIDE_FP_OK, &sp->fp, sp->primitive, &req, &ach);
         place_update(m, g, sp);
+        g->req[sw] = req;
         g->feet[sw] = sp->to;
         g->last_foot = (int8_t)sw;
         g->steps_done++;

@@ -211,6 +211,7 @@ typedef struct {
     uint8_t meas_valid;
     uint32_t place_updates;        /* landings measured so far */
     stride_floor_pose place_err;   /* last landing: commanded sole in the measured one's frame */
+    stride_floor_pose req[2];      /* each foot's last footprint as requested (user frame) */
 } stride_gait;
 
 /* Start at rest (joints at q_rest) on the floor at `origin` (mid-point between the soles). */

@@ -33,7 +33,7 @@
     X(SWAY_LIMIT,      25, "sway_limit",        "1",        0.0f,   5.0f,    1.5f)             \
     X(BALANCE_NOMINAL, 26, "balance_nominal",   "1",        0.0f,   1.0f,    0.0f)             \
     X(OVERLOAD_LIMIT,  27, "overload_limit",    "1",        0.5f,   10.0f,   0.9f)             \
-    X(PLACEMENT,       28, "placement_corr",    "1",        0.0f,   1.0f,    1.0f)             \
+    X(PLACEMENT,       28, "placement_corr",    "1",        0.0f,   1.0f,    0.0f)             \
     X(HEARTBEAT_TIMEOUT,30, "heartbeat_timeout", "s",       0.05f,  10.0f,   0.5f)             \
     X(RATE_HEARTBEAT,  40, "rate_heartbeat",    "Hz",       1.0f,   100.0f,  10.0f)            \
     X(RATE_BALANCE,    41, "rate_balance",      "Hz",       0.0f,   1000.0f, 20.0f)            \

@@ -1,26 +1,49 @@
 """Shipped scenarios walked by the real firmware in MuJoCo (lockstep), judged by the
 referee from MuJoCo's contacts: no fall, every requested step completed and landed, and
-the landed footprints near the requested ones. The bound is 3 cm / 3 degrees: the
-issue's 2 cm is not met yet (steps land about 2 mm long each, so straight walks end
-about 2.4 cm out; see docs/simulation.md)."""
+the landed footprints within the issue's 2 cm / 3 degrees of the requested ones.
+
+The walks run with the firmware's placement feedback on (`param placement_corr 1`: each
+step is aimed from the measured landing of the last, see docs/simulation.md "Placement");
+it is off by default because it still makes the many-small-step and turning walks worse.
+Not in the list yet: s-curve (4.5 cm), mixed (3.6 cm), lateral (6.4 cm), turn-in-place
+(6 cm) without the feedback, worse with it; the heavy loads."""
 
 from __future__ import annotations
 
 import pytest
 
-from stride.sim.session import scenario_session
+from stride.sim import scenarios
+from stride.sim.session import Session
 
-# mixed (3.5 cm) and turn-in-place (6 cm, 36 small steps) drift further: not yet in the list
-WALKS = ["straight", "backward", "arc"]
+WALKS = ["straight", "backward", "arc", "wind", "carry", "carry-arc"]
+
+
+def _session(name, robot, placement: float) -> Session:
+    lines = scenarios.script(name, robot)
+    # right after "torque on", before anything moves
+    lines = lines[:1] + [f"param placement_corr {placement}"] + lines[1:]
+    return Session(robot, lines, name=name)
 
 
 @pytest.mark.parametrize("name", WALKS)
 def test_scenario_walks(name, ref_robot):
-    with scenario_session(name, ref_robot) as s:
+    with _session(name, ref_robot, 1.0) as s:
         summary = s.run()
     assert not summary["fell"], summary
     assert summary["steps_completed"] == summary["steps_requested"] > 0, summary
     assert summary["steps_landed"] >= summary["steps_completed"], summary
-    assert summary["footprint_error_m"] <= 0.03, summary
+    assert summary["footprint_error_m"] <= 0.02, summary
     assert summary["footprint_error_deg"] <= 3.0, summary
     assert summary["zmp_inside_ratio"] >= 0.95, summary
+
+
+def test_placement_feedback_reduces_drift(ref_robot):
+    """Without the feedback the 2 mm each straight step lands long add up (about 2.4 cm
+    after 12 steps); with it the error stays under 1 cm."""
+    errs = {}
+    for gain in (0.0, 1.0):
+        with _session("straight", ref_robot, gain) as s:
+            summary = s.run()
+        assert not summary["fell"], summary
+        errs[gain] = summary["footprint_error_m"]
+    assert errs[1.0] < 0.01 < errs[0.0], errs
