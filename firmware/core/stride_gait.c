@@ -154,6 +154,21 @@ stride_floor_pose stride_gait_to_user(const stride_gait *g, const stride_floor_p
     return stride_floor_compose(&inv, gen);
 }
 
+/* The frame that takes a step exactly as requested relative to its stance foot's own request
+ * (no correction): where a corrected target does not pass the checks the planner's did. */
+static stride_floor_pose uncorrected_frame(const stride_gait *g, int stance_side, const stride_floor_pose *stance_gen)
+{
+    stride_floor_pose r = g->req[stance_side];
+    if (g->in_step && g->step.primitive != STRIDE_PRIM_SETTLE && g->step.swing == stance_side) {
+        r.x = g->step.fp.x; r.y = g->step.fp.y; r.yaw = g->step.fp.yaw;
+    }
+    stride_floor_pose ir = floor_inv(&r);
+    return stride_floor_compose(stance_gen, &ir);
+}
+
+#define PLACE_STEP_M 0.004f    /* most a step's target moves for placement, m */
+#define PLACE_STEP_RAD 0.01f   /* and rad */
+
 /* A user-frame footprint aimed in the generator's frame through xf, its reach relative to
  * the stance sole (generator frame) kept inside the step limits: a correction is never what
  * makes a step infeasible (what it cannot take now stays in xf for the next steps). */
@@ -163,6 +178,20 @@ static stride_footprint aim(const stride_gait *g, const stride_floor_pose *xf, c
     stride_footprint r = fp_to_gen(xf, f);
     if (xf->x == 0.0f && xf->y == 0.0f && xf->yaw == 0.0f) return r;
     stride_floor_pose t = {r.x, r.y, r.yaw};
+    /* at most PLACE_STEP_M / _RAD away from the step as requested relative to its stance
+     * foot's request: a large error is taken back over several steps, each close to the
+     * step the planner checked */
+    stride_floor_pose fb = uncorrected_frame(g, 1 - f->foot, stance);
+    stride_floor_pose uf = {f->x, f->y, f->yaw};
+    stride_floor_pose u = stride_floor_compose(&fb, &uf);
+    stride_floor_pose d = stride_floor_relative(&u, &t);
+    float dl = hypotf(d.x, d.y);
+    if (dl > PLACE_STEP_M) {
+        d.x *= PLACE_STEP_M / dl;
+        d.y *= PLACE_STEP_M / dl;
+    }
+    d.yaw = clampf(d.yaw, -PLACE_STEP_RAD, PLACE_STEP_RAD);
+    t = stride_floor_compose(&u, &d);
     stride_floor_pose rel = stride_floor_relative(stance, &t);
     const stride_step_limits *l = &g->lim;
     float sgn = f->foot == STRIDE_LEFT ? 1.0f : -1.0f;
@@ -176,22 +205,19 @@ static stride_footprint aim(const stride_gait *g, const stride_floor_pose *xf, c
     return r;
 }
 
+/* The frame a step was aimed in: the one that maps its user-frame footprint onto its target
+ * (xf, unless aim() moved the target). */
+static stride_floor_pose step_frame(const stride_floor_pose *to, const stride_footprint *f)
+{
+    stride_floor_pose u = {f->x, f->y, f->yaw};
+    stride_floor_pose iu = floor_inv(&u);
+    return stride_floor_compose(to, &iu);
+}
+
 /* `planned` (user frame) from where the generator's feet are. */
 static void planned_from_feet(stride_gait *g)
 {
     for (int s = 0; s < 2; s++) g->planned[s] = g->req[s] = stride_gait_to_user(g, &g->feet[s]);
-}
-
-/* The frame that takes a step exactly as requested relative to its stance foot's own request
- * (no correction): where a corrected target does not pass the checks the planner's did. */
-static stride_floor_pose uncorrected_frame(const stride_gait *g, int stance_side, const stride_floor_pose *stance_gen)
-{
-    stride_floor_pose r = g->req[stance_side];
-    if (g->in_step && g->step.primitive != STRIDE_PRIM_SETTLE && g->step.swing == stance_side) {
-        r.x = g->step.fp.x; r.y = g->step.fp.y; r.yaw = g->step.fp.yaw;
-    }
-    stride_floor_pose ir = floor_inv(&r);
-    return stride_floor_compose(stance_gen, &ir);
 }
 
 static void emit(stride_gait *g, int kind, int status, const stride_footprint *fp, int prim,
@@ -491,7 +517,7 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
                        const stride_footprint *fp, int side,
                        const stride_floor_pose *from, const stride_floor_pose *stance, const float pel[3],
                        const float vel[5], const float style[3], const stride_footprint *next, int next_side,
-                       int last_foot, stride_step_plan *sp)
+                       int last_foot, int prim, stride_step_plan *sp)
 {
     memset(sp, 0, sizeof *sp);
     sp->fp = *fp;
@@ -547,7 +573,7 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
         sp->v1[1] = (m2.y - pel[1]) / (sp->T + T2);
         sp->v1[2] = (m2yaw - pel[2]) / (sp->T + T2);
     }
-    sp->primitive = (uint8_t)classify(m, sp, moving_in, moving_out);
+    sp->primitive = (uint8_t)(prim != STRIDE_PRIM_NONE ? prim : classify(m, sp, moving_in, moving_out));
     sp->foot_angle = p->v[STRIDE_GP_FOOT_ANGLE] * prim_foot_angle(sp->primitive);
     sp->z0 = style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
     sp->sx0 = style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
@@ -648,7 +674,7 @@ static stride_fp_status check_step_counted(const stride_model *m, const stride_g
     float pel[3] = {mid.x, mid.y, mid.yaw}, vel[5] = {0, 0, 0, 0, 0};
     float style[3] = {p->v[STRIDE_GP_PELVIS_HEIGHT], p->v[STRIDE_GP_STYLE_PELVIS_X], p->v[STRIDE_GP_STYLE_TORSO_PITCH]};
     stride_step_plan sp;
-    build_plan(m, g, p, to, side, from, stance, pel, vel, style, NULL, -1, CHECK_ANY, &sp);
+    build_plan(m, g, p, to, side, from, stance, pel, vel, style, NULL, -1, CHECK_ANY, STRIDE_PRIM_NONE, &sp);
     return check_plan(m, &sp, NULL, ik_count);
 }
 
@@ -1025,6 +1051,22 @@ static int job_matches(const stride_step_job *j, const stride_gait *g, const str
                   sizeof(float) * (STRIDE_GP_COUNT - STRIDE_GP_N_MICRO)) == 0;
 }
 
+/* The primitive of a step as requested relative to its stance foot's request: a corrected
+ * target (a few mm off) must not turn, say, a turn in place into a walking step. */
+static int prim_as_requested(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
+                             const stride_footprint *f, int side, const stride_floor_pose *from,
+                             const stride_floor_pose *stance, const float pel[3], const float vel[5],
+                             const float style[3], const stride_footprint *next, int last_foot)
+{
+    stride_step_plan sp;
+    stride_floor_pose fb = uncorrected_frame(g, 1 - side, stance);
+    stride_footprint fu = fp_to_gen(&fb, f), nu;
+    if (next) nu = fp_to_gen(&fb, next);
+    build_plan(m, g, p, &fu, side, from, stance, pel, vel, style, next ? &nu : NULL, next ? next->foot : -1, last_foot,
+               STRIDE_PRIM_NONE, &sp);
+    return sp.primitive;
+}
+
 static void job_build(const stride_model *m, const stride_gait *g, stride_step_job *j, const stride_gait_params *p)
 {
     /* a next-step job plans in the generator's frame, a planner candidate in the user's */
@@ -1034,11 +1076,15 @@ static void job_build(const stride_model *m, const stride_gait *g, stride_step_j
     stride_footprint f = j->kind == 0 ? aim(g, xf, &j->head, &j->feet[1 - side]) : j->head, nx = fp_to_gen(xf, &j->next);
     if (j->pass == 1) f.duration = j->plan.T_base * j->ratio / STRIDE_GAIT_SPEED_SHARE + 1.0f / m->gait.control_rate_hz;
     int with_next = j->variant == 0 && j->has_next;
+    int prim = j->kind == 0 && g->place_gain > 0.0f
+                   ? prim_as_requested(m, g, p, &j->head, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel,
+                                       j->style, with_next ? &j->next : NULL, j->last_foot)
+                   : STRIDE_PRIM_NONE;
     build_plan(m, g, p, &f, side, &j->feet[side], &j->feet[1 - side], j->pel, j->vel, j->style,
-               with_next ? &nx : NULL, with_next ? j->next.foot : -1, j->last_foot, &j->plan);
+               with_next ? &nx : NULL, with_next ? j->next.foot : -1, j->last_foot, prim, &j->plan);
     j->plan.fp = j->head;
     j->plan.fp.foot = (int8_t)side;
-    j->plan.xf = *xf;
+    j->plan.xf = step_frame(&j->plan.to, &j->head);
     j->sample = 0;
     j->ratio = 0.0f;
 }
@@ -1064,6 +1110,7 @@ static void job_start_next(const stride_model *m, stride_gait *g, const stride_g
     stride_floor_pose t = {hg.x, hg.y, hg.yaw};
     stride_fp_status st = stride_footprint_check(m, &g->lim, head->foot, &j->feet[1 - head->foot], &j->feet[(int)head->foot], &t);
     if (st != STRIDE_FP_OK && g->place_gain > 0.0f) {
+        g->place_fallbacks++;
         j->xf = uncorrected_frame(g, 1 - head->foot, &j->feet[1 - head->foot]);
         hg = aim(g, &j->xf, head, &j->feet[1 - head->foot]);
         t.x = hg.x; t.y = hg.y; t.yaw = hg.yaw;
@@ -1219,6 +1266,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
     stride_floor_pose t = {fp->x, fp->y, fp->yaw};
     *why = stride_footprint_check(m, &g->lim, side, &g->feet[1 - side], &g->feet[side], &t);
     if (*why != STRIDE_FP_OK && user && g->place_gain > 0.0f) {
+        g->place_fallbacks++;
         fb = uncorrected_frame(g, 1 - side, &g->feet[1 - side]);
         xf = &fb;
         fpg = aim(g, xf, fp_in, &g->feet[1 - side]);
@@ -1238,8 +1286,12 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
             (*budget)--;
             g->sync_checks++;
             float ratio = 0.0f;
+            int prim = user && g->place_gain > 0.0f
+                           ? prim_as_requested(m, g, p, fp_in, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel,
+                                               g->style, variant == 0 ? next_in : NULL, g->last_foot)
+                           : STRIDE_PRIM_NONE;
             build_plan(m, g, p, &f, side, &g->feet[side], &g->feet[1 - side], g->pel, g->vel, g->style,
-                       variant == 0 ? next : NULL, variant == 0 ? next_side : -1, g->last_foot, &sp);
+                       variant == 0 ? next : NULL, variant == 0 ? next_side : -1, g->last_foot, prim, &sp);
             *why = check_plan(m, &sp, &ratio, &g->ik_solves);
             if (*why != STRIDE_FP_OK) break;
             if (ratio <= STRIDE_GAIT_SPEED_SHARE || pass == 1) {
@@ -1248,7 +1300,7 @@ static int try_plan(const stride_model *m, stride_gait *g, const stride_gait_par
                     g->step.fp = *fp_in;
                     g->step.fp.foot = (int8_t)side;
                 }
-                g->step.xf = *xf;
+                g->step.xf = step_frame(&g->step.to, &g->step.fp);
                 return 1;
             }
             /* too fast for the servos: the same step, slower (the estimate is linear in 1/T) */

@@ -124,7 +124,7 @@ typedef struct {
     float p0[3], v0[3], p1[3], v1[3]; /* pelvis (x, y, yaw) Hermite ends, per second */
     float z0, z1, sx0, sx1, tp0, tp1;   /* pelvis height, style pelvis x, style torso pitch */
     float flex, twist;
-    stride_floor_pose xf;       /* generator frame from the user's when it was planned (fp -> to) */
+    stride_floor_pose xf;       /* the frame it was aimed in: to = xf o fp (fp in the user's frame) */
 } stride_step_plan;
 
 /* A step being checked a few samples per tick (so no tick carries a whole check):
@@ -210,6 +210,7 @@ typedef struct {
     float place_gain;              /* share of a measured landing error corrected (0: off) */
     uint8_t meas_valid;
     uint32_t place_updates;        /* landings measured so far */
+    uint32_t place_fallbacks;      /* steps taken uncorrected (the corrected target failed the check) */
     stride_floor_pose place_err;   /* last landing: commanded sole in the measured one's frame */
     stride_floor_pose req[2];      /* each foot's last footprint as requested (user frame) */
 } stride_gait;

@@ -1,7 +1,8 @@
 /* Gait generator on the default (reference) model: footprints reached exactly whatever the
  * micro parameters do, joint targets inside the limits and continuous, the stance sole
  * planted, rejection reasons (geometry and IK), stand-up / sit-down, stop, mixed sequences
- * without stopping, torso to the waist, the parameter table. */
+ * without stopping, torso to the waist, the parameter table, placement feedback against a
+ * synthetic plant whose swing leg lands off. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -534,6 +535,79 @@ static void test_param_table(void **state)
     assert_int_equal(stride_gait_param_find("no_such"), -1);
 }
 
+/* Placement feedback against a synthetic plant whose swing leg lands with its hip pitch off by
+ * `bias` (the foot lands short): measured = the targets, plus the bias on the leg that swung.
+ * Returns the largest error, over the walk's landings, between the requested footprint and the
+ * landing as kinematic odometry (each landing measured from the foot that stood) sees it. */
+static float walk_with_plant(float gain, float bias, int *steps, int *rejected)
+{
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0}, goal = {0.5f, 0.0f, 0.0f};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    run_stats rs = {0};
+    stride_gait_out out;
+    float meas[STRIDE_MAX_JOINTS];
+    float worst = 0.0f;
+    int t = 0, swing = -1;
+    /* the kinematic odometry, kept here: each landing from the foot that stood */
+    stride_floor_pose odo[2] = {gait.feet[0], gait.feet[1]};
+    while (t < 100000) {
+        memcpy(meas, gait.q, sizeof meas);
+        if (swing >= 0) meas[model.leg[swing][STRIDE_HIP_PITCH]] += bias;
+        stride_gait_measured(&gait, meas, model.n_joints, 1, gain);
+        stride_gait_tick(&model, &gait, &p, &out);
+        stride_gait_event e;
+        while (stride_gait_pop_event(&gait, &e)) {
+            if (e.kind == STRIDE_EV_REJECTED) rs.rejected++;
+            if (e.kind != STRIDE_EV_STEP_DONE) continue;
+            rs.steps++;
+            /* FootprintDone's pose stays the requested one */
+            assert_float_equal(e.achieved.x, e.requested.x, 1e-3f);
+            assert_float_equal(e.achieved.y, e.requested.y, 1e-3f);
+            /* the landing by odometry: stance where the generator has it, swing from the FK of the measured legs */
+            int sw = e.foot;
+            float qs[STRIDE_LEG_DOF], qt[STRIDE_LEG_DOF];
+            for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+                qs[k] = meas[model.leg[sw][k]];
+                qt[k] = meas[model.leg[1 - sw][k]];
+            }
+            stride_pose ps = stride_leg_fk(&model, sw, qs), pt = stride_leg_fk(&model, 1 - sw, qt);
+            stride_pose ipt = stride_pose_inv(&pt), rel3 = stride_pose_mul(&ipt, &ps);
+            stride_floor_pose rel = stride_floor_of_pose(&rel3);
+            odo[sw] = stride_floor_compose(&odo[1 - sw], &rel);
+            stride_floor_pose est = odo[sw];
+            float d = hypotf(est.x - e.requested.x, est.y - e.requested.y);
+            if (d > worst) worst = d;
+        }
+        swing = out.swing;
+        t++;
+        if (stride_gait_idle(&gait)) break;
+    }
+    assert_true(t < 100000);
+    *steps = rs.steps;
+    *rejected = rs.rejected;
+    return worst;
+}
+
+static void test_placement_feedback(void **state)
+{
+    (void)state;
+    int n0, n1, r0, r1;
+    /* no bias: nothing to correct, the walk is the same as open loop */
+    float e_ideal = walk_with_plant(1.0f, 0.0f, &n0, &r0);
+    assert_true(e_ideal < 1e-3f);
+    float e_open = walk_with_plant(0.0f, 0.01f, &n0, &r0);
+    float e_fb = walk_with_plant(1.0f, 0.01f, &n1, &r1);
+    assert_int_equal(r0 + r1, 0);
+    assert_true(n0 > 8);
+    assert_int_equal(n1, n0); /* the planner plans the same walk against the corrected feet */
+    /* open loop each landing's few mm add up; with the feedback they do not */
+    assert_true(e_open > 0.01f);
+    assert_true(e_fb < 0.3f * e_open);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -548,6 +622,7 @@ int main(void)
         cmocka_unit_test(test_torso_to_waist_and_crouch),
         cmocka_unit_test(test_rhythmic_torso),
         cmocka_unit_test(test_param_table),
+        cmocka_unit_test(test_placement_feedback),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
