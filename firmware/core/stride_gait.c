@@ -166,6 +166,7 @@ static stride_floor_pose uncorrected_frame(const stride_gait *g, int stance_side
     return stride_floor_compose(stance_gen, &ir);
 }
 
+#define PLACE_FLAT_COS 0.985f /* cos 10 deg */
 #define PLACE_STEP_M 0.004f    /* most a step's target moves for placement, m */
 #define PLACE_STEP_RAD 0.01f   /* and rad */
 
@@ -1466,6 +1467,9 @@ static int measured_landing(const stride_model *m, const stride_gait *g, int sw,
     stride_pose ps = stride_leg_fk(m, sw, qs), pt = stride_leg_fk(m, 1 - sw, qt);
     stride_pose ipt = stride_pose_inv(&pt);
     stride_pose rel3 = stride_pose_mul(&ipt, &ps); /* swing sole in the stance sole's frame */
+    /* both soles (nearly) flat on the floor, or this measures no landing: on the walk the
+     * landed sole stands rolled a few degrees on its edge, that still measures its place */
+    if (rel3.R.m[8] < PLACE_FLAT_COS) return 0;
     stride_floor_pose rel = stride_floor_of_pose(&rel3);
     if (!isfinite(rel.x) || !isfinite(rel.y) || !isfinite(rel.yaw)) return 0;
     *act = stride_floor_compose(&g->feet[1 - sw], &rel);
