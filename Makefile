@@ -6,8 +6,9 @@ PY    := $(VENV)/bin/python
 BUILD := build/host
 JOBS  ?= 2
 PYTEST_ARGS ?=
+FUZZ_TEST_SECONDS ?= 10
 
-.PHONY: all setup build test test-c test-py demo bench clean models link-codegen firmware hil
+.PHONY: all setup build test test-c test-py test-reliability fuzz demo bench clean models link-codegen firmware hil
 
 all: build
 
@@ -22,6 +23,17 @@ test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 	STRIDE_BUILD=$(abspath $(BUILD)) $(PY) -m pytest -q host/tests $(PYTEST_ARGS)
 	$(MAKE) --no-print-directory hil
+	@$(MAKE) --no-print-directory test-reliability
+
+# docs/reliability.md: every fuzz target briefly (regressions replayed first), then the host
+# tests that drive the POSIX executables against their ASan + UBSan build.
+test-reliability: build
+	FUZZ_SECONDS=$(FUZZ_TEST_SECONDS) FUZZ_JOBS=$(JOBS) scripts/fuzz.sh
+	STRIDE_BUILD=$(abspath $(BUILD)) JOBS=$(JOBS) scripts/asan_tests.sh
+
+# Fuzz every target for FUZZ_SECONDS (default 300) each, FUZZ_JOBS (default 2) at a time.
+fuzz: build
+	@scripts/fuzz.sh
 
 # The hardware-in-the-loop suite on the POSIX build and on the STM32F4 image in QEMU (for a
 # real board: .venv/bin/pytest hil_tests --target serial:/dev/ttyACM0, see docs/hardware.md).

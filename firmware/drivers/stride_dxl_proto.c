@@ -5,13 +5,48 @@
 
 static const uint8_t HEADER[4] = {0xFF, 0xFF, 0xFD, 0x00};
 
+/* CRC-16 (polynomial 0x8005, MSB first, no reflection), one table lookup per byte: the bus
+ * driver runs it over every byte sent and received, and bit by bit it was the largest cost
+ * of a tick's bus I/O on the board. Generated from the polynomial (host/tests checks it
+ * against the bitwise definition). */
+static const uint16_t crc_table[256] = {
+    0x0000u, 0x8005u, 0x800Fu, 0x000Au, 0x801Bu, 0x001Eu, 0x0014u, 0x8011u,
+    0x8033u, 0x0036u, 0x003Cu, 0x8039u, 0x0028u, 0x802Du, 0x8027u, 0x0022u,
+    0x8063u, 0x0066u, 0x006Cu, 0x8069u, 0x0078u, 0x807Du, 0x8077u, 0x0072u,
+    0x0050u, 0x8055u, 0x805Fu, 0x005Au, 0x804Bu, 0x004Eu, 0x0044u, 0x8041u,
+    0x80C3u, 0x00C6u, 0x00CCu, 0x80C9u, 0x00D8u, 0x80DDu, 0x80D7u, 0x00D2u,
+    0x00F0u, 0x80F5u, 0x80FFu, 0x00FAu, 0x80EBu, 0x00EEu, 0x00E4u, 0x80E1u,
+    0x00A0u, 0x80A5u, 0x80AFu, 0x00AAu, 0x80BBu, 0x00BEu, 0x00B4u, 0x80B1u,
+    0x8093u, 0x0096u, 0x009Cu, 0x8099u, 0x0088u, 0x808Du, 0x8087u, 0x0082u,
+    0x8183u, 0x0186u, 0x018Cu, 0x8189u, 0x0198u, 0x819Du, 0x8197u, 0x0192u,
+    0x01B0u, 0x81B5u, 0x81BFu, 0x01BAu, 0x81ABu, 0x01AEu, 0x01A4u, 0x81A1u,
+    0x01E0u, 0x81E5u, 0x81EFu, 0x01EAu, 0x81FBu, 0x01FEu, 0x01F4u, 0x81F1u,
+    0x81D3u, 0x01D6u, 0x01DCu, 0x81D9u, 0x01C8u, 0x81CDu, 0x81C7u, 0x01C2u,
+    0x0140u, 0x8145u, 0x814Fu, 0x014Au, 0x815Bu, 0x015Eu, 0x0154u, 0x8151u,
+    0x8173u, 0x0176u, 0x017Cu, 0x8179u, 0x0168u, 0x816Du, 0x8167u, 0x0162u,
+    0x8123u, 0x0126u, 0x012Cu, 0x8129u, 0x0138u, 0x813Du, 0x8137u, 0x0132u,
+    0x0110u, 0x8115u, 0x811Fu, 0x011Au, 0x810Bu, 0x010Eu, 0x0104u, 0x8101u,
+    0x8303u, 0x0306u, 0x030Cu, 0x8309u, 0x0318u, 0x831Du, 0x8317u, 0x0312u,
+    0x0330u, 0x8335u, 0x833Fu, 0x033Au, 0x832Bu, 0x032Eu, 0x0324u, 0x8321u,
+    0x0360u, 0x8365u, 0x836Fu, 0x036Au, 0x837Bu, 0x037Eu, 0x0374u, 0x8371u,
+    0x8353u, 0x0356u, 0x035Cu, 0x8359u, 0x0348u, 0x834Du, 0x8347u, 0x0342u,
+    0x03C0u, 0x83C5u, 0x83CFu, 0x03CAu, 0x83DBu, 0x03DEu, 0x03D4u, 0x83D1u,
+    0x83F3u, 0x03F6u, 0x03FCu, 0x83F9u, 0x03E8u, 0x83EDu, 0x83E7u, 0x03E2u,
+    0x83A3u, 0x03A6u, 0x03ACu, 0x83A9u, 0x03B8u, 0x83BDu, 0x83B7u, 0x03B2u,
+    0x0390u, 0x8395u, 0x839Fu, 0x039Au, 0x838Bu, 0x038Eu, 0x0384u, 0x8381u,
+    0x0280u, 0x8285u, 0x828Fu, 0x028Au, 0x829Bu, 0x029Eu, 0x0294u, 0x8291u,
+    0x82B3u, 0x02B6u, 0x02BCu, 0x82B9u, 0x02A8u, 0x82ADu, 0x82A7u, 0x02A2u,
+    0x82E3u, 0x02E6u, 0x02ECu, 0x82E9u, 0x02F8u, 0x82FDu, 0x82F7u, 0x02F2u,
+    0x02D0u, 0x82D5u, 0x82DFu, 0x02DAu, 0x82CBu, 0x02CEu, 0x02C4u, 0x82C1u,
+    0x8243u, 0x0246u, 0x024Cu, 0x8249u, 0x0258u, 0x825Du, 0x8257u, 0x0252u,
+    0x0270u, 0x8275u, 0x827Fu, 0x027Au, 0x826Bu, 0x026Eu, 0x0264u, 0x8261u,
+    0x0220u, 0x8225u, 0x822Fu, 0x022Au, 0x823Bu, 0x023Eu, 0x0234u, 0x8231u,
+    0x8213u, 0x0216u, 0x021Cu, 0x8219u, 0x0208u, 0x820Du, 0x8207u, 0x0202u,
+};
+
 uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n)
 {
-    for (size_t i = 0; i < n; i++) {
-        crc ^= (uint16_t)((uint16_t)data[i] << 8);
-        for (int b = 0; b < 8; b++)
-            crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x8005u) : (uint16_t)(crc << 1);
-    }
+    for (size_t i = 0; i < n; i++) crc = (uint16_t)((uint16_t)(crc << 8) ^ crc_table[((crc >> 8) ^ data[i]) & 0xFFu]);
     return crc;
 }
 
@@ -45,9 +80,16 @@ void stride_dxl_decoder_init(stride_dxl_decoder *d)
     memset(d, 0, sizeof *d);
 }
 
+static void forget_scan(stride_dxl_decoder *d)
+{
+    d->scan = 0;
+    d->n_cand = d->cand_overflow = 0;
+}
+
 void stride_dxl_decoder_reset(stride_dxl_decoder *d)
 {
     d->len = 0;
+    forget_scan(d);
 }
 
 size_t stride_dxl_decoder_push(stride_dxl_decoder *d, const uint8_t *data, size_t n)
@@ -67,6 +109,7 @@ static void drop(stride_dxl_decoder *d, size_t n)
     memmove(d->buf, &d->buf[n], d->len - n);
     d->len = (uint16_t)(d->len - n);
     d->discarded += (uint32_t)n;
+    forget_scan(d);
 }
 
 /* Offset of the first full header at or after start, or d->len when none. */
@@ -125,13 +168,36 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
         if (d->len < total) {
             /* unfinished: give it up only when a complete packet after it proves it truncated,
              * or when it can never finish because the buffer is full */
-            size_t nx = find_header(d, 1);
+            size_t nx = d->len;
             bool later = false;
-            for (; nx < d->len; nx = find_header(d, nx + 1))
-                if (complete_at(d, nx)) {
-                    later = true;
-                    break;
+            if (d->cand_overflow) {
+                /* too many to remember: search it all again */
+                for (nx = find_header(d, 1); nx < d->len; nx = find_header(d, nx + 1))
+                    if (complete_at(d, nx)) {
+                        later = true;
+                        break;
+                    }
+            } else {
+                /* the ones seen before, in order (they may have completed since), then the
+                 * new bytes: the first complete one by position, as a full search finds */
+                for (int k = 0; k < d->n_cand && !later; k++)
+                    if (complete_at(d, d->cand[k])) {
+                        later = true;
+                        nx = d->cand[k];
+                    }
+                for (size_t c = find_header(d, d->scan > 1 ? d->scan : 1); !later && c < d->len;
+                     c = find_header(d, c + 1)) {
+                    if (complete_at(d, c)) {
+                        later = true;
+                        nx = c;
+                    } else if (d->n_cand < STRIDE_DXL_MAX_CAND) {
+                        d->cand[d->n_cand++] = (uint16_t)c;
+                    } else {
+                        d->cand_overflow = 1;
+                    }
                 }
+                if (!later) d->scan = (uint16_t)(d->len >= 4 ? d->len - 3 : 1);
+            }
             if (later) {
                 drop(d, nx);
                 continue;

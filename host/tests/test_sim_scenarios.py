@@ -36,6 +36,7 @@ def test_scenario_walks(name, ref_robot):
     assert summary["footprint_error_m"] <= 0.02, summary
     assert summary["footprint_error_deg"] <= 3.0, summary
     assert summary["zmp_inside_ratio"] >= 0.95, summary
+    assert summary["goal_writes"] > 100 and summary["goal_violations"] == 0, summary
 
 
 def test_placement_feedback_reduces_drift(ref_robot):

@@ -1,30 +1,37 @@
-"""Instruction budget of the STM32F4 image: the image runs in QEMU with `-icount shift=0`
-(virtual time advances 1 ns per instruction, so its TIM5 counts instructions) in lockstep +
-bench mode against `stride mock-servos`, stands and walks; each walking tick it times the
-controller's stages as stride_ctl_tick calls them (on a copy of its state) and prints
-mean/max per stage on its console. Target: the whole tick at most 30,000 instructions
-(a 1 kHz loop with room on a 168 MHz Cortex-M4F). Prints figures; asserts nothing.
+"""Instruction budget of the STM32F4 image: the bench image (build/stm32f4/stride_fw_bench.elf,
+the shipped image plus the per-stage probe, built by `make firmware`) runs in QEMU with
+`-icount shift=0` (virtual time advances 1 ns per instruction, so its TIM5 counts
+instructions) in lockstep + bench mode against `stride mock-servos`; it stands, gets a
+backpack of 45 % of the robot's mass declared (as bench_tick) and walks to a goal far
+ahead. Each walking tick the stages are timed inside the real tick (firmware/bench/
+stride_tick_probe: link-time wrappers around the stage functions stride_ctl_tick calls) and
+the image prints mean/max (and window medians) per stage on its console. Target: the whole
+tick, static torques included, at most 30,000 instructions (a 1 kHz loop with room on a
+168 MHz Cortex-M4F). Prints figures; asserts nothing. docs/performance.md explains them.
 
-Stages: gait = stride_gait_tick; dynamics = stride_kin_forward, the derivative push,
-stride_dyn_plan_soles, stride_dyn_tick (static and dynamic torques) and
-stride_strength_check; controller = stride_ctl_tick as a whole; bus I/O = the servo driver's
-work of a tick (stride_dxl_poll: sending the goal write, parsing the fast sync read reply),
-without the wire time; tick = stride_app_tick (commands, controller, the bus cycle start,
-telemetry). Balance and comfort stages appear here once the controller has them."""
+Stages: gait = stride_gait_tick (leg IK included); dynamics = from the gait tick's return to
+balance control (kinematics, derivatives, inverse dynamics with static and dynamic torques,
+strength check); balance and comfort = their update + apply; other = the rest of
+stride_ctl_tick; controller = stride_ctl_tick; app = stride_app_tick (commands, controller,
+the bus cycle start, telemetry); bus I/O = the servo driver's work of a tick (the
+stride_dxl_poll calls with bytes waiting, or that send), without the wire time."""
 
 from __future__ import annotations
 
 import re
+import statistics
 import time
 from pathlib import Path
 
 from ..dxl.testing import MockServos
 from ..link.client import LinkClient, LinkError
 from ..link import catalogue as cat
-from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, image_path, qemu_binary
+from ..model import load_robot
+from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, bench_image_path, qemu_binary
 
 REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
 BUDGET = 30_000
+LOAD = 0.45  # share of the robot's mass, as bench_tick (the load-45 scenario's backpack)
 CPU_HZ = 168e6
 
 
@@ -36,47 +43,65 @@ def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
     raise QemuError(f"the board never reported {want}")
 
 
-def measure(walk_s: float = 40.0) -> dict[str, tuple[int, int]]:
-    """{stage: (mean, max)} instructions from the last BENCH line after walking walk_s."""
+def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+    """({stage: (mean, max)} over all walking ticks from the last BENCH line,
+    {stage: median}: the median of the 200-tick windows' medians) after walking walk_s."""
     with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0") as mock:
-        with QemuBoard(mock.path, mode=MODE_LOCKSTEP | MODE_BENCH, icount=True) as board:
+        with QemuBoard(mock.path, mode=MODE_LOCKSTEP | MODE_BENCH, icount=True,
+                       image=bench_image_path()) as board:
             board.read_until("READY")
             with LinkClient.open(board.link, ack_timeout=30.0) as c:
                 c.param_set("heartbeat_timeout", 10.0)  # virtual time runs at its own pace
                 c.torque(True)
                 c.posture(True)
                 _wait_state(c, "standing", 120)
-                c.velocity(0.05, 0.0, 0.1)
+                robot = load_robot(REF)
+                c.load(0, robot.torso_body, LOAD * robot.total_mass, (-0.05, 0.0, 0.08))
+                c.walk_to(400 * robot.gait["step_length"], 0.0, 0.0)  # far ahead, as bench_tick
                 end = time.monotonic() + walk_s
-                line = None
+                line, meds = None, []
                 while time.monotonic() < end:
-                    line = board.read_until("BENCH", timeout=30)
+                    got = board.read_until("BENCH", timeout=30)
+                    if got.startswith("BENCHMED"):
+                        meds.append({k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", got)})
+                    else:
+                        line = got
                 c.stop()
     if line is None:
         raise QemuError("no BENCH line")
-    return {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
+    stats = {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
+    med = {k: int(statistics.median(m[k] for m in meds)) for k in (meds[0] if meds else {}) if k != "n"}
+    return stats, med
 
 
 def run() -> None:
-    if qemu_binary() is None or not image_path().exists():
-        print("skipped: needs qemu-system-arm and build/stm32f4/stride_fw.elf (make firmware)")
+    if qemu_binary() is None or not bench_image_path().exists():
+        print("skipped: needs qemu-system-arm and build/stm32f4/stride_fw_bench.elf (make firmware)")
         return
     try:
-        st = measure()
+        st, med = measure()
     except (QemuError, LinkError) as exc:
-        # known open problem: the image's bench mode stalls once torque is on (see the report)
         print(f"failed: {exc}")
         return
-    rows = [("gait", "gait (stride_gait_tick)"), ("dynamics", "dynamics (kinematics, torques, strength)"),
-            ("balance", "balance"), ("comfort", "comfort"), ("ctl", "controller (stride_ctl_tick)"),
-            ("bus", "bus I/O (stride_dxl_poll, per tick)"), ("tick", "whole tick (stride_app_tick)")]
-    print(f"STM32F4 image in QEMU -icount shift=0, reference robot walking")
-    print(f"{'stage':44s} {'mean':>8s} {'max':>8s}  instructions (us at 168 MHz, 1 instr/cycle)")
+    rows = [("gait", "gait (stride_gait_tick, leg IK)"), ("dynamics", "dynamics (kinematics, torques, strength)"),
+            ("balance", "balance"), ("comfort", "comfort"), ("other", "other (params, compliance)"),
+            ("ctl", "controller (stride_ctl_tick)"), ("app", "app tick (commands, ctl, telemetry)"),
+            ("bus", "bus I/O (stride_dxl_poll, per tick)")]
+    print(f"STM32F4 bench image in QEMU -icount shift=0 (1 instruction = 1 TIM5 count), reference robot "
+          f"walking with a {LOAD:.0%} backpack declared; instructions per walking tick")
+    print(f"{'stage':42s} {'median':>8s} {'mean':>8s} {'max':>8s}  mean / budget")
     for key, label in rows:
-        if key not in st:
-            print(f"{label:44s} {'-':>8s} {'-':>8s}  (not in the controller yet)")
-            continue
         mean, mx = st[key]
-        print(f"{label:44s} {mean:8d} {mx:8d}  ({mean / CPU_HZ * 1e6:.0f} / {mx / CPU_HZ * 1e6:.0f} us)")
-    whole = st["tick"][1] + st["bus"][1]
-    print(f"whole tick incl. bus I/O, worst: {whole} instructions = {whole / BUDGET:.2f} x the 30,000 budget")
+        m = med.get(key)
+        print(f"{label:42s} {m if m is not None else '-':>8} {mean:8d} {mx:8d}  {mean / BUDGET:6.2f}")
+    whole, worst = st["app"][0] + st["bus"][0], st["app"][1] + st["bus"][1]
+    typical = med.get("ctl", 0) + (st["app"][0] - st["ctl"][0]) + st["bus"][0]
+    print(f"whole tick (app tick + bus I/O, static torques included): mean {whole} instructions = "
+          f"{whole / BUDGET:.2f} x the 30,000 budget, worst {worst} = {worst / BUDGET:.2f} x "
+          f"({whole / CPU_HZ * 1e6:.0f} / {worst / CPU_HZ * 1e6:.0f} us at 168 MHz, 1 instruction per cycle)")
+    polls, nbytes = st["buspolls"][0], st["busbytes"][0]
+    print(f"bus I/O: {polls} polls with bytes waiting per tick for {nbytes} bytes received, "
+          f"{st['bus'][0] / max(polls, 1):.0f} instructions per poll (the USART interrupts in it included)")
+    bc = st["balance"][0] + st["comfort"][0]
+    print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
+          f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")

@@ -115,9 +115,7 @@ def run(args: argparse.Namespace) -> int:
         summary = sess.run()
         table = step_table(sess)
         args.out.mkdir(parents=True, exist_ok=True)
-        with open(args.out / "demo-telemetry.jsonl", "w") as f:
-            for t, name, s in sess.telemetry.rows:
-                f.write(json.dumps({"t": round(t, 4), "msg": name, **s}) + "\n")
+        sess.write_log(args.out / "demo-telemetry.jsonl")
     print(f"{'step':>4s} {'foot':<5s} {'requested x,y mm  yaw deg':>27s} {'landed x,y mm  yaw deg':>27s} "
           f"{'err mm':>6s} {'torque/strength':>15s} {'|balance| N.m':>13s}  violations")
     for r in table:
@@ -136,4 +134,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"{k:>20s}: {v}")
     (args.out / "demo-summary.json").write_text(json.dumps({"summary": summary, "steps": table}, indent=1))
     print(f"\nlog: {args.out / 'demo-telemetry.jsonl'}, summary: {args.out / 'demo-summary.json'}")
+    from . import plot
+
+    print(f"plots ({args.out / 'plots'}):")
+    plot.run(argparse.Namespace(logs=[args.out / "demo-telemetry.jsonl"], out=args.out / "plots", model=args.model))
+    print(f"replayed live: stride dashboard --replay {args.out / 'demo-telemetry.jsonl'}")
     return 1 if summary["fell"] else 0

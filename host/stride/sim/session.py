@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ..dxl.faults import Faults
 from ..link import catalogue as cat
 from ..link.client import LinkError
 from ..link.operations import BY_NAME
@@ -44,7 +45,7 @@ def _parser(op) -> argparse.ArgumentParser:
 
 class Session:
     def __init__(self, robot: RobotDescription, lines: list[str], name: str = "script", fw_args: list[str] | None = None,
-                 target: str = "posix"):
+                 target: str = "posix", faults: Faults | None = None):
         self.robot = robot
         self.name = name
         self.lines = [ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
@@ -53,14 +54,40 @@ class Session:
         self.world = world
         self._loads_seen = 0
         self._pushes: list[tuple[float, str]] = []
-        self.runner = SimRunner(robot, world, fw_args=fw_args or [], on_tick=[self._tick], target=target)
+        self.runner = SimRunner(robot, world, faults=faults or Faults(), fw_args=fw_args or [], on_tick=[self._tick],
+                                target=target)
         self.telemetry = Telemetry()
         self.telemetry.now = lambda: self.runner.sim_time
         self.client = self.runner.client
         self.client.subscribe(self.telemetry)
+        self.sent: list[tuple[float, str, dict]] = []   # the commands this session sent
+        self.client.sent_hooks.append(self._sent)
         self.requested_steps = 0
         self.log: list[str] = []
         self.refused: dict | None = None   # the command the board refused, which ended the script
+
+    def _sent(self, can_id: int, data: bytes) -> None:
+        msg = cat.decode(can_id, data)
+        if msg is not None and msg.name != "HostHeartbeat":
+            self.sent.append((self.runner.sim_time, msg.name, dict(msg.signals)))
+
+    def log_rows(self) -> list[dict]:
+        """The run as log rows (the `stride log` format, simulated time): telemetry, the
+        commands sent (`"dir": "host"`) and the referee's measured landings (SimLanding)."""
+        rows = [(t, 1, {"t": round(t, 4), "msg": n, **s}) for t, n, s in self.telemetry.rows]
+        rows += [(t, 0, {"t": round(t, 4), "msg": n, "dir": "host", **s}) for t, n, s in self.sent]
+        rows += [(land.t, 2, {"t": round(land.t, 4), "msg": "SimLanding", "side": land.side, "x": land.x,
+                              "y": land.y, "yaw": land.yaw}) for land in self.runner.referee.landings]
+        rows.sort(key=lambda r: (round(r[0], 4), r[1]))
+        return [r[2] for r in rows]
+
+    def write_log(self, path: Path) -> None:
+        import json
+
+        from ..fileio import atomic_write
+
+        rows = self.log_rows()
+        atomic_write(Path(path), lambda f: f.writelines(json.dumps(r) + "\n" for r in rows))
 
     def _tick(self, runner: SimRunner) -> None:
         for end, body in list(self._pushes):
@@ -176,6 +203,10 @@ class Session:
             "footprint_error_deg": round(err_deg, 3),
             "zmp_inside_ratio": round(ref.zmp_inside_ratio, 4),
             "violation_steps": sorted(violation_steps),
+            # every goal write audited on the wire: a goal outside its joint's limits (or a
+            # non-finite target turned into ticks) is counted here (sim/faults.py GoalAudit)
+            "goal_writes": self.runner.goal_audit.writes,
+            "goal_violations": len(self.runner.goal_audit.violations),
             "refused": self.refused,
             "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
             "final_state": self._state(),
