@@ -104,3 +104,36 @@ def test_firmware_exits_when_the_servo_bus_goes_away(lockstep):
         if host is not None:
             host.close()
         srv.close()
+
+
+def _opening(name, robot, seconds=2.0):
+    """A scenario's script up to and including its first walking command, then `seconds` of
+    walking (every scenario, shortened so each can run twice in make test)."""
+    from stride.sim import scenarios
+
+    lines = scenarios.script(name, robot)
+    out = []
+    for line in lines:
+        if line.startswith("wait-idle") and out and out[-1].startswith(("step", "walk-to", "path")):
+            break
+        out.append(line)
+        if line.startswith(("walk-to", "path")):
+            break
+    return out + [f"wait {seconds}"]
+
+
+@pytest.mark.parametrize("name", __import__("stride.sim.scenarios", fromlist=["SCENARIOS"]).SCENARIOS)
+def test_every_scenario_runs_bit_identically_twice(name, ref_robot):
+    """Bit-identical telemetry and physics state over two runs of each scenario's opening
+    (its loads and forces, stand-up and the first walking seconds)."""
+    lines = _opening(name, ref_robot)
+    runs = []
+    for _ in range(2):
+        with Session(ref_robot, lines, name=name) as s:
+            s.run()
+            runs.append((s.telemetry.rows, s.world.data.qpos.tobytes(), s.runner.ticks))
+    (rows_a, q_a, n_a), (rows_b, q_b, n_b) = runs
+    assert n_a == n_b > 0
+    assert len(rows_a) > 100
+    assert rows_a == rows_b
+    assert q_a == q_b
