@@ -90,12 +90,21 @@ void stride_balance_reset(stride_balance *bal)
     memset(bal->applied_torso, 0, sizeof bal->applied_torso);
 }
 
-static void smooth(stride_balance *bal, float dt);
+/* First-order smoothing of the correction into what the pose gets. */
+static void smooth(stride_balance *bal, float dt)
+{
+    float a = dt / (SMOOTH_S + dt);
+    for (int i = 0; i < 2; i++) {
+        bal->applied_pelvis[i] += a * (bal->pelvis[i] - bal->applied_pelvis[i]);
+        bal->applied_torso[i] += a * (bal->torso[i] - bal->applied_torso[i]);
+    }
+}
 
 /* Per-step lateral sway of the whole-body centre of mass (loads included). */
 static void track_sway(stride_balance *bal, const stride_dyn *dyn, const stride_gait_out *out)
 {
-    float c = cosf(-stride_floor_of_pose(&out->base).yaw), s = sinf(-stride_floor_of_pose(&out->base).yaw);
+    float yaw = stride_floor_of_pose(&out->base).yaw;
+    float c = cosf(-yaw), s = sinf(-yaw);
     float y = s * dyn->com_world.x + c * dyn->com_world.y;
     if (out->step_index != bal->step_index) {
         bal->last_sway = bal->sway_max > bal->sway_min ? bal->sway_max - bal->sway_min : 0.0f;
@@ -156,11 +165,11 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     /* what the correction itself adds: its centre-of-mass shift moves the robot's weight
      * (b_x = dy F_z, b_y = -dx F_z); kept in b, so the loop settles where the shift cancels
      * the load's moment rather than winding up to its limits */
-    float yaw0 = stride_floor_of_pose(&out->base).yaw;
-    float c0 = cosf(yaw0), s0 = sinf(yaw0);
+    float yaw = stride_floor_of_pose(&out->base).yaw;
+    float c = cosf(yaw), s = sinf(yaw);
     float ux = bal->com_share * bal->applied_pelvis[0] + bal->torso_share[1] * bal->applied_torso[1];
     float uy = bal->com_share * bal->applied_pelvis[1] + bal->torso_share[0] * bal->applied_torso[0];
-    float cx = c0 * ux - s0 * uy, cy = s0 * ux + c0 * uy;
+    float cx = c * ux - s * uy, cy = s * ux + c * uy;
     float fz_robot = dyn->ground.f.z - df.z;
     stride_vec3 bcorr = stride_v3(cy * fz_robot, -cx * fz_robot, 0.0f);
     /* the nominal gait's own imbalance (model error of the plan) is corrected only in the
@@ -194,8 +203,6 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
      * larger than the sole counts */
     ex = clampf(ex, -bal->err_lim, bal->err_lim);
     ey = clampf(ey, -bal->err_lim, bal->err_lim);
-    float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c = cosf(yaw), s = sinf(yaw);
     float hx = c * ex + s * ey, hy = -s * ex + c * ey;            /* heading frame */
     bal->zmp_err[0] = hx;
     bal->zmp_err[1] = hy;
@@ -239,15 +246,6 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     smooth(bal, dt);
 }
 
-/* First-order smoothing of the correction into what the pose gets. */
-static void smooth(stride_balance *bal, float dt)
-{
-    float a = dt / (SMOOTH_S + dt);
-    for (int i = 0; i < 2; i++) {
-        bal->applied_pelvis[i] += a * (bal->pelvis[i] - bal->applied_pelvis[i]);
-        bal->applied_torso[i] += a * (bal->torso[i] - bal->applied_torso[i]);
-    }
-}
 
 void stride_balance_apply(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO])
 {

@@ -282,17 +282,20 @@ static void analyse(stride_controller *c, const stride_params *p)
     if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
     stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
     float scale = p->v[STRIDE_P_STRENGTH_SCALE];
-    int nviol = stride_strength_check(m, c->kin.q, c->dyn.qd, c->dyn.tau, scale, c->violation, NULL);
-    c->n_violations = (uint8_t)nviol;
-    if (nviol > 0) c->violation_ticks++;
+    /* available torque once per joint, and the check against it (as stride_strength_check) */
+    int nviol = 0;
     float worst = 0.0f;
     for (int j = 0; j < m->n_joints; j++) {
         stride_strength_available(&m->joints[j], c->kin.q[j], c->dyn.qd[j], scale, &c->avail_pos[j], &c->avail_neg[j]);
         float tau = c->dyn.tau[j];
         float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+        c->violation[j] = fabsf(tau) - avail > 0.0f;
+        nviol += c->violation[j];
         float ratio = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
         if (ratio > worst) worst = ratio;
     }
+    c->n_violations = (uint8_t)nviol;
+    if (nviol > 0) c->violation_ticks++;
     c->worst_ratio = worst;
     /* standing: each leg carries its share; in single support one leg carries all, so the
      * static ratio over the share estimates what the first step will need */
