@@ -122,7 +122,7 @@ def test_every_refusal_is_answered_with_its_reason_and_changes_nothing(board):
         assert refused(c.param_set, "alpha", 60.0) == "out_of_range"
         assert refused(c.param_set, "step_length", 0.2) == "out_of_range"  # beyond this robot's step
         assert refused(c.param_get, 999) == "unknown_parameter"
-        assert c.param_get("alpha") == pytest.approx(4.0)
+        assert c.param_get("alpha") == pytest.approx(8.0)
         assert refused(c.load, 0, 200, 1.0) == "bad_index"
         assert refused(c.force, 0, 40, (1.0, 0.0, 0.0)) == "bad_index"
         assert refused(c.command, "Force", slot=2, set=1, fx=1.0, fy=0.0, fz=0.0) == "incomplete"

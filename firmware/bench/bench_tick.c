@@ -54,6 +54,9 @@ static int fail(const char *what)
 static int walk(long n, float load_share, int timed)
 {
     stride_params_init(&params, &model);
+    /* walking "comfortably" (85 % of the servos' continuous strength): with the default 1 the
+     * 45 % backpack stays inside the servos (worst ratio about 0.9) and comfort would idle */
+    params.v[STRIDE_P_STRENGTH_SCALE] = 0.85f;
     stride_ctl_init(&ctl, &model, &params);
     stride_ctl_bus_ready(&ctl);
     if (stride_ctl_torque(&ctl, 1) != STRIDE_CTL_OK) return fail("torque refused");

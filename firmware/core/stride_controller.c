@@ -278,6 +278,7 @@ static void analyse(stride_controller *c, const stride_params *p)
     }
     stride_dyn_plan_soles(m, &c->kin, &c->dyn);
     c->dyn.share_zmp = p->v[STRIDE_P_SHARE_DYNAMIC];
+    c->dyn.sole_split = p->v[STRIDE_P_SOLE_SPLIT];
     if (c->dyn.support == STRIDE_SUPPORT_LEFT) c->dyn.zmp_plan[STRIDE_LEFT] = c->out.zmp;
     if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
     stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
@@ -297,20 +298,19 @@ static void analyse(stride_controller *c, const stride_params *p)
     c->n_violations = (uint8_t)nviol;
     if (nviol > 0) c->violation_ticks++;
     c->worst_ratio = worst;
-    /* standing: each leg carries its share; in single support one leg carries all, so the
-     * static ratio over the share estimates what the first step will need */
+    /* standing: in single support one leg carries all, so the pose held on one foot alone
+     * estimates what the first step will need */
     float legs = 0.0f;
     if (c->out.mode == STRIDE_GAIT_STANDING) {
         for (int side = 0; side < 2; side++) {
-            float share = fmaxf(c->dyn.share[side], 0.5f);
             for (int k = 0; k < STRIDE_LEG_DOF; k++) {
                 int j = m->leg[side][k];
                 if (j < 0) continue;
-                float ts = c->dyn.tau_static[j];
+                float ts = c->dyn.tau_static_alone[j];
                 float av = ts >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
                 /* against the servos' own strength: strength_scale chooses how comfortably to
                  * walk (comfort control), not what the servos can carry */
-                float r = av > 1e-6f ? fabsf(ts) / av / share * scale : 0.0f;
+                float r = av > 1e-6f ? fabsf(ts) / av * scale : 0.0f;
                 if (r > legs) legs = r;
             }
         }

@@ -47,6 +47,7 @@ void stride_dyn_init(stride_dyn *dyn)
     memset(dyn, 0, sizeof *dyn);
     dyn->gravity = stride_v3(0.0f, 0.0f, -STRIDE_GRAVITY);
     dyn->support = STRIDE_SUPPORT_BOTH;
+    dyn->sole_split = 1.0f;
 }
 
 void stride_dyn_plan_soles(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
@@ -329,6 +330,51 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     dyn->ground_static.n = vadd(dyn->ns[0], vcross(kin->body[0].p, dyn->fs[0]));
 }
 
+/* Each foot's part of a ground wrench (F, N: moment about the root origin) in double
+ * stance, moments about the root origin. Both ways give each foot its weight share w of
+ * the force. sole_split = 0 (the paper): each foot also carries w of the whole moment, so
+ * its share of the force acts at the wrench's ZMP, wherever that is, and a foot's ankle
+ * feels the lever from the ZMP out to it. sole_split = 1 (the lever rule): each foot's force
+ * acts at a point of its own sole, its centre moved by the offset that makes the weighted
+ * points meet the wrench's ZMP (clamped into the sole), and only what that leaves (the
+ * twist about z, and what the clamps cut) is shared by w: the feet push down under
+ * themselves, as a flat-footed double stance does. Between 0 and 1: blended. The sum of
+ * the feet is (F, N) either way. */
+static void split_wrench(const stride_model *m, const stride_kin *kin, const stride_dyn *dyn, v3 F, v3 N, float h,
+                         v3 f[2], v3 n[2])
+{
+    const float *w = dyn->share;
+    for (int s = 0; s < 2; s++) {
+        f[s] = vscl(F, w[s]);
+        n[s] = vscl(N, w[s]);
+    }
+    const float ks = dyn->sole_split > 0.0f ? (dyn->sole_split < 1.0f ? dyn->sole_split : 1.0f) : 0.0f;
+    if (ks <= 0.0f || w[0] <= 0.0f || w[1] <= 0.0f || F.z <= 1e-3f * dyn->total_mass * STRIDE_GRAVITY) return;
+    const v3 p0 = kin->body[0].p;
+    /* the wrench's ZMP on z = h, relative to the root origin */
+    const float hz = h - p0.z;
+    const float zx = (hz * F.x - N.y) / F.z, zy = (hz * F.y + N.x) / F.z;
+    stride_pose sp[2];
+    for (int s = 0; s < 2; s++) sp[s] = stride_kin_sole(m, kin, s);
+    const float dx = zx - (w[0] * (sp[0].p.x - p0.x) + w[1] * (sp[1].p.x - p0.x));
+    const float dy = zy - (w[0] * (sp[0].p.y - p0.y) + w[1] * (sp[1].p.y - p0.y));
+    v3 rest = N;
+    v3 nq[2];
+    for (int s = 0; s < 2; s++) {
+        /* the offset in sole axes, clamped to the sole rectangle */
+        const float *R = sp[s].R.m;
+        float lx = R[0] * dx + R[3] * dy, ly = R[1] * dx + R[4] * dy;
+        const float hl = 0.5f * m->sole[s].length, hw = 0.5f * m->sole[s].width;
+        lx = lx > hl ? hl : (lx < -hl ? -hl : lx);
+        ly = ly > hw ? hw : (ly < -hw ? -hw : ly);
+        const v3 q = {sp[s].p.x - p0.x + R[0] * lx + R[1] * ly, sp[s].p.y - p0.y + R[3] * lx + R[4] * ly,
+                      sp[s].p.z - p0.z};
+        nq[s] = vcross(q, f[s]);
+        rest = vsub(rest, nq[s]);
+    }
+    for (int s = 0; s < 2; s++) n[s] = vadd(vscl(n[s], 1.0f - ks), vscl(vadd(nq[s], vscl(rest, w[s])), ks));
+}
+
 void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
 {
     /* shares judged from where the centre of mass projects (the paper), or share_zmp of the
@@ -344,29 +390,36 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
         judge.y += kz * (zy - judge.y);
     }
     stride_support_shares(m, kin, dyn->support, judge, dyn->share);
-    const v3 F = dyn->f[0], N = dyn->n[0], Fs = dyn->fs[0], Ns = dyn->ns[0];
     float zsum = 0.0f, zmin = INFINITY;
     for (int s = 0; s < 2; s++) {
-        const float w = dyn->share[s];
         const float zs = stride_kin_sole(m, kin, s).p.z;
-        zsum += w * zs;
+        zsum += dyn->share[s] * zs;
         if (zs < zmin) zmin = zs;
-        dyn->foot[s].f = vscl(dyn->ground.f, w);
-        dyn->foot[s].n = vscl(dyn->ground.n, w);
-        if (w <= 0.0f) continue;
+    }
+    const float h = dyn->support == STRIDE_SUPPORT_NONE ? zmin : zsum;
+    v3 f[2], n[2], fs[2], ns[2];
+    split_wrench(m, kin, dyn, dyn->f[0], dyn->n[0], h, f, n);
+    split_wrench(m, kin, dyn, dyn->fs[0], dyn->ns[0], h, fs, ns);
+    const v3 p0 = kin->body[0].p, Fs = dyn->fs[0], Ns = dyn->ns[0];
+    for (int s = 0; s < 2; s++) {
+        dyn->foot[s].f = f[s];
+        dyn->foot[s].n = vadd(n[s], vcross(p0, f[s]));
         /* The foot's share enters at the foot: every joint between it and the root carries
          * it, which is the same as rooting the tree at the stance foot. */
         for (int k = 0; k < STRIDE_LEG_DOF; k++) {
             const int j = m->leg[s][k];
             const v3 a = dyn->axis[j], ri = dyn->r[j + 1];
-            dyn->tau[j] -= w * vdot(a, vsub(N, vcross(ri, F)));
-            dyn->tau_static[j] -= w * vdot(a, vsub(Ns, vcross(ri, Fs)));
+            /* this pose held on this foot alone (the whole static wrench through the leg) */
+            dyn->tau_static_alone[j] = dyn->tau_static[j] - vdot(a, vsub(Ns, vcross(ri, Fs)));
+            if (dyn->share[s] <= 0.0f) continue;
+            dyn->tau[j] -= vdot(a, vsub(n[s], vcross(ri, f[s])));
+            dyn->tau_static[j] -= vdot(a, vsub(ns[s], vcross(ri, fs[s])));
         }
     }
-    dyn->floor_z = dyn->support == STRIDE_SUPPORT_NONE ? zmin : zsum;
+    dyn->floor_z = h;
     /* ZMP of the total wrench on the floor plane z = h:
      * p_x = (h f_x - n_y) / f_z, p_y = (h f_y + n_x) / f_z (moment about the world origin) */
-    const float fz = dyn->ground.f.z, h = dyn->floor_z;
+    const float fz = dyn->ground.f.z;
     dyn->zmp_valid = dyn->support != STRIDE_SUPPORT_NONE && fz > 1e-3f * dyn->total_mass * STRIDE_GRAVITY;
     if (dyn->zmp_valid) {
         dyn->zmp[0] = (h * dyn->ground.f.x - dyn->ground.n.y) / fz;

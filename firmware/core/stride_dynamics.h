@@ -50,6 +50,9 @@ typedef struct {
     float share_zmp;                 /* double stance: 0 judges the feet's shares from the centre of
                                         mass projection (the paper, stride_dyn_init's default), 1 from
                                         the required wrench's ZMP, between: that far towards it */
+    float sole_split;                /* double stance: 0 gives each foot its share of the whole wrench
+                                        (the paper), 1 its share of the force at a point of its own sole
+                                        (the lever rule, stride_dyn_init's default); see stride_dyn_ground */
 
     /* ---- effective inertials, stride_dyn_bodies (model + loads) ---- */
     float mass[STRIDE_MAX_BODIES];
@@ -60,6 +63,8 @@ typedef struct {
     /* ---- outputs ---- */
     float tau[STRIDE_MAX_JOINTS];             /* dynamic joint torque, N.m */
     float tau_static[STRIDE_MAX_JOINTS];      /* same pose held still (gravity, loads, forces) */
+    float tau_static_alone[STRIDE_MAX_JOINTS];/* leg joints: the same pose held on that foot alone
+                                                 (the whole static ground wrench through its leg) */
     stride_wrench ground;                     /* required total ground wrench, moment about the world origin */
     stride_wrench ground_static;
     stride_wrench foot[2];                    /* share of each foot (moment about the world origin) */

@@ -25,7 +25,7 @@
     X(STEP_LENGTH,     10, "step_length",       "m",        0.0f,   0.30f,   0.05f)            \
     X(FOOT_ANGLE,      11, "foot_angle",        "rad",     -0.60f,  0.60f,   0.0f)             \
     X(LATERAL_WIDTH,   12, "lateral_width",     "m",       -0.05f,  0.40f,   0.07f)            \
-    X(ALPHA,           20, "alpha",             "1/s",      0.0f,   50.0f,   4.0f)             \
+    X(ALPHA,           20, "alpha",             "1/s",      0.0f,   50.0f,   8.0f)             \
     X(BETA,            21, "beta",              "1/s",      0.0f,   50.0f,   8.0f)             \
     X(STRENGTH_SCALE,  22, "strength_scale",    "1",        0.1f,   2.0f,    1.0f)             \
     X(COMPLIANCE,      23, "compliance_comp",   "1",        0.0f,   2.0f,    1.0f)             \
@@ -34,8 +34,9 @@
     X(BALANCE_NOMINAL, 26, "balance_nominal",   "1",        0.0f,   1.0f,    0.0f)             \
     X(OVERLOAD_LIMIT,  27, "overload_limit",    "1",        0.5f,   10.0f,   0.9f)             \
     X(SHARE_DYNAMIC,   28, "share_dynamic",     "1",        0.0f,   1.0f,    0.0f)             \
-    X(PLACEMENT,       29, "placement_corr",    "1",        0.0f,   1.0f,    0.0f)             \
+    X(PLACEMENT,       29, "placement_corr",    "1",        0.0f,   1.0f,    1.0f)             \
     X(HEARTBEAT_TIMEOUT,30, "heartbeat_timeout", "s",       0.05f,  10.0f,   0.5f)             \
+    X(SOLE_SPLIT,      31, "sole_split",        "1",        0.0f,   1.0f,    1.0f)             \
     X(RATE_HEARTBEAT,  40, "rate_heartbeat",    "Hz",       1.0f,   100.0f,  10.0f)            \
     X(RATE_BALANCE,    41, "rate_balance",      "Hz",       0.0f,   1000.0f, 20.0f)            \
     X(RATE_TORQUE,     42, "rate_torque",       "Hz",       0.0f,   1000.0f, 10.0f)            \

@@ -3,8 +3,8 @@ board's own control tick (stride.controller binds stride_controller) and, end to
 MuJoCo simulation with the real firmware:
 - balance: a declared push is answered by moving the centre of mass into it until the ZMP the
   motion needs is back on the planned one, inside the pelvis limits; alpha = beta = 0 leaves
-  the pose alone; in MuJoCo the lateral wind knocks the robot over without balance control and
-  not with it;
+  the pose alone; in MuJoCo the 45 % backpack knocks the robot over without balance control
+  and not with it;
 - comfort: a heavy backpack makes violations that shorten the step and raise the pelvis step by
   step, which relax back once the load is gone; a load beyond the servos stops the walk in double
   stance with the strength error bit."""
@@ -100,9 +100,10 @@ def walk(c: Controller, robot, distance: float, max_ticks: int = 20000) -> list[
 def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_core):
     """The board's own tick with a 45 % backpack: the first steps overload joints; comfort
     changes the next steps (narrower for roll joints, shorter and higher for pitch joints);
-    once the load is gone the user's values come back. (The double-stance ankle-roll
-    violations of this case do not go away: docs/balance-comfort.md.)"""
-    c = standing(ref_core)
+    once the load is gone the user's values come back. Walking comfortably (strength_scale
+    0.85): at full strength the 45 % backpack stays inside the servos (worst ratio about 0.9);
+    the hip-roll violations this leaves do not go away (docs/balance-comfort.md)."""
+    c = standing(ref_core, strength_scale=0.85)
     m = 0.45 * ref_robot.total_mass
     c.load(0, ref_robot.torso_body, m, (-0.05, 0.0, 0.08))
     L, W = ref_robot.gait["step_length"], ref_robot.gait["step_width"]
@@ -144,10 +145,11 @@ def run(name, robot, extra=()):
     return out, rows
 
 
-@pytest.mark.parametrize("name", ["wind", "load-45"])
+@pytest.mark.parametrize("name", ["load-45"])
 def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
-    """A steady sideways wind on the torso, and the 45 % backpack: with balance control
-    switched off (alpha = beta = 0) the robot falls; with it, it walks every step."""
+    """The 45 % backpack: with balance control switched off (alpha = beta = 0) the robot
+    falls; with it, it walks every step. (`wind` no longer falls without it since each foot's
+    double-stance share acts under its own sole: test_wind_is_met_by_leaning_into_it.)"""
     off, _ = run(name, ref_robot, ["param alpha 0", "param beta 0"])
     on, rows = run(name, ref_robot)
     assert off["fell"], off
@@ -224,8 +226,8 @@ def test_comfort_changes_never_force_a_whole_step_check_into_one_tick(ref_robot,
     """Comfort changes the next step's parameters; the gait checks each step ahead a few
     samples a tick, so a change must come when a step begins, never late in one (else the
     check is unfinished when the step is due and one tick does it all: ~1.3 M instructions
-    on the board, an overrun)."""
-    c = standing(ref_core)
+    on the board, an overrun). Walking comfortably, so that the backpack makes violations."""
+    c = standing(ref_core, strength_scale=0.85)
     c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
     c.tick(20)
     s0, ik0 = c.row()["sync_checks"], c.row()["ik_solves"]

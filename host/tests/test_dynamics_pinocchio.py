@@ -144,8 +144,9 @@ def test_static_torque_is_rnea_at_rest(ref: Model) -> None:
 
 
 def test_double_support_split_matches_pinocchio(ref: Model) -> None:
-    """Both feet down: each foot carries share * required wrench; Pinocchio with those two
-    external forces gives the same torques, and the root is in balance."""
+    """Both feet down: each foot carries its share of the required force (lever rule, each
+    foot's part at a point of its own sole); Pinocchio with those two external forces
+    gives the same torques, and the root is in balance."""
     rng = np.random.default_rng(7)
     for _ in range(300):
         R, p, q, qd, qdd = random_state(ref, rng)
@@ -157,7 +158,8 @@ def test_double_support_split_matches_pinocchio(ref: Model) -> None:
         ground = ref.base_world_wrench(pin.rnea(ref.pin, ref.data, qp, vp, ap), R, p)
         fext = [pin.Force.Zero() for _ in range(ref.pin.njoints)]
         for s in (0, 1):
-            fext[ref.foot_jid[s]] = ref.foot_force(s, res.share[s] * ground)
+            assert np.allclose(res.foot[s][:3], res.share[s] * ground[:3], atol=1e-4)
+            fext[ref.foot_jid[s]] = ref.foot_force(s, res.foot[s])
         tau = pin.rnea(ref.pin, ref.data, qp, vp, ap, fext)
         assert np.abs(tau[:6]).max() < 1e-6 * max(1.0, np.abs(ground).max())
         assert np.all(np.abs(res.tau - tau[ref.iv]) <= tol(tau[ref.iv]))

@@ -71,7 +71,7 @@ def test_every_command_and_telemetry(transport):
                          ("rate_heartbeat", 25)):
             assert c.param_set(name, hz) == hz
         assert c.param_set("step_duration", 0.2) == pytest.approx(0.2)
-        assert c.param_get("alpha") == pytest.approx(4.0)
+        assert c.param_get("alpha") == pytest.approx(8.0)
         c.torque(True)
         c.posture(True)
         wait_state(c, "standing")
@@ -274,7 +274,7 @@ def test_bad_crc_and_noise_counted_over_serial(tmp_path):
             crc = crc16_ccitt(raw) ^ 0x8000
             c.transport._write(b"\x00" + cobs_encode(raw + bytes([crc & 0xFF, crc >> 8])) + b"\x00")
             c.transport._write(b"\x00\x01\x02\x03\x00")  # a record too short to be one
-            assert c.param_get("alpha") == pytest.approx(4.0)  # the corrupted set never happened
+            assert c.param_get("alpha") == pytest.approx(8.0)  # the corrupted set never happened
             c.param_set("rate_stats", 50)
             st = wait_for(lambda: [m for m in rec.of("LinkStats") if m["bad_crc"] >= 1] or None)[-1]
             assert (st["bad_crc"], st["malformed"]) == (1, 1)

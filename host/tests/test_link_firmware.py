@@ -180,7 +180,7 @@ def test_every_command_and_telemetry(fw, transport):
         for name, hz in (("rate_balance", 20), ("rate_torque", 10), ("rate_servo", 5), ("rate_stats", 5),
                          ("rate_heartbeat", 20)):
             assert c.param_set(name, hz) == hz
-        assert c.param_get("alpha") == pytest.approx(4.0)
+        assert c.param_get("alpha") == pytest.approx(8.0)
         assert c.param_get("heartbeat_timeout") == pytest.approx(0.5)
         assert fw.torque_enable() == [0] * N_JOINTS
 
@@ -396,7 +396,7 @@ def test_every_refusal_path(fw):
         assert c.param_set("step_length", 0.06) == pytest.approx(0.06)
         assert refused(c.param_get, 999).result_name == "unknown_parameter"
         assert refused(c.param_set, 999, 1.0).result_name == "unknown_parameter"
-        assert c.param_get("alpha") == pytest.approx(4.0)  # unchanged
+        assert c.param_get("alpha") == pytest.approx(8.0)  # unchanged
         # out of range fields, bad index, incomplete, unknown message, bad length
         # values the host's encoder would refuse, sent raw: the board refuses them too, naming the field
         foot3 = cat.message("Footprint").encode({"seq": 79, "foot": 3, "frame": 0, "x": 0.0, "y": 0.0, "heading": 0.0},

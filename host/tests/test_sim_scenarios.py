@@ -2,12 +2,10 @@
 referee from MuJoCo's contacts: no fall, every requested step completed and landed, and
 the landed footprints within the issue's 2 cm / 3 degrees of the requested ones.
 
-The walks run with the firmware's placement feedback on (`param placement_corr 1`: each
-step is aimed from the measured landing of the last, see docs/simulation.md "Placement");
-it is off by default because it still makes the turning and small-step walks worse.
-Not in the list: s-curve (4.5 cm), mixed (3.6 cm), lateral (6.4 cm), turn-in-place (6 cm)
-without the feedback, worse with it; carry (2.2 cm with it); load-15 (1 cm with it, but the
-referee sees 12 landings for 13 steps: one foot drags); the heavy loads."""
+Every scenario but the heavy loads (load-45 walks, load-60 is refused: test_balance_comfort)
+runs with the shipped defaults: placement feedback on (`placement_corr` 1: each step is
+aimed from the measured landing of the last, docs/simulation.md "Placement") and the
+double-stance split at the soles (`sole_split` 1, docs/dynamics.md)."""
 
 from __future__ import annotations
 
@@ -16,19 +14,20 @@ import pytest
 from stride.sim import scenarios
 from stride.sim.session import Session
 
-WALKS = ["straight", "backward", "arc", "wind", "carry-arc"]
+WALKS = ["straight", "backward", "arc", "s-curve", "turn-in-place", "lateral", "mixed", "wind", "carry", "carry-arc",
+         "load-15", "load-30"]
 
 
-def _session(name, robot, placement: float) -> Session:
+def _session(name, robot, placement: float | None = None) -> Session:
     lines = scenarios.script(name, robot)
-    # right after "torque on", before anything moves
-    lines = lines[:1] + [f"param placement_corr {placement}"] + lines[1:]
+    if placement is not None:   # right after "torque on", before anything moves
+        lines = lines[:1] + [f"param placement_corr {placement}"] + lines[1:]
     return Session(robot, lines, name=name)
 
 
 @pytest.mark.parametrize("name", WALKS)
 def test_scenario_walks(name, ref_robot):
-    with _session(name, ref_robot, 1.0) as s:
+    with _session(name, ref_robot) as s:
         summary = s.run()
     assert not summary["fell"], summary
     assert summary["steps_completed"] == summary["steps_requested"] > 0, summary
