@@ -145,11 +145,12 @@ def run(name, robot, extra=()):
     return out, rows
 
 
-@pytest.mark.parametrize("name", ["load-45"])
+@pytest.mark.parametrize("name", ["load-45", "carry"])
 def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
-    """The 45 % backpack: with balance control switched off (alpha = beta = 0) the robot
-    falls; with it, it walks every step. (`wind` no longer falls without it since each foot's
-    double-stance share acts under its own sole: test_wind_is_met_by_leaning_into_it.)"""
+    """The 45 % backpack, and the box carried in a wind: with balance control switched off
+    (alpha = beta = 0) the robot falls; with it, it walks every step. (`wind` alone no longer
+    falls without it since each foot's double-stance share acts under its own sole:
+    test_wind_is_met_by_leaning_into_it.)"""
     off, _ = run(name, ref_robot, ["param alpha 0", "param beta 0"])
     on, rows = run(name, ref_robot)
     assert off["fell"], off
