@@ -7,6 +7,7 @@ import math
 import time
 
 import pytest
+from dynamixel_sdk import port_handler
 from dynamixel_sdk import (COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead, GroupBulkWrite, GroupSyncRead,
                            GroupSyncWrite, PacketHandler, PortHandler)
 
@@ -34,11 +35,17 @@ def mock(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def sdk(mock):
+    # The SDK waits 2 x LATENCY_TIMER + 2 ms for a reply (the USB adapter's latency, 16 ms).
+    # The mock answers through a pseudo-terminal from another process, which a busy 2-core
+    # machine can hold off for longer than 34 ms: give it the latency of a slow adapter.
+    saved = port_handler.LATENCY_TIMER
+    port_handler.LATENCY_TIMER = 100
     port = PortHandler(mock.path)
     assert port.openPort()
     assert port.setBaudRate(2_000_000)
     yield port, PacketHandler(2.0)
     port.closePort()
+    port_handler.LATENCY_TIMER = saved
 
 
 @pytest.fixture(autouse=True)

@@ -140,7 +140,7 @@ def boot(c: LinkClient) -> list[str]:
             seen.append(s)
         if s == "idle":
             return seen
-    raise AssertionError(f"no idle after boot: {seen}")
+    raise AssertionError(f"no idle after boot: {seen}; last heartbeat {c.status()}")
 
 
 def stand(c: LinkClient) -> None:
