@@ -48,3 +48,26 @@ def test_placement_feedback_reduces_drift(ref_robot):
         assert not summary["fell"], summary
         errs[gain] = summary["footprint_error_m"]
     assert errs[1.0] < 0.01 < errs[0.0], errs
+
+
+# Other robots of the class (conftest's variants): the short armless one and the one with an
+# offset knee (no waist, no arms). The tall heavy variant and the one without a waist are
+# left out: docs/simulation.md says what they do.
+VARIANT_WALKS = [(v, n) for v in ("short_no_arms", "knee_offset") for n in ("straight", "turn-in-place", "carry")]
+
+
+@pytest.mark.parametrize("variant_name,name", VARIANT_WALKS)
+def test_scenario_walks_on_other_robots(variant_name, name, tmp_path_factory):
+    from conftest import VARIANTS
+    from model_variants import make_variant
+
+    from stride.model import load_robot
+
+    path = make_variant(tmp_path_factory.mktemp(variant_name), name=variant_name, **VARIANTS[variant_name])
+    robot = load_robot(path)
+    with _session(name, robot) as s:
+        summary = s.run()
+    assert not summary["fell"], summary
+    assert summary["steps_completed"] == summary["steps_requested"] > 0, summary
+    assert summary["footprint_error_m"] <= 0.02, summary
+    assert summary["footprint_error_deg"] <= 3.0, summary
