@@ -156,6 +156,8 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
     assert off["fell"], off
     assert not on["fell"], on
     assert on["steps_completed"] == on["steps_requested"] > 0, on
+    # before it falls the stance foot rolls onto its edge: the ZMP the motion needs has left the sole
+    assert off["zmp_inside_ratio"] < 0.9 and on["zmp_inside_ratio"] >= 0.95, (off, on)
     corr = [s for _, n, s in rows if n == "BalanceCorr"]
     assert corr and max(abs(s["pelvis_x"]) + abs(s["pelvis_y"]) for s in corr) > 0.003
 

@@ -76,3 +76,14 @@ def test_referee_float_paths_equal_the_world_arrays(ref_robot, ref_core):
             assert w.sole_xy_yaw(side) == pytest.approx((*p, yaw), abs=1e-12)
             assert np.array(w.sole_corners(side)) == pytest.approx(w.sole_rectangle(side), abs=1e-12)
     assert {(0, True), (0, False), (1, True)} <= seen  # both loaded and airborne feet were compared
+
+
+def test_polygon_margin_is_the_signed_distance_to_the_border():
+    from stride.sim.referee import polygon_margin
+
+    sole = [(0.05, 0.03), (-0.05, 0.03), (-0.05, -0.03), (0.05, -0.03)]   # 10 x 6 cm
+    for poly in (sole, sole[::-1]):                                         # either way round
+        assert polygon_margin((0.0, 0.0), poly) == pytest.approx(0.03)
+        assert polygon_margin((0.04, 0.0), poly) == pytest.approx(0.01)
+        assert polygon_margin((0.05, 0.01), poly) == pytest.approx(0.0, abs=1e-12)   # on the toe edge
+        assert polygon_margin((0.0, -0.035), poly) == pytest.approx(-0.005)          # outside

@@ -1,6 +1,13 @@
 """The simulation's independent judge: from MuJoCo's contacts alone (never from what the
 firmware reports) it records where each foot landed, how long each foot supported the
-robot, whether the measured ZMP stayed inside the stance sole, and whether the robot fell."""
+robot, whether the measured ZMP stayed inside the stance sole, and whether the robot fell.
+
+The measured ZMP is the centre of pressure of the stance sole's contact forces. Physics
+keeps that inside the sole whatever the motion asks for: when the motion needs a ZMP
+beyond the sole, the foot rotates about its edge and the centre of pressure sits on that
+edge (the foot-rotation criterion). So the ZMP counts as inside only when it lies more than
+EDGE_BAND inside the border; MuJoCo's soft contact spreads a rotating foot's centre of
+pressure over a fraction of a millimetre there."""
 
 from __future__ import annotations
 
@@ -12,6 +19,7 @@ from .world import SimWorld
 LIFT_FORCE = 0.5          # N: below this a foot counts as airborne
 SETTLE_TIME = 0.03        # s: foot loaded and still for this long = landed
 SETTLE_SPEED = 0.02       # m/s
+EDGE_BAND = 0.001         # m: a centre of pressure this close to the sole's border = foot on its edge
 
 
 @dataclass
@@ -23,20 +31,27 @@ class Landing:
     yaw: float
 
 
-def point_in_polygon(p, poly) -> bool:
-    """Convex polygon (corners in order) contains p, border included."""
-    sign = 0.0
+def polygon_margin(p, poly) -> float:
+    """Signed distance from p to the border of a convex polygon (corners in order, either
+    way round): positive inside, negative outside (then the distance to the farthest
+    edge line, enough to tell inside from outside)."""
     n = len(poly)
+    area2 = 0.0
     for i in range(n):
         a, b = poly[i], poly[(i + 1) % n]
-        cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
-        if abs(cross) < 1e-12:
+        area2 += a[0] * b[1] - b[0] * a[1]
+    orient = 1.0 if area2 >= 0.0 else -1.0
+    margin = math.inf
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        ex, ey = b[0] - a[0], b[1] - a[1]
+        length = math.hypot(ex, ey)
+        if length < 1e-12:
             continue
-        if sign == 0.0:
-            sign = math.copysign(1.0, cross)
-        elif math.copysign(1.0, cross) != sign:
-            return False
-    return True
+        d = orient * (ex * (p[1] - a[1]) - ey * (p[0] - a[0])) / length
+        if d < margin:
+            margin = d
+    return margin
 
 
 @dataclass
@@ -76,7 +91,7 @@ class Referee:
             stance = 0 if loaded[0] else 1
             self.single_support_ticks += 1
             cop = cops[stance]
-            if cop is not None and point_in_polygon(cop, w.sole_corners(stance)):
+            if cop is not None and polygon_margin(cop, w.sole_corners(stance)) > EDGE_BAND:
                 self.zmp_inside_ticks += 1
         h = w.pelvis_height()
         if h < self.min_pelvis_height:
