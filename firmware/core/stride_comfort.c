@@ -7,6 +7,7 @@
 #define RELAX_MARGIN 0.85f   /* ... and only while the worst ratio stayed under this */
 #define RELAX_SHARE 0.25f    /* share of the way back per relaxing step */
 #define WIDTH_MIN_SCALE 0.3f
+#define LEAN_MAX 0.08f       /* rad */
 
 static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
@@ -19,6 +20,12 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
     cf->dz_max = fmaxf(0.0f, 0.4f * (0.97f * H - user->v[STRIDE_GP_PELVIS_HEIGHT]));
     cf->min_scale = 0.4f;
     cf->min_width = g->lim.min_lateral;
+    /* a few degrees move the upper body's centre of mass a fair part of the way to the hip;
+     * never more than half of the waist roll joint's range */
+    cf->lean_max = LEAN_MAX;
+    int wr = m->waist[STRIDE_WAIST_ROLL];
+    if (wr >= 0) cf->lean_max = fminf(LEAN_MAX, 0.5f * fminf(m->joints[wr].upper, -m->joints[wr].lower));
+    if (cf->lean_max < 0.0f) cf->lean_max = 0.0f;
     stride_comfort_reset(cf);
 }
 
@@ -27,7 +34,8 @@ void stride_comfort_reset(stride_comfort *cf)
     cf->len_scale = 1.0f;
     cf->dz = 0.0f;
     cf->width_scale = 1.0f;
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->lean = 0.0f;
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = cf->viol_hip_roll = 0;
     cf->worst = 0.0f;
     cf->last_viol_ticks = 0;
     cf->clean_steps = cf->stuck_steps = 0;
@@ -45,7 +53,8 @@ static float width_floor(const stride_comfort *cf, float w)
 static int at_limits(const stride_comfort *cf, float w)
 {
     int sag = cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f;
-    int lat = cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f;
+    int lat = (cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f) &&
+              (cf->viol_hip_roll == 0 || cf->lean >= cf->lean_max - 1e-5f);
     return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
@@ -75,6 +84,10 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             /* hip and ankle roll: a narrower step needs less sideways sway, so less roll torque */
             cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
         }
+        if (cf->viol_hip_roll > 0) {
+            /* the stance hip roll: lean the trunk over it */
+            cf->lean = fminf(cf->lean_max, cf->lean + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean));
+        }
     } else {
         cf->stuck_steps = 0;
         if (cf->clean_steps < 0xFFFF) cf->clean_steps++;
@@ -82,6 +95,8 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             cf->len_scale += RELAX_SHARE * (1.0f - cf->len_scale);
             cf->dz -= RELAX_SHARE * cf->dz;
             cf->width_scale += RELAX_SHARE * (1.0f - cf->width_scale);
+            cf->lean -= RELAX_SHARE * cf->lean;
+            if (cf->lean < 1e-4f) cf->lean = 0.0f;
             if (1.0f - cf->len_scale < 1e-3f) cf->len_scale = 1.0f;
             if (1.0f - cf->width_scale < 1e-3f) cf->width_scale = 1.0f;
             if (cf->dz < 1e-5f) cf->dz = 0.0f;
@@ -93,13 +108,13 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
         cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
         cf->clean_steps = 0;
     }
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = cf->viol_hip_roll = 0;
     cf->worst = 0.0f;
     return give_up;
 }
 
 int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out, int n_sagittal,
-                          int n_lateral, float worst, float last_sway, const stride_gait_params *user)
+                          int n_lateral, int n_hip_roll, float worst, float last_sway, const stride_gait_params *user)
 {
     int give_up = 0;
     if (out->step_index != cf->step_index) {
@@ -113,6 +128,7 @@ int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, con
     if (n_sagittal + n_lateral > 0 && cf->viol_ticks < 0xFFFF) cf->viol_ticks++;
     if (n_sagittal > 0 && cf->viol_sagittal < 0xFFFF) cf->viol_sagittal++;
     if (n_lateral > 0 && cf->viol_lateral < 0xFFFF) cf->viol_lateral++;
+    if (n_hip_roll > 0 && cf->viol_hip_roll < 0xFFFF) cf->viol_hip_roll++;
     if (worst > cf->worst) cf->worst = worst;
     return give_up;
 }
@@ -127,4 +143,13 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
     run->v[STRIDE_GP_PELVIS_HEIGHT] = clampf(user->v[STRIDE_GP_PELVIS_HEIGHT] + cf->dz, lo, hi);
     float w = user->v[STRIDE_GP_STEP_WIDTH];
     run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(width_floor(cf, w), w * cf->width_scale);
+}
+
+float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
+{
+    if (cf->lean <= 0.0f || out->mode != STRIDE_GAIT_WALKING || out->swing < 0) return 0.0f;
+    /* roll about +x tips the top towards -y: over the left foot is a negative roll */
+    const float side = out->swing == STRIDE_RIGHT ? -1.0f : 1.0f;
+    const float s = sinf(3.14159265f * clampf(out->phase, 0.0f, 1.0f));
+    return side * cf->lean * s * s;
 }

@@ -3,7 +3,10 @@
  * end of each step with a violation it shortens the step and the foot angle and raises the
  * pelvis during stance (a straighter knee needs less knee torque), step after step until no
  * violation remains (a violation at a hip or ankle roll joint narrows the next step instead:
- * less sideways sway), and relaxes back towards the user's values when steps stay well inside
+ * less sideways sway; one at a stance hip roll also leans the trunk over the stance hip
+ * during the step, as people do with weak hip abductors or a heavy load: the hip roll carries
+ * the body above it about the lever from its centre of mass out to the hip, which neither
+ * the step's length, width nor the knee changes), and relaxes back towards the user's values when steps stay well inside
  * strength (the load went away). It also narrows the next step when the last one swayed too
  * much (stride_balance's measurement). When even its limits leave violations step after
  * step, the load is more than the servos can carry: it asks the controller to stop in double
@@ -28,11 +31,14 @@ typedef struct {
     float len_scale;       /* step length and foot angle factor, min_scale..1 */
     float dz;              /* pelvis raise, 0..dz_max */
     float width_scale;     /* lateral width factor from sway */
+    float lean;            /* rad: trunk lean over the stance hip at mid-step, 0..lean_max */
+    float lean_max;
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */
     uint16_t viol_sagittal, viol_lateral; /* ... of a pitch joint (hip, knee, ankle; and any
                               other), of a roll joint (hip, ankle) */
+    uint16_t viol_hip_roll; /* ... of a hip roll joint */
     float worst;           /* worst required / available ratio this step */
     /* outcome of the last finished step */
     uint16_t last_viol_ticks;
@@ -51,13 +57,17 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
                          stride_comfort *cf);
 void stride_comfort_reset(stride_comfort *cf);
 /* Once per analysed tick: n_sagittal / n_lateral joints violate (roll joints of the legs are
- * lateral, the rest sagittal), worst = max ratio; out is the gait's pose
+ * lateral, the rest sagittal; n_hip_roll of the lateral ones are hip rolls), worst = max
+ * ratio; out is the gait's pose
  * (its step_index tells when a step ended); last_sway is the sway of the step that ended.
  * Returns 1 on the tick it decides to give up (the caller stops walking). */
 int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out, int n_sagittal,
-                          int n_lateral, float worst, float last_sway, const stride_gait_params *user);
+                          int n_lateral, int n_hip_roll, float worst, float last_sway, const stride_gait_params *user);
 /* The meta parameters of the next step: user's values with the adaptation applied. */
 void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
                           stride_gait_params *run);
+/* Torso roll (rad, added to the micro parameter) of the trunk lean at this point of the
+ * step: over the stance foot, sin^2 over the step (0 at its ends, in double support). */
+float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out);
 
 #endif

@@ -48,6 +48,8 @@ static void compose_run(stride_controller *c)
 {
     c->gp_run = c->gp;
     for (int i = 0; i < 4; i++) c->gp_run.v[comfort_meta[i]] = c->comfort_meta[i];
+    /* comfort's trunk lean follows the step being taken (amplitude set at its start) */
+    c->gp_run.v[STRIDE_GP_TORSO_ROLL] += stride_comfort_lean(&c->cf, &c->out);
     stride_balance_apply(&c->bal, c->gp_run.v);
 }
 
@@ -219,6 +221,37 @@ void stride_ctl_stop(stride_controller *c)
     stride_gait_stop(&c->gait);
 }
 
+/* Standing: in single support one leg carries all, so the pose held on one foot alone
+ * estimates what the first step will need (the largest leg joint's ratio). */
+static float leg_overload(const stride_controller *c)
+{
+    float legs = 0.0f;
+    for (int side = 0; side < 2; side++) {
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+            int j = c->m->leg[side][k];
+            if (j < 0) continue;
+            float ts = c->dyn.tau_static_alone[j];
+            float av = ts >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+            /* against the servos' own strength: strength_scale chooses how comfortably to
+             * walk (comfort control), not what the servos can carry */
+            float r = av > 1e-6f ? fabsf(ts) / av * c->overload_scale : 0.0f;
+            if (r > legs) legs = r;
+        }
+    }
+    return legs;
+}
+
+/* A load or force changed: estimate again now, on the last tick's pose, so that a walk
+ * requested before the next tick is judged with it. */
+static void reestimate(stride_controller *c)
+{
+    if (c->gait.mode != STRIDE_GAIT_STANDING || c->out.mode != STRIDE_GAIT_STANDING) return;
+    stride_dyn_bodies(c->m, &c->payload, &c->dyn);
+    stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
+    stride_dyn_ground(c->m, &c->kin, &c->dyn);
+    c->overload = leg_overload(c);
+}
+
 stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset)
 {
     if (slot < 0 || slot >= STRIDE_CTL_SLOTS) return STRIDE_CTL_BAD_INDEX;
@@ -226,12 +259,16 @@ stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, in
         stride_load_detach(&c->payload, c->load_slot[slot]);
         c->load_slot[slot] = -1;
     }
-    if (!attach) return STRIDE_CTL_OK;
-    if (body < 0 || body >= c->m->n_bodies) return STRIDE_CTL_BAD_INDEX;
-    int k = stride_load_attach(&c->payload, c->m, body, mass, offset, NULL);
-    if (k < 0) return STRIDE_CTL_FULL;
-    c->load_slot[slot] = (int8_t)k;
-    return STRIDE_CTL_OK;
+    stride_ctl_result r = STRIDE_CTL_OK;
+    if (attach && (body < 0 || body >= c->m->n_bodies)) {
+        r = STRIDE_CTL_BAD_INDEX;
+    } else if (attach) {
+        int k = stride_load_attach(&c->payload, c->m, body, mass, offset, NULL);
+        if (k < 0) r = STRIDE_CTL_FULL;
+        else c->load_slot[slot] = (int8_t)k;
+    }
+    reestimate(c);
+    return r;
 }
 
 stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int body, stride_vec3 force, stride_vec3 point)
@@ -241,12 +278,16 @@ stride_ctl_result stride_ctl_force(stride_controller *c, int slot, int set, int 
         stride_force_remove(&c->payload, c->force_slot[slot]);
         c->force_slot[slot] = -1;
     }
-    if (!set) return STRIDE_CTL_OK;
-    if (body < 0 || body >= c->m->n_bodies) return STRIDE_CTL_BAD_INDEX;
-    int k = stride_force_apply(&c->payload, c->m, body, point, force, STRIDE_FORCE_WORLD);
-    if (k < 0) return STRIDE_CTL_FULL;
-    c->force_slot[slot] = (int8_t)k;
-    return STRIDE_CTL_OK;
+    stride_ctl_result r = STRIDE_CTL_OK;
+    if (set && (body < 0 || body >= c->m->n_bodies)) {
+        r = STRIDE_CTL_BAD_INDEX;
+    } else if (set) {
+        int k = stride_force_apply(&c->payload, c->m, body, point, force, STRIDE_FORCE_WORLD);
+        if (k < 0) r = STRIDE_CTL_FULL;
+        else c->force_slot[slot] = (int8_t)k;
+    }
+    reestimate(c);
+    return r;
 }
 
 static uint8_t state_of(const stride_controller *c)
@@ -298,24 +339,8 @@ static void analyse(stride_controller *c, const stride_params *p)
     c->n_violations = (uint8_t)nviol;
     if (nviol > 0) c->violation_ticks++;
     c->worst_ratio = worst;
-    /* standing: in single support one leg carries all, so the pose held on one foot alone
-     * estimates what the first step will need */
-    float legs = 0.0f;
-    if (c->out.mode == STRIDE_GAIT_STANDING) {
-        for (int side = 0; side < 2; side++) {
-            for (int k = 0; k < STRIDE_LEG_DOF; k++) {
-                int j = m->leg[side][k];
-                if (j < 0) continue;
-                float ts = c->dyn.tau_static_alone[j];
-                float av = ts >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
-                /* against the servos' own strength: strength_scale chooses how comfortably to
-                 * walk (comfort control), not what the servos can carry */
-                float r = av > 1e-6f ? fabsf(ts) / av * scale : 0.0f;
-                if (r > legs) legs = r;
-            }
-        }
-    }
-    c->overload = legs;
+    c->overload_scale = scale;
+    c->overload = c->out.mode == STRIDE_GAIT_STANDING ? leg_overload(c) : 0.0f;
     c->overload_limit = p->v[STRIDE_P_OVERLOAD_LIMIT];
 }
 
@@ -327,13 +352,14 @@ static void correct(stride_controller *c, const stride_params *p)
     stride_balance_gains bk = {p->v[STRIDE_P_ALPHA], p->v[STRIDE_P_BETA], 0.5f, p->v[STRIDE_P_BALANCE_NOMINAL]};
     stride_balance_update(c->m, &c->bal, &bk, &c->kin, &c->payload, &c->dyn, &c->out, c->dt, moving);
     stride_comfort_gains ck = {p->v[STRIDE_P_COMFORT_RATE], p->v[STRIDE_P_SWAY_LIMIT]};
-    int lateral = 0;
+    int lateral = 0, hip_roll = 0;
     for (int side = 0; side < 2; side++) {
         int hr = c->m->leg[side][STRIDE_HIP_ROLL], ar = c->m->leg[side][STRIDE_ANKLE_ROLL];
         lateral += (hr >= 0 && c->violation[hr]) + (ar >= 0 && c->violation[ar]);
+        hip_roll += hr >= 0 && c->violation[hr];
     }
-    if (stride_comfort_update(&c->cf, &ck, &c->out, c->n_violations - lateral, lateral, c->worst_ratio, c->bal.last_sway,
-                              &c->gp)) {
+    if (stride_comfort_update(&c->cf, &ck, &c->out, c->n_violations - lateral, lateral, hip_roll, c->worst_ratio,
+                              c->bal.last_sway, &c->gp)) {
         /* more than the servos can carry even at comfort's limits: stop in double stance */
         c->errors |= STRIDE_CTL_ERR_STRENGTH;
         stride_gait_stop(&c->gait);

@@ -73,8 +73,11 @@ typedef struct {
     uint8_t n_violations;                   /* joints in violation this tick */
     uint32_t violation_ticks;               /* ticks with any violation since start */
     float worst_ratio;                      /* max |tau| / available this tick */
-    float overload;                         /* standing: leg joints' static torque ratio x 2, the
-                                               single-support estimate a walk is checked against */
+    float overload;                         /* standing: the leg joints' static torque ratio with the
+                                               pose held on one foot alone, the single-support
+                                               estimate a walk is checked against (again at once
+                                               when a load or force changes) */
+    float overload_scale;                   /* strength_scale of the last analysed tick */
     float overload_limit;                   /* from the overload_limit parameter */
     /* measured joint angles (servo present positions), for the gait's placement feedback */
     float q_meas[STRIDE_MAX_JOINTS];

@@ -3,7 +3,8 @@
  * the pelvis, step after step down to the limits; roll-joint violations narrow the step, never
  * below the feet's clearance; clean steps relax back to the user's values; severe violations
  * with nothing left to adapt give up after STRIDE_COMFORT_GIVE_UP steps, mild ones never do;
- * lateral sway beyond the limit narrows the next step. */
+ * lateral sway beyond the limit narrows the next step; hip-roll violations lean the trunk over
+ * the stance foot during the step, ankle-roll ones do not. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -19,6 +20,7 @@ static stride_gait gait;
 static stride_gait_params user, run;
 static stride_comfort cf;
 static const stride_comfort_gains gains = {0.15f, 1.5f};
+static int n_hip = 0; /* of step()'s lateral violations, how many are hip rolls */
 
 static int setup(void **state)
 {
@@ -35,6 +37,7 @@ static int setup(void **state)
 static int fresh(void **state)
 {
     (void)state;
+    n_hip = 0;
     stride_comfort_init(&model, &gait, &user, &cf);
     return 0;
 }
@@ -52,10 +55,10 @@ static int step(int bad, int n_sag, int n_lat, float worst, float sway)
     int give = 0;
     for (int t = 0; t < 100; t++) {
         int v = t < bad;
-        give |= stride_comfort_update(&cf, &gains, &out, v ? n_sag : 0, v ? n_lat : 0, worst, sway, &user);
+        give |= stride_comfort_update(&cf, &gains, &out, v ? n_sag : 0, v ? n_lat : 0, v ? n_hip : 0, worst, sway, &user);
     }
     out.step_index = ++index;
-    give |= stride_comfort_update(&cf, &gains, &out, 0, 0, 0.0f, sway, &user);
+    give |= stride_comfort_update(&cf, &gains, &out, 0, 0, 0, 0.0f, sway, &user);
     stride_comfort_apply(&model, &cf, &user, &run);
     return give;
 }
@@ -143,12 +146,52 @@ static void rate_zero_switches_comfort_off(void **state)
     memset(&out, 0, sizeof out);
     out.mode = STRIDE_GAIT_WALKING;
     for (uint32_t s = 1; s < 20; s++) {
-        for (int t = 0; t < 50; t++) stride_comfort_update(&cf, &off, &out, 3, 3, 1.9f, 1.0f, &user);
+        for (int t = 0; t < 50; t++) stride_comfort_update(&cf, &off, &out, 3, 3, 0, 1.9f, 1.0f, &user);
         out.step_index = s;
     }
     stride_comfort_apply(&model, &cf, &user, &run);
     assert_memory_equal(run.v + STRIDE_GP_STEP_LENGTH, user.v + STRIDE_GP_STEP_LENGTH, 3 * sizeof(float));
     assert_float_equal(run.v[STRIDE_GP_PELVIS_HEIGHT], user.v[STRIDE_GP_PELVIS_HEIGHT], 0.0f);
+}
+
+static void hip_roll_violations_lean_the_trunk(void **state)
+{
+    (void)state;
+    assert_true(cf.lean_max > 0.02f && cf.lean_max <= 0.08f + 1e-6f);
+    /* ankle rolls alone: narrower, no lean */
+    step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.lean, 0.0f, 0.0f);
+    n_hip = 1;
+    float last = 0.0f;
+    for (int k = 0; k < 4; k++) {
+        step(10, 0, 1, 1.1f, 0.0f);
+        assert_true(cf.lean > last && cf.lean <= cf.lean_max);
+        last = cf.lean;
+    }
+    for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.lean, cf.lean_max, 1e-6f);
+    /* over the stance foot, largest mid-step, nothing at the step's ends or standing */
+    stride_gait_out out;
+    memset(&out, 0, sizeof out);
+    out.mode = STRIDE_GAIT_WALKING;
+    out.swing = STRIDE_RIGHT; /* standing on the left: lean left, a negative roll */
+    out.phase = 0.5f;
+    assert_float_equal(stride_comfort_lean(&cf, &out), -cf.lean, 1e-6f);
+    out.phase = 0.25f;
+    assert_float_equal(stride_comfort_lean(&cf, &out), -0.5f * cf.lean, 1e-6f);
+    out.swing = STRIDE_LEFT;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * cf.lean, 1e-6f);
+    out.phase = 0.0f;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 1e-6f);
+    out.phase = 1.0f;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 1e-6f);
+    out.phase = 0.5f;
+    out.mode = STRIDE_GAIT_STANDING;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 0.0f);
+    /* clean steps: back to upright */
+    n_hip = 0;
+    for (int k = 0; k < 60; k++) step(0, 0, 0, 0.5f, 0.0f);
+    assert_float_equal(cf.lean, 0.0f, 0.0f);
 }
 
 int main(void)
@@ -161,6 +204,7 @@ int main(void)
         cmocka_unit_test_setup(severe_at_the_limits_gives_up, fresh),
         cmocka_unit_test_setup(sway_beyond_the_limit_narrows, fresh),
         cmocka_unit_test_setup(rate_zero_switches_comfort_off, fresh),
+        cmocka_unit_test_setup(hip_roll_violations_lean_the_trunk, fresh),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

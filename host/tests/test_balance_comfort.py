@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from stride.controller import Controller
+from stride.controller import Controller, ControllerError
 from stride.link import catalogue as cat
 from stride.sim.session import scenario_session
 
@@ -123,9 +123,42 @@ def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_cor
     assert last["pelvis_height"] == pytest.approx(H0, abs=5e-4)
 
 
-def test_comfort_stops_in_double_stance_when_the_load_is_beyond_the_servos(ref_robot, ref_core):
+def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, ref_core):
+    """Walking comfortably (strength_scale 0.85) with the 45 % backpack: the stance hip roll
+    overloads in the first steps; comfort leans the trunk over the stance hip (and shortens
+    and narrows the step), and from the sixth step on no step violates until the walk's
+    last, stopping step (its double stance brakes the body: an ankle-pitch peak no earlier
+    step shows, docs/balance-comfort.md)."""
+    c = standing(ref_core, strength_scale=0.85)
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.tick(20)
+    L = ref_robot.gait["step_length"]
+    ends = walk(c, ref_robot, 12 * L)
+    viol = [e["last_viol"] for e in ends[1:]]          # ends[k] closes step k (ends[0]: the walk began)
+    assert viol[0] > 0 and viol[1] > 0, viol
+    assert all(v == 0 for v in viol[5:-1]), viol
+    assert 0.0 < ends[-1]["lean"] <= 0.08
+    assert ends[-1]["step_length"] < L and not ends[-1]["gave_up"]
+
+
+def test_a_load_is_judged_before_the_next_tick(ref_robot, ref_core):
+    """A walk asked for right after a load is declared (no tick in between, as when both
+    commands come in one link read) is checked against that load."""
     c = standing(ref_core)
-    c.load(0, ref_robot.torso_body, 2.0 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, 0.6 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    assert c.row()["overload"] > 0.9
+    with pytest.raises(ControllerError, match="code 7"):            # STRIDE_CTL_OVERLOADED
+        c.walk_to(0.5, 0.0, 0.0)
+    c.load(0, 0, 0.0, attach=False)
+    assert c.row()["overload"] < 0.7
+    c.walk_to(0.5, 0.0, 0.0)
+
+
+def test_comfort_stops_in_double_stance_when_the_load_is_beyond_the_servos(ref_robot, ref_core):
+    """Four times the robot's mass, the pre-walk check raised out of the way (overload_limit
+    10): comfort reaches its limits with the servos near stall and stops the walk."""
+    c = standing(ref_core, overload_limit=10.0)
+    c.load(0, ref_robot.torso_body, 4.0 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
     L = ref_robot.gait["step_length"]
     ends = walk(c, ref_robot, 30 * L)
     d = c.row()
@@ -160,6 +193,15 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
     assert off["zmp_inside_ratio"] < 0.9 and on["zmp_inside_ratio"] >= 0.95, (off, on)
     corr = [s for _, n, s in rows if n == "BalanceCorr"]
     assert corr and max(abs(s["pelvis_x"]) + abs(s["pelvis_y"]) for s in corr) > 0.003
+
+
+def test_comfort_clears_the_fatigued_backpack_walk_in_mujoco(ref_robot):
+    """The same in MuJoCo with the real firmware: walking comfortably with the 45 % backpack,
+    violations only in the first five steps and the stopping step, no fall."""
+    out, rows = run("load-45", ref_robot, ["param strength_scale 0.85"])
+    assert not out["fell"] and out["steps_completed"] == out["steps_requested"] > 5, out
+    late = [k for k in out["violation_steps"] if 5 < k < out["steps_requested"]]
+    assert out["violation_steps"] and min(out["violation_steps"]) == 1 and not late, out
 
 
 def test_wind_is_met_by_leaning_into_it(ref_robot):
