@@ -84,7 +84,11 @@ class PosixTarget(Target):
         self.proc: subprocess.Popen[str] | None = None
         try:
             self.proc, self.names = start_firmware([str(fw), "--bus", self.mock.path, "--link", "pty",
-                                                    "--link", "slcan-pty"])
+                                                    "--link", "slcan-pty",
+                                                    # the mock answers from another process: on a
+                                                    # busy machine a reply can be late by more than
+                                                    # the 20 ms a pseudo-terminal bus gets by default
+                                                    "--reply-margin-us", "100000"])
         except BaseException:
             self.close()
             raise

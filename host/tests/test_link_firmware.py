@@ -50,7 +50,11 @@ class Firmware:
         self.proc: subprocess.Popen[str] | None = None
         try:
             self.proc, self.names = start_firmware([str(FW), "--bus", self.mock.path, "--link", "pty",
-                                                    "--link", "slcan-pty"])
+                                                    "--link", "slcan-pty",
+                                                    # the mock answers from another process: on a
+                                                    # busy machine a reply can be late by more than
+                                                    # the 20 ms a pseudo-terminal bus gets by default
+                                                    "--reply-margin-us", "100000"])
             self.ids = [int(i) for i in self.mock.control("ids").split()]
         except BaseException:
             self.close()
