@@ -11,6 +11,7 @@
 #define FEEDBACK_ADDR 126u
 #define FEEDBACK_LEN 10u
 #define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
+#define RX_CHUNK 64u   /* bytes read from the UART at a time (the 64 of stride_hal_uart.rx_available) */
 
 enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
@@ -177,7 +178,9 @@ static void txn_timeout(stride_dxl_bus *b)
             us += 2u * b->rdt[t->expect[k]];
         }
         us += stride_dxl_wire_us(baud, bytes + STUFF_SLACK);
+        t->reply_bytes = bytes;
     } else {
+        t->reply_bytes = 0;
         for (int k = 0; k < t->n_expect; k++)
             us += stride_dxl_wire_us(baud, 11u + t->expect_len[k] + STUFF_SLACK) + 2u * b->rdt[t->expect[k]];
     }
@@ -257,7 +260,7 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
 static bool txn_poll(stride_dxl_bus *b)
 {
     stride_dxl_txn *t = &b->txn;
-    uint8_t chunk[64];
+    uint8_t chunk[RX_CHUNK];
     if (t->phase == PH_SEND) {
         if (t->tx_sent == 0) {
             /* late replies of an earlier transaction: read and count them, then start clean */
@@ -301,17 +304,28 @@ static bool txn_poll(stride_dxl_bus *b)
         t->phase = (t->reply == RP_NONE || t->n_expect == 0) ? PH_DONE : PH_RECV;
     }
     if (t->phase == PH_RECV) {
-        size_t n;
-        while (t->phase == PH_RECV && (n = b->uart.read(b->uart.ctx, chunk, sizeof chunk)) > 0) {
+        /* straight into the decoder's buffer (room > 0: _next always leaves some), a chunk at
+         * a time as before: a poll while a long reply trickles in costs a read and the
+         * decoder's short look at the new bytes */
+        bool wait = false;
+        if (t->reply_bytes && b->uart.rx_available) {
+            /* a fast read's one reply, of known length (a fast reply is not stuffed): read it
+             * once it has all landed, or a chunk of it is waiting; until then nothing could
+             * change but the decoder's searched mark */
+            size_t avail = b->uart.rx_available(b->uart.ctx);
+            wait = avail < RX_CHUNK && b->dec.len + avail < t->reply_bytes;
+        }
+        while (!wait) {
+            size_t room = stride_dxl_decoder_room(&b->dec);
+            size_t n = b->uart.read(b->uart.ctx, stride_dxl_decoder_tail(&b->dec), room < sizeof chunk ? room : sizeof chunk);
+            if (n == 0)
+                break;
             b->stats.rx_bytes += (uint32_t)n;
-            size_t off = 0;
-            while (off < n) {
-                off += stride_dxl_decoder_push(&b->dec, &chunk[off], n - off);
-                while (t->phase == PH_RECV && stride_dxl_decoder_next(&b->dec, &b->pkt))
-                    txn_packet(b, &b->pkt);
-                if (t->phase != PH_RECV)
-                    break;
-            }
+            stride_dxl_decoder_commit(&b->dec, n);
+            while (t->phase == PH_RECV && stride_dxl_decoder_next(&b->dec, &b->pkt))
+                txn_packet(b, &b->pkt);
+            if (t->phase != PH_RECV)
+                break;
         }
         if (t->phase == PH_RECV) {
             bool corrupt = b->dec.crc_errors != t->crc_at_start && t->reply != RP_EACH;

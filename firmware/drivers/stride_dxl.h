@@ -154,6 +154,7 @@ typedef struct {
     uint16_t expect_len[STRIDE_DXL_MAX_SERVOS];
     uint32_t got_mask;                    /* bit per expect[] entry */
     uint32_t t_start, timeout_us;
+    uint32_t reply_bytes;                 /* a fast read's reply length, unstuffed (else 0) */
     uint32_t crc_at_start;
     bool failed;                          /* timed out / corrupt (after the last byte was waited for) */
     uint8_t tries;

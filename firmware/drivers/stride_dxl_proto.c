@@ -46,8 +46,11 @@ static const uint16_t crc_table[256] = {
 
 uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n)
 {
-    for (size_t i = 0; i < n; i++) crc = (uint16_t)((uint16_t)(crc << 8) ^ crc_table[((crc >> 8) ^ data[i]) & 0xFFu]);
-    return crc;
+    /* bits above 16 of c collect garbage that never reaches bits 8..15, the only ones read:
+     * no masking in the loop (it runs over every byte of a reply, twice for a fast read) */
+    uint32_t c = crc;
+    for (const uint8_t *end = data + n; data < end; data++) c = (c << 8) ^ crc_table[((c >> 8) ^ *data) & 0xFFu];
+    return (uint16_t)c;
 }
 
 size_t stride_dxl_encode(uint8_t *out, size_t cap, uint8_t id, uint8_t inst, const uint8_t *params, size_t n)
@@ -83,6 +86,7 @@ void stride_dxl_decoder_init(stride_dxl_decoder *d)
 static void forget_scan(stride_dxl_decoder *d)
 {
     d->scan = 0;
+    d->need = 0;
     d->n_cand = d->cand_overflow = 0;
 }
 
@@ -102,6 +106,12 @@ size_t stride_dxl_decoder_push(stride_dxl_decoder *d, const uint8_t *data, size_
     return n;
 }
 
+void stride_dxl_decoder_commit(stride_dxl_decoder *d, size_t n)
+{
+    size_t room = STRIDE_DXL_RX_BUF - d->len;
+    d->len = (uint16_t)(d->len + (n < room ? n : room));
+}
+
 static void drop(stride_dxl_decoder *d, size_t n)
 {
     if (n > d->len)
@@ -112,11 +122,14 @@ static void drop(stride_dxl_decoder *d, size_t n)
     forget_scan(d);
 }
 
-/* Offset of the first full header at or after start, or d->len when none. */
+static bool header_at(const uint8_t *b) { return b[0] == 0xFF && b[1] == 0xFF && b[2] == 0xFD && b[3] == 0x00; }
+
+/* Offset of the first full header at or after start, or d->len when none. (Byte compares,
+ * not memcmp: this runs over every byte of a reply, a few bytes a call.) */
 static size_t find_header(const stride_dxl_decoder *d, size_t start)
 {
     for (size_t i = start; i + 4 <= d->len; i++)
-        if (memcmp(&d->buf[i], HEADER, 4) == 0)
+        if (d->buf[i] == 0xFF && header_at(&d->buf[i]))
             return i;
     return d->len;
 }
@@ -142,6 +155,17 @@ static bool complete_at(const stride_dxl_decoder *d, size_t off)
 
 bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
 {
+    /* The common call while a long reply trickles in: its header is known, it is not complete
+     * yet, no later header was seen inside it and none is among the new bytes. Nothing would
+     * change but the searched mark, so only that moves (the full path below gives the same
+     * result, at several times the cost). */
+    if (d->need && d->len < d->need && d->n_cand == 0 && !d->cand_overflow && d->len < STRIDE_DXL_RX_BUF) {
+        size_t c = find_header(d, d->scan > 1 ? d->scan : 1);
+        if (c == d->len) {
+            d->scan = (uint16_t)(d->len - 3); /* need > 0 means len >= the header's 7 bytes */
+            return false;
+        }
+    }
     for (;;) {
         size_t h = find_header(d, 0);
         if (h == d->len) {
@@ -198,6 +222,7 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
                 }
                 if (!later) d->scan = (uint16_t)(d->len >= 4 ? d->len - 3 : 1);
             }
+            if (!later) d->need = (uint16_t)total;
             if (later) {
                 drop(d, nx);
                 continue;
@@ -227,16 +252,21 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
         out->error = (inst == STRIDE_DXL_STATUS) ? b[8] : 0;
         /* copy INST [ERR] params, removing stuffing (FF FF FD FD -> FF FF FD) unless fast */
         size_t pre = start - STRIDE_DXL_HEADER_LEN, m = 0, end = total - 2;
-        uint8_t p1 = 0, p2 = 0; /* the two output bytes before the current one */
-        for (size_t i = STRIDE_DXL_HEADER_LEN; i < end; i++) {
-            uint8_t c = b[i];
-            if (m >= pre)
-                out->params[m - pre] = c;
-            m++;
-            if (!fast && c == 0xFD && p1 == 0xFF && p2 == 0xFF && i + 1 < end && b[i + 1] == 0xFD)
-                i++; /* the stuffing byte */
-            p2 = p1;
-            p1 = c;
+        if (fast) { /* no stuffing to remove: one copy (a fast-read reply is the long one) */
+            memcpy(out->params, &b[start], end - start);
+            m = end - STRIDE_DXL_HEADER_LEN;
+        } else {
+            uint8_t p1 = 0, p2 = 0; /* the two output bytes before the current one */
+            for (size_t i = STRIDE_DXL_HEADER_LEN; i < end; i++) {
+                uint8_t c = b[i];
+                if (m >= pre)
+                    out->params[m - pre] = c;
+                m++;
+                if (c == 0xFD && p1 == 0xFF && p2 == 0xFF && i + 1 < end && b[i + 1] == 0xFD)
+                    i++; /* the stuffing byte */
+                p2 = p1;
+                p1 = c;
+            }
         }
         out->n_params = (uint16_t)(m - pre);
         drop(d, total);

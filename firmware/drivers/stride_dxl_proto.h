@@ -63,6 +63,9 @@ typedef struct {
      * (a truncated packet followed by a good one), and these are the ones found, so each
      * call looks only at the new bytes (a long reply arrives a few bytes at a time) */
     uint16_t scan;
+    /* the unfinished packet's total length, once its header has been read (0: none known),
+     * so that a call with only a few more of its bytes can return after a short look */
+    uint16_t need;
     uint8_t n_cand, cand_overflow;
     uint16_t cand[STRIDE_DXL_MAX_CAND];
     uint32_t crc_errors;   /* packets dropped for a bad CRC */
@@ -75,6 +78,12 @@ void stride_dxl_decoder_init(stride_dxl_decoder *d);
 void stride_dxl_decoder_reset(stride_dxl_decoder *d);
 /* Append received bytes; returns how many fit (call _next to make room, then push the rest). */
 size_t stride_dxl_decoder_push(stride_dxl_decoder *d, const uint8_t *data, size_t n);
+/* Or receive straight into the buffer: up to stride_dxl_decoder_room bytes at
+ * stride_dxl_decoder_tail, then stride_dxl_decoder_commit how many came (no copy; the bus
+ * driver reads its UART this way). Room is 0 only when the buffer is full: _next makes room. */
+static inline size_t stride_dxl_decoder_room(const stride_dxl_decoder *d) { return STRIDE_DXL_RX_BUF - d->len; }
+static inline uint8_t *stride_dxl_decoder_tail(stride_dxl_decoder *d) { return &d->buf[d->len]; }
+void stride_dxl_decoder_commit(stride_dxl_decoder *d, size_t n);
 /* Take the next complete, CRC-valid packet; false when none is complete yet. A status
  * packet from the broadcast ID (a fast-read reply) is not unstuffed, per the e-manual. */
 bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out);

@@ -26,6 +26,11 @@ typedef struct {
     void (*set_direction)(void *ctx, stride_uart_dir dir);
     void *ctx;
     uint32_t baud; /* bit rate the port runs at, for timeouts; 8N1 framing (10 bits per byte) */
+    /* Optional (may be NULL): how many received bytes read would return now. With it the
+     * driver leaves a long reply in the port's buffer until it has all landed (or a chunk of
+     * 64 bytes waits), so a poll during the reply is a count and a compare;
+     * the port's receive buffer must hold more than that. */
+    size_t (*rx_available)(void *ctx);
 } stride_hal_uart;
 
 #endif

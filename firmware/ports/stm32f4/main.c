@@ -49,7 +49,19 @@ static stm32f4_uart bus_uart, host_uart, con_uart;
 static bool can_up;
 static uint32_t vclock_us;
 
+#ifdef STM32F4_BENCH
+/* bench: the servo bus interrupt's instructions (with its two timer reads), part of bus I/O */
+static volatile uint32_t bus_isr_ticks;
+void USART1_IRQHandler(void)
+{
+    uint32_t t0 = stm32f4_ticks();
+    stm32f4_uart_irq(&bus_uart);
+    bus_isr_ticks += stm32f4_ticks() - t0;
+}
+#else
+static const uint32_t bus_isr_ticks = 0;
 void USART1_IRQHandler(void) { stm32f4_uart_irq(&bus_uart); }
+#endif
 void USART2_IRQHandler(void) { stm32f4_uart_irq(&host_uart); }
 void USART3_IRQHandler(void) { stm32f4_uart_irq(&con_uart); }
 
@@ -214,7 +226,7 @@ typedef struct {
     uint64_t sum;
 } stat;
 
-static stat st_app, st_bus, st_bus_polls, st_bus_bytes;
+static stat st_app, st_bus, st_bus_isr, st_bus_polls, st_bus_bytes, st_bus_wait, st_bus_wait_polls;
 
 static void stat_add(stat *s, uint32_t v)
 {
@@ -285,7 +297,10 @@ static void bench_report(void)
     for (int s = 0; s < STRIDE_PROBE_TICK; s++) stat_print(stride_probe_stage_name[s], &st_stage[s]);
     stat_print("bus", &st_bus);
     stat_print("buspolls", &st_bus_polls);
+    stat_print("busisr", &st_bus_isr);
     stat_print("busbytes", &st_bus_bytes);
+    stat_print("buswait", &st_bus_wait);
+    stat_print("buswaitpolls", &st_bus_wait_polls);
     con_str("\r\n");
     if (win_len > 0) { /* medians of the window: "BENCHMED stage=median ..." */
         con_str("BENCHMED");
@@ -335,18 +350,24 @@ static void lockstep_bus(bool bench)
 {
     uint32_t sent = app.bus.stats.tx_packets, since = stm32f4_now_us(), rx0 = app.bus.stats.rx_bytes;
     bool waited = false, first = true;
-    uint32_t bus_ticks = 0, polls = 0;
+    uint32_t bus_ticks = 0, polls = 0, wait_ticks = 0, wait_polls = 0, isr0 = bus_isr_ticks;
     for (;;) {
-        /* bench: count the polls that had work (bytes in, or the first, which sends), not
-         * the empty ones of the wait */
-        bool work = first || bus_bytes();
-        first = false;
+        /* bench: the polls that moved bytes (sent, or took some from the ring) count as bus
+         * work, the others (an empty ring, or a fast read's reply left there until it has all
+         * landed: a count and a compare) as waiting, apart; each without the USART interrupts
+         * that fell in it, which are counted whole below wherever they fell */
+        uint32_t rx = app.bus.stats.rx_bytes, tx = app.bus.stats.tx_packets, in_isr = bus_isr_ticks;
         uint32_t t0 = stm32f4_ticks();
         bool busy = stride_dxl_poll(&app.bus);
-        if (work) {
-            bus_ticks += stm32f4_ticks() - t0;
+        uint32_t dt = stm32f4_ticks() - t0 - (bus_isr_ticks - in_isr);
+        if (first || app.bus.stats.rx_bytes != rx || app.bus.stats.tx_packets != tx) {
+            bus_ticks += dt;
             polls++;
+        } else {
+            wait_ticks += dt;
+            wait_polls++;
         }
+        first = false;
         if (!busy) break;
         if (app.bus.stats.tx_packets != sent) {
             sent = app.bus.stats.tx_packets;
@@ -366,9 +387,13 @@ static void lockstep_bus(bool bench)
         vclock_us += LOCKSTEP_STEP_US;
     }
     if (bench && ctl_walks(&app.ctl)) {
-        stat_add(&st_bus, bus_ticks);
+        uint32_t isr = bus_isr_ticks - isr0;
+        stat_add(&st_bus, bus_ticks + isr);
+        stat_add(&st_bus_isr, isr);
         stat_add(&st_bus_polls, polls);
         stat_add(&st_bus_bytes, app.bus.stats.rx_bytes - rx0);
+        stat_add(&st_bus_wait, wait_ticks);
+        stat_add(&st_bus_wait_polls, wait_polls);
     }
 }
 

@@ -24,39 +24,51 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     stm32f4_irq_enable(irq, 0x20); /* above the tick: a byte must never wait for the controller */
 }
 
+/* The indices are volatile (shared with the main loop): each loop works on a local copy and
+ * stores it once, a few instructions a byte instead of a dozen (the servo bus moves some
+ * 500 bytes a tick through here). */
 void stm32f4_uart_irq(stm32f4_uart *u)
 {
     uint32_t sr = USART_SR(u->base);
+    uint16_t head = u->rx_head;
+    const uint16_t tail = u->rx_tail; /* the reader cannot run while this does */
     while (sr & (USART_SR_RXNE | USART_SR_ORE)) {
         uint8_t b = (uint8_t)USART_DR(u->base); /* SR then DR also clears an overrun */
         if (sr & USART_SR_ORE) u->rx_overruns++;
-        uint16_t next = (uint16_t)((u->rx_head + 1u) & MASK);
-        if (next == u->rx_tail) {
+        uint16_t next = (uint16_t)((head + 1u) & MASK);
+        if (next == tail) {
             u->rx_overruns++;
         } else {
-            u->rx[u->rx_head] = b;
-            u->rx_head = next;
+            u->rx[head] = b;
+            head = next;
         }
         sr = USART_SR(u->base);
     }
+    u->rx_head = head;
     if (USART_CR1(u->base) & USART_CR1_TXEIE) {
-        while ((USART_SR(u->base) & USART_SR_TXE) && u->tx_tail != u->tx_head) {
-            USART_DR(u->base) = u->tx[u->tx_tail];
-            u->tx_tail = (uint16_t)((u->tx_tail + 1u) & MASK);
+        uint16_t t = u->tx_tail;
+        const uint16_t h = u->tx_head;
+        while (t != h && (USART_SR(u->base) & USART_SR_TXE)) {
+            USART_DR(u->base) = u->tx[t];
+            t = (uint16_t)((t + 1u) & MASK);
         }
-        if (u->tx_tail == u->tx_head) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
+        u->tx_tail = t;
+        if (t == h) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
     }
 }
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
     size_t n = 0;
+    uint16_t head = u->tx_head;
+    const uint16_t tail = u->tx_tail; /* may move on meanwhile: that only frees room */
     while (n < len) {
-        uint16_t next = (uint16_t)((u->tx_head + 1u) & MASK);
-        if (next == u->tx_tail) break;
-        u->tx[u->tx_head] = data[n++];
-        u->tx_head = next;
+        uint16_t next = (uint16_t)((head + 1u) & MASK);
+        if (next == tail) break;
+        u->tx[head] = data[n++];
+        head = next;
     }
+    u->tx_head = head;
     if (n) {
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
@@ -72,10 +84,13 @@ size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
     size_t n = 0;
-    while (n < cap && u->rx_tail != u->rx_head) {
-        buf[n++] = u->rx[u->rx_tail];
-        u->rx_tail = (uint16_t)((u->rx_tail + 1u) & MASK);
+    uint16_t tail = u->rx_tail;
+    const uint16_t head = u->rx_head; /* bytes landing after this are read next time */
+    while (n < cap && tail != head) {
+        buf[n++] = u->rx[tail];
+        tail = (uint16_t)((tail + 1u) & MASK);
     }
+    u->rx_tail = tail;
     return n;
 }
 
@@ -102,6 +117,7 @@ void stm32f4_uart_write_polled(uint32_t base, const uint8_t *data, size_t len)
 static size_t hal_write(void *ctx, const uint8_t *d, size_t n) { return stm32f4_uart_write(ctx, d, n); }
 static size_t hal_read(void *ctx, uint8_t *b, size_t n) { return stm32f4_uart_read(ctx, b, n); }
 static bool hal_tx_done(void *ctx) { return stm32f4_uart_tx_done(ctx); }
+static size_t hal_rx_available(void *ctx) { return stm32f4_uart_rx_count(ctx); }
 static void hal_dir(void *ctx, stride_uart_dir dir)
 {
     if (((stm32f4_uart *)ctx)->half_duplex) stm32f4_bus_dir(dir == STRIDE_UART_TX);
@@ -109,6 +125,6 @@ static void hal_dir(void *ctx, stride_uart_dir dir)
 
 stride_hal_uart stm32f4_uart_hal(stm32f4_uart *u)
 {
-    stride_hal_uart h = {hal_write, hal_read, hal_tx_done, hal_dir, u, u->baud};
+    stride_hal_uart h = {hal_write, hal_read, hal_tx_done, hal_dir, u, u->baud, hal_rx_available};
     return h;
 }
