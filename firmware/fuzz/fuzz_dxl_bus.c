@@ -98,7 +98,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     clock_us = 0;
     have_last = 0;
     stride_dxl_decoder_init(&wdec);
-    stride_hal_uart uart = {uart_write, uart_read, uart_tx_done, NULL, NULL, STRIDE_DXL_DEFAULT_BAUD};
+    stride_hal_uart uart = {uart_write, uart_read, uart_tx_done, NULL, NULL, STRIDE_DXL_DEFAULT_BAUD, NULL};
     stride_hal_clock clk = {now, NULL};
     int bad = -1;
     if (!stride_dxl_init(&bus, &cfg, &uart, &clk, &bad)) abort();

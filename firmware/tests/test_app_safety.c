@@ -25,7 +25,7 @@ static void start(void)
 {
     assert_int_equal(stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len).status,
                      STRIDE_MODEL_OK);
-    stride_hal_uart uart = {u_write, u_read, u_done, NULL, NULL, 2000000u};
+    stride_hal_uart uart = {u_write, u_read, u_done, NULL, NULL, 2000000u, NULL};
     stride_hal_clock clock = {clk, NULL};
     int bad = -1;
     assert_int_equal(stride_app_init(&app, &model, 1, &uart, &clock, 300, &bad), 0);

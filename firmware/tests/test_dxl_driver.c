@@ -27,6 +27,8 @@ typedef struct {
     int switches;
     int tx_packets_seen;
     size_t chunk;            /* bytes accepted per write call */
+    bool trickle;            /* only rx[.. rx_vis) has landed (a reply arriving byte by byte) */
+    size_t rx_vis;
 } fake_uart;
 
 static fake_uart U;
@@ -43,12 +45,13 @@ static size_t u_write(void *ctx, const uint8_t *d, size_t n)
 static size_t u_read(void *ctx, uint8_t *b, size_t cap)
 {
     (void)ctx;
-    size_t n = U.rx_len - U.rx_pos;
+    size_t n = (U.trickle && U.rx_vis < U.rx_len ? U.rx_vis : U.rx_len) - U.rx_pos;
     if (n > cap) n = cap;
     memcpy(b, &U.rx[U.rx_pos], n);
     U.rx_pos += n;
     return n;
 }
+static size_t u_avail(void *ctx) { (void)ctx; return (U.trickle && U.rx_vis < U.rx_len ? U.rx_vis : U.rx_len) - U.rx_pos; }
 static bool u_tx_done(void *ctx) { (void)ctx; return true; }
 static void u_dir(void *ctx, stride_uart_dir d) { (void)ctx; if (d != U.dir) U.switches++; U.dir = d; }
 
@@ -205,6 +208,8 @@ static void serve(void)
 static stride_dxl_bus bus;
 static stride_dxl_config cfg;
 
+static bool with_avail; /* give the driver stride_hal_uart.rx_available */
+
 static void setup_bus(uint32_t baud)
 {
     memset(&U, 0, sizeof U);
@@ -212,7 +217,7 @@ static void setup_bus(uint32_t baud)
     U.chunk = 7;
     fake_now = 1000;
     stride_dxl_decoder_init(&servo_dec);
-    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, baud};
+    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, baud, with_avail ? u_avail : NULL};
     stride_hal_clock clk = {clock_now, NULL};
     int bad = 0;
     assert_true(stride_dxl_init(&bus, &cfg, &hal, &clk, &bad));
@@ -242,6 +247,7 @@ static int setup(void **state)
 {
     (void)state;
     n_fake = 0;
+    with_avail = false;
     stride_dxl_config_defaults(&cfg);
     return 0;
 }
@@ -335,6 +341,42 @@ static void test_cycle_units(void **st)
     assert_int_equal((int16_t)stride_dxl_get16(&S[2].reg[102]), -200);       /* 0.538 A reversed */
     assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 1);
     assert_true(stride_dxl_servo(&bus, 0)->valid);
+}
+
+/* With rx_available the driver leaves a fast read's reply in the port's buffer while only
+ * part of it has landed (a poll is a count and a compare), then takes it whole: the same
+ * feedback as reading it as it comes. */
+static void test_fast_reply_read_once_landed(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020); add_servo(3, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0); add_cfg(3, 1020, -1, 0.0f, 0);
+    with_avail = true;
+    setup_bus(4000000);
+    booted();
+    stride_dxl_put32(&S[0].reg[132], 3072); /* +pi/2 */
+    stride_dxl_put32(&S[2].reg[132], 1024); /* -pi/2, reversed: +pi/2 */
+    float q[3] = {0.0f, 0.0f, 0.0f};
+    U.trickle = true;
+    U.rx_vis = U.rx_len;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    for (int i = 0; i < 100 && U.rx_len == U.rx_vis; i++) { /* until the read's reply is queued */
+        assert_true(stride_dxl_poll(&bus));
+        serve();
+    }
+    assert_true(U.rx_len > U.rx_vis + 20);
+    U.rx_vis = U.rx_pos + 20; /* 20 bytes of the reply have landed */
+    size_t pos = U.rx_pos;
+    assert_true(stride_dxl_poll(&bus));
+    assert_int_equal(U.rx_pos, pos);       /* left where they are */
+    assert_false(stride_dxl_servo(&bus, 0)->valid);
+    U.rx_vis = U.rx_len;                   /* the rest */
+    run(1000);
+    assert_int_equal(U.rx_pos, U.rx_len);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 1);
+    assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
+    assert_true(fabsf(stride_dxl_servo(&bus, 1)->q) < 1e-5f);
+    assert_true(fabsf(stride_dxl_servo(&bus, 2)->q - 1.5707963f) < 1e-5f);
 }
 
 static void test_efforts_only_when_given_and_pwm(void **st)
@@ -509,7 +551,7 @@ static void test_bad_configuration(void **st)
     assert_false(stride_dxl_config_add(&cfg, &bad_dir));
     stride_dxl_servo_config xl_current = {3, 1060, 1, 0.0f, 0.0f, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION, 0.0f};
     assert_true(stride_dxl_config_add(&cfg, &xl_current));
-    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, 1000000};
+    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, 1000000, NULL};
     stride_hal_clock clk = {clock_now, NULL};
     int bad = 0;
     assert_false(stride_dxl_init(&bus, &cfg, &hal, &clk, &bad)); /* XL430 has no current mode */
@@ -615,6 +657,7 @@ int main(void)
         cmocka_unit_test_setup(test_bad_configuration, setup),
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
+        cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
         cmocka_unit_test_setup(test_non_finite_goals_are_never_sent, setup),
     };

@@ -149,6 +149,6 @@ static void uart_set_direction(void *ctx, stride_uart_dir dir)
 
 stride_hal_uart stride_posix_uart_hal(stride_posix_uart *u)
 {
-    stride_hal_uart h = {uart_write, uart_read, uart_tx_done, uart_set_direction, u, u->baud};
+    stride_hal_uart h = {uart_write, uart_read, uart_tx_done, uart_set_direction, u, u->baud, NULL};
     return h;
 }
