@@ -80,16 +80,18 @@ stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int si
 static stride_pose leg_chain(const stride_model *m, int side, const float q[STRIDE_LEG_DOF],
                              stride_vec3 axis[STRIDE_LEG_DOF], stride_vec3 pos[STRIDE_LEG_DOF])
 {
-    stride_pose T = stride_pose_identity();
+    /* the same product as the FK's, joint by joint (child_pose's short forms: the IK's
+     * Newton iterations run this chain several times a leg a tick). The joint's rotation
+     * leaves its own axis and point where they are, so both are read after it. */
+    stride_pose T = stride_pose_identity(), B;
     for (int k = 0; k < STRIDE_LEG_DOF; k++) {
         const stride_joint *j = &m->joints[m->leg[side][k]];
-        T = stride_pose_mul(&T, &j->origin);
+        child_pose(&T, j, q[k], &B);
+        T = B;
         if (axis) {
             axis[k] = stride_m3_apply(&T.R, j->axis);
             pos[k] = T.p;
         }
-        stride_pose rot = {stride_m3_axis_angle(j->axis, q[k]), {0, 0, 0}};
-        T = stride_pose_mul(&T, &rot);
     }
     return stride_pose_mul(&T, &m->sole[side].frame);
 }
