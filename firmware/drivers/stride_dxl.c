@@ -53,6 +53,8 @@ uint32_t stride_dxl_wire_us(uint32_t baud, uint32_t n_bytes)
 {
     if (baud == 0)
         return 0;
+    if (n_bytes <= 400u) /* the bits in 32 bits: no 64-bit division (a library call) */
+        return (n_bytes * 10000000u + baud - 1u) / baud;
     uint64_t bits = (uint64_t)n_bytes * 10u * 1000000u;
     return (uint32_t)((bits + baud - 1u) / baud);
 }
@@ -305,8 +307,8 @@ static bool txn_poll(stride_dxl_bus *b)
     }
     if (t->phase == PH_RECV) {
         /* straight into the decoder's buffer (room > 0: _next always leaves some), a chunk at
-         * a time as before: a poll while a long reply trickles in costs a read and the
-         * decoder's short look at the new bytes */
+         * a time as before (a fast reply's rest at once): a poll while a long reply trickles
+         * in costs a read and the decoder's short look at the new bytes */
         bool wait = false;
         if (t->reply_bytes && b->uart.rx_available) {
             /* a fast read's one reply, of known length (a fast reply is not stuffed): read it
@@ -316,8 +318,11 @@ static bool txn_poll(stride_dxl_bus *b)
             wait = avail < RX_CHUNK && b->dec.len + avail < t->reply_bytes;
         }
         while (!wait) {
-            size_t room = stride_dxl_decoder_room(&b->dec);
-            size_t n = b->uart.read(b->uart.ctx, stride_dxl_decoder_tail(&b->dec), room < sizeof chunk ? room : sizeof chunk);
+            size_t room = stride_dxl_decoder_room(&b->dec), cap = room < sizeof chunk ? room : sizeof chunk;
+            size_t rest = b->dec.len < t->reply_bytes ? t->reply_bytes - b->dec.len : 0;
+            if (rest > cap) /* the rest of a fast reply in one read: decoded whole, no search inside */
+                cap = rest < room ? rest : room;
+            size_t n = b->uart.read(b->uart.ctx, stride_dxl_decoder_tail(&b->dec), cap);
             if (n == 0)
                 break;
             b->stats.rx_bytes += (uint32_t)n;

@@ -5,6 +5,8 @@
 #include "stm32f4_board.h"
 #include "stm32f4_regs.h"
 
+#include <string.h>
+
 #define MASK (STM32F4_UART_RING - 1u)
 
 void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex)
@@ -24,8 +26,8 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     stm32f4_irq_enable(irq, 0x20); /* above the tick: a byte must never wait for the controller */
 }
 
-/* The indices are volatile (shared with the main loop): each loop works on a local copy and
- * stores it once, a few instructions a byte instead of a dozen (the servo bus moves some
+/* The indices are volatile (shared with the main loop): each function works on a local copy
+ * and stores it once, and the main loop's side copies with memcpy (the servo bus moves some
  * 500 bytes a tick through here). */
 void stm32f4_uart_irq(stm32f4_uart *u)
 {
@@ -59,16 +61,12 @@ void stm32f4_uart_irq(stm32f4_uart *u)
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
-    size_t n = 0;
-    uint16_t head = u->tx_head;
-    const uint16_t tail = u->tx_tail; /* may move on meanwhile: that only frees room */
-    while (n < len) {
-        uint16_t next = (uint16_t)((head + 1u) & MASK);
-        if (next == tail) break;
-        u->tx[head] = data[n++];
-        head = next;
-    }
-    u->tx_head = head;
+    const uint16_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
+    size_t room = (size_t)((tail - head - 1u) & MASK), n = len < room ? len : room;
+    size_t first = STM32F4_UART_RING - head < n ? STM32F4_UART_RING - head : n; /* up to the ring's end */
+    memcpy(&u->tx[head], data, first);
+    memcpy(u->tx, data + first, n - first);
+    u->tx_head = (uint16_t)((head + n) & MASK);
     if (n) {
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
@@ -83,14 +81,12 @@ size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
-    size_t n = 0;
-    uint16_t tail = u->rx_tail;
-    const uint16_t head = u->rx_head; /* bytes landing after this are read next time */
-    while (n < cap && tail != head) {
-        buf[n++] = u->rx[tail];
-        tail = (uint16_t)((tail + 1u) & MASK);
-    }
-    u->rx_tail = tail;
+    const uint16_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
+    size_t have = (size_t)((head - tail) & MASK), n = cap < have ? cap : have;
+    size_t first = STM32F4_UART_RING - tail < n ? STM32F4_UART_RING - tail : n; /* up to the ring's end */
+    memcpy(buf, &u->rx[tail], first);
+    memcpy(buf + first, u->rx, n - first);
+    u->rx_tail = (uint16_t)((tail + n) & MASK);
     return n;
 }
 
