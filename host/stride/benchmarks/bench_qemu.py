@@ -14,7 +14,8 @@ balance control (kinematics, derivatives, inverse dynamics with static and dynam
 strength check); balance and comfort = their update + apply; other = the rest of
 stride_ctl_tick; controller = stride_ctl_tick; app = stride_app_tick (commands, controller,
 the bus cycle start, telemetry); bus I/O = the servo driver's work of a tick (the
-stride_dxl_poll calls with bytes waiting, or that send), without the wire time."""
+stride_dxl_poll calls that send or take bytes in, and the servo USART's interrupts), without
+the wire time; the polls that only wait are printed apart."""
 
 from __future__ import annotations
 
@@ -100,8 +101,14 @@ def run() -> None:
           f"{whole / BUDGET:.2f} x the 30,000 budget, worst {worst} = {worst / BUDGET:.2f} x "
           f"({whole / CPU_HZ * 1e6:.0f} / {worst / CPU_HZ * 1e6:.0f} us at 168 MHz, 1 instruction per cycle)")
     polls, nbytes = st["buspolls"][0], st["busbytes"][0]
-    print(f"bus I/O: {polls} polls with bytes waiting per tick for {nbytes} bytes received, "
-          f"{st['bus'][0] / max(polls, 1):.0f} instructions per poll (the USART interrupts in it included)")
+    isr = st.get("busisr", (0, 0))[0]
+    print(f"bus I/O: {polls} polls that moved bytes per tick for {nbytes} bytes received, "
+          f"{(st['bus'][0] - isr) / max(polls, 1):.0f} instructions per poll, plus {isr} in the USART "
+          f"interrupts ({isr / max(nbytes, 1):.0f} per byte received)")
+    if "buswaitpolls" in st:
+        wp, wi = st["buswaitpolls"][0], st["buswait"][0]
+        print(f"  not counted above: {wp} polls a tick that only waited (an empty ring, or the reply "
+              f"still landing), {wi / max(wp, 1):.0f} instructions each: spin time, not work")
     bc = st["balance"][0] + st["comfort"][0]
     print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
           f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
