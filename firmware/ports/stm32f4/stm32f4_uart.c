@@ -5,6 +5,8 @@
 #include "stm32f4_board.h"
 #include "stm32f4_regs.h"
 
+#include <string.h>
+
 #define MASK (STM32F4_UART_RING - 1u)
 
 void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex)
@@ -24,39 +26,47 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     stm32f4_irq_enable(irq, 0x20); /* above the tick: a byte must never wait for the controller */
 }
 
+/* The indices are volatile (shared with the main loop): each function works on a local copy
+ * and stores it once, and the main loop's side copies with memcpy (the servo bus moves some
+ * 500 bytes a tick through here). */
 void stm32f4_uart_irq(stm32f4_uart *u)
 {
     uint32_t sr = USART_SR(u->base);
+    uint16_t head = u->rx_head;
+    const uint16_t tail = u->rx_tail; /* the reader cannot run while this does */
     while (sr & (USART_SR_RXNE | USART_SR_ORE)) {
         uint8_t b = (uint8_t)USART_DR(u->base); /* SR then DR also clears an overrun */
         if (sr & USART_SR_ORE) u->rx_overruns++;
-        uint16_t next = (uint16_t)((u->rx_head + 1u) & MASK);
-        if (next == u->rx_tail) {
+        uint16_t next = (uint16_t)((head + 1u) & MASK);
+        if (next == tail) {
             u->rx_overruns++;
         } else {
-            u->rx[u->rx_head] = b;
-            u->rx_head = next;
+            u->rx[head] = b;
+            head = next;
         }
         sr = USART_SR(u->base);
     }
+    u->rx_head = head;
     if (USART_CR1(u->base) & USART_CR1_TXEIE) {
-        while ((USART_SR(u->base) & USART_SR_TXE) && u->tx_tail != u->tx_head) {
-            USART_DR(u->base) = u->tx[u->tx_tail];
-            u->tx_tail = (uint16_t)((u->tx_tail + 1u) & MASK);
+        uint16_t t = u->tx_tail;
+        const uint16_t h = u->tx_head;
+        while (t != h && (USART_SR(u->base) & USART_SR_TXE)) {
+            USART_DR(u->base) = u->tx[t];
+            t = (uint16_t)((t + 1u) & MASK);
         }
-        if (u->tx_tail == u->tx_head) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
+        u->tx_tail = t;
+        if (t == h) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
     }
 }
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
-    size_t n = 0;
-    while (n < len) {
-        uint16_t next = (uint16_t)((u->tx_head + 1u) & MASK);
-        if (next == u->tx_tail) break;
-        u->tx[u->tx_head] = data[n++];
-        u->tx_head = next;
-    }
+    const uint16_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
+    size_t room = (size_t)((tail - head - 1u) & MASK), n = len < room ? len : room;
+    size_t first = STM32F4_UART_RING - head < n ? STM32F4_UART_RING - head : n; /* up to the ring's end */
+    memcpy(&u->tx[head], data, first);
+    memcpy(u->tx, data + first, n - first);
+    u->tx_head = (uint16_t)((head + n) & MASK);
     if (n) {
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
@@ -71,11 +81,12 @@ size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
-    size_t n = 0;
-    while (n < cap && u->rx_tail != u->rx_head) {
-        buf[n++] = u->rx[u->rx_tail];
-        u->rx_tail = (uint16_t)((u->rx_tail + 1u) & MASK);
-    }
+    const uint16_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
+    size_t have = (size_t)((head - tail) & MASK), n = cap < have ? cap : have;
+    size_t first = STM32F4_UART_RING - tail < n ? STM32F4_UART_RING - tail : n; /* up to the ring's end */
+    memcpy(buf, &u->rx[tail], first);
+    memcpy(buf + first, u->rx, n - first);
+    u->rx_tail = (uint16_t)((tail + n) & MASK);
     return n;
 }
 
@@ -102,6 +113,7 @@ void stm32f4_uart_write_polled(uint32_t base, const uint8_t *data, size_t len)
 static size_t hal_write(void *ctx, const uint8_t *d, size_t n) { return stm32f4_uart_write(ctx, d, n); }
 static size_t hal_read(void *ctx, uint8_t *b, size_t n) { return stm32f4_uart_read(ctx, b, n); }
 static bool hal_tx_done(void *ctx) { return stm32f4_uart_tx_done(ctx); }
+static size_t hal_rx_available(void *ctx) { return stm32f4_uart_rx_count(ctx); }
 static void hal_dir(void *ctx, stride_uart_dir dir)
 {
     if (((stm32f4_uart *)ctx)->half_duplex) stm32f4_bus_dir(dir == STRIDE_UART_TX);
@@ -109,6 +121,6 @@ static void hal_dir(void *ctx, stride_uart_dir dir)
 
 stride_hal_uart stm32f4_uart_hal(stm32f4_uart *u)
 {
-    stride_hal_uart h = {hal_write, hal_read, hal_tx_done, hal_dir, u, u->baud};
+    stride_hal_uart h = {hal_write, hal_read, hal_tx_done, hal_dir, u, u->baud, hal_rx_available};
     return h;
 }
