@@ -30,19 +30,21 @@ WRAPS := $(FW)/bench/stride_tick_probe.wrap
 
 all: $(OUT)/stride_fw.bin $(OUT)/stride_fw_bench.elf
 
-$(OUT)/obj/%.o: $(FW)/%.c
+# every object depends on this Makefile too: a change of flags rebuilds the image
+
+$(OUT)/obj/%.o: $(FW)/%.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -MMD -c $< -o $@
 
-$(OUT)/obj/port/%.o: %.c
+$(OUT)/obj/port/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -MMD -c $< -o $@
 
-$(OUT)/obj/bench/main_bench.o: main.c
+$(OUT)/obj/bench/main_bench.o: main.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -DSTM32F4_BENCH -I$(FW)/bench -MMD -c $< -o $@
 
-$(OUT)/obj/bench/stride_tick_probe.o: $(FW)/bench/stride_tick_probe.c
+$(OUT)/obj/bench/stride_tick_probe.o: $(FW)/bench/stride_tick_probe.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -I$(FW)/bench -MMD -c $< -o $@
 

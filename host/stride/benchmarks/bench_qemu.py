@@ -53,6 +53,9 @@ def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str,
             board.read_until("READY")
             with LinkClient.open(board.link, ack_timeout=30.0) as c:
                 c.param_set("heartbeat_timeout", 10.0)  # virtual time runs at its own pace
+                # walking comfortably, as bench_tick: at full strength the backpack stays inside
+                # the servos and comfort control would have nothing to do
+                c.param_set("strength_scale", 0.85)
                 c.torque(True)
                 c.posture(True)
                 _wait_state(c, "standing", 120)
