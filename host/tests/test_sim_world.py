@@ -76,3 +76,50 @@ def test_referee_float_paths_equal_the_world_arrays(ref_robot, ref_core):
             assert w.sole_xy_yaw(side) == pytest.approx((*p, yaw), abs=1e-12)
             assert np.array(w.sole_corners(side)) == pytest.approx(w.sole_rectangle(side), abs=1e-12)
     assert {(0, True), (0, False), (1, True)} <= seen  # both loaded and airborne feet were compared
+
+
+def test_physics_step_of_a_tick_matches_one_millisecond_steps(ref_robot):
+    """The world steps its physics at 2.5 ms (two steps a 5 ms tick: sim/world.py
+    physics_timestep) for speed. A real walk's servo targets and torque limits, recorded per
+    tick from the firmware walking `straight`, replayed open loop at 2.5 ms and at 1 ms: the
+    two stay together over the whole walk (an integration error would grow and show)."""
+    import mujoco
+
+    from stride.sim import scenarios
+    from stride.sim.session import scenario_session
+    from stride.sim.world import physics_timestep
+
+    assert physics_timestep(0.005) == 0.0025
+    assert physics_timestep(0.004) == 0.002 and physics_timestep(0.01) == 0.0025 and physics_timestep(0.001) == 0.001
+    inputs = []
+    with scenario_session("straight", ref_robot) as s:
+        w, step = s.world, s.world.step
+
+        def recorded(dt):
+            step(dt)
+            inputs.append((w.data.ctrl.copy(), w.model.actuator_forcerange.copy()))
+        w.step = recorded
+        assert not s.run()["fell"]
+    assert w.model.opt.timestep == 0.0025
+
+    def replay(timestep):
+        world = SimWorld(ref_robot, timestep=timestep,
+                         extra_bodies=scenarios.world_loads(scenarios.script("straight", ref_robot)))
+        world.reset(np.array([j.q_rest for j in ref_robot.joints]))
+        m, d = world.model, world.data
+        rows = []
+        for ctrl, forcerange in inputs:
+            d.ctrl[:], m.actuator_forcerange[:] = ctrl, forcerange
+            mujoco.mj_step(m, d, nstep=int(round(0.005 / timestep)))
+            rows.append(np.r_[d.qpos[:3], world.joint_positions(), world.joint_torques(), world.foot_loads()[0]])
+        return np.array(rows)
+
+    fine, coarse = replay(0.001), replay(0.0025)
+    n = len(ref_robot.joints)
+    err = np.abs(coarse - fine)
+    assert len(inputs) > 2000 and fine[-1, 0] > 0.4          # it walked (pelvis x, m)
+    assert err[:, :3].max() < 0.002                           # pelvis within 2 mm
+    assert np.degrees(err[:, 3:3 + n].max()) < 0.3            # joints within 0.3 degree
+    rms = lambda a: float(np.sqrt((a ** 2).mean()))  # noqa: E731
+    assert rms(err[:, 3 + n:3 + 2 * n]) < 0.1 * rms(fine[:, 3 + n:3 + 2 * n])   # servo torques
+    assert rms(err[:, -2:]) < 0.03 * rms(fine[:, -2:])                         # foot normal forces

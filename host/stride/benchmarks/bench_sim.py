@@ -1,12 +1,15 @@
 """The lockstep simulation's speed: simulated seconds per wall second for the reference
 robot at its default control rate walking the `straight` scenario (target: 20x real time),
 side by side in one run with
+- the same walk on the physics step it had before (1 ms, five MuJoCo steps a tick, instead
+  of the 2.5 ms of sim/world.py physics_timestep: two),
 - the same walk with the mock bus's array paths off (every servo through its own
   MotionCommand, write and read: the mock as it was before them; the link, referee and
   physics speed-ups stay),
 - where the wall time of a tick goes (a second, instrumented run: physics, mock bus, host
   link, referee, and the rest: socket calls and the firmware's own tick),
-- the physics alone (the walk's MuJoCo steps replayed, nothing else): the ceiling.
+- the physics alone (the walk's MuJoCo steps replayed, nothing else): the ceiling, at both
+  physics steps.
 Prints figures; asserts nothing."""
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from ..model import load_robot
 from ..native import REPO_ROOT
 from ..sim import scenarios
 from ..sim.session import scenario_session
+from ..sim import world as sim_world
 from ..sim.world import SimWorld
 
 SCENARIO = "straight"
@@ -45,9 +49,12 @@ def _timed(acc: dict, label: str, fn):
     return wrapper
 
 
-def _walk(robot, instrument: bool = False, per_servo: bool = False, record: list | None = None) -> dict:
+def _walk(robot, instrument: bool = False, per_servo: bool = False, record: list | None = None,
+          max_timestep: float | None = None) -> dict:
     acc: dict[str, float] = defaultdict(float)
-    saved = Bus._array_path, Bus._group_path
+    saved = Bus._array_path, Bus._group_path, sim_world.MAX_TIMESTEP
+    if max_timestep is not None:
+        sim_world.MAX_TIMESTEP = max_timestep
     if per_servo:
         Bus._array_path = lambda self: None                # type: ignore[method-assign]
         Bus._group_path = lambda self, *a: None            # type: ignore[method-assign]
@@ -77,17 +84,18 @@ def _walk(robot, instrument: bool = False, per_servo: bool = False, record: list
                       "fw_us": 1e6 * fw / ticks, "fell": out["fell"], "steps": out["steps_completed"],
                       "world": s.world}
     finally:
-        Bus._array_path, Bus._group_path = saved
+        Bus._array_path, Bus._group_path, sim_world.MAX_TIMESTEP = saved
     result["acc"] = {k: 1e6 * v / result["ticks"] for k, v in acc.items()}
     return result
 
 
-def _physics_only(robot, inputs: list, nstep: int) -> float:
+def _physics_only(robot, inputs: list, timestep: float) -> float:
     """Wall seconds for the walk's physics alone: its actuator targets and torque limits,
     recorded per tick, replayed on a fresh world from the same start (the same steps)."""
-    world = SimWorld(robot, extra_bodies=scenarios.world_loads(scenarios.script(SCENARIO, robot)))
+    world = SimWorld(robot, timestep=timestep, extra_bodies=scenarios.world_loads(scenarios.script(SCENARIO, robot)))
     world.reset(np.array([j.q_rest for j in robot.joints]))
     m, d = world.model, world.data
+    nstep = max(1, int(round(1.0 / robot.gait["control_rate_hz"] / timestep)))
     t0 = time.perf_counter()
     for ctrl, forcerange in inputs:
         d.ctrl[:] = ctrl
@@ -102,12 +110,15 @@ def run() -> None:
     period_us = 1e6 / rate
     # best of two runs each (the machine is shared: a run that lost the CPU to others tells little)
     fast = min((_walk(robot) for _ in range(2)), key=lambda r: r["wall"])
+    fine = min((_walk(robot, max_timestep=0.001) for _ in range(2)), key=lambda r: r["wall"])
     slow = min((_walk(robot, per_servo=True) for _ in range(2)), key=lambda r: r["wall"])
     inputs: list = []
     parts = _walk(robot, instrument=True, record=inputs)
     w = fast["world"]
-    nstep = max(1, int(round(1.0 / rate / w.model.opt.timestep)))
-    phys = min(_physics_only(robot, inputs, nstep) for _ in range(3))
+    ts = w.model.opt.timestep
+    nstep = max(1, int(round(1.0 / rate / ts)))
+    phys = min(_physics_only(robot, inputs, ts) for _ in range(3))
+    phys_fine = min(_physics_only(robot, inputs, 0.001) for _ in range(3))
 
     def line(name: str, r: dict) -> str:
         # the CPU figure: what the two processes used per tick, as a factor (less moved by
@@ -117,12 +128,13 @@ def run() -> None:
                 f"(host CPU {r['host_us']:4.0f} us + firmware CPU {r['fw_us']:3.0f} us = {period_us / cpu:4.1f}x)")
 
     print(f"lockstep sim, reference robot, '{SCENARIO}' ({fast['sim']:.1f} s simulated, {fast['ticks']} ticks at "
-          f"{rate:.0f} Hz, {nstep} MuJoCo steps a tick; {fast['steps']} steps, fell: {fast['fell']}); target 20x "
+          f"{rate:.0f} Hz, {nstep} MuJoCo steps of {1e3 * ts:g} ms a tick; {fast['steps']} steps, fell: {fast['fell']}); target 20x "
           f"= {period_us / 20:.0f} us/tick; best of 2 runs (physics: of 3):")
     print(line("full loop", fast))
+    print(line("full loop, 1 ms physics steps", fine) + f"   (2.5 ms steps: {fine['wall'] / fast['wall']:.2f}x the speed)")
     print(line("full loop, mock per-servo paths", slow) + f"   (array paths: {slow['wall'] / fast['wall']:.2f}x the speed)")
-    print(f"  {'physics alone (the walk replayed)':34s} {len(inputs) / rate / phys:5.1f}x real time  "
-          f"{1e6 * phys / len(inputs):6.0f} us/tick")
+    for name, t in (("physics alone (the walk replayed)", phys), ("physics alone, 1 ms steps", phys_fine)):
+        print(f"  {name:34s} {len(inputs) / rate / t:5.1f}x real time  {1e6 * t / len(inputs):6.0f} us/tick")
     a = parts["acc"]
     mock = a["bus"] - a["physics"] - a["link"]
     rest = parts["wall"] * 1e6 / parts["ticks"] - a["bus"] - a["referee"]

@@ -70,41 +70,37 @@ class _ArrayAdvance:
         self.servos = servos
         self.mems = [s.mem for s in servos]
         self.states = [s.state for s in servos]
-        self.torque_addr = torque[0]
-        self.goal = slice(goal[0], goal[0] + goal[1])
-        self.goal_dtype = _DTYPES[goal[1], goal[2]]
-        self.inputs = slice(homing[0], threshold[0] + threshold[1])   # Homing Offset, Moving Threshold
-        self.inputs_dtype = np.dtype([("homing", _DTYPES[homing[1], homing[2]]),
-                                      ("threshold", _DTYPES[threshold[1], threshold[2]])])
         self.out = slice(tick[0], pos[0] + pos[1])                     # Realtime Tick .. Present Position
-        self.mstatus_addr = mstatus[0]
+        self.size = self.out.stop - self.out.start
+        # every register read here, gathered as one span per servo (one join a call, not one
+        # per register) and read as records of one structured dtype: a field per register
+        lo = min(homing[0], torque[0], goal[0], mstatus[0], tick[0])
+        hi = max(threshold[0] + threshold[1], torque[0] + 1, goal[0] + goal[1], mstatus[0] + 1, self.out.stop)
+        self.span = slice(lo, hi)
+        self.records = np.dtype({
+            "names": ["homing", "threshold", "torque", "goal", "mstatus", "out"],
+            "formats": [_DTYPES[homing[1], homing[2]], _DTYPES[threshold[1], threshold[2]], "u1",
+                        _DTYPES[goal[1], goal[2]], "u1", f"V{self.size}"],
+            "offsets": [homing[0] - lo, threshold[0] - lo, torque[0] - lo, goal[0] - lo, mstatus[0] - lo, tick[0] - lo],
+            "itemsize": hi - lo})
         self.tick_mask = (1 << (8 * tick[1])) - 1
         self.has_current = np.array([s._has_current for s in servos])
         self.all_current = bool(self.has_current.all())
         self.units = np.array([[ct.POSITION_UNIT], [ct.VELOCITY_UNIT], [ct.CURRENT_UNIT]])
-        self.size = self.out.stop - self.out.start
-        self._last: tuple | None = None    # (present arrays, now, inputs bytes, written bytes)
-        self._inputs_raw = b""
-        self._centre = self._threshold = np.zeros(0, np.int64)
+        self._last: tuple | None = None    # (present arrays, now, homing and threshold, written bytes)
 
     def advance(self, now: float, dt: float, backend: ArrayMotion) -> None:
         mems = self.mems
-        inputs_raw = b"".join([m[self.inputs] for m in mems])
-        if inputs_raw != self._inputs_raw:   # Homing Offset, Moving Threshold: as arrays once per change
-            inputs = np.frombuffer(inputs_raw, self.inputs_dtype)
-            self._centre = ct.POSITION_CENTRE + inputs["homing"].astype(np.int64)
-            self._threshold = inputs["threshold"].astype(np.int64)
-            self._inputs_raw = inputs_raw
-        centre = self._centre
+        span = self.span
+        regs = np.frombuffer(b"".join([m[span] for m in mems]), self.records)
+        homing, threshold = regs["homing"], regs["threshold"]
         if dt > 0:
-            ta = self.torque_addr
-            torque = np.frombuffer(bytes([m[ta] for m in mems]), np.uint8) != 0
-            g = self.goal
-            goal = np.frombuffer(b"".join([m[g] for m in mems]), self.goal_dtype).astype(np.int64)
             # EmulatedServo.command: (goal - centre - homing) * unit, in exact integers first
-            present = backend.step_arrays(torque, (goal - centre) * ct.POSITION_UNIT, dt)
+            centre = ct.POSITION_CENTRE + homing.astype(np.int64)
+            present = backend.step_arrays(regs["torque"] != 0, (regs["goal"].astype(np.int64) - centre) * ct.POSITION_UNIT, dt)
         else:
             present = backend.step_arrays(None, None, 0.0)
+            centre = None
         st = self.states
         if present is not None:   # new states: into the servos' MotionState objects
             values = tuple(present.tolist()) if isinstance(present, np.ndarray) else tuple(a.tolist() for a in present)
@@ -112,10 +108,13 @@ class _ArrayAdvance:
                 s.position, s.velocity, s.current, s.pwm = p, v, c, w
         else:                     # nothing moved: the states as they are (a pose may have set one)
             values = ([s.position for s in st], [s.velocity for s in st], [s.current for s in st], [s.pwm for s in st])
+        inputs = homing.tobytes() + threshold.tobytes()
         last = self._last
-        if last is not None and last[0] == values and last[1] == now and last[2] == inputs_raw and \
-                b"".join([m[self.out] for m in mems]) == last[3]:
+        if last is not None and last[0] == values and last[1] == now and last[2] == inputs and \
+                regs["out"].tobytes() == last[3]:
             return  # the same bytes would be written again (the read after the goal write)
+        if centre is None:
+            centre = ct.POSITION_CENTRE + homing.astype(np.int64)
         if not isinstance(present, np.ndarray) or present.shape != (4, len(mems)):
             present = np.array(values, dtype=float)
         # EmulatedServo.sync_present and tick_ms, as arrays: position, velocity and current
@@ -129,9 +128,8 @@ class _ArrayAdvance:
         words = np.empty((4, len(mems)), np.int64)
         vel = raw[1]
         # Moving compares Present Velocity as the register holds it (wrapped to 32 bits, signed)
-        moving = np.abs(vel.astype(np.int32).astype(np.int64)) > self._threshold
-        ma = self.mstatus_addr
-        mstatus = np.frombuffer(bytes([m[ma] for m in mems]), np.uint8).astype(np.int64)
+        moving = np.abs(vel.astype(np.int32).astype(np.int64)) > threshold
+        mstatus = regs["mstatus"].astype(np.int64)
         np.bitwise_or((moving << 16) | (mstatus << 24), (int(now * 1000.0) % 32768) & self.tick_mask, out=words[0])
         np.bitwise_or(np.rint(present[3] * 885).astype(np.int64) & 0xFFFF, (raw[2] & 0xFFFF) << 16, out=words[1])
         words[2] = vel
@@ -141,7 +139,7 @@ class _ArrayAdvance:
         view = memoryview(blob)
         for k, m in enumerate(mems):
             m[o] = view[k * n:(k + 1) * n]
-        self._last = (values, now, inputs_raw, blob)
+        self._last = (values, now, inputs, blob)
 
 
 def _source_dtype(unpack_from) -> np.dtype:

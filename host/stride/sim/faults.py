@@ -15,6 +15,7 @@ runner's on_tick hooks, and records when each fired."""
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -46,17 +47,29 @@ class GoalAudit:
         self.last: dict[int, float] = {}          # joint index -> last goal, rad
         self.history: list[tuple[float, dict[int, float]]] = []   # (time, goals) when keep_history
         self.keep_history = False
+        self._unpackers: dict[tuple[int, int], Callable] = {}
+        self._plans: dict[tuple[int, ...], tuple] = {}   # servo IDs of a goal write -> per row constants
 
     def __call__(self, pkt: P.Packet) -> None:
-        if pkt.inst != P.Inst.SYNC_WRITE or len(pkt.params) < 4:
+        params = pkt.params
+        if pkt.inst != P.Inst.SYNC_WRITE or len(params) < 4:
             return
-        addr = pkt.params[0] | (pkt.params[1] << 8)
-        size = pkt.params[2] | (pkt.params[3] << 8)
+        addr = params[0] | (params[1] << 8)
+        size = params[2] | (params[3] << 8)
         if addr not in (GOAL_POSITION, INDIRECT_DATA) or size < 4:
             return
         self.writes += 1
+        body = params[4:]
+        goals = self._whole_rows(body, size)
+        if goals is None:
+            goals = self._rows(body, size)
+        self.last.update(goals)
+        if self.keep_history:
+            self.history.append((self.clock(), goals))
+
+    def _rows(self, body: bytes, size: int) -> dict[int, float]:
+        """Row by row: the reference (and the path for malformed bodies and unknown IDs)."""
         goals: dict[int, float] = {}
-        body = pkt.params[4:]
         for k in range(0, len(body) - size + 1, 1 + size):
             sid = body[k]
             ticks = int.from_bytes(body[k + 1:k + 5], "little", signed=True)
@@ -69,9 +82,38 @@ class GoalAudit:
             lo, hi = j.body.joint.lower, j.body.joint.upper
             if not (math.isfinite(q) and lo - TOLERANCE <= q <= hi + TOLERANCE):
                 self.violations.append(Violation(self.clock(), j.index, sid, q, lo, hi))
-        self.last.update(goals)
-        if self.keep_history:
-            self.history.append((self.clock(), goals))
+        return goals
+
+    def _whole_rows(self, body: bytes, size: int) -> dict[int, float] | None:
+        """_rows for a body of whole rows of known servos (every goal write the firmware
+        sends): IDs and goals out of the body in one struct call, the same expressions per
+        row; None where it does not apply."""
+        n, rest = divmod(len(body), 1 + size)
+        if rest or not n:
+            return None
+        unpack = self._unpackers.get((size, n))
+        if unpack is None:
+            unpack = self._unpackers[size, n] = struct.Struct("<" + ("Bi" + "x" * (size - 4)) * n).unpack
+        vals = unpack(body)
+        ids = vals[0::2]
+        plan = self._plans.get(ids)
+        if plan is None:
+            if any(i not in self.by_id for i in ids):
+                return None
+            js = [self.by_id[i] for i in ids]
+            plan = self._plans[ids] = (
+                [j.index for j in js], [j.servo.offset for j in js], [j.servo.direction for j in js],
+                [j.body.joint.lower - TOLERANCE for j in js], [j.body.joint.upper + TOLERANCE for j in js])
+        index, offsets, directions, lows, highs = plan
+        centre, unit = ct.POSITION_CENTRE, ct.POSITION_UNIT
+        qs = [((t - centre) * unit - o) / d for t, o, d in zip(vals[1::2], offsets, directions)]
+        if not all([lo <= q <= hi for q, lo, hi in zip(qs, lows, highs)]):   # (nan fails too)
+            for sid, q in zip(ids, qs):
+                j = self.by_id[sid]
+                lo, hi = j.body.joint.lower, j.body.joint.upper
+                if not (math.isfinite(q) and lo - TOLERANCE <= q <= hi + TOLERANCE):
+                    self.violations.append(Violation(self.clock(), j.index, sid, q, lo, hi))
+        return dict(zip(index, qs))
 
 
 @dataclass

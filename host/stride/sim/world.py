@@ -62,10 +62,26 @@ class FootContact:
     in_contact: bool
 
 
+# The physics step: the longest that divides the control period and is at most 2.5 ms (two
+# steps a tick at 200 Hz). Replaying a recorded walk's servo targets open loop at 2.5 ms and
+# at 1 ms, the pelvis stays within 0.6 mm, every joint within 0.1 degree and the foot
+# forces within 1 % (docs/simulation.md, the figures and the check); 5 ms drifts three
+# times that.
+MAX_TIMESTEP = 0.0025
+
+
+def physics_timestep(period: float) -> float:
+    """The physics step for a control period (s): period / n, n the fewest steps of at most
+    MAX_TIMESTEP (so a tick is a whole number of steps)."""
+    return period / math.ceil(period / MAX_TIMESTEP - 1e-9)
+
+
 class SimWorld:
-    def __init__(self, robot: RobotDescription, *, timestep: float = 0.001, friction: float = 0.9,
+    def __init__(self, robot: RobotDescription, *, timestep: float | None = None, friction: float = 0.9,
                  extra_bodies: list[dict] | None = None):
         self.robot = robot
+        if timestep is None:
+            timestep = physics_timestep(1.0 / robot.gait["control_rate_hz"])
         urdf_path = robot.path / robot.raw["urdf"]
         text = urdf_path.read_text()
         # keep visual geometry for rendering; merge fixed links as the firmware does
@@ -152,6 +168,8 @@ class SimWorld:
         self.enabled = np.ones(len(robot.joints), dtype=bool)
         self._forcerange = m.actuator_forcerange
         self._step_dt, self._nstep = None, 1
+        # read once: model.opt builds a wrapper on each access (~10 us, more than a contact pass)
+        self._pyramidal = m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
 
     # --- state -------------------------------------------------------------------------
     @property
@@ -291,7 +309,7 @@ class SimWorld:
             floor = self.floor_id
             soles = self.sole_ids
             efc = d.efc_force
-            pyramidal = self.model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+            pyramidal = self._pyramidal
             f6 = np.zeros(6)
             for g1, g2, adr, dim, fr, pos, i in zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist(),
                                                    con.dim.tolist(), con.frame.tolist(), con.pos.tolist(), range(n)):
