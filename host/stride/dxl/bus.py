@@ -83,6 +83,10 @@ class _ArrayAdvance:
                         _DTYPES[goal[1], goal[2]], "u1", f"V{self.size}"],
             "offsets": [homing[0] - lo, threshold[0] - lo, torque[0] - lo, goal[0] - lo, mstatus[0] - lo, tick[0] - lo],
             "itemsize": hi - lo})
+        self.present_records = np.dtype({
+            "names": ["tick", "moving", "mstatus", "pwm", "current", "velocity", "position"],
+            "formats": ["<u2", "u1", "u1", "<u2", "<u2", "<u4", "<u4"], "offsets": [0, 2, 3, 4, 6, 8, 12], "itemsize": 16})
+        self.split = struct.Struct(f"{self.size}s" * len(servos)).unpack
         self.tick_mask = (1 << (8 * tick[1])) - 1
         self.has_current = np.array([s._has_current for s in servos])
         self.all_current = bool(self.has_current.all())
@@ -118,27 +122,28 @@ class _ArrayAdvance:
         if not isinstance(present, np.ndarray) or present.shape != (4, len(mems)):
             present = np.array(values, dtype=float)
         # EmulatedServo.sync_present and tick_ms, as arrays: position, velocity and current
-        # over their units in one division (row by row, the same quotients), then four
-        # little-endian words per servo: Realtime Tick | Moving | Moving Status, PWM |
-        # Current, Velocity, Position
+        # over their units in one division (row by row, the same quotients), then the
+        # registers Realtime Tick, Moving, Moving Status, PWM, Current, Velocity, Position
+        # as one record per servo (each integer wrapped to its register's width on
+        # assignment, as the register holds it)
         raw = np.rint(present[:3] / self.units).astype(np.int64)
         if not self.all_current:
             raw[2] = np.where(self.has_current, raw[2],
                               np.rint(np.minimum(np.maximum(present[2], -1.0), 1.0) / ct.LOAD_UNIT).astype(np.int64))
-        words = np.empty((4, len(mems)), np.int64)
         vel = raw[1]
+        rec = np.empty(len(mems), self.present_records)
+        rec["tick"] = (int(now * 1000.0) % 32768) & self.tick_mask
         # Moving compares Present Velocity as the register holds it (wrapped to 32 bits, signed)
-        moving = np.abs(vel.astype(np.int32).astype(np.int64)) > threshold
-        mstatus = regs["mstatus"].astype(np.int64)
-        np.bitwise_or((moving << 16) | (mstatus << 24), (int(now * 1000.0) % 32768) & self.tick_mask, out=words[0])
-        np.bitwise_or(np.rint(present[3] * 885).astype(np.int64) & 0xFFFF, (raw[2] & 0xFFFF) << 16, out=words[1])
-        words[2] = vel
-        np.add(raw[0], centre, out=words[3])
-        blob = words.T.astype("<u4").tobytes()
-        o, n = self.out, self.size
-        view = memoryview(blob)
-        for k, m in enumerate(mems):
-            m[o] = view[k * n:(k + 1) * n]
+        rec["moving"] = np.abs(vel.astype(np.int32).astype(np.int64)) > threshold
+        rec["mstatus"] = regs["mstatus"]
+        rec["pwm"] = np.rint(present[3] * 885).astype(np.int64)
+        rec["current"] = raw[2]
+        rec["velocity"] = vel
+        rec["position"] = raw[0] + centre
+        blob = rec.tobytes()
+        o = self.out
+        for m, part in zip(mems, self.split(blob)):   # one bytes object per servo, one call
+            m[o] = part
         self._last = (values, now, inputs, blob)
 
 
@@ -602,6 +607,12 @@ class Bus:
             if len(params) < 5:
                 return []
             addr, length = struct.unpack("<HH", params[:4])
+            if inst == Inst.FAST_SYNC_READ:   # the array path first: it needs no item list
+                group = self._group_path(_GroupRead, inst, addr, length, params[4:])
+                if group is not None and group.answered(self.faults.silent):
+                    data, delay = group.reply()
+                    wire = self.faults.apply(data)
+                    return [] if wire is None else [Reply(delay + self.faults.latency, wire)]
             items = [(i, addr, length) for i in params[4:]]
         elif inst in (Inst.BULK_READ, Inst.FAST_BULK_READ):
             if len(params) % 5 or not params:
@@ -644,12 +655,6 @@ class Bus:
             return self._emit(replies)
         # fast reads: one packet, each servo appends its segment in turn; a servo that does
         # not answer ends the chain (the ones after it wait for it), so the packet is short
-        if inst == Inst.FAST_SYNC_READ:
-            group = self._group_path(_GroupRead, inst, addr, length, params[4:])
-            if group is not None and group.answered(self.faults.silent):
-                data, delay = group.reply()
-                wire = self.faults.apply(data)
-                return [] if wire is None else [Reply(delay + self.faults.latency, wire)]
         parts: list[tuple[int, int, bytes]] = []
         delay = 0.0
         broken = False

@@ -69,7 +69,7 @@ class MujocoServos(MotionBackend, ArrayMotion):
         limit = w.stall * np.minimum(np.maximum(1.0 - np.abs(qd) / w.noload, 0.05), 1.0)   # np.clip
         hot = self.torque_on & (np.abs(tau) >= OVERLOAD_SHARE * limit)
         self.at_limit = np.where(hot, self.at_limit + dt, 0.0)
-        if (self.at_limit >= OVERLOAD_TIME).any():
+        if self.at_limit.max() >= OVERLOAD_TIME:   # one reduction (.any() of a comparison is two calls)
             for sid, j in self.joint_of.items():
                 if self.at_limit[j] >= OVERLOAD_TIME:
                     self.overloaded.add(sid)
