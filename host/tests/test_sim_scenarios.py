@@ -5,7 +5,7 @@ the landed footprints within the issue's 2 cm / 3 degrees of the requested ones.
 The walks run with the firmware's placement feedback on (`param placement_corr 1`: each
 step is aimed from the measured landing of the last, see docs/simulation.md "Placement");
 it is off by default because it still makes the turning and small-step walks worse.
-Not in the list: s-curve (4.5 cm), mixed (3.6 cm), lateral (6.4 cm), turn-in-place (6 cm)
+Not in the list: s-curve (5.2 cm), mixed (3.6 cm), lateral (9 cm), turn-in-place (5.9 cm)
 without the feedback, worse with it; carry (2.2 cm with it); load-15 (1 cm with it, but the
 referee sees 12 landings for 13 steps: one foot drags); the heavy loads."""
 
