@@ -278,7 +278,9 @@ def run_realtime(robot: RobotDescription, announce=print) -> None:
 
     from ..dxl.server import serve
 
-    world = SimWorld(robot)
+    # 1 ms physics steps here: the wall-clock bus steps by the time that passed, in whole
+    # steps (at least one a packet), so a fine step keeps that rounding small
+    world = SimWorld(robot, timestep=0.001)
     world.reset(np.array([j.q_rest for j in robot.joints]))
     backend = MujocoServos(world, robot)
     q0 = world.joint_positions()
