@@ -123,3 +123,14 @@ def test_physics_step_of_a_tick_matches_one_millisecond_steps(ref_robot):
     rms = lambda a: float(np.sqrt((a ** 2).mean()))  # noqa: E731
     assert rms(err[:, 3 + n:3 + 2 * n]) < 0.1 * rms(fine[:, 3 + n:3 + 2 * n])   # servo torques
     assert rms(err[:, -2:]) < 0.03 * rms(fine[:, -2:])                         # foot normal forces
+
+
+def test_polygon_margin_is_the_signed_distance_to_the_border():
+    from stride.sim.referee import polygon_margin
+
+    sole = [(0.05, 0.03), (-0.05, 0.03), (-0.05, -0.03), (0.05, -0.03)]   # 10 x 6 cm
+    for poly in (sole, sole[::-1]):                                         # either way round
+        assert polygon_margin((0.0, 0.0), poly) == pytest.approx(0.03)
+        assert polygon_margin((0.04, 0.0), poly) == pytest.approx(0.01)
+        assert polygon_margin((0.05, 0.01), poly) == pytest.approx(0.0, abs=1e-12)   # on the toe edge
+        assert polygon_margin((0.0, -0.035), poly) == pytest.approx(-0.005)          # outside
