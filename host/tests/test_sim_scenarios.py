@@ -2,8 +2,8 @@
 referee from MuJoCo's contacts: no fall, every requested step completed and landed, and
 the landed footprints within the issue's 2 cm / 3 degrees of the requested ones.
 
-Every scenario but the heavy loads (load-45 walks, load-60 is refused: test_balance_comfort)
-runs with the shipped defaults: placement feedback on (`placement_corr` 1: each step is
+Every scenario runs with the shipped defaults (load-60, beyond the servos, is refused:
+test_balance_comfort): placement feedback on (`placement_corr` 1: each step is
 aimed from the measured landing of the last, docs/simulation.md "Placement") and the
 double-stance split at the soles (`sole_split` 1, docs/dynamics.md)."""
 
@@ -15,7 +15,7 @@ from stride.sim import scenarios
 from stride.sim.session import Session
 
 WALKS = ["straight", "backward", "arc", "s-curve", "turn-in-place", "lateral", "mixed", "wind", "carry", "carry-arc",
-         "load-15", "load-30"]
+         "load-15", "load-30", "load-45"]
 
 
 def _session(name, robot, placement: float | None = None) -> Session:
