@@ -7,29 +7,32 @@
 stride_tick_probe stride_probe;
 const char *const stride_probe_stage_name[STRIDE_PROBE_N] = {"gait", "dynamics", "balance", "comfort", "other", "tick"};
 
-void __real_stride_ctl_tick(stride_controller *c, const stride_params *p);
-void __real_stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out);
-void __real_stride_balance_update(const stride_model *m, stride_balance *bal, const stride_balance_gains *k,
-                                  const stride_kin *kin, const stride_payload *pl, const stride_dyn *dyn,
-                                  const stride_gait_out *out, float dt, int active);
-void __real_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO]);
-int __real_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
-                                 int n_sagittal, int n_lateral, float worst, float last_sway,
-                                 const stride_gait_params *user);
-void __real_stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
-                                 stride_gait_params *run);
-
-void __wrap_stride_ctl_tick(stride_controller *c, const stride_params *p);
-void __wrap_stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out);
-void __wrap_stride_balance_update(const stride_model *m, stride_balance *bal, const stride_balance_gains *k,
-                                  const stride_kin *kin, const stride_payload *pl, const stride_dyn *dyn,
-                                  const stride_gait_out *out, float dt, int active);
-void __wrap_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO]);
-int __wrap_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
-                                 int n_sagittal, int n_lateral, float worst, float last_sway,
-                                 const stride_gait_params *user);
-void __wrap_stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
-                                 stride_gait_params *run);
+/* Each wrapper has the type of the function it wraps, checked against the header's prototype:
+ * the linker alone would let a changed signature through, arguments in the wrong registers. */
+#define SAME_TYPE(fn, type) _Static_assert(_Generic(&fn, type *: 1, default: 0), #fn " changed: update its wrapper")
+typedef void ctl_tick_fn(stride_controller *c, const stride_params *p);
+typedef void gait_tick_fn(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out);
+typedef void balance_update_fn(const stride_model *m, stride_balance *bal, const stride_balance_gains *k,
+                               const stride_kin *kin, const stride_payload *pl, const stride_dyn *dyn,
+                               const stride_gait_out *out, float dt, int active);
+typedef void balance_apply_fn(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO]);
+typedef int comfort_update_fn(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
+                              int n_sagittal, int n_lateral, int n_hip_roll, float worst, float last_sway,
+                              const stride_gait_params *user);
+typedef void comfort_apply_fn(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
+                              stride_gait_params *run);
+SAME_TYPE(stride_ctl_tick, ctl_tick_fn);
+SAME_TYPE(stride_gait_tick, gait_tick_fn);
+SAME_TYPE(stride_balance_update, balance_update_fn);
+SAME_TYPE(stride_balance_apply, balance_apply_fn);
+SAME_TYPE(stride_comfort_update, comfort_update_fn);
+SAME_TYPE(stride_comfort_apply, comfort_apply_fn);
+ctl_tick_fn __real_stride_ctl_tick, __wrap_stride_ctl_tick;
+gait_tick_fn __real_stride_gait_tick, __wrap_stride_gait_tick;
+balance_update_fn __real_stride_balance_update, __wrap_stride_balance_update;
+balance_apply_fn __real_stride_balance_apply, __wrap_stride_balance_apply;
+comfort_update_fn __real_stride_comfort_update, __wrap_stride_comfort_update;
+comfort_apply_fn __real_stride_comfort_apply, __wrap_stride_comfort_apply;
 
 static uint32_t acc[STRIDE_PROBE_N];
 
@@ -99,12 +102,12 @@ void __wrap_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_G
 }
 
 int __wrap_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
-                                 int n_sagittal, int n_lateral, float worst, float last_sway,
+                                 int n_sagittal, int n_lateral, int n_hip_roll, float worst, float last_sway,
                                  const stride_gait_params *user)
 {
-    if (!active()) return __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, worst, last_sway, user);
+    if (!active()) return __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, n_hip_roll, worst, last_sway, user);
     uint32_t t0 = stride_probe.now();
-    int r = __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, worst, last_sway, user);
+    int r = __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, n_hip_roll, worst, last_sway, user);
     acc[STRIDE_PROBE_COMFORT] += stride_probe.now() - t0;
     return r;
 }
