@@ -25,7 +25,7 @@ import pytest
 from stride import native
 from stride.dxl.testing import MockServos
 from stride.link.client import LinkClient
-from stride.procs import start_firmware, stop
+from stride.procs import link_spec, start_firmware_on_mock, stop
 
 REPO = Path(__file__).resolve().parents[1]
 REF = REPO / "models" / "ref_biped"
@@ -83,20 +83,13 @@ class PosixTarget(Target):
         self.mock.__enter__()
         self.proc: subprocess.Popen[str] | None = None
         try:
-            self.proc, self.names = start_firmware([str(fw), "--bus", self.mock.path, "--link", "pty",
-                                                    "--link", "slcan-pty",
-                                                    # the mock answers from another process: on a
-                                                    # busy machine a reply can be late by more than
-                                                    # the 20 ms a pseudo-terminal bus gets by default
-                                                    "--reply-margin-us", "100000"])
+            self.proc, self.names = start_firmware_on_mock(str(fw), self.mock.path)
         except BaseException:
             self.close()
             raise
 
     def link(self, transport: str | None = None) -> str:
-        if transport == "can":
-            return f"can:slcan:{self.names['slcan-pty']}:sleep_after_open=0"
-        return f"serial:{self.names['pty']}"
+        return link_spec(self.names, transport or "serial")
 
     def close(self) -> None:
         stop(self.proc)

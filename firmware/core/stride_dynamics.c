@@ -340,8 +340,15 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
  * twist about z, and what the clamps cut) is shared by w: the feet push down under
  * themselves, as a flat-footed double stance does. Between 0 and 1: blended. The sum of
  * the feet is (F, N) either way. */
-static void split_wrench(const stride_model *m, const stride_kin *kin, const stride_dyn *dyn, v3 F, v3 N, float h,
-                         v3 f[2], v3 n[2])
+/* ZMP (x, y) on the plane z = h of a wrench (F, N): moment and h about the same origin. */
+static void zmp_on(v3 F, v3 N, float h, float *x, float *y)
+{
+    *x = (h * F.x - N.y) / F.z;
+    *y = (h * F.y + N.x) / F.z;
+}
+
+static void split_wrench(const stride_model *m, const stride_kin *kin, const stride_dyn *dyn, const stride_pose sp[2],
+                         v3 F, v3 N, float h, v3 f[2], v3 n[2])
 {
     const float *w = dyn->share;
     for (int s = 0; s < 2; s++) {
@@ -352,10 +359,8 @@ static void split_wrench(const stride_model *m, const stride_kin *kin, const str
     if (ks <= 0.0f || w[0] <= 0.0f || w[1] <= 0.0f || F.z <= 1e-3f * dyn->total_mass * STRIDE_GRAVITY) return;
     const v3 p0 = kin->body[0].p;
     /* the wrench's ZMP on z = h, relative to the root origin */
-    const float hz = h - p0.z;
-    const float zx = (hz * F.x - N.y) / F.z, zy = (hz * F.y + N.x) / F.z;
-    stride_pose sp[2];
-    for (int s = 0; s < 2; s++) sp[s] = stride_kin_sole(m, kin, s);
+    float zx, zy;
+    zmp_on(F, N, h - p0.z, &zx, &zy);
     const float dx = zx - (w[0] * (sp[0].p.x - p0.x) + w[1] * (sp[1].p.x - p0.x));
     const float dy = zy - (w[0] * (sp[0].p.y - p0.y) + w[1] * (sp[1].p.y - p0.y));
     v3 rest = N;
@@ -380,26 +385,26 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
     /* shares judged from where the centre of mass projects (the paper), or share_zmp of the
      * way towards the ZMP of the required wrench (where the weight really goes while it
      * moves from foot to foot) */
+    const stride_pose sole[2] = {stride_kin_sole(m, kin, 0), stride_kin_sole(m, kin, 1)};
     v3 judge = dyn->com_world;
     const float kz = dyn->share_zmp > 0.0f ? (dyn->share_zmp < 1.0f ? dyn->share_zmp : 1.0f) : 0.0f;
     if (kz > 0.0f && dyn->support == STRIDE_SUPPORT_BOTH && dyn->ground.f.z > 0.2f * dyn->total_mass * STRIDE_GRAVITY) {
-        const float h0 = 0.5f * (stride_kin_sole(m, kin, 0).p.z + stride_kin_sole(m, kin, 1).p.z);
-        const float zx = (h0 * dyn->ground.f.x - dyn->ground.n.y) / dyn->ground.f.z;
-        const float zy = (h0 * dyn->ground.f.y + dyn->ground.n.x) / dyn->ground.f.z;
+        float zx, zy;
+        zmp_on(dyn->ground.f, dyn->ground.n, 0.5f * (sole[0].p.z + sole[1].p.z), &zx, &zy);
         judge.x += kz * (zx - judge.x);
         judge.y += kz * (zy - judge.y);
     }
     stride_support_shares(m, kin, dyn->support, judge, dyn->share);
     float zsum = 0.0f, zmin = INFINITY;
     for (int s = 0; s < 2; s++) {
-        const float zs = stride_kin_sole(m, kin, s).p.z;
+        const float zs = sole[s].p.z;
         zsum += dyn->share[s] * zs;
         if (zs < zmin) zmin = zs;
     }
     const float h = dyn->support == STRIDE_SUPPORT_NONE ? zmin : zsum;
     v3 f[2], n[2], fs[2], ns[2];
-    split_wrench(m, kin, dyn, dyn->f[0], dyn->n[0], h, f, n);
-    split_wrench(m, kin, dyn, dyn->fs[0], dyn->ns[0], h, fs, ns);
+    split_wrench(m, kin, dyn, sole, dyn->f[0], dyn->n[0], h, f, n);
+    split_wrench(m, kin, dyn, sole, dyn->fs[0], dyn->ns[0], h, fs, ns);
     const v3 p0 = kin->body[0].p, Fs = dyn->fs[0], Ns = dyn->ns[0];
     for (int s = 0; s < 2; s++) {
         dyn->foot[s].f = f[s];
@@ -422,8 +427,7 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
     const float fz = dyn->ground.f.z;
     dyn->zmp_valid = dyn->support != STRIDE_SUPPORT_NONE && fz > 1e-3f * dyn->total_mass * STRIDE_GRAVITY;
     if (dyn->zmp_valid) {
-        dyn->zmp[0] = (h * dyn->ground.f.x - dyn->ground.n.y) / fz;
-        dyn->zmp[1] = (h * dyn->ground.f.y + dyn->ground.n.x) / fz;
+        zmp_on(dyn->ground.f, dyn->ground.n, h, &dyn->zmp[0], &dyn->zmp[1]);
         stride_polygon poly;
         stride_support_polygon(m, kin, dyn->support, &poly);
         dyn->zmp_margin = stride_polygon_margin(&poly, dyn->zmp[0], dyn->zmp[1]);

@@ -47,3 +47,18 @@ def start_firmware(cmd: Sequence[str]) -> tuple[subprocess.Popen, dict[str, str]
             return proc, names
     err = stop(proc)
     raise RuntimeError(f"{cmd[0]} did not start: {err.strip()}")
+
+
+def start_firmware_on_mock(fw: str, bus: str) -> tuple[subprocess.Popen, dict[str, str]]:
+    """The POSIX firmware on a mock servo bus at `bus` (`stride mock-servos`' pseudo-terminal),
+    with a pty and an slcan-pty host link (see link_spec). The mock answers from another
+    process: on a busy machine a reply can be late by more than the 20 ms a pseudo-terminal
+    bus gets by default, so the firmware waits 100 ms more before it counts a reply lost."""
+    return start_firmware([fw, "--bus", bus, "--link", "pty", "--link", "slcan-pty", "--reply-margin-us", "100000"])
+
+
+def link_spec(names: dict[str, str], transport: str) -> str:
+    """The --link value of a firmware started by start_firmware_on_mock: "serial" or "can"."""
+    if transport == "can":
+        return f"can:slcan:{names['slcan-pty']}:sleep_after_open=0"
+    return f"serial:{names['pty']}"

@@ -28,7 +28,7 @@ from stride.dxl.testing import MockServos
 from stride.link import catalogue as cat
 from stride.link.client import LinkClient, Refused
 from stride.link.framing import encode_frame
-from stride.procs import start_firmware, stop
+from stride.procs import link_spec, start_firmware_on_mock, stop
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -49,21 +49,14 @@ class Firmware:
         self.mock.__enter__()
         self.proc: subprocess.Popen[str] | None = None
         try:
-            self.proc, self.names = start_firmware([str(FW), "--bus", self.mock.path, "--link", "pty",
-                                                    "--link", "slcan-pty",
-                                                    # the mock answers from another process: on a
-                                                    # busy machine a reply can be late by more than
-                                                    # the 20 ms a pseudo-terminal bus gets by default
-                                                    "--reply-margin-us", "100000"])
+            self.proc, self.names = start_firmware_on_mock(str(FW), self.mock.path)
             self.ids = [int(i) for i in self.mock.control("ids").split()]
         except BaseException:
             self.close()
             raise
 
     def link(self, transport: str) -> str:
-        if transport == "serial":
-            return f"serial:{self.names['pty']}"
-        return f"can:slcan:{self.names['slcan-pty']}:sleep_after_open=0"
+        return link_spec(self.names, transport)
 
     def torque_enable(self) -> list[int]:
         """Torque Enable of every servo on the mock (control lines are served between bus packets)."""
