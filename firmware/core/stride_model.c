@@ -68,7 +68,7 @@ static stride_mat3 rd_mat(reader *r)
     return m;
 }
 
-static uint32_t crc32(const uint8_t *p, size_t n)
+uint32_t stride_model_crc32(const uint8_t *p, size_t n)
 {
     uint32_t c = 0xFFFFFFFFu;
     for (size_t i = 0; i < n; i++) {
@@ -183,7 +183,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
     uint32_t payload = rd_u32(&r), crc = rd_u32(&r);
     if (!r.ok || payload > r.left) return fail(out, STRIDE_MODEL_ERR_SHORT, -1);
     if (payload < r.left) return fail(out, STRIDE_MODEL_ERR_TRAILING, -1);
-    if (crc32(r.p, payload) != crc) return fail(out, STRIDE_MODEL_ERR_CRC, -1);
+    if (stride_model_crc32(r.p, payload) != crc) return fail(out, STRIDE_MODEL_ERR_CRC, -1);
 
     stride_model *m = out;
     rd_name(&r, m->name);

@@ -138,6 +138,8 @@ typedef struct {
 
 /* Parse and validate a compiled model blob. On error *out is left zeroed. */
 stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, size_t len);
+/* CRC-32 (IEEE, reflected) of the blob's payload, as its header carries it. */
+uint32_t stride_model_crc32(const uint8_t *p, size_t n);
 const char *stride_model_status_str(stride_model_status s);
 int stride_model_joint_index(const stride_model *m, const char *name);
 

@@ -15,16 +15,6 @@ static stride_params params;
 static stride_controller ctl;
 static uint8_t blob[BLOB_MAX + 16];
 
-static uint32_t crc32(const uint8_t *p, size_t n)
-{
-    uint32_t c = 0xFFFFFFFFu;
-    for (size_t i = 0; i < n; i++) {
-        c ^= p[i];
-        for (int k = 0; k < 8; k++) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-    }
-    return ~c;
-}
-
 static void put32(uint8_t *p, uint32_t v)
 {
     for (int i = 0; i < 4; i++) p[i] = (uint8_t)(v >> (8 * i));
@@ -38,7 +28,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         /* copy the real header's magic and version from the built-in model */
         memcpy(blob, stride_model_default_blob, 8);
         put32(blob + 8, (uint32_t)(size - 1));
-        put32(blob + 12, crc32(data + 1, size - 1));
+        put32(blob + 12, stride_model_crc32(data + 1, size - 1));
         memcpy(blob + 16, data + 1, size - 1);
         len = size + 15;
     } else {
