@@ -8,6 +8,7 @@
 #define RELAX_SHARE 0.25f    /* share of the way back per relaxing step */
 #define WIDTH_MIN_SCALE 0.3f
 #define LEAN_MAX 0.08f       /* rad */
+#define LEAN_RAMP 0.3f       /* share of the step over which the lean turns in and out */
 
 static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
@@ -150,6 +151,11 @@ float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
     if (cf->lean <= 0.0f || out->mode != STRIDE_GAIT_WALKING || out->swing < 0) return 0.0f;
     /* roll about +x tips the top towards -y: over the left foot is a negative roll */
     const float side = out->swing == STRIDE_RIGHT ? -1.0f : 1.0f;
-    const float s = sinf(3.14159265f * clampf(out->phase, 0.0f, 1.0f));
-    return side * cf->lean * s * s;
+    /* the stance hip roll works hardest just after lift-off and just before touch-down
+     * (the pelvis swings out over the stance foot and back), so the lean is held through
+     * single support; it turns over in the double stances, eased in over LEAN_RAMP of the
+     * step each side so that the trunk's roll acceleration stays small */
+    const float ph = clampf(out->phase, 0.0f, 1.0f);
+    const float u = clampf(fminf(ph, 1.0f - ph) / LEAN_RAMP, 0.0f, 1.0f);
+    return side * cf->lean * 0.5f * (1.0f - cosf(3.14159265f * u));
 }

@@ -67,7 +67,8 @@ int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, con
 void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
                           stride_gait_params *run);
 /* Torso roll (rad, added to the micro parameter) of the trunk lean at this point of the
- * step: over the stance foot, sin^2 over the step (0 at its ends, in double support). */
+ * step: over the stance foot, held through single support and turned over in the double
+ * stances (eased over 0.3 of the step at each end; 0 at the step's ends). */
 float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out);
 
 #endif

@@ -170,16 +170,25 @@ static void hip_roll_violations_lean_the_trunk(void **state)
     }
     for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
     assert_float_equal(cf.lean, cf.lean_max, 1e-6f);
-    /* over the stance foot, largest mid-step, nothing at the step's ends or standing */
+    /* over the stance foot, held through single support (the stance hip works hardest just
+     * after lift-off and before touch-down), turning over in the double stances, nothing at
+     * the step's ends or standing */
     stride_gait_out out;
     memset(&out, 0, sizeof out);
     out.mode = STRIDE_GAIT_WALKING;
     out.swing = STRIDE_RIGHT; /* standing on the left: lean left, a negative roll */
     out.phase = 0.5f;
     assert_float_equal(stride_comfort_lean(&cf, &out), -cf.lean, 1e-6f);
-    out.phase = 0.25f;
+    out.phase = 0.2f;   /* just after lift-off: most of the lean already */
+    float early = stride_comfort_lean(&cf, &out);
+    assert_true(early < -0.7f * cf.lean && early > -cf.lean);
+    out.phase = 0.35f;
+    assert_float_equal(stride_comfort_lean(&cf, &out), -cf.lean, 1e-6f);
+    out.phase = 0.15f;  /* half-way through the turn-over */
     assert_float_equal(stride_comfort_lean(&cf, &out), -0.5f * cf.lean, 1e-6f);
     out.swing = STRIDE_LEFT;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * cf.lean, 1e-6f);
+    out.phase = 0.85f;
     assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * cf.lean, 1e-6f);
     out.phase = 0.0f;
     assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 1e-6f);

@@ -125,20 +125,19 @@ def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_cor
 
 def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, ref_core):
     """Walking comfortably (strength_scale 0.85) with the 45 % backpack: the stance hip roll
-    overloads in the first steps; comfort leans the trunk over the stance hip (and shortens
-    and narrows the step), and from the sixth step on no step violates until the walk's
-    last, stopping step (its double stance brakes the body: an ankle-pitch peak no earlier
-    step shows, docs/balance-comfort.md)."""
+    overloads in the first steps; comfort leans the trunk over the stance hip (and narrows
+    the step), and from the third step on no step violates until the walk's last, stopping
+    step (its long closing double stance brakes the sideways sway, a stance hip-roll peak no
+    earlier step shows, docs/balance-comfort.md)."""
     c = standing(ref_core, strength_scale=0.85)
     c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
     c.tick(20)
     L = ref_robot.gait["step_length"]
     ends = walk(c, ref_robot, 12 * L)
     viol = [e["last_viol"] for e in ends[1:]]          # ends[k] closes step k (ends[0]: the walk began)
-    assert viol[0] > 0 and viol[1] > 0, viol
-    assert all(v == 0 for v in viol[5:-1]), viol
-    assert 0.0 < ends[-1]["lean"] <= 0.08
-    assert ends[-1]["step_length"] < L and not ends[-1]["gave_up"]
+    assert viol[0] > 0, viol
+    assert all(v == 0 for v in viol[2:-1]), viol
+    assert 0.0 < ends[-1]["lean"] <= 0.08 and not ends[-1]["gave_up"]
 
 
 def test_a_load_is_judged_before_the_next_tick(ref_robot, ref_core):
@@ -197,10 +196,10 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
 
 def test_comfort_clears_the_fatigued_backpack_walk_in_mujoco(ref_robot):
     """The same in MuJoCo with the real firmware: walking comfortably with the 45 % backpack,
-    violations only in the first five steps and the stopping step, no fall."""
+    violations only in the first two steps and the stopping step, no fall."""
     out, rows = run("load-45", ref_robot, ["param strength_scale 0.85"])
     assert not out["fell"] and out["steps_completed"] == out["steps_requested"] > 5, out
-    late = [k for k in out["violation_steps"] if 5 < k < out["steps_requested"]]
+    late = [k for k in out["violation_steps"] if 2 < k < out["steps_requested"]]
     assert out["violation_steps"] and min(out["violation_steps"]) == 1 and not late, out
 
 
