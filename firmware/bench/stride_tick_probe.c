@@ -17,7 +17,7 @@ typedef void balance_update_fn(const stride_model *m, stride_balance *bal, const
                                const stride_gait_out *out, float dt, int active);
 typedef void balance_apply_fn(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO]);
 typedef int comfort_update_fn(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
-                              int n_sagittal, int n_lateral, int n_hip_roll, float worst, float last_sway,
+                              int n_sagittal, int n_lateral, int hip_roll_sides, float worst, float last_sway,
                               const stride_gait_params *user);
 typedef void comfort_apply_fn(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
                               stride_gait_params *run);
@@ -102,12 +102,12 @@ void __wrap_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_G
 }
 
 int __wrap_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
-                                 int n_sagittal, int n_lateral, int n_hip_roll, float worst, float last_sway,
+                                 int n_sagittal, int n_lateral, int hip_roll_sides, float worst, float last_sway,
                                  const stride_gait_params *user)
 {
-    if (!active()) return __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, n_hip_roll, worst, last_sway, user);
+    if (!active()) return __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, hip_roll_sides, worst, last_sway, user);
     uint32_t t0 = stride_probe.now();
-    int r = __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, n_hip_roll, worst, last_sway, user);
+    int r = __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, hip_roll_sides, worst, last_sway, user);
     acc[STRIDE_PROBE_COMFORT] += stride_probe.now() - t0;
     return r;
 }

@@ -111,7 +111,7 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     row[R_OVERLOAD] = c->overload;
     row[R_IK_SOLVES] = (float)c->gait.ik_solves;
     row[R_SYNC_CHECKS] = (float)c->gait.sync_checks;
-    row[R_LEAN] = c->cf.lean;
+    row[R_LEAN] = fmaxf(c->cf.lean[0], c->cf.lean[1]);
     row[R_LEAN_NOW] = stride_comfort_lean(&c->cf, &c->out);
     for (int j = 0; j < m->n_joints; j++) {
         row[R_Q + j] = c->q_target[j];

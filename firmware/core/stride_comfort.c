@@ -22,8 +22,11 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
     cf->min_scale = 0.4f;
     cf->min_width = g->lim.min_lateral;
     /* a few degrees move the upper body's centre of mass a fair part of the way to the hip;
-     * never more than half of the waist roll joint's range */
-    cf->lean_max = LEAN_MAX;
+     * never more than half of the waist roll joint's range. Only with a waist roll joint:
+     * without one the pelvis would have to roll, tilting both hips and the swing leg with
+     * it, and a robot without a waist pushed from the side fell that way where, not
+     * leaning, comfort stopped it safely */
+    cf->lean_max = 0.0f;
     int wr = m->waist[STRIDE_WAIST_ROLL];
     if (wr >= 0) cf->lean_max = fminf(LEAN_MAX, 0.5f * fminf(m->joints[wr].upper, -m->joints[wr].lower));
     if (cf->lean_max < 0.0f) cf->lean_max = 0.0f;
@@ -35,8 +38,9 @@ void stride_comfort_reset(stride_comfort *cf)
     cf->len_scale = 1.0f;
     cf->dz = 0.0f;
     cf->width_scale = 1.0f;
-    cf->lean = 0.0f;
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = cf->viol_hip_roll = 0;
+    cf->lean[0] = cf->lean[1] = 0.0f;
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->viol_hip_roll[0] = cf->viol_hip_roll[1] = 0;
     cf->worst = 0.0f;
     cf->last_viol_ticks = 0;
     cf->clean_steps = cf->stuck_steps = 0;
@@ -55,7 +59,8 @@ static int at_limits(const stride_comfort *cf, float w)
 {
     int sag = cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f;
     int lat = (cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f) &&
-              (cf->viol_hip_roll == 0 || cf->lean >= cf->lean_max - 1e-5f);
+              (cf->viol_hip_roll[0] == 0 || cf->lean[0] >= cf->lean_max - 1e-5f) &&
+              (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f);
     return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
@@ -85,9 +90,12 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             /* hip and ankle roll: a narrower step needs less sideways sway, so less roll torque */
             cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
         }
-        if (cf->viol_hip_roll > 0) {
-            /* the stance hip roll: lean the trunk over it */
-            cf->lean = fminf(cf->lean_max, cf->lean + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean));
+        for (int s = 0; s < 2; s++) {
+            /* a stance hip roll: lean the trunk over it, on that side only (a push from one
+             * side, or a load off the centre line, overloads one hip; leaning over the other
+             * would add to the push) */
+            if (cf->viol_hip_roll[s] == 0) continue;
+            cf->lean[s] = fminf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
         }
     } else {
         cf->stuck_steps = 0;
@@ -96,8 +104,10 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             cf->len_scale += RELAX_SHARE * (1.0f - cf->len_scale);
             cf->dz -= RELAX_SHARE * cf->dz;
             cf->width_scale += RELAX_SHARE * (1.0f - cf->width_scale);
-            cf->lean -= RELAX_SHARE * cf->lean;
-            if (cf->lean < 1e-4f) cf->lean = 0.0f;
+            for (int s = 0; s < 2; s++) {
+                cf->lean[s] -= RELAX_SHARE * cf->lean[s];
+                if (cf->lean[s] < 1e-4f) cf->lean[s] = 0.0f;
+            }
             if (1.0f - cf->len_scale < 1e-3f) cf->len_scale = 1.0f;
             if (1.0f - cf->width_scale < 1e-3f) cf->width_scale = 1.0f;
             if (cf->dz < 1e-5f) cf->dz = 0.0f;
@@ -109,13 +119,14 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
         cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
         cf->clean_steps = 0;
     }
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = cf->viol_hip_roll = 0;
+    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->viol_hip_roll[0] = cf->viol_hip_roll[1] = 0;
     cf->worst = 0.0f;
     return give_up;
 }
 
 int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out, int n_sagittal,
-                          int n_lateral, int n_hip_roll, float worst, float last_sway, const stride_gait_params *user)
+                          int n_lateral, int hip_roll_sides, float worst, float last_sway, const stride_gait_params *user)
 {
     int give_up = 0;
     if (out->step_index != cf->step_index) {
@@ -129,7 +140,8 @@ int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, con
     if (n_sagittal + n_lateral > 0 && cf->viol_ticks < 0xFFFF) cf->viol_ticks++;
     if (n_sagittal > 0 && cf->viol_sagittal < 0xFFFF) cf->viol_sagittal++;
     if (n_lateral > 0 && cf->viol_lateral < 0xFFFF) cf->viol_lateral++;
-    if (n_hip_roll > 0 && cf->viol_hip_roll < 0xFFFF) cf->viol_hip_roll++;
+    for (int s = 0; s < 2; s++)
+        if ((hip_roll_sides >> s) & 1 && cf->viol_hip_roll[s] < 0xFFFF) cf->viol_hip_roll[s]++;
     if (worst > cf->worst) cf->worst = worst;
     return give_up;
 }
@@ -148,7 +160,9 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
 
 float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
 {
-    if (cf->lean <= 0.0f || out->mode != STRIDE_GAIT_WALKING || out->swing < 0) return 0.0f;
+    if (out->mode != STRIDE_GAIT_WALKING || out->swing < 0) return 0.0f;
+    const float lean = cf->lean[1 - out->swing];   /* over the stance side */
+    if (lean <= 0.0f) return 0.0f;
     /* roll about +x tips the top towards -y: over the left foot is a negative roll */
     const float side = out->swing == STRIDE_RIGHT ? -1.0f : 1.0f;
     /* the stance hip roll works hardest just after lift-off and just before touch-down
@@ -157,5 +171,5 @@ float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
      * step each side so that the trunk's roll acceleration stays small */
     const float ph = clampf(out->phase, 0.0f, 1.0f);
     const float u = clampf(fminf(ph, 1.0f - ph) / LEAN_RAMP, 0.0f, 1.0f);
-    return side * cf->lean * 0.5f * (1.0f - cosf(3.14159265f * u));
+    return side * lean * 0.5f * (1.0f - cosf(3.14159265f * u));
 }

@@ -3,7 +3,7 @@
  * end of each step with a violation it shortens the step and the foot angle and raises the
  * pelvis during stance (a straighter knee needs less knee torque), step after step until no
  * violation remains (a violation at a hip or ankle roll joint narrows the next step instead:
- * less sideways sway; one at a stance hip roll also leans the trunk over the stance hip
+ * less sideways sway; one at a stance hip roll also leans the trunk over that stance hip
  * during the step, as people do with weak hip abductors or a heavy load: the hip roll carries
  * the body above it about the lever from its centre of mass out to the hip, which neither
  * the step's length, width nor the knee changes), and relaxes back towards the user's values when steps stay well inside
@@ -31,14 +31,14 @@ typedef struct {
     float len_scale;       /* step length and foot angle factor, min_scale..1 */
     float dz;              /* pelvis raise, 0..dz_max */
     float width_scale;     /* lateral width factor from sway */
-    float lean;            /* rad: trunk lean over the stance hip at mid-step, 0..lean_max */
+    float lean[2];         /* rad: trunk lean over each side's stance hip (left, right), 0..lean_max */
     float lean_max;
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */
     uint16_t viol_sagittal, viol_lateral; /* ... of a pitch joint (hip, knee, ankle; and any
                               other), of a roll joint (hip, ankle) */
-    uint16_t viol_hip_roll; /* ... of a hip roll joint */
+    uint16_t viol_hip_roll[2]; /* ... of the left / right hip roll joint */
     float worst;           /* worst required / available ratio this step */
     /* outcome of the last finished step */
     uint16_t last_viol_ticks;
@@ -57,12 +57,13 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
                          stride_comfort *cf);
 void stride_comfort_reset(stride_comfort *cf);
 /* Once per analysed tick: n_sagittal / n_lateral joints violate (roll joints of the legs are
- * lateral, the rest sagittal; n_hip_roll of the lateral ones are hip rolls), worst = max
+ * lateral, the rest sagittal; hip_roll_sides: bit 0 the left hip roll is one of the lateral
+ * ones, bit 1 the right), worst = max
  * ratio; out is the gait's pose
  * (its step_index tells when a step ended); last_sway is the sway of the step that ended.
  * Returns 1 on the tick it decides to give up (the caller stops walking). */
 int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out, int n_sagittal,
-                          int n_lateral, int n_hip_roll, float worst, float last_sway, const stride_gait_params *user);
+                          int n_lateral, int hip_roll_sides, float worst, float last_sway, const stride_gait_params *user);
 /* The meta parameters of the next step: user's values with the adaptation applied. */
 void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const stride_gait_params *user,
                           stride_gait_params *run);

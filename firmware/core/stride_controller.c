@@ -356,7 +356,7 @@ static void correct(stride_controller *c, const stride_params *p)
     for (int side = 0; side < 2; side++) {
         int hr = c->m->leg[side][STRIDE_HIP_ROLL], ar = c->m->leg[side][STRIDE_ANKLE_ROLL];
         lateral += (hr >= 0 && c->violation[hr]) + (ar >= 0 && c->violation[ar]);
-        hip_roll += hr >= 0 && c->violation[hr];
+        if (hr >= 0 && c->violation[hr]) hip_roll |= 1 << side;
     }
     if (stride_comfort_update(&c->cf, &ck, &c->out, c->n_violations - lateral, lateral, hip_roll, c->worst_ratio,
                               c->bal.last_sway, &c->gp)) {

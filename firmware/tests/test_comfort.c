@@ -4,7 +4,7 @@
  * below the feet's clearance; clean steps relax back to the user's values; severe violations
  * with nothing left to adapt give up after STRIDE_COMFORT_GIVE_UP steps, mild ones never do;
  * lateral sway beyond the limit narrows the next step; hip-roll violations lean the trunk over
- * the stance foot during the step, ankle-roll ones do not. */
+ * the stance foot during the step, on the side that overloaded only, ankle-roll ones do not. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -160,16 +160,24 @@ static void hip_roll_violations_lean_the_trunk(void **state)
     assert_true(cf.lean_max > 0.02f && cf.lean_max <= 0.08f + 1e-6f);
     /* ankle rolls alone: narrower, no lean */
     step(10, 0, 1, 1.1f, 0.0f);
-    assert_float_equal(cf.lean, 0.0f, 0.0f);
+    assert_float_equal(cf.lean[0], 0.0f, 0.0f);
+    assert_float_equal(cf.lean[1], 0.0f, 0.0f);
+    /* the left hip roll alone: a lean over the left foot only */
     n_hip = 1;
+    step(10, 0, 1, 1.1f, 0.0f);
+    assert_true(cf.lean[0] > 0.0f);
+    assert_float_equal(cf.lean[1], 0.0f, 0.0f);
+    n_hip = 3;   /* both */
     float last = 0.0f;
     for (int k = 0; k < 4; k++) {
         step(10, 0, 1, 1.1f, 0.0f);
-        assert_true(cf.lean > last && cf.lean <= cf.lean_max);
-        last = cf.lean;
+        assert_true(cf.lean[1] > last && cf.lean[1] <= cf.lean_max && cf.lean[0] >= cf.lean[1]);
+        last = cf.lean[1];
     }
     for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
-    assert_float_equal(cf.lean, cf.lean_max, 1e-6f);
+    assert_float_equal(cf.lean[0], cf.lean_max, 1e-6f);
+    assert_float_equal(cf.lean[1], cf.lean_max, 1e-6f);
+    const float L = cf.lean_max;
     /* over the stance foot, held through single support (the stance hip works hardest just
      * after lift-off and before touch-down), turning over in the double stances, nothing at
      * the step's ends or standing */
@@ -178,18 +186,18 @@ static void hip_roll_violations_lean_the_trunk(void **state)
     out.mode = STRIDE_GAIT_WALKING;
     out.swing = STRIDE_RIGHT; /* standing on the left: lean left, a negative roll */
     out.phase = 0.5f;
-    assert_float_equal(stride_comfort_lean(&cf, &out), -cf.lean, 1e-6f);
+    assert_float_equal(stride_comfort_lean(&cf, &out), -L, 1e-6f);
     out.phase = 0.2f;   /* just after lift-off: most of the lean already */
     float early = stride_comfort_lean(&cf, &out);
-    assert_true(early < -0.7f * cf.lean && early > -cf.lean);
+    assert_true(early < -0.7f * L && early > -L);
     out.phase = 0.35f;
-    assert_float_equal(stride_comfort_lean(&cf, &out), -cf.lean, 1e-6f);
+    assert_float_equal(stride_comfort_lean(&cf, &out), -L, 1e-6f);
     out.phase = 0.15f;  /* half-way through the turn-over */
-    assert_float_equal(stride_comfort_lean(&cf, &out), -0.5f * cf.lean, 1e-6f);
+    assert_float_equal(stride_comfort_lean(&cf, &out), -0.5f * L, 1e-6f);
     out.swing = STRIDE_LEFT;
-    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * cf.lean, 1e-6f);
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * L, 1e-6f);
     out.phase = 0.85f;
-    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * cf.lean, 1e-6f);
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.5f * L, 1e-6f);
     out.phase = 0.0f;
     assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 1e-6f);
     out.phase = 1.0f;
@@ -200,7 +208,27 @@ static void hip_roll_violations_lean_the_trunk(void **state)
     /* clean steps: back to upright */
     n_hip = 0;
     for (int k = 0; k < 60; k++) step(0, 0, 0, 0.5f, 0.0f);
-    assert_float_equal(cf.lean, 0.0f, 0.0f);
+    assert_float_equal(cf.lean[0], 0.0f, 0.0f);
+    assert_float_equal(cf.lean[1], 0.0f, 0.0f);
+}
+
+static void one_sided_lean(void **state)
+{
+    /* only the right hip overloads (a push from the left): standing on the left the trunk
+     * stays upright, standing on the right it leans right */
+    (void)state;
+    n_hip = 2;
+    for (int k = 0; k < 5; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.lean[0], 0.0f, 0.0f);
+    assert_true(cf.lean[1] > 0.0f);
+    stride_gait_out out;
+    memset(&out, 0, sizeof out);
+    out.mode = STRIDE_GAIT_WALKING;
+    out.phase = 0.5f;
+    out.swing = STRIDE_RIGHT;
+    assert_float_equal(stride_comfort_lean(&cf, &out), 0.0f, 0.0f);
+    out.swing = STRIDE_LEFT;
+    assert_float_equal(stride_comfort_lean(&cf, &out), cf.lean[1], 1e-6f);
 }
 
 int main(void)
@@ -214,6 +242,7 @@ int main(void)
         cmocka_unit_test_setup(sway_beyond_the_limit_narrows, fresh),
         cmocka_unit_test_setup(rate_zero_switches_comfort_off, fresh),
         cmocka_unit_test_setup(hip_roll_violations_lean_the_trunk, fresh),
+        cmocka_unit_test_setup(one_sided_lean, fresh),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
