@@ -209,6 +209,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
         jt->direction = rd_i8(&r);
         jt->offset = rd_f32(&r);
         jt->stiffness = rd_f32(&r);
+        jt->p_gain = rd_u16(&r);
         stride_strength *st[2] = {&jt->strength_pos, &jt->strength_neg};
         for (int k = 0; k < 2; k++) {
             for (int c = 0; c < 3; c++) st[k]->c[c] = rd_f32(&r);
@@ -221,7 +222,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
         if (!isfinite(jt->lower) || !isfinite(jt->upper) || !(jt->lower < jt->upper) || !isfinite(jt->q_rest) ||
             jt->q_rest < jt->lower || jt->q_rest > jt->upper || !isfinite(jt->offset) ||
             (jt->direction != 1 && jt->direction != -1) || !isfinite(jt->vel_limit) || !isfinite(jt->effort_limit) ||
-            !(jt->stiffness > 0.0f) || !isfinite(jt->stiffness))
+            !(jt->stiffness > 0.0f) || !isfinite(jt->stiffness) || jt->p_gain < 1 || jt->p_gain > 16383)
             return fail(out, STRIDE_MODEL_ERR_LIMITS, j);
         for (int k = 0; k < 2; k++) {
             if (!(st[k]->speed0 > 0.0f) || !isfinite(st[k]->speed0)) return fail(out, STRIDE_MODEL_ERR_LIMITS, j);

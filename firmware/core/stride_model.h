@@ -18,7 +18,7 @@
 #define STRIDE_WAIST_DOF 3
 
 #define STRIDE_MODEL_MAGIC 0x4D525453u /* "STRM" little-endian */
-#define STRIDE_MODEL_VERSION 2u
+#define STRIDE_MODEL_VERSION 3u
 
 enum stride_side { STRIDE_LEFT = 0, STRIDE_RIGHT = 1 };
 
@@ -52,6 +52,7 @@ typedef struct {
     int8_t direction;       /* +1 or -1: servo angle = direction * q + offset */
     float offset;           /* rad */
     float stiffness;        /* N.m/rad of the servo's position loop (compliance compensation) */
+    uint16_t p_gain;        /* Position P Gain the servo is set to (the stiffness is computed from it) */
     stride_strength strength_pos, strength_neg; /* flexion (+q) and extension (-q) */
 } stride_joint;
 

@@ -17,11 +17,12 @@ enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
 
 /* boot steps */
-enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_INDIRECT, B_SRL, B_END };
+enum { B_PING = 0, B_READ_STATE, B_TORQUE_OFF, B_RETURN_DELAY, B_MODE, B_LIMITS, B_CURRENT_LIMIT, B_P_GAIN, B_INDIRECT, B_SRL,
+       B_END };
 /* cycle steps */
 enum { C_WRITE_POS = 0, C_WRITE_CUR, C_WRITE_PWM, C_READ, C_READ_RETRY, C_HW, C_END };
 /* reboot steps */
-enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_INDIRECT, R_SRL, R_END };
+enum { R_REBOOT = 0, R_WAIT, R_READ_STATE, R_P_GAIN, R_INDIRECT, R_SRL, R_END };
 
 /* ---- configuration ----------------------------------------------------------------------- */
 
@@ -507,6 +508,13 @@ static bool config_step(stride_dxl_bus *b, int i, uint8_t step)
         write_reg(b, i, STRIDE_DXL_ADDR_CURRENT_LIMIT, d, 2);
         return true;
     }
+    case B_P_GAIN:
+        /* the stiffness the controller's compliance compensation assumes is this gain's */
+        if (c->p_gain == 0)
+            return false;
+        stride_dxl_put16(d, c->p_gain);
+        write_reg(b, i, STRIDE_DXL_ADDR_POSITION_P_GAIN, d, 2);
+        return true;
     case B_INDIRECT: {
         if (!b->cfg.sequence_check)
             return false;
@@ -850,6 +858,11 @@ static void reboot_issue(stride_dxl_bus *b)
         b->srl[i] = 2; /* RAM is back at its power-up values */
         config_step(b, i, B_READ_STATE);
         return;
+    case R_P_GAIN: /* a RAM register: back at the factory value after a reboot */
+        if (config_step(b, i, B_P_GAIN))
+            return;
+        b->step = R_INDIRECT;
+        /* fall through */
     case R_INDIRECT:
         if (!config_step(b, i, B_INDIRECT)) {
             b->step = R_SRL;
@@ -896,6 +909,7 @@ static void reboot_done(stride_dxl_bus *b)
         }
         break;
     case R_READ_STATE:
+    case R_P_GAIN:
     case R_INDIRECT:
     case R_SRL:
         if (t->failed && t->tries < b->cfg.max_retries) {

@@ -41,6 +41,7 @@ typedef struct {
     float q_min, q_max;     /* joint limits, rad, written as Min/Max Position Limit; q_min >= q_max: leave */
     uint8_t operating_mode; /* STRIDE_DXL_MODE_POSITION (default), _EXT_POSITION, _CURRENT_POSITION or _PWM */
     float current_limit;    /* A, written as Current Limit where the model has one; 0: leave */
+    uint16_t p_gain;        /* Position P Gain (0..16383); 0: leave the servo's */
 } stride_dxl_servo_config;
 
 typedef enum {

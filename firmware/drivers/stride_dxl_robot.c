@@ -16,6 +16,7 @@ int stride_dxl_config_from_model(stride_dxl_config *cfg, const stride_model *m)
         s.q_min = jt->lower;
         s.q_max = jt->upper;
         s.operating_mode = STRIDE_DXL_MODE_POSITION;
+        s.p_gain = jt->p_gain;
         if (!stride_dxl_config_add(cfg, &s))
             return j;
     }

@@ -1,5 +1,6 @@
 /* stride_dxl_robot: fills the servo bus configuration from the robot model (one servo per
- * joint, in joint order: ID, model number, direction, offset and the joint's limits). The
+ * joint, in joint order: ID, model number, direction, offset, the joint's limits and the
+ * Position P Gain the controller's compliance compensation assumes). The
  * only place the bus driver meets stride_model; the driver itself knows no model. */
 #ifndef STRIDE_DXL_ROBOT_H
 #define STRIDE_DXL_ROBOT_H

@@ -103,6 +103,7 @@ static fake_servo *servo_by_id(uint8_t id)
 static void power_on(fake_servo *s)
 {
     s->reg[64] = 0; s->reg[68] = 2; s->reg[70] = 0;
+    stride_dxl_put16(&s->reg[84], 800); /* Position P Gain: RAM, factory value */
     for (int k = 0; k < 28; k++)
         stride_dxl_put16(&s->reg[168 + 2 * k], (uint16_t)(224 + k));
 }
@@ -226,7 +227,7 @@ static void setup_bus(uint32_t baud)
 
 static void add_cfg(uint8_t id, uint16_t model, int8_t dir, float offset, uint8_t mode)
 {
-    stride_dxl_servo_config s = {id, model, dir, offset, -1.0f, 1.0f, mode, 0.0f};
+    stride_dxl_servo_config s = {id, model, dir, offset, -1.0f, 1.0f, mode, 0.0f, 0};
     assert_true(stride_dxl_config_add(&cfg, &s));
 }
 
@@ -279,6 +280,29 @@ static void test_boot_configures(void **st)
     assert_int_equal(stride_dxl_servo(&bus, 1)->model_number, 1060);
     assert_int_equal(U.dir, STRIDE_UART_RX); /* line released between packets */
     assert_true(U.switches >= 2 * 3 * 6);
+}
+
+/* The Position P Gain the model gives is written at boot and again after a reboot (the
+ * stiffness the compliance compensation assumes); 0 leaves the servo's own. */
+static void test_boot_writes_the_position_gain(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    stride_dxl_servo_config a = {1, 1020, 1, 0.0f, -1.0f, 1.0f, 0, 0.0f, 1600};
+    stride_dxl_servo_config b = {2, 1020, 1, 0.0f, -1.0f, 1.0f, 0, 0.0f, 0};
+    assert_true(stride_dxl_config_add(&cfg, &a));
+    assert_true(stride_dxl_config_add(&cfg, &b));
+    setup_bus(2000000);
+    stride_dxl_boot(&bus);
+    run(100000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    assert_int_equal(stride_dxl_get16(&S[0].reg[84]), 1600);
+    assert_int_equal(stride_dxl_get16(&S[1].reg[84]), 800);
+    /* a reboot puts the RAM back at its factory values: the driver writes the gain again */
+    assert_true(stride_dxl_reboot(&bus, 0));
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    assert_int_equal(stride_dxl_get16(&S[0].reg[84]), 1600);
 }
 
 static void test_boot_refuses_missing_and_wrong_model(void **st)
@@ -545,11 +569,11 @@ static void test_bad_configuration(void **st)
 {
     (void)st;
     add_cfg(1, 1020, 1, 0.0f, 0);
-    stride_dxl_servo_config dup = {1, 1020, 1, 0.0f, 0.0f, 0.0f, 0, 0.0f};
+    stride_dxl_servo_config dup = {1, 1020, 1, 0.0f, 0.0f, 0.0f, 0, 0.0f, 0};
     assert_false(stride_dxl_config_add(&cfg, &dup));
-    stride_dxl_servo_config bad_dir = {2, 1020, 0, 0.0f, 0.0f, 0.0f, 0, 0.0f};
+    stride_dxl_servo_config bad_dir = {2, 1020, 0, 0.0f, 0.0f, 0.0f, 0, 0.0f, 0};
     assert_false(stride_dxl_config_add(&cfg, &bad_dir));
-    stride_dxl_servo_config xl_current = {3, 1060, 1, 0.0f, 0.0f, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION, 0.0f};
+    stride_dxl_servo_config xl_current = {3, 1060, 1, 0.0f, 0.0f, 0.0f, STRIDE_DXL_MODE_CURRENT_POSITION, 0.0f, 0};
     assert_true(stride_dxl_config_add(&cfg, &xl_current));
     stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, 1000000, NULL};
     stride_hal_clock clk = {clock_now, NULL};
@@ -646,6 +670,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_boot_configures, setup),
+        cmocka_unit_test_setup(test_boot_writes_the_position_gain, setup),
         cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
         cmocka_unit_test_setup(test_cycle_units, setup),
         cmocka_unit_test_setup(test_efforts_only_when_given_and_pwm, setup),

@@ -99,8 +99,42 @@ def test_boot_configures_every_servo(robot):
         assert mock.get(dxl_id, "Torque Enable") == 1
         lo, hi = mock.get(dxl_id, "Min Position Limit"), mock.get(dxl_id, "Max Position Limit")
         assert 0 <= lo <= 2048 <= hi <= 4095 and lo < hi     # joint limits around the zero pose
+        # the gain the model's stiffness (compliance compensation) was computed from, also on
+        # the XL430s (21: an arm), whose factory default is 640
+        assert mock.get(dxl_id, "Position P Gain") == 800
     rows = probe.status()
     assert [int(r["model"]) for r in rows].count(1120) == 2 and [int(r["model"]) for r in rows].count(1060) == 6
+
+
+def test_boot_sets_the_position_gain_the_model_gives(tmp_path):
+    """A joint's p_gain in robot.yaml reaches its servo: the model's stiffness (which the
+    compliance compensation divides by) is computed from it, and the driver writes it."""
+    import shutil
+
+    import yaml
+
+    from stride.model import load_robot
+    from stride.model.compiler import pack
+
+    d = tmp_path / "bot"
+    shutil.copytree(REF, d)
+    doc = yaml.safe_load((d / "robot.yaml").read_text())
+    doc["servos"]["l_knee"]["p_gain"] = 1600
+    (d / "robot.yaml").write_text(yaml.safe_dump(doc))
+    robot = load_robot(d)
+    knee = next(j for j in robot.joints if j.name == "l_knee")
+    other = next(j for j in robot.joints if j.name == "r_knee")
+    assert knee.p_gain == 1600 and knee.stiffness == pytest.approx(2.0 * other.stiffness)
+    blob = tmp_path / "bot.stridemodel"
+    blob.write_bytes(pack(robot))
+    with MockServos("--model", str(d), "--seed", "5") as mock:
+        probe = Probe(mock.path, "--model", str(blob))
+        try:
+            assert probe.cmd("boot") == "BOOT ready faults=0x00000000"
+            assert mock.get(knee.servo.id, "Position P Gain") == 1600
+            assert mock.get(other.servo.id, "Position P Gain") == 800
+        finally:
+            probe.close()
 
 
 def test_boot_refuses_missing_servo():

@@ -103,6 +103,8 @@ BAD = {
     "prismatic joint": (dict(edit_urdf=lambda t: t.replace('name="l_knee" type="revolute"', 'name="l_knee" type="prismatic"')), r"joint 'l_knee': type 'prismatic'"),
     "limits reversed": (dict(edit_urdf=lambda t: t.replace('lower="0" upper="2.4"', 'lower="2.4" upper="0"', 1)), r"joint 'l_knee': limit lower 2.4 is not below upper 0"),
     "unknown section": (dict(edit_yaml=_set(["gaits"], {})), r"unknown section 'gaits'"),
+    "fractional P gain": (dict(edit_yaml=_set(["servos", "l_knee", "p_gain"], 850.5)), r"servos\.l_knee\.p_gain.*850\.5.*whole"),
+    "P gain out of range": (dict(edit_yaml=_set(["servos", "l_knee", "p_gain"], 20000)), r"servos\.l_knee\.p_gain"),
     "sole without width": (dict(edit_yaml=_set(["feet", "left", "width"], None)), r"feet\.left\.width"),
     "hip axes apart": (dict(edit_urdf=lambda t: t.replace('<joint name="l_hip_pitch" type="revolute">\n    <parent link="l_hip_roll_link"/>\n    <child link="l_thigh"/>\n    <origin xyz="0 0 0"',
                                                              '<joint name="l_hip_pitch" type="revolute">\n    <parent link="l_hip_roll_link"/>\n    <child link="l_thigh"/>\n    <origin xyz="0 0 -0.02"')),

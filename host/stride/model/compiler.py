@@ -14,7 +14,7 @@ from .spec import NAME_LEN, RobotDescription
 from .urdf import rpy_matrix
 
 MAGIC = 0x4D525453  # "STRM"
-VERSION = 2
+VERSION = 3
 
 
 def _name(s: str) -> bytes:
@@ -44,6 +44,7 @@ def pack(robot: RobotDescription) -> bytes:
         out += struct.pack("<BHb", j.servo.id, j.servo.model_number, j.servo.direction)
         out += _f(j.servo.offset)
         out += _f(j.stiffness)
+        out += struct.pack("<H", j.p_gain)
         for s in (j.strength_pos, j.strength_neg):
             out += _f(*s.c, s.speed0)
     for b in robot.bodies:

@@ -52,6 +52,7 @@ class JointInfo:
     stiffness: float          # N.m/rad, the servo's position loop
     strength_pos: Strength
     strength_neg: Strength
+    p_gain: int = int(servo_data.DEFAULT_P_GAIN)   # Position P Gain register the driver writes
 
 
 @dataclass
@@ -302,8 +303,10 @@ def load_robot(path: str | Path) -> RobotDescription:
             sn = Strength(tuple(_vec(ov.get("neg", list(base.c)), 3, f"strength.joints.{jn}.neg")), s0)
         q_rest = _num(rest.get(jn, 0.0), f"poses.rest.{jn}", b.joint.lower, b.joint.upper)
         p_gain = _num(sv.get("p_gain", servo_data.DEFAULT_P_GAIN), f"servos.{jn}.p_gain", 1.0, 16383.0)
+        if p_gain != int(p_gain):
+            raise ModelError(f"{where}: servos.{jn}.p_gain: '{p_gain}' must be a whole register value")
         joints.append(JointInfo(bi - 1, jn, b, Servo(sid, spec.name, spec.model_number, offset, int(direction)),
-                                q_rest, spec.position_stiffness(p_gain, volt), sp, sn))
+                                q_rest, spec.position_stiffness(p_gain, volt), sp, sn, int(p_gain)))
 
     # gait defaults, scaled from the leg where omitted
     gdoc = _map(doc, "gait", where, required=False)

@@ -26,8 +26,8 @@ GRAVITY = 9.81
 
 @dataclass(frozen=True)
 class ServoDynamics:
-    """Per-joint servo behaviour in the physics (scaled from the XM430-W350 by stall torque)."""
-    kp: float            # N.m/rad, the servo's position loop
+    """Per-joint servo behaviour in the physics (scaled from the XM430-W350 by stall torque);
+    the position loop's stiffness is the joint's (JointInfo.stiffness, from its P gain)."""
     kv: float            # N.m.s/rad
     stall: float         # N.m at the supply voltage
     noload: float        # rad/s
@@ -41,10 +41,9 @@ def servo_dynamics(model_name: str, voltage: float = 12.0) -> ServoDynamics:
     s = voltage / spec.voltage
     stall = spec.stall_torque * s
     k = stall / 4.1   # relative to the XM430-W350
-    # the position loop at the factory P gain, as the firmware's model assumes; the motor's
-    # back-EMF makes torque fall with speed at any PWM (the torque-speed line), which acts
-    # as viscous damping of stall torque over no-load speed
-    return ServoDynamics(kp=spec.position_stiffness(voltage=voltage), kv=stall / (spec.noload_speed * s), stall=stall,
+    # the motor's back-EMF makes torque fall with speed at any PWM (the torque-speed line),
+    # which acts as viscous damping of stall torque over no-load speed
+    return ServoDynamics(kv=stall / (spec.noload_speed * s), stall=stall,
                          noload=spec.noload_speed * s, armature=0.012 * k, damping=0.05 * k, frictionloss=0.03 * k)
 
 
@@ -132,7 +131,9 @@ class SimWorld:
             jt.damping = [sd.damping, 0.0, 0.0]
             jt.frictionloss = sd.frictionloss
             act = spec.add_actuator(name=f"servo_{j.name}", target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_position(kp=sd.kp, kv=sd.kv)
+            # the position loop at the model's Position P Gain, which the firmware writes at
+            # boot (stride_dxl, B_P_GAIN): servos.NAME.p_gain in robot.yaml, else 800
+            act.set_to_position(kp=j.stiffness, kv=sd.kv)
             act.forcelimited = True
             act.forcerange = [-sd.stall, sd.stall]
             act.ctrlrange = [j.body.joint.lower, j.body.joint.upper]
