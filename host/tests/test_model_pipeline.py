@@ -136,3 +136,30 @@ def test_firmware_loader_rejects_damaged_blob(ref_robot):
     blob[40] ^= 0xFF
     with pytest.raises(ModelError, match="checksum"):
         CoreModel(bytes(blob))
+
+
+def test_a_robot_too_soft_to_stand_on_one_foot_is_warned_about(tmp_path, capsys):
+    """The tall heavy variant's ankle roll servos are barely stiffer than the robot topples
+    (it falls in turns and side steps): compiling it warns and names the gain to raise; at
+    that gain the warning is gone. The reference robot compiles without one."""
+    from conftest import VARIANTS
+    from model_variants import make_variant
+
+    from stride.model.stance import ankle_roll_stiffness
+
+    assert stride_main(["model", "compile", str(REF), "--no-c", "--blob-out", str(tmp_path / "ref.stridemodel")]) == 0
+    assert "warning" not in capsys.readouterr().err
+    d = make_variant(tmp_path / "tall", name="long_legs_heavy", **VARIANTS["long_legs_heavy"])
+    assert stride_main(["model", "compile", str(d), "--no-c", "--blob-out", str(tmp_path / "tall.stridemodel")]) == 0
+    err = capsys.readouterr().err
+    for side in ("l", "r"):
+        m = re.search(rf"warning: {side}_ankle_roll: .* only (\d\.\d\d) x .* raise servos\.{side}_ankle_roll\.p_gain \(about (\d+)", err)
+        assert m and float(m.group(1)) < 1.5, err
+    want = int(m.group(2))
+    doc = yaml.safe_load((d / "robot.yaml").read_text())
+    for side in ("l", "r"):
+        doc["servos"][f"{side}_ankle_roll"]["p_gain"] = want
+    (d / "robot.yaml").write_text(yaml.safe_dump(doc))
+    assert stride_main(["model", "info", str(d)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    assert all(s.ratio >= 2.0 for s in ankle_roll_stiffness(load_robot(d)))

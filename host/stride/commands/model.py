@@ -10,6 +10,7 @@ from pathlib import Path
 from ..cli import UserError
 from ..model import ModelError, load_robot
 from ..model import compiler
+from ..model.stance import stance_warnings
 from ..native import REPO_ROOT
 
 
@@ -61,6 +62,8 @@ def run_compile(args: argparse.Namespace) -> int:
     if c_out:
         print(f"  C table: {c_out}")
     print(f"  model file: {blob_out}")
+    for w in stance_warnings(robot):
+        print(f"stride model: warning: {w}", file=sys.stderr)
     return 0
 
 
@@ -76,4 +79,6 @@ def run_info(args: argparse.Namespace) -> int:
               f"[{jt.lower:+.2f}, {jt.upper:+.2f}] rad  strength +{j.strength_pos.c[0]:.2f}/-{j.strength_neg.c[0]:.2f} N.m")
     for k, v in robot.gait.items():
         print(f"  gait.{k} = {v:g}")
+    for w in stance_warnings(robot):
+        print(f"stride model: warning: {w}", file=sys.stderr)
     return 0
