@@ -10,6 +10,21 @@
 
 static const float STRIDE_PI = 3.14159265358979f;
 
+/* R = A * Rot(coordinate axis kk, q) with c = cos q, s = sin q: column kk stays, columns
+ * k0 and k1 (k1 = k0 rotated by +q) mix. Inlined with constant columns, so each axis gets
+ * straight-line code (no index arithmetic: it runs for every joint of every chain). */
+static inline __attribute__((always_inline)) void rotate_cols(float *R, const float *A, float c, float s, int k0,
+                                                              int k1)
+{
+    const int kk = 3 - k0 - k1;
+    for (int r = 0; r < 3; r++) {
+        const float a0 = A[3 * r + k0], a1 = A[3 * r + k1], ak = A[3 * r + kk];
+        R[3 * r + kk] = ak;
+        R[3 * r + k0] = c * a0 + s * a1;
+        R[3 * r + k1] = c * a1 - s * a0;
+    }
+}
+
 /* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
  * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
  * their short forms: an origin without rotation skips one product, and a coordinate axis
@@ -17,13 +32,13 @@ static const float STRIDE_PI = 3.14159265358979f;
 static void child_pose(const stride_pose *P, const stride_joint *j, float q, stride_pose *B)
 {
     const float *pr = P->R.m, *o = j->origin.R.m;
-    float A[9];
-    if (o[0] == 1.0f && o[4] == 1.0f && o[8] == 1.0f) { /* unit diagonal: the identity */
-        memcpy(A, pr, sizeof A);
-    } else {
+    float Ab[9];
+    const float *A = pr;
+    if (!(o[0] == 1.0f && o[4] == 1.0f && o[8] == 1.0f)) { /* unit diagonal: the identity */
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++)
-                A[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
+                Ab[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
+        A = Ab;
     }
     const stride_vec3 op = j->origin.p, ax = j->axis;
     B->p.x = pr[0] * op.x + pr[1] * op.y + pr[2] * op.z + P->p.x;
@@ -31,22 +46,16 @@ static void child_pose(const stride_pose *P, const stride_joint *j, float q, str
     B->p.z = pr[6] * op.x + pr[7] * op.y + pr[8] * op.z + P->p.z;
     const float c = cosf(q), s = sinf(q);
     float *R = B->R.m;
-    int k0, k1; /* the two columns a coordinate-axis rotation mixes: k1 = k0 rotated by +q */
-    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) { k0 = 1; k1 = 2; }
-    else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) { k0 = 2; k1 = 0; }
-    else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) { k0 = 0; k1 = 1; }
-    else {
+    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) {
+        rotate_cols(R, A, c, s, 1, 2);
+    } else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) {
+        rotate_cols(R, A, c, s, 2, 0);
+    } else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) {
+        rotate_cols(R, A, c, s, 0, 1);
+    } else {
         const stride_mat3 Am = {{A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8]}};
         const stride_mat3 rot = stride_m3_axis_angle(ax, q);
         B->R = stride_m3_mul(&Am, &rot);
-        return;
-    }
-    const int kk = 3 - k0 - k1; /* the axis column stays */
-    for (int r = 0; r < 3; r++) {
-        const float a0 = A[3 * r + k0], a1 = A[3 * r + k1];
-        R[3 * r + kk] = A[3 * r + kk];
-        R[3 * r + k0] = c * a0 + s * a1;
-        R[3 * r + k1] = c * a1 - s * a0;
     }
 }
 

@@ -11,7 +11,9 @@
 #define FEEDBACK_ADDR 126u
 #define FEEDBACK_LEN 10u
 #define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
-#define RX_CHUNK 64u   /* bytes read from the UART at a time (the 64 of stride_hal_uart.rx_available) */
+#define RX_CHUNK 64u   /* bytes read from the UART at a time */
+#define RX_HOLD 512u   /* a fast reply is left in the port's buffer until it has all landed or this
+                          many bytes wait (stride_hal_uart.rx_available): 32 servos' reply fits */
 
 enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
@@ -312,10 +314,10 @@ static bool txn_poll(stride_dxl_bus *b)
         bool wait = false;
         if (t->reply_bytes && b->uart.rx_available) {
             /* a fast read's one reply, of known length (a fast reply is not stuffed): read it
-             * once it has all landed, or a chunk of it is waiting; until then nothing could
-             * change but the decoder's searched mark */
+             * once it has all landed (or RX_HOLD bytes wait), then decode it whole in one go;
+             * until then nothing could change but the decoder's searched mark */
             size_t avail = b->uart.rx_available(b->uart.ctx);
-            wait = avail < RX_CHUNK && b->dec.len + avail < t->reply_bytes;
+            wait = avail < RX_HOLD && b->dec.len + avail < t->reply_bytes;
         }
         while (!wait) {
             size_t room = stride_dxl_decoder_room(&b->dec), cap = room < sizeof chunk ? room : sizeof chunk;

@@ -53,6 +53,26 @@ uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n)
     return (uint16_t)c;
 }
 
+/* Whether a 0xFD byte is among data[0..n): stuffing can only follow one. A word at a time
+ * (the per-tick SYNC_WRITE has some 130 parameter bytes): a byte of w ^ 0xFDFDFDFD is
+ * zero exactly where w has 0xFD, and (x - 0x01..) & ~x & 0x80.. is non-zero exactly when
+ * a byte of x is zero. */
+static bool has_fd(const uint8_t *data, size_t n)
+{
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        uint32_t w;
+        memcpy(&w, &data[i], 4);
+        w ^= 0xFDFDFDFDu;
+        if ((w - 0x01010101u) & ~w & 0x80808080u)
+            return true;
+    }
+    for (; i < n; i++)
+        if (data[i] == 0xFD)
+            return true;
+    return false;
+}
+
 size_t stride_dxl_encode(uint8_t *out, size_t cap, uint8_t id, uint8_t inst, const uint8_t *params, size_t n)
 {
     if (id > STRIDE_DXL_BROADCAST_ID || cap < stride_dxl_packet_len(n))
@@ -61,14 +81,20 @@ size_t stride_dxl_encode(uint8_t *out, size_t cap, uint8_t id, uint8_t inst, con
     out[4] = id;
     size_t k = STRIDE_DXL_HEADER_LEN;
     out[k++] = inst;
-    for (size_t i = 0; i < n; i++) {
-        if (k + 3 > cap) /* room for this byte, a stuffing byte and the CRC */
-            return 0;
-        out[k++] = params[i];
-        if (params[i] == 0xFD && k >= STRIDE_DXL_HEADER_LEN + 3 && out[k - 2] == 0xFF && out[k - 3] == 0xFF) {
-            if (k + 3 > cap)
+    if (!has_fd(params, n)) { /* nothing to stuff (the usual case): one copy */
+        if (n)
+            memcpy(&out[k], params, n);
+        k += n;
+    } else {
+        for (size_t i = 0; i < n; i++) {
+            if (k + 3 > cap) /* room for this byte, a stuffing byte and the CRC */
                 return 0;
-            out[k++] = 0xFD;
+            out[k++] = params[i];
+            if (params[i] == 0xFD && k >= STRIDE_DXL_HEADER_LEN + 3 && out[k - 2] == 0xFF && out[k - 3] == 0xFF) {
+                if (k + 3 > cap)
+                    return 0;
+                out[k++] = 0xFD;
+            }
         }
     }
     if (k + 2 > cap || k - STRIDE_DXL_HEADER_LEN + 2 > 0xFFFFu)
@@ -289,25 +315,26 @@ size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths
     uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, STRIDE_DXL_BROADCAST_ID, 0, 0, STRIDE_DXL_STATUS};
     stride_dxl_put16(&head[5], (uint16_t)total_len);
     uint16_t crc = stride_dxl_crc16(0, head, sizeof head);
-    /* the packet's params start after the first ERR byte; treat ERR as params[-1] */
-    size_t i = 0; /* index into params of the current part's ID byte */
-    uint8_t err = p->error;
+    /* the packet's params start after the first ERR byte; treat ERR as params[-1]. From
+     * there the running CRC covers the params as they lie (a part's CRC, then the next
+     * part's ERR, ID and data), so each part takes one CRC call up to its check point */
+    crc = stride_dxl_crc16(crc, &p->error, 1);
+    size_t i = 0;    /* index into params of the current part's ID byte */
+    size_t done = 0; /* params covered by crc */
     for (size_t k = 0; k < n; k++) {
         bool last = k + 1 == n;
         size_t need = 1u + lengths[k] + (last ? 0u : 2u + 1u); /* ID data [CRC ERR_next] */
         if (i + need > p->n_params)
             return k;
-        crc = stride_dxl_crc16(crc, &err, 1);
-        crc = stride_dxl_crc16(crc, &p->params[i], 1u + lengths[k]);
+        size_t c = i + 1u + lengths[k]; /* this part's CRC */
+        crc = stride_dxl_crc16(crc, &p->params[done], c - done);
+        done = c;
         out[k].id = p->params[i];
-        out[k].error = err;
+        out[k].error = i ? p->params[i - 1] : p->error;
         out[k].data = &p->params[i + 1];
         if (!last) {
-            size_t c = i + 1u + lengths[k];
             if (stride_dxl_get16(&p->params[c]) != crc)
                 return k;
-            crc = stride_dxl_crc16(crc, &p->params[c], 2);
-            err = p->params[c + 2];
             i = c + 3;
         }
     }

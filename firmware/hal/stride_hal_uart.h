@@ -27,9 +27,10 @@ typedef struct {
     void *ctx;
     uint32_t baud; /* bit rate the port runs at, for timeouts; 8N1 framing (10 bits per byte) */
     /* Optional (may be NULL): how many received bytes read would return now. With it the
-     * driver leaves a long reply in the port's buffer until it has all landed (or a chunk of
-     * 64 bytes waits), so a poll during the reply is a count and a compare;
-     * the port's receive buffer must hold more than that. */
+     * driver leaves a fast read's reply (one packet of known length) in the port's buffer
+     * until it has all landed or 512 bytes wait (a 32-servo reply is less), so a poll during
+     * the reply is a count and a compare and the reply is read and decoded in one go; the
+     * port's receive buffer must hold more than 512 bytes (the STM32F4 ring: 1024). */
     size_t (*rx_available)(void *ctx);
 } stride_hal_uart;
 

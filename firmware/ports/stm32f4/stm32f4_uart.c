@@ -31,42 +31,42 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
  * 500 bytes a tick through here). */
 void stm32f4_uart_irq(stm32f4_uart *u)
 {
-    uint32_t sr = USART_SR(u->base);
-    uint16_t head = u->rx_head;
-    const uint16_t tail = u->rx_tail; /* the reader cannot run while this does */
-    while (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        uint8_t b = (uint8_t)USART_DR(u->base); /* SR then DR also clears an overrun */
+    /* Runs for every byte the servo bus receives (some 320 a tick), so it takes one byte and
+     * returns: RXNE is a level, so a byte that landed meanwhile pends the interrupt again
+     * (at 2 Mbps the next byte is 5 us away, far longer than this). */
+    const uint32_t base = u->base;
+    const uint32_t sr = USART_SR(base);
+    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
+        const uint8_t b = (uint8_t)USART_DR(base); /* SR then DR also clears an overrun */
+        const uint32_t head = u->rx_head, next = (head + 1u) & MASK;
         if (sr & USART_SR_ORE) u->rx_overruns++;
-        uint16_t next = (uint16_t)((head + 1u) & MASK);
-        if (next == tail) {
+        if (next == u->rx_tail) { /* the reader cannot run while this does */
             u->rx_overruns++;
         } else {
             u->rx[head] = b;
-            head = next;
+            u->rx_head = next;
         }
-        sr = USART_SR(u->base);
     }
-    u->rx_head = head;
-    if (USART_CR1(u->base) & USART_CR1_TXEIE) {
-        uint16_t t = u->tx_tail;
-        const uint16_t h = u->tx_head;
-        while (t != h && (USART_SR(u->base) & USART_SR_TXE)) {
-            USART_DR(u->base) = u->tx[t];
-            t = (uint16_t)((t + 1u) & MASK);
+    if (USART_CR1(base) & USART_CR1_TXEIE) {
+        uint32_t t = u->tx_tail;
+        const uint32_t h = u->tx_head;
+        while (t != h && (USART_SR(base) & USART_SR_TXE)) {
+            USART_DR(base) = u->tx[t];
+            t = (t + 1u) & MASK;
         }
         u->tx_tail = t;
-        if (t == h) USART_CR1(u->base) &= ~USART_CR1_TXEIE;
+        if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
     }
 }
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
-    const uint16_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
+    const uint32_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
     size_t room = (size_t)((tail - head - 1u) & MASK), n = len < room ? len : room;
     size_t first = STM32F4_UART_RING - head < n ? STM32F4_UART_RING - head : n; /* up to the ring's end */
     memcpy(&u->tx[head], data, first);
     memcpy(u->tx, data + first, n - first);
-    u->tx_head = (uint16_t)((head + n) & MASK);
+    u->tx_head = (head + n) & MASK;
     if (n) {
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
@@ -81,12 +81,12 @@ size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
-    const uint16_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
+    const uint32_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
     size_t have = (size_t)((head - tail) & MASK), n = cap < have ? cap : have;
     size_t first = STM32F4_UART_RING - tail < n ? STM32F4_UART_RING - tail : n; /* up to the ring's end */
     memcpy(buf, &u->rx[tail], first);
     memcpy(buf + first, u->rx, n - first);
-    u->rx_tail = (uint16_t)((tail + n) & MASK);
+    u->rx_tail = (tail + n) & MASK;
     return n;
 }
 

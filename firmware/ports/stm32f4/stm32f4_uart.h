@@ -16,7 +16,7 @@
 typedef struct {
     uint32_t base;
     uint32_t baud;
-    volatile uint16_t rx_head, rx_tail, tx_head, tx_tail;
+    volatile uint32_t rx_head, rx_tail, tx_head, tx_tail; /* 32 bits: no narrowing in the interrupt */
     volatile uint32_t rx_overruns; /* bytes lost: ring full or the USART's own overrun */
     bool half_duplex;              /* drives the direction pin */
     uint8_t rx[STM32F4_UART_RING];
