@@ -170,6 +170,55 @@ static inline void joint_axis(float a[3], const float R[9], const stride_vec3 ax
     }
 }
 
+/* Newton-Euler of body i about its centre of mass (inertia in body axes), from its motion
+ * (w, dw, origin acceleration acc with gravity as an upward acceleration, all world) and
+ * origin ri relative to the root: its wrench F, N (about the root origin), static Fs, Ns,
+ * and mass * centre of mass added to mc. */
+static inline __attribute__((always_inline)) void body_wrench(stride_dyn *restrict dyn, int i, const float *restrict R,
+                                                              const float w[3], const float dw[3], const float acc[3],
+                                                              const float ri[3], const float up[3], float mc[3])
+{
+    V3(cl);
+    V3(dl);
+    V3(c);
+    V3(t);
+    V3(u);
+    V3(F);
+    V3(Fs);
+    ld3(cl, dyn->com[i]);
+    mul3(dl, R, cl);
+    const float mass = dyn->mass[i];
+    cross3(t, w, dl);
+    cross3(u, w, t);
+    cross3(t, dw, dl);
+    for (int k = 0; k < 3; k++) {
+        c[k] = ri[k] + dl[k];
+        F[k] = mass * (acc[k] + t[k] + u[k]);
+        Fs[k] = mass * up[k];
+        mc[k] += mass * c[k];
+    }
+    st3(&dyn->f[i], F);
+    st3(&dyn->fs[i], Fs);
+    cross3(u, c, Fs);
+    st3(&dyn->ns[i], u);
+    V3(wl);
+    V3(dwl);
+    V3(Iw);
+    V3(Nl);
+    V3(N);
+    const float *I = dyn->inertia[i];
+    mul3t(wl, R, w);
+    mul3t(dwl, R, dw);
+    imul3(Iw, I, wl);
+    imul3(Nl, I, dwl);
+    cross3(t, wl, Iw);
+    for (int k = 0; k < 3; k++) Nl[k] += t[k];
+    mul3(N, R, Nl);
+    cross3(t, c, F);
+    for (int k = 0; k < 3; k++) N[k] += t[k];
+    st3(&dyn->n[i], N);
+}
+
 void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict kin,
                      const stride_payload *restrict payload, stride_dyn *restrict dyn)
 {
@@ -182,96 +231,64 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     up[2] = -up[2]; /* gravity as an upward acceleration of the root */
     float mc[3] = {0, 0, 0};
     const int nb = m->n_bodies;
-    for (int i = 0; i < nb; i++) {
+    if (nb > 0) { /* the root: its motion is the base's */
+        V3(w);
+        V3(dw);
+        V3(acc);
+        const float ri[3] = {0.0f, 0.0f, 0.0f};
+        ld3(w, dyn->base.omega);
+        ld3(dw, dyn->base.alpha);
+        ld3(acc, dyn->base.a);
+        acc[0] += up[0];
+        acc[1] += up[1];
+        acc[2] += up[2];
+        st3(&dyn->r[0], ri);
+        st3(&dyn->w[0], w);
+        st3(&dyn->dw[0], dw);
+        st3(&dyn->acc[0], acc);
+        body_wrench(dyn, 0, kin->body[0].R.m, w, dw, acc, ri, up, mc);
+    }
+    for (int i = 1; i < nb; i++) {
         const float *R = kin->body[i].R.m;
         V3(w);
         V3(dw);
         V3(acc);
         V3(ri);
-        if (i == 0) {
-            ri[0] = ri[1] = ri[2] = 0.0f;
-            ld3(w, dyn->base.omega);
-            ld3(dw, dyn->base.alpha);
-            ld3(acc, dyn->base.a);
-            acc[0] += up[0];
-            acc[1] += up[1];
-            acc[2] += up[2];
-        } else {
-            /* outward: the joint point is fixed on the parent, the axis turns with qd */
-            const int j = i - 1, p = m->joints[j].parent;
-            V3(a);
-            V3(wp);
-            V3(dwp);
-            V3(rp);
-            V3(d);
-            V3(t);
-            V3(u);
-            joint_axis(a, R, m->joints[j].axis);
-            ld3(wp, dyn->w[p]);
-            ld3(dwp, dyn->dw[p]);
-            ld3(rp, dyn->r[p]);
-            ld3(acc, dyn->acc[p]);
-            const float qd = dyn->qd[j], qdd = dyn->qdd[j];
-            ld3(ri, kin->body[i].p);
-            for (int k = 0; k < 3; k++) {
-                ri[k] -= p0[k];
-                d[k] = ri[k] - rp[k];
-                w[k] = wp[k] + a[k] * qd;
-            }
-            /* dw = dwp + a qdd + wp x (a qd) */
-            cross3(t, wp, a);
-            for (int k = 0; k < 3; k++) dw[k] = dwp[k] + a[k] * qdd + t[k] * qd;
-            /* acc = accp + dwp x d + wp x (wp x d) */
-            cross3(t, wp, d);
-            cross3(u, wp, t);
-            cross3(t, dwp, d);
-            for (int k = 0; k < 3; k++) acc[k] += t[k] + u[k];
-            st3(&dyn->axis[j], a);
+        /* outward: the joint point is fixed on the parent, the axis turns with qd */
+        const int j = i - 1, p = m->joints[j].parent;
+        V3(a);
+        V3(wp);
+        V3(dwp);
+        V3(rp);
+        V3(d);
+        V3(t);
+        V3(u);
+        joint_axis(a, R, m->joints[j].axis);
+        ld3(wp, dyn->w[p]);
+        ld3(dwp, dyn->dw[p]);
+        ld3(rp, dyn->r[p]);
+        ld3(acc, dyn->acc[p]);
+        const float qd = dyn->qd[j], qdd = dyn->qdd[j];
+        ld3(ri, kin->body[i].p);
+        for (int k = 0; k < 3; k++) {
+            ri[k] -= p0[k];
+            d[k] = ri[k] - rp[k];
+            w[k] = wp[k] + a[k] * qd;
         }
+        /* dw = dwp + a qdd + wp x (a qd) */
+        cross3(t, wp, a);
+        for (int k = 0; k < 3; k++) dw[k] = dwp[k] + a[k] * qdd + t[k] * qd;
+        /* acc = accp + dwp x d + wp x (wp x d) */
+        cross3(t, wp, d);
+        cross3(u, wp, t);
+        cross3(t, dwp, d);
+        for (int k = 0; k < 3; k++) acc[k] += t[k] + u[k];
+        st3(&dyn->axis[j], a);
         st3(&dyn->r[i], ri);
         st3(&dyn->w[i], w);
         st3(&dyn->dw[i], dw);
         st3(&dyn->acc[i], acc);
-        /* Newton-Euler of the body about its centre of mass; inertia in body axes */
-        V3(cl);
-        V3(dl);
-        V3(c);
-        V3(t);
-        V3(u);
-        V3(F);
-        V3(Fs);
-        ld3(cl, dyn->com[i]);
-        mul3(dl, R, cl);
-        const float mass = dyn->mass[i];
-        cross3(t, w, dl);
-        cross3(u, w, t);
-        cross3(t, dw, dl);
-        for (int k = 0; k < 3; k++) {
-            c[k] = ri[k] + dl[k];
-            F[k] = mass * (acc[k] + t[k] + u[k]);
-            Fs[k] = mass * up[k];
-            mc[k] += mass * c[k];
-        }
-        V3(wl);
-        V3(dwl);
-        V3(Iw);
-        V3(Nl);
-        V3(N);
-        const float *I = dyn->inertia[i];
-        mul3t(wl, R, w);
-        mul3t(dwl, R, dw);
-        imul3(Iw, I, wl);
-        imul3(Nl, I, dwl);
-        cross3(t, wl, Iw);
-        for (int k = 0; k < 3; k++) Nl[k] += t[k];
-        mul3(N, R, Nl);
-        cross3(t, c, F);
-        cross3(u, c, Fs);
-        for (int k = 0; k < 3; k++) N[k] += t[k];
-        st3(&dyn->f[i], F);
-        st3(&dyn->n[i], N);
-        st3(&dyn->fs[i], Fs);
-        st3(&dyn->ns[i], u);
+        body_wrench(dyn, i, R, w, dw, acc, ri, up, mc);
     }
     const float inv_m = 1.0f / dyn->total_mass;
     dyn->com_world = stride_v3(p0[0] + mc[0] * inv_m, p0[1] + mc[1] * inv_m, p0[2] + mc[2] * inv_m);
