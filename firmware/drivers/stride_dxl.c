@@ -15,6 +15,8 @@
 #define RX_HOLD 512u   /* a fast reply is left in the port's buffer until it has all landed or this
                           many bytes wait (stride_hal_uart.rx_available): 32 servos' reply fits */
 
+_Static_assert(STRIDE_DXL_MAX_SERVOS <= STRIDE_DXL_MAX_PARTS, "a fast reply's layout must hold every servo");
+
 enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
 
@@ -227,7 +229,8 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             return;
         }
         stride_dxl_fast_part parts[STRIDE_DXL_MAX_SERVOS];
-        size_t ok = stride_dxl_fast_split(p, t->expect_len, t->n_expect, parts);
+        size_t ok = stride_dxl_fast_split_checked(p, t->expect_len, t->n_expect, parts,
+                                                  b->dec.fast_have ? b->dec.fast_crc : NULL);
         for (size_t k = 0; k < ok; k++) {
             int i = t->expect[k];
             if (parts[k].id != b->cfg.servo[i].id)
@@ -282,6 +285,8 @@ static bool txn_poll(stride_dxl_bus *b)
                 }
             }
             stride_dxl_decoder_reset(&b->dec);
+            /* a fast read's reply layout: its CRC check keeps what the split needs */
+            stride_dxl_decoder_expect_fast(&b->dec, t->expect_len, t->reply == RP_FAST ? t->n_expect : 0u);
             t->crc_at_start = b->dec.crc_errors;
             set_dir(b, STRIDE_UART_TX);
             t->t_start = now_us(b);

@@ -169,6 +169,43 @@ static bool crc_ok(const uint8_t *b, size_t total)
     return stride_dxl_crc16(0, b, total - 2) == stride_dxl_get16(&b[total - 2]);
 }
 
+void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengths, size_t n)
+{
+    d->fast_total = 0;
+    d->fast_n = 0;
+    d->fast_have = 0;
+    if (n == 0 || n > STRIDE_DXL_MAX_PARTS)
+        return;
+    /* header, INST, then ERR ID data CRC per servo: servo k's CRC follows its data */
+    size_t at = 9; /* the first servo's ID */
+    for (size_t k = 0; k < n; k++) {
+        at += 1u + lengths[k];
+        if (k + 1 < n)
+            d->fast_at[k] = (uint16_t)at;
+        at += 2u + 1u; /* CRC, the next ERR */
+    }
+    size_t total = at - 1u; /* no ERR after the last CRC */
+    if (total > STRIDE_DXL_RX_BUF)
+        return;
+    d->fast_total = (uint16_t)total;
+    d->fast_n = (uint8_t)(n - 1u);
+}
+
+/* crc_ok for the expected fast reply: the same check in segments, keeping the running CRC
+ * at each servo's check point. */
+static bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
+{
+    uint16_t crc = 0;
+    size_t pos = 0;
+    for (int k = 0; k < d->fast_n; k++) {
+        crc = stride_dxl_crc16(crc, &b[pos], d->fast_at[k] - pos);
+        d->fast_crc[k] = crc;
+        pos = d->fast_at[k];
+    }
+    crc = stride_dxl_crc16(crc, &b[pos], total - 2 - pos);
+    return crc == stride_dxl_get16(&b[total - 2]);
+}
+
 /* A complete CRC-valid packet starts at off. */
 static bool complete_at(const stride_dxl_decoder *d, size_t off)
 {
@@ -181,6 +218,7 @@ static bool complete_at(const stride_dxl_decoder *d, size_t off)
 
 bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
 {
+    d->fast_have = 0;
     /* The common call while a long reply trickles in: its header is known, it is not complete
      * yet, no later header was seen inside it and none is among the new bytes. Nothing would
      * change but the searched mark, so only that moves (the full path below gives the same
@@ -259,11 +297,14 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
             }
             return false;
         }
-        if (!crc_ok(d->buf, total)) {
+        const bool layout = total == d->fast_total && d->buf[4] == STRIDE_DXL_BROADCAST_ID &&
+                            d->buf[7] == STRIDE_DXL_STATUS;
+        if (!(layout ? crc_ok_fast(d, d->buf, total) : crc_ok(d->buf, total))) {
             d->crc_errors++;
             drop(d, 1);
             continue;
         }
+        d->fast_have = layout;
         /* valid frame: body = buf[7 .. total-2) = INST [ERR] params (stuffed) */
         const uint8_t *b = d->buf;
         uint8_t id = b[4], inst = b[7];
@@ -304,6 +345,12 @@ bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out)
 
 size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths, size_t n, stride_dxl_fast_part *out)
 {
+    return stride_dxl_fast_split_checked(p, lengths, n, out, NULL);
+}
+
+size_t stride_dxl_fast_split_checked(const stride_dxl_packet *p, const uint16_t *lengths, size_t n,
+                                     stride_dxl_fast_part *out, const uint16_t *running)
+{
     if (p->inst != STRIDE_DXL_STATUS || p->id != STRIDE_DXL_BROADCAST_ID || n == 0)
         return 0;
     /* rebuild the running CRC: header, LEN, INST, then ERR ID data CRC per servo */
@@ -312,13 +359,16 @@ size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths
         total_len += (size_t)lengths[k] + 4u;
     if (total_len != (size_t)p->n_params + 1u + 1u + 2u) /* INST + ERR + params + final CRC */
         return 0;
-    uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, STRIDE_DXL_BROADCAST_ID, 0, 0, STRIDE_DXL_STATUS};
-    stride_dxl_put16(&head[5], (uint16_t)total_len);
-    uint16_t crc = stride_dxl_crc16(0, head, sizeof head);
-    /* the packet's params start after the first ERR byte; treat ERR as params[-1]. From
-     * there the running CRC covers the params as they lie (a part's CRC, then the next
-     * part's ERR, ID and data), so each part takes one CRC call up to its check point */
-    crc = stride_dxl_crc16(crc, &p->error, 1);
+    uint16_t crc = 0;
+    if (!running) {
+        uint8_t head[8] = {0xFF, 0xFF, 0xFD, 0x00, STRIDE_DXL_BROADCAST_ID, 0, 0, STRIDE_DXL_STATUS};
+        stride_dxl_put16(&head[5], (uint16_t)total_len);
+        crc = stride_dxl_crc16(0, head, sizeof head);
+        /* the packet's params start after the first ERR byte; treat ERR as params[-1]. From
+         * there the running CRC covers the params as they lie (a part's CRC, then the next
+         * part's ERR, ID and data), so each part takes one CRC call up to its check point */
+        crc = stride_dxl_crc16(crc, &p->error, 1);
+    }
     size_t i = 0;    /* index into params of the current part's ID byte */
     size_t done = 0; /* params covered by crc */
     for (size_t k = 0; k < n; k++) {
@@ -327,8 +377,12 @@ size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths
         if (i + need > p->n_params)
             return k;
         size_t c = i + 1u + lengths[k]; /* this part's CRC */
-        crc = stride_dxl_crc16(crc, &p->params[done], c - done);
-        done = c;
+        if (!running && !last) {
+            crc = stride_dxl_crc16(crc, &p->params[done], c - done);
+            done = c;
+        } else if (!last) {
+            crc = running[k];
+        }
         out[k].id = p->params[i];
         out[k].error = i ? p->params[i - 1] : p->error;
         out[k].data = &p->params[i + 1];

@@ -55,6 +55,7 @@ typedef struct {
 } stride_dxl_packet;
 
 #define STRIDE_DXL_MAX_CAND 8 /* later headers remembered inside an unfinished packet */
+#define STRIDE_DXL_MAX_PARTS 32 /* servos in one fast-read reply (as the bus's servos) */
 
 typedef struct {
     uint8_t buf[STRIDE_DXL_RX_BUF];
@@ -68,6 +69,14 @@ typedef struct {
     uint16_t need;
     uint8_t n_cand, cand_overflow;
     uint16_t cand[STRIDE_DXL_MAX_CAND];
+    /* a fast reply's layout, when the caller knows it (stride_dxl_decoder_expect_fast): the
+     * packet's CRC check then keeps the running CRC at each servo's check point, so the
+     * split needs no second pass over the reply */
+    uint16_t fast_total;   /* its total length; 0: no layout */
+    uint8_t fast_n;
+    uint8_t fast_have;     /* the packet just returned is that reply: fast_crc holds its values */
+    uint16_t fast_at[STRIDE_DXL_MAX_PARTS];  /* packet offsets of the servos' CRCs but the last */
+    uint16_t fast_crc[STRIDE_DXL_MAX_PARTS]; /* running CRC over the bytes before each */
     uint32_t crc_errors;   /* packets dropped for a bad CRC */
     uint32_t discarded;    /* bytes skipped while hunting for a header */
     uint32_t packets;      /* packets decoded */
@@ -88,6 +97,12 @@ void stride_dxl_decoder_commit(stride_dxl_decoder *d, size_t n);
  * packet from the broadcast ID (a fast-read reply) is not unstuffed, per the e-manual. */
 bool stride_dxl_decoder_next(stride_dxl_decoder *d, stride_dxl_packet *out);
 
+/* The layout of the fast-read reply the next packets may be (n servos' data lengths, n <=
+ * STRIDE_DXL_MAX_PARTS; n = 0 forgets it): a packet from ID 0xFE of exactly that length is
+ * then CRC-checked in segments, keeping the running CRC at each servo's check point for
+ * stride_dxl_fast_split_checked (decoder.fast_have says so). Kept by _reset. */
+void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengths, size_t n);
+
 /* One servo's part of a fast-read reply. */
 typedef struct {
     uint8_t id;
@@ -100,6 +115,11 @@ typedef struct {
  * up to the packet. Returns the number of parts that are valid, in order (n when all are). */
 size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths, size_t n,
                              stride_dxl_fast_part *out);
+/* The same with the running CRCs the decoder kept for this packet (d->fast_crc when
+ * d->fast_have, the layout given to stride_dxl_decoder_expect_fast being these lengths):
+ * the same result without a second CRC pass. running may be NULL: then as _fast_split. */
+size_t stride_dxl_fast_split_checked(const stride_dxl_packet *p, const uint16_t *lengths, size_t n,
+                                     stride_dxl_fast_part *out, const uint16_t *running);
 
 /* Little-endian helpers. */
 static inline void stride_dxl_put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }

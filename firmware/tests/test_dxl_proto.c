@@ -223,10 +223,58 @@ static void test_fast_reply_split(void **s)
     assert_int_equal(stride_dxl_fast_split(&pkt, lens, 2, parts), 0);
 }
 
+/* With the reply's layout given (as the bus driver does), the decoder keeps the running CRC
+ * at each servo's check point and the split from it is the split from scratch: both parts
+ * of a good reply, and the stop at a corrupted intermediate CRC. */
+static void test_fast_reply_checkpoints(void **s)
+{
+    (void)s;
+    uint8_t out[64];
+    const uint16_t lens[2] = {2, 2};
+    stride_dxl_fast_part parts[2], again[2];
+    for (int corrupt = 0; corrupt < 2; corrupt++) {
+        size_t n = fast_reply(out, 0x80);
+        if (corrupt) {
+            out[8 + 4] ^= 0x01;
+            stride_dxl_put16(&out[n - 2], stride_dxl_crc16(0, out, n - 2));
+        }
+        stride_dxl_decoder_init(&dec);
+        stride_dxl_decoder_expect_fast(&dec, lens, 2);
+        stride_dxl_decoder_reset(&dec); /* keeps the layout */
+        stride_dxl_decoder_push(&dec, out, n);
+        assert_true(stride_dxl_decoder_next(&dec, &pkt));
+        assert_true(dec.fast_have);
+        size_t ok = stride_dxl_fast_split(&pkt, lens, 2, parts);
+        assert_int_equal(ok, corrupt ? 0 : 2);
+        assert_int_equal(stride_dxl_fast_split_checked(&pkt, lens, 2, again, dec.fast_crc), ok);
+        for (size_t k = 0; k < ok; k++) {
+            assert_int_equal(again[k].id, parts[k].id);
+            assert_int_equal(again[k].error, parts[k].error);
+            assert_ptr_equal(again[k].data, parts[k].data);
+        }
+        /* a bad packet CRC is still a CRC error, the layout given or not */
+        out[n - 1] ^= 0x01;
+        uint32_t errs = dec.crc_errors;
+        stride_dxl_decoder_push(&dec, out, n);
+        assert_false(stride_dxl_decoder_next(&dec, &pkt));
+        assert_false(dec.fast_have);
+        assert_int_equal(dec.crc_errors, errs + 1);
+    }
+    /* a layout of another length: the reply is checked whole, as without one */
+    const uint16_t other[2] = {2, 3};
+    size_t n = fast_reply(out, 0);
+    stride_dxl_decoder_init(&dec);
+    stride_dxl_decoder_expect_fast(&dec, other, 2);
+    stride_dxl_decoder_push(&dec, out, n);
+    assert_true(stride_dxl_decoder_next(&dec, &pkt));
+    assert_false(dec.fast_have);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crc_check_value),
+        cmocka_unit_test(test_fast_reply_checkpoints),
         cmocka_unit_test(test_encode_ping_example),
         cmocka_unit_test(test_decode_ping_reply_example),
         cmocka_unit_test(test_stuffing_encode_and_decode),
