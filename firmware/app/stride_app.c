@@ -172,7 +172,7 @@ static uint8_t host_seq_of(const stride_app *a, uint32_t seq)
 
 static void send_servo(stride_app *a, int i)
 {
-    const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
+    const stride_dxl_servo_status *s = &a->bus.servo[i];
     /* position: the last one received (stale when fault says the servo stopped answering) */
     stride_link_send_servo_status(&a->link, (uint8_t)i, a->bus.cfg.servo[i].id, s->hw_error, NAN, NAN, s->q, s->fault);
 }
@@ -183,10 +183,10 @@ static void watch_bus(stride_app *a)
     /* a servo that has just faulted is reported at once (which one and why), not at rate_servo */
     for (int i = 0; i < a->bus.cfg.n_servos; i++) {
         uint32_t bit = 1u << i;
-        if (stride_dxl_servo(&a->bus, i)->fault && !(a->servo_fault_seen & bit)) {
+        if (a->bus.servo[i].fault && !(a->servo_fault_seen & bit)) {
             a->servo_fault_seen |= bit;
             send_servo(a, i);
-        } else if (!stride_dxl_servo(&a->bus, i)->fault) {
+        } else if (!a->bus.servo[i].fault) {
             a->servo_fault_seen &= ~bit;
         }
     }
@@ -197,7 +197,7 @@ static void watch_bus(stride_app *a)
         a->bus_fault_latched = 1;
         uint16_t bits = STRIDE_ERR_BUS;
         for (int i = 0; i < a->bus.cfg.n_servos; i++)
-            if (stride_dxl_servo(&a->bus, i)->fault & STRIDE_DXL_FAULT_HARDWARE) bits |= STRIDE_ERR_SERVO;
+            if (a->bus.servo[i].fault & STRIDE_DXL_FAULT_HARDWARE) bits |= STRIDE_ERR_SERVO;
         if (c->state != STRIDE_CTL_FAULT && c->torque_on && c->gait.mode == STRIDE_GAIT_WALKING) {
             c->errors |= bits;  /* reported now; latched as a fault once the feet are down */
             a->fault_pending = bits;
@@ -316,7 +316,7 @@ static void measured(stride_app *a)
     int n = a->have_bus ? a->bus.cfg.n_servos : 0;
     int valid = n == a->m->n_joints && stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY;
     for (int i = 0; valid && i < n; i++) {
-        const stride_dxl_servo_status *s = stride_dxl_servo(&a->bus, i);
+        const stride_dxl_servo_status *s = &a->bus.servo[i];
         valid = s->valid && s->missed == 0 && s->fault == 0;
         q[i] = s->q;
     }

@@ -91,10 +91,25 @@ uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
     return bytes;
 }
 
+/* lroundf (half away from zero) without the library call, exactly: below 2^31 the
+ * truncation is exact and so is x - trunc(x) (it is below 1 and has no bits below x's). */
+static int32_t round_i32(float x)
+{
+    if (!(fabsf(x) < 2147483520.0f)) /* the largest float below 2^31 */
+        return (int32_t)lroundf(x);
+    int32_t i = (int32_t)x;
+    const float f = x - (float)i;
+    if (f >= 0.5f)
+        i++;
+    else if (f <= -0.5f)
+        i--;
+    return i;
+}
+
 int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q)
 {
     float angle = (float)s->direction * q + s->offset;
-    return (int32_t)lroundf(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
+    return round_i32(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
 }
 
 float stride_dxl_ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
@@ -132,6 +147,7 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
     for (int i = 0; i < cfg->n_servos; i++)
         if (!bus->cfg.servo[i].operating_mode)
             bus->cfg.servo[i].operating_mode = STRIDE_DXL_MODE_POSITION;
+    bus->same_layout = same_layout(bus->model, cfg->n_servos); /* the models are fixed from here */
     bus->uart = *uart;
     bus->clock = *clock;
     stride_dxl_decoder_init(&bus->dec);
@@ -643,7 +659,7 @@ static stride_dxl_read_mode read_mode(const stride_dxl_bus *b)
 {
     if (b->cfg.read_mode != STRIDE_DXL_READ_AUTO)
         return b->cfg.read_mode;
-    return same_layout(b->model, b->cfg.n_servos) ? STRIDE_DXL_READ_FAST_SYNC : STRIDE_DXL_READ_FAST_BULK;
+    return b->same_layout ? STRIDE_DXL_READ_FAST_SYNC : STRIDE_DXL_READ_FAST_BULK;
 }
 
 static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mode)

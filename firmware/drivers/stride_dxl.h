@@ -167,6 +167,7 @@ typedef struct {
     stride_dxl_state state;
     stride_dxl_servo_status servo[STRIDE_DXL_MAX_SERVOS];
     const stride_dxl_model_info *model[STRIDE_DXL_MAX_SERVOS];
+    bool same_layout;                         /* every model's feedback at the same address and length */
     stride_dxl_stats stats;
     stride_dxl_decoder dec;
     stride_dxl_packet pkt;

@@ -343,6 +343,32 @@ static void test_cycle_units(void **st)
     assert_true(stride_dxl_servo(&bus, 0)->valid);
 }
 
+/* The goal conversion rounds as lroundf does (half away from zero), over the whole turn,
+ * at the halves between two ticks and for a far-off angle (no limits to clamp it). */
+static void test_joint_to_ticks_rounds_as_lroundf(void **st)
+{
+    (void)st;
+    stride_dxl_servo_config c = {.id = 1, .model_number = 1020, .direction = -1, .offset = 0.01f};
+    for (int k = -200000; k <= 200000; k++) {
+        float q = (float)k * 1.7e-5f;
+        for (int d = -1; d <= 1; d += 2) {
+            c.direction = (int8_t)d;
+            float angle = (float)c.direction * q + c.offset;
+            assert_int_equal(stride_dxl_joint_to_ticks(&c, q),
+                             (int32_t)lroundf(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE);
+        }
+    }
+    c.direction = 1;
+    c.offset = 0.0f;
+    for (int k = -3000; k <= 3000; k++) { /* exactly half a tick off: away from zero */
+        float q = ((float)k + 0.5f) * STRIDE_DXL_RAD_PER_TICK;
+        float angle = q;
+        assert_int_equal(stride_dxl_joint_to_ticks(&c, q),
+                         (int32_t)lroundf(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE);
+    }
+    assert_int_equal(stride_dxl_joint_to_ticks(&c, 1e5f), (int32_t)lroundf(1e5f / STRIDE_DXL_RAD_PER_TICK) + 2048);
+}
+
 /* With rx_available the driver leaves a fast read's reply in the port's buffer while only
  * part of it has landed (a poll is a count and a compare), then takes it whole: the same
  * feedback as reading it as it comes. */
@@ -645,6 +671,7 @@ static void test_non_finite_goals_are_never_sent(void **st)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_joint_to_ticks_rounds_as_lroundf),
         cmocka_unit_test_setup(test_boot_configures, setup),
         cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
         cmocka_unit_test_setup(test_cycle_units, setup),
