@@ -158,15 +158,17 @@ static inline void imul3(float o[3], const float I[6], const float v[3])
 
 /* World axis of joint j for the child rotation R: a column of R when the axis is a
  * coordinate axis (the usual case), R * axis otherwise. */
-static inline void joint_axis(float a[3], const float R[9], const stride_vec3 ax)
+static inline void joint_axis(float a[3], const float R[9], const stride_joint *jt)
 {
-    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) { a[0] = R[0]; a[1] = R[3]; a[2] = R[6]; }
-    else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) { a[0] = R[1]; a[1] = R[4]; a[2] = R[7]; }
-    else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) { a[0] = R[2]; a[1] = R[5]; a[2] = R[8]; }
-    else {
+    switch (jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis)) {
+    case STRIDE_AXIS_X: a[0] = R[0]; a[1] = R[3]; a[2] = R[6]; break;
+    case STRIDE_AXIS_Y: a[0] = R[1]; a[1] = R[4]; a[2] = R[7]; break;
+    case STRIDE_AXIS_Z: a[0] = R[2]; a[1] = R[5]; a[2] = R[8]; break;
+    default: {
         float v[3];
-        ld3(v, ax);
+        ld3(v, jt->axis);
         mul3(a, R, v);
+    }
     }
 }
 
@@ -263,7 +265,7 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
         V3(d);
         V3(t);
         V3(u);
-        joint_axis(a, R, m->joints[j].axis);
+        joint_axis(a, R, &m->joints[j]);
         ld3(wp, dyn->w[p]);
         ld3(dwp, dyn->dw[p]);
         ld3(rp, dyn->r[p]);

@@ -28,13 +28,15 @@ static inline __attribute__((always_inline)) void rotate_cols(float *R, const fl
 /* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
  * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
  * their short forms: an origin without rotation skips one product, and a coordinate axis
- * turns the last product into a rotation of two columns. */
+ * turns the last product into a rotation of two columns (which case a joint is, the model
+ * loader has noted: stride_joint.origin_plain, axis_kind). */
 static void child_pose(const stride_pose *P, const stride_joint *j, float q, stride_pose *B)
 {
     const float *pr = P->R.m, *o = j->origin.R.m;
     float Ab[9];
     const float *A = pr;
-    if (!(o[0] == 1.0f && o[4] == 1.0f && o[8] == 1.0f)) { /* unit diagonal: the identity */
+    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+    if (!plain) {
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++)
                 Ab[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
@@ -46,16 +48,15 @@ static void child_pose(const stride_pose *P, const stride_joint *j, float q, str
     B->p.z = pr[6] * op.x + pr[7] * op.y + pr[8] * op.z + P->p.z;
     const float c = cosf(q), s = sinf(q);
     float *R = B->R.m;
-    if (ax.x == 1.0f && ax.y == 0.0f && ax.z == 0.0f) {
-        rotate_cols(R, A, c, s, 1, 2);
-    } else if (ax.x == 0.0f && ax.y == 1.0f && ax.z == 0.0f) {
-        rotate_cols(R, A, c, s, 2, 0);
-    } else if (ax.x == 0.0f && ax.y == 0.0f && ax.z == 1.0f) {
-        rotate_cols(R, A, c, s, 0, 1);
-    } else {
+    switch (j->axis_kind ? j->axis_kind : stride_axis_kind(ax)) {
+    case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
+    case STRIDE_AXIS_Y: rotate_cols(R, A, c, s, 2, 0); break;
+    case STRIDE_AXIS_Z: rotate_cols(R, A, c, s, 0, 1); break;
+    default: {
         const stride_mat3 Am = {{A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8]}};
         const stride_mat3 rot = stride_m3_axis_angle(ax, q);
         B->R = stride_m3_mul(&Am, &rot);
+    }
     }
 }
 

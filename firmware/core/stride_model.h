@@ -37,6 +37,19 @@ typedef struct {
     float speed0; /* rad/s at which strength reaches zero */
 } stride_strength;
 
+/* stride_joint.axis_kind: which unit coordinate axis a joint axis is exactly (the usual
+ * case, which the chains turn into a rotation of two columns). */
+enum { STRIDE_AXIS_TEST = 0, STRIDE_AXIS_X, STRIDE_AXIS_Y, STRIDE_AXIS_Z, STRIDE_AXIS_OTHER };
+static inline uint8_t stride_axis_kind(stride_vec3 a)
+{
+    if (a.x == 1.0f && a.y == 0.0f && a.z == 0.0f) return STRIDE_AXIS_X;
+    if (a.x == 0.0f && a.y == 1.0f && a.z == 0.0f) return STRIDE_AXIS_Y;
+    if (a.x == 0.0f && a.y == 0.0f && a.z == 1.0f) return STRIDE_AXIS_Z;
+    return STRIDE_AXIS_OTHER;
+}
+/* A rotation with a unit diagonal is the identity. */
+static inline int stride_unit_diagonal(const stride_mat3 *R) { return R->m[0] == 1.0f && R->m[4] == 1.0f && R->m[8] == 1.0f; }
+
 typedef struct {
     char name[STRIDE_NAME_LEN];
     int16_t parent;         /* body index of the parent (0 = root); always < own body index */
@@ -50,6 +63,10 @@ typedef struct {
     uint8_t servo_id;
     uint16_t servo_model;   /* Dynamixel model number */
     int8_t direction;       /* +1 or -1: servo angle = direction * q + offset */
+    /* derived by the loader, so the per-tick chains need not test the floats each time
+     * (0 for a joint built otherwise: they then test as before) */
+    uint8_t axis_kind;      /* STRIDE_AXIS_X/Y/Z when axis is exactly that unit axis, else STRIDE_AXIS_TEST */
+    uint8_t origin_plain;   /* 1: origin.R has a unit diagonal (the identity), 2: not, 0: test */
     float offset;           /* rad */
     float stiffness;        /* N.m/rad of the servo's position loop (compliance compensation) */
     stride_strength strength_pos, strength_neg; /* flexion (+q) and extension (-q) */
