@@ -45,6 +45,41 @@ static void crc_check_value(void **state)
     assert_int_equal(stride_crc16_ccitt((const uint8_t *)"123456789", 9, 0xFFFFu), 0x29B1);
 }
 
+/* The table-driven CRC against the bitwise definition: every single byte from every start
+ * value's high byte, and pseudo-random records of every length a frame has, chained. */
+static uint16_t crc_bitwise(const uint8_t *data, size_t n, uint16_t crc)
+{
+    for (size_t i = 0; i < n; i++) {
+        crc ^= (uint16_t)((uint16_t)data[i] << 8);
+        for (int b = 0; b < 8; b++)
+            crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
+    }
+    return crc;
+}
+
+static void crc_matches_bitwise(void **state)
+{
+    (void)state;
+    for (unsigned b = 0; b < 256; b++)
+        for (unsigned hi = 0; hi < 256; hi++) {
+            uint8_t d = (uint8_t)b;
+            uint16_t init = (uint16_t)(hi << 8 | (b ^ 0x5Au));
+            assert_int_equal(stride_crc16_ccitt(&d, 1, init), crc_bitwise(&d, 1, init));
+        }
+    uint8_t buf[64];
+    uint32_t x = 12345u;
+    uint16_t a = 0xFFFFu, c = 0xFFFFu;
+    for (size_t n = 0; n <= sizeof buf; n++) {
+        for (size_t i = 0; i < n; i++) {
+            x = x * 1103515245u + 12345u;
+            buf[i] = (uint8_t)(x >> 16);
+        }
+        a = stride_crc16_ccitt(buf, n, a);
+        c = crc_bitwise(buf, n, c);
+        assert_int_equal(a, c);
+    }
+}
+
 static void round_trip_every_dlc(void **state)
 {
     (void)state;
@@ -157,6 +192,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(crc_check_value),
+        cmocka_unit_test(crc_matches_bitwise),
         cmocka_unit_test(round_trip_every_dlc),
         cmocka_unit_test(encoder_refuses_invalid),
         cmocka_unit_test(corruption_is_counted_not_accepted),
