@@ -2,51 +2,22 @@
 #include "stride_math.h"
 #include <math.h>
 
-stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
-stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
-stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
-stride_vec3 stride_v3_scale(stride_vec3 a, float s) { return stride_v3(a.x * s, a.y * s, a.z * s); }
-float stride_v3_dot(stride_vec3 a, stride_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-stride_vec3 stride_v3_cross(stride_vec3 a, stride_vec3 b)
-{
-    return stride_v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
-}
-float stride_v3_norm(stride_vec3 a) { return sqrtf(stride_v3_dot(a, a)); }
-
-stride_mat3 stride_m3_identity(void)
-{
-    stride_mat3 r = {{1, 0, 0, 0, 1, 0, 0, 0, 1}};
-    return r;
-}
-
-stride_mat3 stride_m3_mul(const stride_mat3 *a, const stride_mat3 *b)
-{
-    stride_mat3 r;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            r.m[3 * i + j] = a->m[3 * i] * b->m[j] + a->m[3 * i + 1] * b->m[3 + j] + a->m[3 * i + 2] * b->m[6 + j];
-    return r;
-}
-
-stride_mat3 stride_m3_transpose(const stride_mat3 *a)
-{
-    stride_mat3 r = {{a->m[0], a->m[3], a->m[6], a->m[1], a->m[4], a->m[7], a->m[2], a->m[5], a->m[8]}};
-    return r;
-}
-
-stride_vec3 stride_m3_apply(const stride_mat3 *a, stride_vec3 v)
-{
-    return stride_v3(a->m[0] * v.x + a->m[1] * v.y + a->m[2] * v.z,
-                     a->m[3] * v.x + a->m[4] * v.y + a->m[5] * v.z,
-                     a->m[6] * v.x + a->m[7] * v.y + a->m[8] * v.z);
-}
-
-stride_vec3 stride_m3_apply_t(const stride_mat3 *a, stride_vec3 v)
-{
-    return stride_v3(a->m[0] * v.x + a->m[3] * v.y + a->m[6] * v.z,
-                     a->m[1] * v.x + a->m[4] * v.y + a->m[7] * v.z,
-                     a->m[2] * v.x + a->m[5] * v.y + a->m[8] * v.z);
-}
+/* the external definitions of the header's inline functions (C11 6.7.4) */
+extern inline stride_vec3 stride_v3(float x, float y, float z);
+extern inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
+extern inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);
+extern inline stride_vec3 stride_v3_scale(stride_vec3 a, float s);
+extern inline float stride_v3_dot(stride_vec3 a, stride_vec3 b);
+extern inline stride_vec3 stride_v3_cross(stride_vec3 a, stride_vec3 b);
+extern inline float stride_v3_norm(stride_vec3 a);
+extern inline stride_mat3 stride_m3_identity(void);
+extern inline stride_mat3 stride_m3_mul(const stride_mat3 *a, const stride_mat3 *b);
+extern inline stride_mat3 stride_m3_transpose(const stride_mat3 *a);
+extern inline stride_vec3 stride_m3_apply(const stride_mat3 *a, stride_vec3 v);
+extern inline stride_vec3 stride_m3_apply_t(const stride_mat3 *a, stride_vec3 v);
+extern inline stride_pose stride_pose_identity(void);
+extern inline stride_pose stride_pose_mul(const stride_pose *a, const stride_pose *b);
+extern inline stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v);
 
 stride_mat3 stride_m3_axis_angle(stride_vec3 k, float angle)
 {
@@ -95,29 +66,10 @@ stride_vec3 stride_m3_log(const stride_mat3 *R)
     return stride_v3_scale(w, th / (2.0f * sinf(th)));
 }
 
-stride_pose stride_pose_identity(void)
-{
-    stride_pose p = {stride_m3_identity(), {0, 0, 0}};
-    return p;
-}
-
-stride_pose stride_pose_mul(const stride_pose *a, const stride_pose *b)
-{
-    stride_pose r;
-    r.R = stride_m3_mul(&a->R, &b->R);
-    r.p = stride_v3_add(stride_m3_apply(&a->R, b->p), a->p);
-    return r;
-}
-
 stride_pose stride_pose_inv(const stride_pose *a)
 {
     stride_pose r;
     r.R = stride_m3_transpose(&a->R);
     r.p = stride_v3_scale(stride_m3_apply(&r.R, a->p), -1.0f);
     return r;
-}
-
-stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v)
-{
-    return stride_v3_add(stride_m3_apply(&a->R, v), a->p);
 }

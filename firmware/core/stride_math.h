@@ -3,33 +3,78 @@
 #ifndef STRIDE_MATH_H
 #define STRIDE_MATH_H
 
+#include <math.h>
+
 typedef struct { float x, y, z; } stride_vec3;
 typedef struct { float m[9]; } stride_mat3; /* row-major: m[3*r + c] */
 typedef struct { stride_mat3 R; stride_vec3 p; } stride_pose;
 
-stride_vec3 stride_v3(float x, float y, float z);
-stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
-stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);
-stride_vec3 stride_v3_scale(stride_vec3 a, float s);
-float stride_v3_dot(stride_vec3 a, stride_vec3 b);
-stride_vec3 stride_v3_cross(stride_vec3 a, stride_vec3 b);
-float stride_v3_norm(stride_vec3 a);
-
-stride_mat3 stride_m3_identity(void);
-stride_mat3 stride_m3_mul(const stride_mat3 *a, const stride_mat3 *b);
-stride_mat3 stride_m3_transpose(const stride_mat3 *a);
-stride_vec3 stride_m3_apply(const stride_mat3 *a, stride_vec3 v);      /* a * v */
-stride_vec3 stride_m3_apply_t(const stride_mat3 *a, stride_vec3 v);    /* a^T * v */
 /* Rotation of angle about a unit axis (Rodrigues). */
 stride_mat3 stride_m3_axis_angle(stride_vec3 axis, float angle);
 stride_mat3 stride_m3_rpy(float roll, float pitch, float yaw);         /* Rz(yaw) Ry(pitch) Rx(roll) */
 void stride_m3_to_rpy(const stride_mat3 *R, float *roll, float *pitch, float *yaw);
 /* Rotation vector (axis * angle) of R, the log map; used for orientation errors. */
 stride_vec3 stride_m3_log(const stride_mat3 *R);
-
-stride_pose stride_pose_identity(void);
-stride_pose stride_pose_mul(const stride_pose *a, const stride_pose *b);
 stride_pose stride_pose_inv(const stride_pose *a);
-stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v);
+
+/* The small ones are inline (C11 inline functions, external definitions in stride_math.c):
+ * the kinematics, dynamics and gait call them tens of times a tick, and out of line each
+ * call also passed its matrices through memory. m3_apply is a * v, m3_apply_t a^T * v. */
+inline stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
+inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
+inline stride_vec3 stride_v3_scale(stride_vec3 a, float s) { return stride_v3(a.x * s, a.y * s, a.z * s); }
+inline float stride_v3_dot(stride_vec3 a, stride_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline stride_vec3 stride_v3_cross(stride_vec3 a, stride_vec3 b)
+{
+    return stride_v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+inline float stride_v3_norm(stride_vec3 a) { return sqrtf(stride_v3_dot(a, a)); }
+inline stride_mat3 stride_m3_identity(void)
+{
+    stride_mat3 r = {{1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    return r;
+}
+inline stride_mat3 stride_m3_mul(const stride_mat3 *a, const stride_mat3 *b)
+{
+    stride_mat3 r;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            r.m[3 * i + j] = a->m[3 * i] * b->m[j] + a->m[3 * i + 1] * b->m[3 + j] + a->m[3 * i + 2] * b->m[6 + j];
+    return r;
+}
+inline stride_mat3 stride_m3_transpose(const stride_mat3 *a)
+{
+    stride_mat3 r = {{a->m[0], a->m[3], a->m[6], a->m[1], a->m[4], a->m[7], a->m[2], a->m[5], a->m[8]}};
+    return r;
+}
+inline stride_vec3 stride_m3_apply(const stride_mat3 *a, stride_vec3 v)
+{
+    return stride_v3(a->m[0] * v.x + a->m[1] * v.y + a->m[2] * v.z,
+                     a->m[3] * v.x + a->m[4] * v.y + a->m[5] * v.z,
+                     a->m[6] * v.x + a->m[7] * v.y + a->m[8] * v.z);
+}
+inline stride_vec3 stride_m3_apply_t(const stride_mat3 *a, stride_vec3 v)
+{
+    return stride_v3(a->m[0] * v.x + a->m[3] * v.y + a->m[6] * v.z,
+                     a->m[1] * v.x + a->m[4] * v.y + a->m[7] * v.z,
+                     a->m[2] * v.x + a->m[5] * v.y + a->m[8] * v.z);
+}
+inline stride_pose stride_pose_identity(void)
+{
+    stride_pose p = {stride_m3_identity(), {0, 0, 0}};
+    return p;
+}
+inline stride_pose stride_pose_mul(const stride_pose *a, const stride_pose *b)
+{
+    stride_pose r;
+    r.R = stride_m3_mul(&a->R, &b->R);
+    r.p = stride_v3_add(stride_m3_apply(&a->R, b->p), a->p);
+    return r;
+}
+inline stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v)
+{
+    return stride_v3_add(stride_m3_apply(&a->R, v), a->p);
+}
 
 #endif
