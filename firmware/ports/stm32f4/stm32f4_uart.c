@@ -31,21 +31,31 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
  * 500 bytes a tick through here). */
 void stm32f4_uart_irq(stm32f4_uart *u)
 {
-    /* Runs for every byte the servo bus receives (some 320 a tick), so it takes one byte and
-     * returns: RXNE is a level, so a byte that landed meanwhile pends the interrupt again
-     * (at 2 Mbps the next byte is 5 us away, far longer than this). */
+    /* Runs for every byte the servo bus receives (some 320 a tick): 32-bit local indices, a
+     * short path for a byte that fits, and the bytes that landed meanwhile taken in the same
+     * entry (under QEMU the next byte is in the data register as soon as the last is read;
+     * at 2 Mbps on silicon it is 5 us away, and RXNE pends the interrupt again). */
     const uint32_t base = u->base;
-    const uint32_t sr = USART_SR(base);
+    uint32_t sr = USART_SR(base);
     if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        const uint8_t b = (uint8_t)USART_DR(base); /* SR then DR also clears an overrun */
-        const uint32_t head = u->rx_head, next = (head + 1u) & MASK;
-        if (sr & USART_SR_ORE) u->rx_overruns++;
-        if (next == u->rx_tail) { /* the reader cannot run while this does */
-            u->rx_overruns++;
-        } else {
-            u->rx[head] = b;
-            u->rx_head = next;
-        }
+        uint32_t head = u->rx_head;
+        const uint32_t tail = u->rx_tail; /* the reader cannot run while this does */
+        uint8_t *const rx = u->rx;
+        do {
+            const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
+            const uint32_t next = (head + 1u) & MASK;
+            if (__builtin_expect((sr & USART_SR_ORE) != 0u || next == tail, 0)) {
+                u->rx_overruns += ((sr & USART_SR_ORE) ? 1u : 0u) + (next == tail ? 1u : 0u);
+                if (next == tail) { /* ring full: the byte is lost */
+                    sr = USART_SR(base);
+                    continue;
+                }
+            }
+            rx[head] = (uint8_t)b;
+            head = next;
+            sr = USART_SR(base);
+        } while (sr & (USART_SR_RXNE | USART_SR_ORE));
+        u->rx_head = head;
     }
     if (USART_CR1(base) & USART_CR1_TXEIE) {
         uint32_t t = u->tx_tail;
