@@ -405,6 +405,32 @@ static void test_fast_reply_read_once_landed(void **st)
     assert_true(fabsf(stride_dxl_servo(&bus, 2)->q - 1.5707963f) < 1e-5f);
 }
 
+/* With rx_available, a fast reply cut short by a silent servo never reaches its length: it
+ * is left in the port's buffer until the read times out, then the retry's SYNC_READ finds
+ * who answers (the short reply's bytes are cleared first, not taken for feedback). */
+static void test_short_fast_reply_with_avail_retries(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020); add_servo(3, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0); add_cfg(3, 1020, 1, 0.0f, 0);
+    with_avail = true;
+    setup_bus(4000000);
+    booted();
+    S[2].silent = true;
+    stride_dxl_put32(&S[0].reg[132], 3072); /* +pi/2 */
+    uint32_t retries = stride_dxl_get_stats(&bus)->retries;
+    float q[3] = {0.0f, 0.0f, 0.0f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    assert_true(run(1000000) < 1000000);
+    assert_int_equal(stride_dxl_get_stats(&bus)->retries, retries + 1);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles_partial, 1);
+    assert_true(stride_dxl_servo(&bus, 0)->valid && stride_dxl_servo(&bus, 1)->valid);
+    assert_false(stride_dxl_servo(&bus, 2)->valid);
+    assert_int_equal(stride_dxl_servo(&bus, 2)->missed, 1);
+    assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
+    assert_int_equal(U.rx_pos, U.rx_len); /* everything that came was read */
+}
+
 static void test_efforts_only_when_given_and_pwm(void **st)
 {
     (void)st;
@@ -673,6 +699,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_joint_to_ticks_rounds_as_lroundf),
         cmocka_unit_test_setup(test_boot_configures, setup),
+        cmocka_unit_test_setup(test_short_fast_reply_with_avail_retries, setup),
         cmocka_unit_test_setup(test_boot_refuses_missing_and_wrong_model, setup),
         cmocka_unit_test_setup(test_cycle_units, setup),
         cmocka_unit_test_setup(test_efforts_only_when_given_and_pwm, setup),
