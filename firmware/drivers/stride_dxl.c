@@ -11,7 +11,11 @@
 #define FEEDBACK_ADDR 126u
 #define FEEDBACK_LEN 10u
 #define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
-#define RX_CHUNK 64u   /* bytes read from the UART at a time (the 64 of stride_hal_uart.rx_available) */
+#define RX_CHUNK 64u   /* bytes read from the UART at a time */
+#define RX_HOLD 512u   /* a fast reply is left in the port's buffer until it has all landed or this
+                          many bytes wait (stride_hal_uart.rx_available): 32 servos' reply fits */
+
+_Static_assert(STRIDE_DXL_MAX_SERVOS <= STRIDE_DXL_MAX_PARTS, "a fast reply's layout must hold every servo");
 
 enum { PH_IDLE = 0, PH_SEND, PH_DRAIN, PH_RECV, PH_DONE };
 enum { RP_NONE = 0, RP_SINGLE, RP_EACH, RP_FAST };
@@ -88,10 +92,25 @@ uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
     return bytes;
 }
 
+/* lroundf (half away from zero) without the library call, exactly: below 2^31 the
+ * truncation is exact and so is x - trunc(x) (it is below 1 and has no bits below x's). */
+static int32_t round_i32(float x)
+{
+    if (!(fabsf(x) < 2147483520.0f)) /* the largest float below 2^31 */
+        return (int32_t)lroundf(x);
+    int32_t i = (int32_t)x;
+    const float f = x - (float)i;
+    if (f >= 0.5f)
+        i++;
+    else if (f <= -0.5f)
+        i--;
+    return i;
+}
+
 int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q)
 {
     float angle = (float)s->direction * q + s->offset;
-    return (int32_t)lroundf(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
+    return round_i32(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
 }
 
 float stride_dxl_ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
@@ -129,6 +148,7 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
     for (int i = 0; i < cfg->n_servos; i++)
         if (!bus->cfg.servo[i].operating_mode)
             bus->cfg.servo[i].operating_mode = STRIDE_DXL_MODE_POSITION;
+    bus->same_layout = same_layout(bus->model, cfg->n_servos); /* the models are fixed from here */
     bus->uart = *uart;
     bus->clock = *clock;
     stride_dxl_decoder_init(&bus->dec);
@@ -226,7 +246,8 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             return;
         }
         stride_dxl_fast_part parts[STRIDE_DXL_MAX_SERVOS];
-        size_t ok = stride_dxl_fast_split(p, t->expect_len, t->n_expect, parts);
+        size_t ok = stride_dxl_fast_split_checked(p, t->expect_len, t->n_expect, parts,
+                                                  b->dec.fast_have ? b->dec.fast_crc : NULL);
         for (size_t k = 0; k < ok; k++) {
             int i = t->expect[k];
             if (parts[k].id != b->cfg.servo[i].id)
@@ -281,6 +302,8 @@ static bool txn_poll(stride_dxl_bus *b)
                 }
             }
             stride_dxl_decoder_reset(&b->dec);
+            /* a fast read's reply layout: its CRC check keeps what the split needs */
+            stride_dxl_decoder_expect_fast(&b->dec, t->expect_len, t->reply == RP_FAST ? t->n_expect : 0u);
             t->crc_at_start = b->dec.crc_errors;
             set_dir(b, STRIDE_UART_TX);
             t->t_start = now_us(b);
@@ -313,10 +336,10 @@ static bool txn_poll(stride_dxl_bus *b)
         bool wait = false;
         if (t->reply_bytes && b->uart.rx_available) {
             /* a fast read's one reply, of known length (a fast reply is not stuffed): read it
-             * once it has all landed, or a chunk of it is waiting; until then nothing could
-             * change but the decoder's searched mark */
+             * once it has all landed (or RX_HOLD bytes wait), then decode it whole in one go;
+             * until then nothing could change but the decoder's searched mark */
             size_t avail = b->uart.rx_available(b->uart.ctx);
-            wait = avail < RX_CHUNK && b->dec.len + avail < t->reply_bytes;
+            wait = avail < RX_HOLD && b->dec.len + avail < t->reply_bytes;
         }
         while (!wait) {
             size_t room = stride_dxl_decoder_room(&b->dec), cap = room < sizeof chunk ? room : sizeof chunk;
@@ -644,7 +667,7 @@ static stride_dxl_read_mode read_mode(const stride_dxl_bus *b)
 {
     if (b->cfg.read_mode != STRIDE_DXL_READ_AUTO)
         return b->cfg.read_mode;
-    return same_layout(b->model, b->cfg.n_servos) ? STRIDE_DXL_READ_FAST_SYNC : STRIDE_DXL_READ_FAST_BULK;
+    return b->same_layout ? STRIDE_DXL_READ_FAST_SYNC : STRIDE_DXL_READ_FAST_BULK;
 }
 
 static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mode)
