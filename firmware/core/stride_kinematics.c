@@ -137,21 +137,31 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     float C = stride_v3_norm(r);
     float A = g->thigh, B = g->shank;
     if (C > A + B + REACH_TOL || C < fabsf(A - B) - REACH_TOL || C < 1e-6f) return 0;
-    float ck = (A * A + B * B - C * C) / (2.0f * A * B);
-    float interior = acosf(clampf(ck, -1.0f, 1.0f));
+    /* the angles come from acos / asin / atan2 of the geometry; the rotations composed from
+     * them use the cosines and sines those same ratios give, without calling sin and cos */
+    float ck = clampf((A * A + B * B - C * C) / (2.0f * A * B), -1.0f, 1.0f);
+    float interior = acosf(ck);
+    float si = sqrtf(fmaxf(0.0f, 1.0f - ck * ck));              /* sin(interior) = sin(pi - interior) */
     float knee = g->knee_bias0 - interior;                 /* 0 when straight, > 0 bent */
+    float kc = g->knee_bias_cos * ck + g->knee_bias_sin * si, ks = g->knee_bias_sin * ck - g->knee_bias_cos * si;
     float b = (r.z >= 0.0f ? 1.0f : -1.0f) * ((branch & 1) ? -1.0f : 1.0f);
+    float ryz = sqrtf(r.y * r.y + r.z * r.z);
     float ankle_roll = atan2f(b * r.y, b * r.z);
-    float sa = A * sinf(STRIDE_PI - interior) / C;
-    float alpha = asinf(clampf(sa, -1.0f, 1.0f));
-    float ankle_pitch = -atan2f(r.x, b * sqrtf(r.y * r.y + r.z * r.z)) - alpha;
+    float rc = ryz > 1e-9f ? b * r.z / ryz : 1.0f, rs = ryz > 1e-9f ? b * r.y / ryz : 0.0f;
+    float sa = clampf(A * si / C, -1.0f, 1.0f);
+    float alpha = asinf(sa), ca = sqrtf(fmaxf(0.0f, 1.0f - sa * sa));
+    float ankle_pitch = -atan2f(r.x, b * ryz) - alpha;
+    float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
+    float pc = bc * ca - bs * sa, ps = -(bs * ca + bc * sa);  /* of ankle_pitch */
+    float tc = kc * pc - ks * ps, ts = ks * pc + kc * ps;     /* of knee + ankle_pitch */
     /* hip rotation: R_hip = R_foot * Rx(roll)^T * Ry(knee + pitch)^T = Rz(y) Rx(r) Ry(p) */
-    stride_mat3 Rx = stride_m3_axis_angle(stride_v3(1, 0, 0), -ankle_roll);
-    stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), -(knee + ankle_pitch));
+    const stride_mat3 Rx = {{1.0f, 0.0f, 0.0f, 0.0f, rc, rs, 0.0f, -rs, rc}};
+    const stride_mat3 Ry = {{tc, 0.0f, -ts, 0.0f, 1.0f, 0.0f, ts, 0.0f, tc}};
     stride_mat3 t = stride_m3_mul(&foot.R, &Rx);
     stride_mat3 R = stride_m3_mul(&t, &Ry);
     float hy = atan2f(-R.m[1], R.m[4]);
-    float hr = atan2f(R.m[7], -R.m[1] * sinf(hy) + R.m[4] * cosf(hy));
+    /* -R1 sin(hy) + R4 cos(hy) with hy = atan2(-R1, R4) is hypot(R1, R4) */
+    float hr = atan2f(R.m[7], sqrtf(R.m[1] * R.m[1] + R.m[4] * R.m[4]));
     float hp = atan2f(-R.m[6], R.m[8]);
     if (branch & 2) { /* the other Euler solution of the same rotation */
         hy += STRIDE_PI;

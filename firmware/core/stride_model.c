@@ -155,7 +155,10 @@ static stride_model_status derive_leg(stride_model *m, int side)
     if (g->thigh < 1e-3f || g->shank < 1e-3f) return STRIDE_MODEL_ERR_LEG_GEOMETRY;
     /* interior angle at the knee when straight: pi for an in-line leg, less with knee offsets */
     float c = (g->thigh * g->thigh + g->shank * g->shank - g->length * g->length) / (2.0f * g->thigh * g->shank);
-    g->knee_bias0 = acosf(c > 1.0f ? 1.0f : (c < -1.0f ? -1.0f : c));
+    c = c > 1.0f ? 1.0f : (c < -1.0f ? -1.0f : c);
+    g->knee_bias0 = acosf(c);
+    g->knee_bias_cos = c;
+    g->knee_bias_sin = sqrtf(fmaxf(0.0f, 1.0f - c * c));
     int foot = m->leg[side][STRIDE_ANKLE_ROLL] + 1;
     stride_pose F = zero_pose(m, foot);
     stride_pose Finv = stride_pose_inv(&F);

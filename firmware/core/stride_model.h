@@ -107,6 +107,7 @@ typedef struct {
     stride_pose sole0;      /* sole frame in the pelvis frame at q = 0 */
     float thigh, shank;     /* |knee-hip|, |ankle-knee| */
     float knee_bias0;       /* interior angle offset hip-knee-ankle at q = 0 */
+    float knee_bias_cos, knee_bias_sin; /* of knee_bias0 (the IK seed composes angles without trig) */
     float length;           /* |ankle-hip| at q = 0 (fully straight) */
     float axis_sign[STRIDE_LEG_DOF]; /* +1/-1: joint axis along or against z,x,y,y,y,x */
     stride_vec3 ankle_in_foot; /* the ankle point in the foot body frame */
