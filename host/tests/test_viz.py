@@ -389,3 +389,14 @@ def test_robot_figure_colours_joints_by_torque(tmp_path, ref_robot, ref_core):
     assert cols[knee] == RED and cols[hip] == torque_colour(0.5)
     assert cols[ref_robot.legs["right"][3]] == (1.0, 1.0, 1.0)
     plots.save(fig, tmp_path / "robot.png")
+
+
+def test_the_dashboard_bench_replays_frames_the_catalogue_decodes():
+    """bench_viz's replayed telemetry is encoded with the link catalogue: a signal the DBC
+    gains must reach it (ServoStatus.fault once broke `make bench` at its last module)."""
+    from stride.benchmarks import bench_viz
+    from stride.link import catalogue as cat
+
+    frames = bench_viz._telemetry(21)
+    names = [cat.decode(can_id, data).name for can_id, data in frames]
+    assert names.count("ServoStatus") == 21 and "Heartbeat" in names

@@ -44,7 +44,7 @@ def _telemetry(n_joints: int) -> list[tuple[int, bytes]]:
         out.append(cat.encode("JointTorque", 1, joint=j, dynamic_torque=0.5, static_torque=0.3, ratio=0.4))
         out.append(cat.encode("JointStrength", 1, joint=j, positive=2.0, negative=2.0))
         out.append(cat.encode("ServoStatus", 1, joint=j, servo_id=j + 1, hw_error=0, temperature=40, voltage=12.0,
-                              position=0.1))
+                              position=0.1, fault=0))
     return out
 
 
