@@ -202,6 +202,13 @@ def test_comfort_clears_the_fatigued_backpack_walk_in_mujoco(ref_robot):
     assert not out["fell"] and out["steps_completed"] == out["steps_requested"] > 5, out
     late = [k for k in out["violation_steps"] if 5 < k < out["steps_requested"]]
     assert out["violation_steps"] and min(out["violation_steps"]) == 1 and not late, out
+    # the same per step in the summary (figure 7 as data): the first step's violations
+    # narrowed the steps after the next one (that one was planned and checked during the
+    # first); none from the sixth to the stopping step
+    steps = {c["step"]: c for c in out["comfort_steps"]}
+    assert steps[1]["violations"] > 0 and steps[1]["lateral_width"] == pytest.approx(ref_robot.gait["step_width"]), steps
+    assert steps[2]["lateral_width"] < ref_robot.gait["step_width"] - 0.002, steps
+    assert all(steps[k]["violations"] == 0 for k in range(6, out["steps_requested"])), steps
 
 
 def test_wind_is_met_by_leaning_into_it(ref_robot):

@@ -211,6 +211,12 @@ class Session:
             "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
             "final_state": self._state(),
             "final": {k: round(float(v), 4) for k, v in final.items()},
+            # the paper's figure 7 as data: per finished step, its violating ticks and the
+            # meta parameters comfort control gave the steps after it (the Comfort message)
+            "comfort_steps": [{"step": int(c["step"]), "violations": int(c["violations"]),
+                               **{k: round(float(c[k]), 4) for k in ("step_length", "foot_angle", "lateral_width",
+                                                                     "pelvis_height")}}
+                              for c in comfort],
             "sim_seconds": round(self.runner.sim_time, 3),
             "wall_seconds": round(wall, 3),
             "realtime_factor": round(self.runner.sim_time / wall, 2) if wall > 0 else None,
