@@ -18,6 +18,7 @@ from ..core import CoreModel
 from ..model import ModelError, load_robot
 from ..model.compiler import pack
 from ..native import REPO_ROOT
+from ..sim.landings import match_landings
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -74,18 +75,16 @@ def step_table(sess) -> list[dict]:
     reported while that step was under way."""
     rows = sess.telemetry.rows
     done = [(t, s) for t, name, s in rows if name == "FootprintDone" and int(s["outcome"]) == 0]
-    lands = {0: [l for l in sess.runner.referee.landings if l.side == 0],
-             1: [l for l in sess.runner.referee.landings if l.side == 1]}
-    used = {0: 0, 1: 0}
+    landings = sess.runner.referee.landings
+    match = match_landings([(t, int(s["foot"])) for t, s in done], [(l.t, l.side) for l in landings])
     viol = {}
     for _, name, s in rows:
         if name == "StrengthViolation":
             viol.setdefault(int(s["step"]), set()).add(int(s["joint"]))
     out, t_prev = [], 0.0
-    for k, (t, s) in enumerate(done, start=1):
+    for k, ((t, s), i) in enumerate(zip(done, match), start=1):
         side = int(s["foot"])
-        land = lands[side][used[side]] if used[side] < len(lands[side]) else None
-        used[side] += 1
+        land = None if i is None else landings[i]
         window = [(n, v) for tt, n, v in rows if t_prev <= tt <= t]
         ratio = max([v["worst_ratio"] for n, v in window if n == "Heartbeat"] or [0.0])
         bal = [math.hypot(v["bx"], v["by"]) for n, v in window if n == "Balance" and "bx" in v]

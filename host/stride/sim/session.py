@@ -18,6 +18,7 @@ from ..link.client import LinkError
 from ..link.operations import BY_NAME
 from ..model.spec import RobotDescription
 from . import scenarios
+from .landings import match_landings
 from .runner import SimRunner
 from .world import SimWorld
 
@@ -162,18 +163,15 @@ class Session:
     def summary(self) -> dict:
         ref = self.runner.referee
         done = self.steps_done()
-        # the k-th step of each foot lands as the k-th landing of that foot
-        by_side: dict[int, list] = {0: [], 1: []}
-        for land in ref.landings:
-            by_side[land.side].append(land)
-        used = {0: 0, 1: 0}
+        # each step is measured by its foot's last landing before that foot's next step
+        times = [t for t, name, s in self.telemetry.rows if name == "FootprintDone" and int(s["outcome"]) == 0]
+        match = match_landings([(t, int(s["foot"])) for t, s in zip(times, done)],
+                               [(land.t, land.side) for land in ref.landings])
         err_m, err_deg = 0.0, 0.0
         violation_steps: list[int] = []
-        for i, s in enumerate(done):
-            side = int(s["foot"])
-            if used[side] < len(by_side[side]):
-                land = by_side[side][used[side]]
-                used[side] += 1
+        for s, i in zip(done, match):
+            if i is not None:
+                land = ref.landings[i]
                 err_m = max(err_m, math.hypot(land.x - s["x"], land.y - s["y"]))
                 d = (land.yaw - s["heading"] + math.pi) % (2 * math.pi) - math.pi
                 err_deg = max(err_deg, abs(math.degrees(d)))
@@ -199,6 +197,8 @@ class Session:
             "steps_requested": requested,
             "steps_completed": len(done),
             "steps_landed": len(ref.landings),
+            # touch-downs beyond one a step (a foot set down, lifted and set down again)
+            "extra_touchdowns": len(ref.landings) - sum(i is not None for i in match),
             "footprint_error_m": round(err_m, 5),
             "footprint_error_deg": round(err_deg, 3),
             "zmp_inside_ratio": round(ref.zmp_inside_ratio, 4),

@@ -17,6 +17,8 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from ..sim.landings import match_landings
+
 
 class LogError(ValueError):
     pass
@@ -137,9 +139,9 @@ def _compose(base: tuple[float, float, float], rel: tuple[float, float, float]) 
 def steps(log: Log) -> list[Step]:
     """One Step per FootprintDone; requested from the Footprint command of the same seq
     (a relative one composed onto the previous step's reached pose), measured landings
-    matched k-th to k-th per foot (as the simulator's summary does)."""
+    matched as the simulator's summary does (sim.landings.match_landings)."""
     commands: dict[int, dict] = {}
-    landings: dict[int, list] = {0: [], 1: []}
+    landings: list[tuple[float, int, tuple[float, float, float]]] = []
     out: list[Step] = []
     pending: list[int] = []
     last: tuple[float, float, float] | None = None
@@ -148,7 +150,7 @@ def steps(log: Log) -> list[Step]:
         if m == "Footprint" and r.get("dir") == "host":
             commands[int(r["seq"])] = r
         elif m == "SimLanding":
-            landings[int(r["side"])].append((r["x"], r["y"], r["yaw"]))
+            landings.append((r["t"], int(r["side"]), (r["x"], r["y"], r["yaw"])))
         elif m == "StrengthViolation":
             # sent during the step in progress: it belongs to the next FootprintDone
             if int(r["joint"]) not in pending:
@@ -167,13 +169,10 @@ def steps(log: Log) -> list[Step]:
             pending = []
             if int(r["outcome"]) != 2:
                 last = reached
-    used = {0: 0, 1: 0}
-    for s in out:
-        if s.outcome == 2:
-            continue
-        if used[s.foot] < len(landings[s.foot]):
-            s.measured = landings[s.foot][used[s.foot]]
-        used[s.foot] += 1
+    taken = [s for s in out if s.outcome != 2]
+    for s, i in zip(taken, match_landings([(s.t, s.foot) for s in taken], [(t, f) for t, f, _ in landings])):
+        if i is not None:
+            s.measured = landings[i][2]
     return out
 
 
