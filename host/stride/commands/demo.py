@@ -130,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{r['step']:4d} {r['foot']:<5s} {req:>27s} {land:>27s} {err} {r['peak_torque_ratio']:15.2f} {bal}  {names}")
     print()
     for k, v in summary.items():
+        if k == "comfort_steps":   # per step, in the summary file (the table above has the steps)
+            continue
         print(f"{k:>20s}: {v}")
     (args.out / "demo-summary.json").write_text(json.dumps({"summary": summary, "steps": table}, indent=1))
     print(f"\nlog: {args.out / 'demo-telemetry.jsonl'}, summary: {args.out / 'demo-summary.json'}")
