@@ -74,7 +74,7 @@ def step_table(sess) -> list[dict]:
     """One row per completed step: requested and landed footprint, and what the firmware
     reported while that step was under way."""
     rows = sess.telemetry.rows
-    done = [(t, s) for t, name, s in rows if name == "FootprintDone" and int(s["outcome"]) == 0]
+    done = sess.steps_done_timed()
     landings = sess.runner.referee.landings
     match = match_landings([(t, int(s["foot"])) for t, s in done], [(l.t, l.side) for l in landings])
     viol = {}

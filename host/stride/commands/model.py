@@ -49,6 +49,16 @@ def compile_robot(path: str | Path) -> tuple:
     return robot, blob
 
 
+def _warn_stance(robot) -> None:
+    """The one-foot stiffness check (model.stance), on the firmware's own kinematics."""
+    try:
+        warnings = stance_warnings(robot)
+    except FileNotFoundError:
+        return   # libstride.so not built yet: compile_robot has said so
+    for w in warnings:
+        print(f"stride model: warning: {w}", file=sys.stderr)
+
+
 def run_compile(args: argparse.Namespace) -> int:
     try:
         robot, blob = compile_robot(args.path)
@@ -62,8 +72,7 @@ def run_compile(args: argparse.Namespace) -> int:
     if c_out:
         print(f"  C table: {c_out}")
     print(f"  model file: {blob_out}")
-    for w in stance_warnings(robot):
-        print(f"stride model: warning: {w}", file=sys.stderr)
+    _warn_stance(robot)
     return 0
 
 
@@ -79,6 +88,5 @@ def run_info(args: argparse.Namespace) -> int:
               f"[{jt.lower:+.2f}, {jt.upper:+.2f}] rad  strength +{j.strength_pos.c[0]:.2f}/-{j.strength_neg.c[0]:.2f} N.m")
     for k, v in robot.gait.items():
         print(f"  gait.{k} = {v:g}")
-    for w in stance_warnings(robot):
-        print(f"stride model: warning: {w}", file=sys.stderr)
+    _warn_stance(robot)
     return 0

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import CoreModel
+from .compiler import pack
 from .spec import RobotDescription
 
 G = 9.81
@@ -41,24 +43,20 @@ class RollStiffness:
                 f"(about {want} for {RATIO_WARN:.0f} x)")
 
 
-def ankle_roll_stiffness(robot: RobotDescription) -> list[RollStiffness]:
-    """Both ankle rolls, at the zero pose (legs straight)."""
-    n = len(robot.bodies)
-    R = [np.eye(3)] * n
-    p = [np.zeros(3)] * n
-    for b in range(1, n):
-        body = robot.bodies[b]
-        R[b] = R[body.parent] @ body.origin_R
-        p[b] = p[body.parent] + R[body.parent] @ body.origin_p
-    mass = np.array([b.inertial.mass for b in robot.bodies])
-    com = sum(m * (R[b] @ robot.bodies[b].inertial.com + p[b]) for b, m in enumerate(mass)) / mass.sum()
+def ankle_roll_stiffness(robot: RobotDescription, core: CoreModel | None = None) -> list[RollStiffness]:
+    """Both ankle rolls, at the zero pose (legs straight), from the firmware's own forward
+    kinematics of the compiled model (`core`, compiled here when not given)."""
+    core = core or CoreModel(pack(robot))
+    n = len(robot.joints)
+    bodies, com, _ = core.fk(np.eye(3), np.zeros(3), np.zeros(n))
+    mass = core.total_mass
     out = []
     for side in ("left", "right"):
         j = robot.joints[robot.legs[side][5]]
-        h = float(com[2] - p[j.index + 1][2])
-        out.append(RollStiffness(j.name, j.stiffness, float(mass.sum()) * G * max(h, 0.0), j.p_gain))
+        h = float(com[2] - bodies[j.index + 1][1][2])
+        out.append(RollStiffness(j.name, j.stiffness, mass * G * max(h, 0.0), j.p_gain))
     return out
 
 
-def stance_warnings(robot: RobotDescription) -> list[str]:
-    return [w for s in ankle_roll_stiffness(robot) if (w := s.warning())]
+def stance_warnings(robot: RobotDescription, core: CoreModel | None = None) -> list[str]:
+    return [w for s in ankle_roll_stiffness(robot, core) if (w := s.warning())]

@@ -157,16 +157,19 @@ class Session:
         return summary
 
     # --- results -------------------------------------------------------------------------------
+    def steps_done_timed(self) -> list[tuple[float, dict]]:
+        """(time, FootprintDone) of every step that reached its footprint."""
+        return [(t, s) for t, name, s in self.telemetry.rows if name == "FootprintDone" and int(s["outcome"]) == 0]
+
     def steps_done(self) -> list[dict]:
-        return [s for _, name, s in self.telemetry.rows if name == "FootprintDone" and int(s["outcome"]) == 0]
+        return [s for _, s in self.steps_done_timed()]
 
     def summary(self) -> dict:
         ref = self.runner.referee
-        done = self.steps_done()
+        timed = self.steps_done_timed()
+        done = [s for _, s in timed]
         # each step is measured by its foot's last landing before that foot's next step
-        times = [t for t, name, s in self.telemetry.rows if name == "FootprintDone" and int(s["outcome"]) == 0]
-        match = match_landings([(t, int(s["foot"])) for t, s in zip(times, done)],
-                               [(land.t, land.side) for land in ref.landings])
+        match = match_landings([(t, int(s["foot"])) for t, s in timed], [(land.t, land.side) for land in ref.landings])
         err_m, err_deg = 0.0, 0.0
         violation_steps: list[int] = []
         for s, i in zip(done, match):
