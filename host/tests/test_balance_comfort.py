@@ -11,7 +11,9 @@ MuJoCo simulation with the real firmware:
 
 from __future__ import annotations
 
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -192,6 +194,26 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
     assert off["zmp_inside_ratio"] < 0.9 and on["zmp_inside_ratio"] >= 0.95, (off, on)
     corr = [s for _, n, s in rows if n == "BalanceCorr"]
     assert corr and max(abs(s["pelvis_x"]) + abs(s["pelvis_y"]) for s in corr) > 0.003
+
+
+def test_stride_sim_switches_balance_off_and_sets_parameters(capsys):
+    """`stride sim --no-balance` is the run the balance claims compare against: the box
+    carried in a wind falls without balance control, from the command line. Bad --param
+    values are refused before anything runs, naming the parameter and what is wrong."""
+    from stride.cli import main as stride_main
+
+    assert stride_main(["sim", "--scenario", "carry", "--no-balance", "--param", "strength_scale=1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["fell"] and out["zmp_inside_ratio"] < 0.9, out
+    for bad, pattern in ((["--param", "alfa=1"], r"unknown parameter 'alfa'"),
+                         (["--param", "alpha=99"], r"alpha: 99 is outside \[0, 50\]"),
+                         (["--param", "alpha"], r"'alpha': expected NAME=VALUE"),
+                         (["--param", "beta=fast"], r"beta: 'fast' is not a number"),
+                         (["--no-comfort", "--realtime"], r"apply to lockstep runs")):
+        assert stride_main(["sim", "--scenario", "straight", *bad]) == 2, bad
+        captured = capsys.readouterr()
+        assert re.search(pattern, captured.err), (bad, captured.err)
+        assert captured.out == "", bad
 
 
 def test_comfort_clears_the_fatigued_backpack_walk_in_mujoco(ref_robot):

@@ -25,6 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--compare", metavar="NAME,NAME,...",
                    help="run several scenarios and print them side by side (e.g. load-15,load-30,load-45,load-60)")
     p.add_argument("--json", action="store_true", help="print the run's summary as one JSON object")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a firmware parameter before the run starts (repeatable; `stride console`'s "
+                        "`param` names, e.g. strength_scale=0.85)")
+    p.add_argument("--no-balance", action="store_true", help="run with balance control off (alpha = beta = 0)")
+    p.add_argument("--no-comfort", action="store_true", help="run with comfort control off (comfort_rate = 0)")
     p.add_argument("--record", type=Path, metavar="FILE.mp4", help="render the run to an MP4 video (off-screen)")
     p.add_argument("--snapshot", type=Path, metavar="DIR", help="a PNG per landed step into DIR")
     p.add_argument("--log", type=Path, metavar="FILE.jsonl",
@@ -38,9 +43,51 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def param_lines(args: argparse.Namespace) -> list[str]:
+    """The `param` console lines --param, --no-balance and --no-comfort stand for, checked
+    against the firmware's parameter table (name and range) before anything runs."""
+    from ..link import params as ptable
+
+    pairs: list[tuple[str, str]] = []
+    if args.no_balance:
+        pairs += [("alpha", "0"), ("beta", "0")]
+    if args.no_comfort:
+        pairs.append(("comfort_rate", "0"))
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise UserError(f"--param '{item}': expected NAME=VALUE, e.g. strength_scale=0.85")
+        pairs.append((name.strip(), value.strip()))
+    lines = []
+    for name, value in pairs:
+        try:
+            p = ptable.lookup(name)
+        except KeyError as exc:
+            raise UserError(f"--param: {exc.args[0]}") from None
+        try:
+            v = float(value)
+        except ValueError:
+            raise UserError(f"--param {name}: '{value}' is not a number") from None
+        if not (p.min <= v <= p.max):
+            raise UserError(f"--param {name}: {v:g} is outside [{p.min:g}, {p.max:g}] {p.unit}")
+        lines.append(f"param {p.name} {v:g}")
+    return lines
+
+
+def _with_params(sess, lines: list[str]):
+    """Parameters first: the firmware takes them in any state, so they hold from the first
+    command of a scenario or script on."""
+    sess.lines = lines + sess.lines
+    return sess
+
+
 def run(args: argparse.Namespace) -> int:
     from ..sim.session import ScriptError, scenario_session, script_session
 
+    extra = param_lines(args)
+    if extra and args.realtime:
+        raise UserError("--param, --no-balance and --no-comfort apply to lockstep runs; with --realtime set "
+                        "parameters from `stride console`")
     if args.realtime and args.target != "posix":
         raise UserError("--realtime runs the POSIX build; for the image in QEMU use `stride qemu` with mock servos")
     if args.realtime and not args.scenario and not args.script:
@@ -55,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     if args.realtime:
         raise UserError("--realtime runs interactively; scenarios and scripts run in lockstep (drop --realtime)")
     if args.compare:
-        return compare(args)
+        return compare(args, extra)
     if not args.scenario and not args.script:
         raise UserError("give --scenario NAME, --script FILE, --compare NAMES or --realtime")
     try:
@@ -64,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
                 else script_session(args.script, robot, target=args.target))
     except (ModelError, ScriptError, KeyError) as exc:
         raise UserError(str(exc)) from None
+    _with_params(sess, extra)
     recorder = None
     if args.record or args.snapshot:
         from ..sim.record import Recorder
@@ -102,7 +150,7 @@ COLUMNS = (("scenario", "{}"), ("fell", "{}"), ("steps", "{}"), ("step length m"
            ("violation steps", "{}"), ("stopped", "{}"))
 
 
-def compare(args: argparse.Namespace) -> int:
+def compare(args: argparse.Namespace, extra: list[str] = ()) -> int:
     """The paper's figure 8 as a table: each scenario's outcome and the parameters comfort and
     balance control ended with, side by side."""
     from ..sim.scenarios import SCENARIOS
@@ -118,7 +166,7 @@ def compare(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     rows = []
     for name in names:
-        with scenario_session(name, robot) as sess:
+        with _with_params(scenario_session(name, robot), list(extra)) as sess:
             s = sess.run()
             if args.log:   # a folder here: one log per scenario, for `stride plot` (figures 7 and 8)
                 sess.write_log(args.log / f"{name}.jsonl")
