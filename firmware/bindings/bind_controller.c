@@ -69,7 +69,7 @@ enum {
     R_BX, R_BY, R_BZ, R_ZMP_ERR_X, R_ZMP_ERR_Y, R_PELVIS_X, R_PELVIS_Y, R_TORSO_ROLL, R_TORSO_PITCH,
     R_LEN_SCALE, R_DZ, R_WIDTH_SCALE, R_LAST_SWAY, R_GAVE_UP, R_STEPS_ENDED, R_LAST_VIOL,
     R_STEP_LENGTH, R_FOOT_ANGLE, R_WIDTH, R_PELVIS_HEIGHT,
-    R_COM_X, R_COM_Y, R_COM_Z, R_ZMP_X, R_ZMP_Y, R_ZMP_VALID, R_BASE_X, R_BASE_Y, R_BASE_Z, R_WORST_JOINT, R_OVERLOAD, R_IK_SOLVES, R_SYNC_CHECKS, R_LEAN, R_LEAN_NOW,
+    R_COM_X, R_COM_Y, R_COM_Z, R_ZMP_X, R_ZMP_Y, R_ZMP_VALID, R_BASE_X, R_BASE_Y, R_BASE_Z, R_WORST_JOINT, R_OVERLOAD, R_IK_SOLVES, R_SYNC_CHECKS, R_LEAN, R_LEAN_NOW, R_SWAY_SCALE, R_COM_SHARE,
     R_Q /* then n_joints targets, tau, static tau, available +, available - */
 };
 
@@ -113,6 +113,8 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     row[R_SYNC_CHECKS] = (float)c->gait.sync_checks;
     row[R_LEAN] = fmaxf(c->cf.lean[0], c->cf.lean[1]);
     row[R_LEAN_NOW] = stride_comfort_lean(&c->cf, &c->out);
+    row[R_SWAY_SCALE] = c->cf.sway_scale;
+    row[R_COM_SHARE] = c->gait.com_share;
     for (int j = 0; j < m->n_joints; j++) {
         row[R_Q + j] = c->q_target[j];
         row[R_Q + m->n_joints + j] = c->dyn.tau[j];

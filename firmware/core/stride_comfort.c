@@ -39,6 +39,7 @@ void stride_comfort_reset(stride_comfort *cf)
     cf->dz = 0.0f;
     cf->width_scale = 1.0f;
     cf->lean[0] = cf->lean[1] = 0.0f;
+    cf->sway_scale = 1.0f;
     cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
     cf->viol_hip_roll[0] = cf->viol_hip_roll[1] = 0;
     cf->worst = 0.0f;
@@ -60,7 +61,9 @@ static int at_limits(const stride_comfort *cf, float w)
     int sag = cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f;
     int lat = (cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f) &&
               (cf->viol_hip_roll[0] == 0 || cf->lean[0] >= cf->lean_max - 1e-5f) &&
-              (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f);
+              (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f) &&
+              (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] == 0 || cf->lean_max <= 0.0f ||
+               cf->sway_scale >= STRIDE_COMFORT_SWAY_MAX - 1e-5f);
     return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
@@ -97,6 +100,15 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             if (cf->viol_hip_roll[s] == 0) continue;
             cf->lean[s] = fminf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
         }
+        if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->lean_max > 0.0f) {
+            /* and sway further over the stance foot: the whole body's centre of mass closer
+             * above the stance hip (both sides: the sway is one amplitude). Like the lean,
+             * only with a waist roll joint: the variant without one, pushed from the side,
+             * fell swaying further where, not swaying, comfort stopped it safely */
+            const float smax = STRIDE_COMFORT_SWAY_MAX;
+            const float rs = fminf(1.0f, 2.0f * r);
+            cf->sway_scale = fminf(smax, cf->sway_scale + rs * (smax - 1.0f) + 0.5f * rs * (smax - cf->sway_scale));
+        }
     } else {
         cf->stuck_steps = 0;
         if (cf->clean_steps < 0xFFFF) cf->clean_steps++;
@@ -104,6 +116,8 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             cf->len_scale += RELAX_SHARE * (1.0f - cf->len_scale);
             cf->dz -= RELAX_SHARE * cf->dz;
             cf->width_scale += RELAX_SHARE * (1.0f - cf->width_scale);
+            cf->sway_scale += RELAX_SHARE * (1.0f - cf->sway_scale);
+            if (cf->sway_scale - 1.0f < 1e-3f) cf->sway_scale = 1.0f;
             for (int s = 0; s < 2; s++) {
                 cf->lean[s] -= RELAX_SHARE * cf->lean[s];
                 if (cf->lean[s] < 1e-4f) cf->lean[s] = 0.0f;
@@ -156,6 +170,7 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
     run->v[STRIDE_GP_PELVIS_HEIGHT] = clampf(user->v[STRIDE_GP_PELVIS_HEIGHT] + cf->dz, lo, hi);
     float w = user->v[STRIDE_GP_STEP_WIDTH];
     run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(width_floor(cf, w), w * cf->width_scale);
+    run->v[STRIDE_GP_SWAY] = user->v[STRIDE_GP_SWAY] * cf->sway_scale;
 }
 
 float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)

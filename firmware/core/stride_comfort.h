@@ -6,7 +6,8 @@
  * less sideways sway; one at a stance hip roll also leans the trunk over that stance hip
  * during the step, as people do with weak hip abductors or a heavy load: the hip roll carries
  * the body above it about the lever from its centre of mass out to the hip, which neither
- * the step's length, width nor the knee changes), and relaxes back towards the user's values when steps stay well inside
+ * the step's length, width nor the knee changes; and it sways the pelvis a little further
+ * over the stance foot, which shortens that lever for the whole body), and relaxes back towards the user's values when steps stay well inside
  * strength (the load went away). It also narrows the next step when the last one swayed too
  * much (stride_balance's measurement). When even its limits leave violations step after
  * step, the load is more than the servos can carry: it asks the controller to stop in double
@@ -19,6 +20,7 @@
 #include "stride_gait.h"
 
 #define STRIDE_COMFORT_GIVE_UP 3   /* severe violating steps at the adaptation limits before stopping */
+#define STRIDE_COMFORT_SWAY_MAX 1.12f /* most the sway is widened for a stance hip roll */
 #define STRIDE_COMFORT_SEVERE 1.8f /* required / continuous strength counted severe: near stall (the default
                                       continuous-duty derating is half of stall) */
 
@@ -33,6 +35,7 @@ typedef struct {
     float width_scale;     /* lateral width factor from sway */
     float lean[2];         /* rad: trunk lean over each side's stance hip (left, right), 0..lean_max */
     float lean_max;
+    float sway_scale;      /* sideways sway factor for a stance hip roll, 1..STRIDE_COMFORT_SWAY_MAX */
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */

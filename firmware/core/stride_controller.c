@@ -30,8 +30,8 @@ int stride_ctl_param_ok(const stride_controller *c, int index, float value)
 
 /* The parameters the gait runs on: the user's, the meta ones as comfort control adapted
  * them (latched by the gait at step boundaries), plus balance control's micro correction. */
-static const int8_t comfort_meta[4] = {STRIDE_GP_STEP_LENGTH, STRIDE_GP_FOOT_ANGLE, STRIDE_GP_STEP_WIDTH,
-                                        STRIDE_GP_PELVIS_HEIGHT};
+static const int8_t comfort_meta[STRIDE_CTL_COMFORT_META] = {STRIDE_GP_STEP_LENGTH, STRIDE_GP_FOOT_ANGLE, STRIDE_GP_STEP_WIDTH,
+                                                    STRIDE_GP_PELVIS_HEIGHT, STRIDE_GP_SWAY};
 
 /* Take comfort's values for the meta parameters. Done only when no step is under way or
  * one has just begun: the next step is checked ahead (a few samples a tick) against the
@@ -41,13 +41,13 @@ static void latch_comfort(stride_controller *c)
 {
     stride_gait_params tmp = c->gp;
     stride_comfort_apply(c->m, &c->cf, &c->gp, &tmp);
-    for (int i = 0; i < 4; i++) c->comfort_meta[i] = tmp.v[comfort_meta[i]];
+    for (int i = 0; i < STRIDE_CTL_COMFORT_META; i++) c->comfort_meta[i] = tmp.v[comfort_meta[i]];
 }
 
 static void compose_run(stride_controller *c)
 {
     c->gp_run = c->gp;
-    for (int i = 0; i < 4; i++) c->gp_run.v[comfort_meta[i]] = c->comfort_meta[i];
+    for (int i = 0; i < STRIDE_CTL_COMFORT_META; i++) c->gp_run.v[comfort_meta[i]] = c->comfort_meta[i];
     /* comfort's trunk lean follows the step being taken (amplitude set at its start) */
     c->gp_run.v[STRIDE_GP_TORSO_ROLL] += stride_comfort_lean(&c->cf, &c->out);
     stride_balance_apply(&c->bal, c->gp_run.v);
@@ -112,6 +112,8 @@ void stride_ctl_estop(stride_controller *c)
     stride_ctl_fault(c, STRIDE_CTL_ERR_ESTOP);
 }
 
+static void size_sway(stride_controller *c);
+
 stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
 {
     c->errors &= (uint16_t)~mask;
@@ -124,6 +126,7 @@ stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
         latch_comfort(c);
         compose_run(c);
         stride_gait_init(c->m, &c->gait, &c->gp_run, &origin);
+        size_sway(c);
         c->hold = 0;
         reset_motion(c);
         c->state = STRIDE_CTL_IDLE;
@@ -241,6 +244,15 @@ static float leg_overload(const stride_controller *c)
     return legs;
 }
 
+/* A load changed: the gait sizes its sideways sway for the loaded body (a backpack on the
+ * torso moves with the pelvis, so more of the centre of mass follows it), from the next step
+ * it plans; set-up takes the bare body's again after a fault, then this for the loads. */
+static void size_sway(stride_controller *c)
+{
+    stride_dyn_bodies(c->m, &c->payload, &c->dyn);
+    stride_gait_measure_com(c->m, &c->gait, &c->gp_run, c->dyn.mass, c->dyn.com);
+}
+
 /* A load or force changed: estimate again now, on the last tick's pose, so that a walk
  * requested before the next tick is judged with it. */
 static void reestimate(stride_controller *c)
@@ -267,6 +279,7 @@ stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, in
         if (k < 0) r = STRIDE_CTL_FULL;
         else c->load_slot[slot] = (int8_t)k;
     }
+    size_sway(c);
     reestimate(c);
     return r;
 }

@@ -49,12 +49,14 @@ typedef enum {
 #define STRIDE_CTL_ERR_IK (1u << 9)
 #define STRIDE_CTL_ERR_NUMERIC (1u << 10) /* a non-finite target was caught and held */
 
+#define STRIDE_CTL_COMFORT_META 5 /* meta parameters comfort control sets */
+
 typedef struct {
     const stride_model *m;
     stride_gait_params gp;                  /* the user's parameters (from the link's) */
     stride_gait_params gp_run;              /* what the gait runs on: gp + balance + comfort */
-    float comfort_meta[4];                  /* comfort's step length, foot angle, width, pelvis
-                                               height, latched when a step begins */
+    float comfort_meta[STRIDE_CTL_COMFORT_META]; /* comfort's step length, foot angle, width,
+                                               pelvis height, sway, latched when a step begins */
     stride_gait gait;
     stride_gait_out out;
     stride_kin kin;

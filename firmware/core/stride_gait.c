@@ -167,7 +167,8 @@ static stride_floor_pose uncorrected_frame(const stride_gait *g, int stance_side
 }
 
 #define PLACE_FLAT_COS 0.985f /* cos 10 deg */
-#define PLACE_STEP_M 0.004f    /* most a step's target moves for placement, m */
+#define PLACE_STEP_M 0.004f    /* most a step's target moves for placement, m, */
+#define PLACE_STEP_PROP 0.05f  /* plus this share of the swing foot's travel forward */
 #define PLACE_STEP_RAD 0.01f   /* and rad */
 
 /* A user-frame footprint aimed in the generator's frame through xf, its reach relative to
@@ -179,17 +180,21 @@ static stride_footprint aim(const stride_gait *g, const stride_floor_pose *xf, c
     stride_footprint r = fp_to_gen(xf, f);
     if (xf->x == 0.0f && xf->y == 0.0f && xf->yaw == 0.0f) return r;
     stride_floor_pose t = {r.x, r.y, r.yaw};
-    /* at most PLACE_STEP_M / _RAD away from the step as requested relative to its stance
-     * foot's request: a large error is taken back over several steps, each close to the
-     * step the planner checked */
+    /* at most PLACE_STEP_M (plus PLACE_STEP_PROP of the swing foot's forward travel: a loaded
+     * robot's long steps land short by a share of their length) / PLACE_STEP_RAD away from
+     * the step as requested relative to its stance foot's request: a large error is taken
+     * back over several steps, each close to the step the planner checked */
     stride_floor_pose fb = uncorrected_frame(g, 1 - f->foot, stance);
     stride_floor_pose uf = {f->x, f->y, f->yaw};
     stride_floor_pose u = stride_floor_compose(&fb, &uf);
     stride_floor_pose d = stride_floor_relative(&u, &t);
     float dl = hypotf(d.x, d.y);
-    if (dl > PLACE_STEP_M) {
-        d.x *= PLACE_STEP_M / dl;
-        d.y *= PLACE_STEP_M / dl;
+    const stride_floor_pose *rs = &g->req[1 - f->foot], *rw = &g->req[f->foot];
+    const float reach = (f->x - rw->x) * cosf(rs->yaw) + (f->y - rw->y) * sinf(rs->yaw);
+    const float dmax = PLACE_STEP_M + PLACE_STEP_PROP * fabsf(reach);
+    if (dl > dmax) {
+        d.x *= dmax / dl;
+        d.y *= dmax / dl;
     }
     d.yaw = clampf(d.yaw, -PLACE_STEP_RAD, PLACE_STEP_RAD);
     t = stride_floor_compose(&u, &d);
@@ -753,8 +758,14 @@ static void standing_feet(const stride_gait *g, const stride_gait_params *p, str
 }
 
 /* How this model's centre of mass follows the pelvis sideways with the feet planted, and how
- * high it is, from two standing poses (set-up only): the sway is sized from them. */
+ * high it is, from two standing poses: the sway is sized from them. */
 static void measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p)
+{
+    stride_gait_measure_com(m, g, p, NULL, NULL);
+}
+
+void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p, const float *mass,
+                             const stride_vec3 *com)
 {
     stride_floor_pose feet[2];
     standing_feet(g, p, feet);
@@ -777,12 +788,23 @@ static void measure_com(const stride_model *m, stride_gait *g, const stride_gait
         q.y += cosf(mid.yaw) * delta * (float)i;
         if (compose(m, &q, ZERO_MICRO, 0.0f, soles, kin.q, &kin.base, &g->ik_solves) != STRIDE_IK_OK) return;
         stride_kin_forward(m, &kin);
-        stride_kin_com(m, &kin);
-        c[i] = kin.com;
+        if (!mass || !com) {
+            stride_kin_com(m, &kin);
+            c[i] = kin.com;
+            continue;
+        }
+        stride_vec3 acc = stride_v3(0, 0, 0);
+        float total = 0.0f;
+        for (int b = 0; b < m->n_bodies; b++) {
+            acc = stride_v3_add(acc, stride_v3_scale(stride_pose_apply(&kin.body[b], com[b]), mass[b]));
+            total += mass[b];
+        }
+        if (!(total > 0.0f)) return;
+        c[i] = stride_v3_scale(acc, 1.0f / total);
     }
     float share = (-(c[1].x - c[0].x) * sinf(mid.yaw) + (c[1].y - c[0].y) * cosf(mid.yaw)) / delta;
     g->com_share = clampf(share, 0.2f, 1.5f);
-    g->com_height = c[0].z;
+    if (!mass) g->com_height = c[0].z;
 }
 
 void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)

@@ -220,6 +220,13 @@ void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_p
 /* Start already standing (feet side by side at step_width about `origin`). */
 void stride_gait_init_standing(const stride_model *m, stride_gait *g, const stride_gait_params *p,
                                const stride_floor_pose *origin);
+/* Size the sideways sway again for these body masses and centres of mass (body frames; the
+ * bodies with their loads, stride_dyn_bodies), or the model's own when NULL: com_share, how
+ * much of the centre of mass moves with the pelvis. The pendulum height (com_height) is the
+ * bare body's in both cases (measured in MuJoCo, sizing it for a backpack too shrinks the
+ * sway past what the loaded robot needs). Steps planned from now on use them. */
+void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p, const float *mass,
+                             const stride_vec3 *com);
 int stride_gait_stand_up(const stride_model *m, stride_gait *g, const stride_gait_params *p);
 int stride_gait_sit_down(const stride_model *m, stride_gait *g);
 

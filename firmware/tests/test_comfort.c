@@ -4,7 +4,8 @@
  * below the feet's clearance; clean steps relax back to the user's values; severe violations
  * with nothing left to adapt give up after STRIDE_COMFORT_GIVE_UP steps, mild ones never do;
  * lateral sway beyond the limit narrows the next step; hip-roll violations lean the trunk over
- * the stance foot during the step, on the side that overloaded only, ankle-roll ones do not. */
+ * the stance foot during the step, on the side that overloaded only, ankle-roll ones do not,
+ * and sway the pelvis further over the stance foot (only with a waist roll joint). */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -231,6 +232,38 @@ static void one_sided_lean(void **state)
     assert_float_equal(stride_comfort_lean(&cf, &out), cf.lean[1], 1e-6f);
 }
 
+static void hip_roll_violations_widen_the_sway(void **state)
+{
+    (void)state;
+    const float S = user.v[STRIDE_GP_SWAY];
+    /* ankle rolls alone: the sway stays the user's */
+    step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_SWAY], S, 0.0f);
+    /* a hip roll: further over the stance foot, step by step up to the limit */
+    n_hip = 1;
+    float last = 1.0f;
+    for (int k = 0; k < 3; k++) {
+        step(10, 0, 1, 1.1f, 0.0f);
+        assert_true(cf.sway_scale > last && cf.sway_scale <= STRIDE_COMFORT_SWAY_MAX);
+        assert_float_equal(run.v[STRIDE_GP_SWAY], S * cf.sway_scale, 1e-6f);
+        last = cf.sway_scale;
+    }
+    for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.sway_scale, STRIDE_COMFORT_SWAY_MAX, 1e-6f);
+    /* clean steps: back to the user's sway */
+    n_hip = 0;
+    for (int k = 0; k < 60; k++) step(0, 0, 0, 0.5f, 0.0f);
+    assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_SWAY], S, 0.0f);
+    /* a robot without a waist roll joint (no lean either): the sway is left alone */
+    cf.lean_max = 0.0f;
+    n_hip = 3;
+    for (int k = 0; k < 5; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
+    assert_float_equal(cf.lean[0] + cf.lean[1], 0.0f, 0.0f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -243,6 +276,7 @@ int main(void)
         cmocka_unit_test_setup(rate_zero_switches_comfort_off, fresh),
         cmocka_unit_test_setup(hip_roll_violations_lean_the_trunk, fresh),
         cmocka_unit_test_setup(one_sided_lean, fresh),
+        cmocka_unit_test_setup(hip_roll_violations_widen_the_sway, fresh),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

@@ -19,7 +19,8 @@ FIELDS = ("state", "mode", "support", "phase", "steps", "errors", "nviol", "wors
           "len_scale", "dz", "width_scale", "last_sway", "gave_up", "steps_ended", "last_viol",
           "step_length", "foot_angle", "width", "pelvis_height",
           "com_x", "com_y", "com_z", "zmp_x", "zmp_y", "zmp_valid", "base_x", "base_y", "base_z",
-          "worst_joint", "overload", "ik_solves", "sync_checks", "lean", "lean_now")
+          "worst_joint", "overload", "ik_solves", "sync_checks", "lean", "lean_now",
+          "sway_scale", "com_share")
 
 
 class ControllerError(RuntimeError):

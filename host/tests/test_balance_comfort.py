@@ -127,10 +127,10 @@ def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_cor
 
 def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, ref_core):
     """Walking comfortably (strength_scale 0.85) with the 45 % backpack: the stance hip roll
-    overloads in the first steps; comfort leans the trunk over the stance hip (and narrows
-    the step), and from the third step on no step violates until the walk's last, stopping
-    step (its long closing double stance brakes the sideways sway, a stance hip-roll peak no
-    earlier step shows, docs/balance-comfort.md)."""
+    overloads in the first steps; comfort leans the trunk over the stance hip, sways the
+    pelvis further over the stance foot (and narrows the step), and from the fifth step on no
+    step violates until the walk's last, stopping step (its long closing double stance brakes
+    the sideways sway, a stance hip-roll peak no earlier step shows, docs/balance-comfort.md)."""
     c = standing(ref_core, strength_scale=0.85)
     c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
     c.tick(20)
@@ -138,8 +138,26 @@ def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, r
     ends = walk(c, ref_robot, 12 * L)
     viol = [e["last_viol"] for e in ends[1:]]          # ends[k] closes step k (ends[0]: the walk began)
     assert viol[0] > 0, viol
-    assert all(v == 0 for v in viol[2:-1]), viol
+    assert all(v == 0 for v in viol[4:-1]), viol
     assert 0.0 < ends[-1]["lean"] <= 0.08 and not ends[-1]["gave_up"]
+    assert 1.0 < ends[-1]["sway_scale"] <= 1.12 + 1e-6, ends[-1]["sway_scale"]
+
+
+def test_the_sway_is_sized_for_the_declared_load(ref_robot, ref_core):
+    """A declared load changes how much of the centre of mass moves with the pelvis (a
+    backpack on the torso moves with it), so the gait sizes its sideways sway for the loaded
+    body from the next step it plans; taking the load off gives the bare body's sizing back."""
+    c = standing(ref_core)
+    bare = c.row()["com_share"]
+    assert 0.5 < bare < 1.5, bare
+    last = bare
+    for share in (0.15, 0.45):   # the reference robot: 0.80 bare, 0.83 and 0.86 loaded
+        c.load(0, ref_robot.torso_body, share * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+        loaded = c.row()["com_share"]
+        assert loaded > last + 0.01, (share, last, loaded)
+        last = loaded
+    c.load(0, ref_robot.torso_body, 0.0, attach=False)
+    assert c.row()["com_share"] == pytest.approx(bare, abs=1e-6)
 
 
 def test_a_load_is_judged_before_the_next_tick(ref_robot, ref_core):
@@ -179,12 +197,13 @@ def run(name, robot, extra=()):
     return out, rows
 
 
-@pytest.mark.parametrize("name", ["load-45", "carry"])
-def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
-    """The 45 % backpack, and the box carried in a wind: with balance control switched off
-    (alpha = beta = 0) the robot falls; with it, it walks every step. (`wind` alone no longer
-    falls without it since each foot's double-stance share acts under its own sole:
-    test_wind_is_met_by_leaning_into_it.)"""
+def test_balance_control_keeps_the_loaded_robot_up(ref_robot):
+    """The 45 % backpack: with balance control switched off (alpha = beta = 0) the robot
+    falls; with it, it walks every step. (`wind` alone no longer falls without it since each
+    foot's double-stance share acts under its own sole: test_wind_is_met_by_leaning_into_it;
+    nor does `carry`, the box in a lighter wind, since the sway is sized for the loaded body:
+    docs/balance-comfort.md.)"""
+    name = "load-45"
     off, _ = run(name, ref_robot, ["param alpha 0", "param beta 0"])
     on, rows = run(name, ref_robot)
     assert off["fell"], off
@@ -197,12 +216,12 @@ def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
 
 
 def test_stride_sim_switches_balance_off_and_sets_parameters(capsys):
-    """`stride sim --no-balance` is the run the balance claims compare against: the box
-    carried in a wind falls without balance control, from the command line. Bad --param
-    values are refused before anything runs, naming the parameter and what is wrong."""
+    """`stride sim --no-balance` is the run the balance claims compare against: the 45 %
+    backpack falls without balance control, from the command line. Bad --param values are
+    refused before anything runs, naming the parameter and what is wrong."""
     from stride.cli import main as stride_main
 
-    assert stride_main(["sim", "--scenario", "carry", "--no-balance", "--param", "strength_scale=1", "--json"]) == 0
+    assert stride_main(["sim", "--scenario", "load-45", "--no-balance", "--param", "strength_scale=1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["fell"] and out["zmp_inside_ratio"] < 0.9, out
     for bad, pattern in ((["--param", "alfa=1"], r"unknown parameter 'alfa'"),
@@ -267,6 +286,27 @@ def test_load_table_like_the_papers_figure_8(ref_robot):
     bends = [r["final"]["torso_bend"] for r in walked]
     assert bends[0] < bends[1] < bends[2], bends
     assert runs["load-45"]["final"]["step_length"] <= runs["load-15"]["final"]["step_length"]
+
+
+@pytest.mark.parametrize("variant_name", ["short_no_arms", "knee_offset"])
+def test_the_heaviest_backpack_never_topples_other_robots(variant_name, tmp_path_factory):
+    """Figure 8's heaviest load on two other robots of the class, whose servos can carry it:
+    they walk it to the end (or stop safely with the reason), never fall. With the sway sized
+    for the bare body both fell sideways over the stance foot's outer edge."""
+    from conftest import VARIANTS
+    from model_variants import make_variant
+
+    from stride.model import load_robot
+
+    robot = load_robot(make_variant(tmp_path_factory.mktemp(variant_name), name=variant_name,
+                                    **VARIANTS[variant_name]))
+    out, _ = run("load-60", robot)
+    assert not out["fell"], out
+    if out["refused"]:
+        assert out["final_state"] == "standing", out
+    else:
+        assert out["steps_completed"] == out["steps_requested"] > 0, out
+        assert out["zmp_inside_ratio"] >= 0.9, out
 
 
 def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_boundaries(ref_robot, ref_core):
