@@ -74,7 +74,10 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
         results[target] = summary
     q, p = results["qemu"], results["posix"]
     assert not q["fell"] and q["steps_landed"] >= 2
-    assert q["steps_landed"] == p["steps_landed"] and q["steps_completed"] == p["steps_completed"]
+    # a foot that touches down twice within a few ticks (contact chatter on landing) counts
+    # as an extra touchdown; the two builds' float rounding may make one of them chatter
+    settled = {t: r["steps_landed"] - r["extra_touchdowns"] for t, r in results.items()}
+    assert settled["qemu"] == settled["posix"] and q["steps_completed"] == p["steps_completed"], (q, p)
     assert q["footprint_error_m"] == pytest.approx(p["footprint_error_m"], abs=1e-3)
 
 
