@@ -30,6 +30,7 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
     int wr = m->waist[STRIDE_WAIST_ROLL];
     if (wr >= 0) cf->lean_max = fminf(LEAN_MAX, 0.5f * fminf(m->joints[wr].upper, -m->joints[wr].lower));
     if (cf->lean_max < 0.0f) cf->lean_max = 0.0f;
+    cf->sway_max = 1.0f;
     stride_comfort_reset(cf);
 }
 
@@ -63,7 +64,7 @@ static int at_limits(const stride_comfort *cf, float w)
               (cf->viol_hip_roll[0] == 0 || cf->lean[0] >= cf->lean_max - 1e-5f) &&
               (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f) &&
               (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] == 0 || cf->lean_max <= 0.0f ||
-               cf->sway_scale >= STRIDE_COMFORT_SWAY_MAX - 1e-5f);
+               cf->sway_scale >= cf->sway_max - 1e-5f);
     return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
@@ -100,12 +101,14 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             if (cf->viol_hip_roll[s] == 0) continue;
             cf->lean[s] = fminf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
         }
-        if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->lean_max > 0.0f) {
+        if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->lean_max > 0.0f && cf->sway_max > 1.0f) {
             /* and sway further over the stance foot: the whole body's centre of mass closer
              * above the stance hip (both sides: the sway is one amplitude). Like the lean,
              * only with a waist roll joint: the variant without one, pushed from the side,
-             * fell swaying further where, not swaying, comfort stopped it safely */
-            const float smax = STRIDE_COMFORT_SWAY_MAX;
+             * fell swaying further where, not swaying, comfort stopped it safely. And only
+             * back up to the sway sized for the bare body (a loaded body's is narrower): a
+             * short heavy test robot, unloaded, widened it in turns and tipped over */
+            const float smax = cf->sway_max;
             const float rs = fminf(1.0f, 2.0f * r);
             cf->sway_scale = fminf(smax, cf->sway_scale + rs * (smax - 1.0f) + 0.5f * rs * (smax - cf->sway_scale));
         }
@@ -171,6 +174,13 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
     float w = user->v[STRIDE_GP_STEP_WIDTH];
     run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(width_floor(cf, w), w * cf->width_scale);
     run->v[STRIDE_GP_SWAY] = user->v[STRIDE_GP_SWAY] * cf->sway_scale;
+}
+
+void stride_comfort_sway_max(stride_comfort *cf, float share_bare, float share_loaded)
+{
+    float r = share_bare > 0.0f ? share_loaded / share_bare : 1.0f;
+    cf->sway_max = clampf(isfinite(r) ? r : 1.0f, 1.0f, STRIDE_COMFORT_SWAY_MAX);
+    if (cf->sway_scale > cf->sway_max) cf->sway_scale = cf->sway_max;
 }
 
 float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)

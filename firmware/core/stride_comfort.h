@@ -35,7 +35,10 @@ typedef struct {
     float width_scale;     /* lateral width factor from sway */
     float lean[2];         /* rad: trunk lean over each side's stance hip (left, right), 0..lean_max */
     float lean_max;
-    float sway_scale;      /* sideways sway factor for a stance hip roll, 1..STRIDE_COMFORT_SWAY_MAX */
+    float sway_scale;      /* sideways sway factor for a stance hip roll, 1..sway_max */
+    float sway_max;        /* the loaded body's sway back up to the bare body's (set by the
+                              controller with the loads, stride_comfort_sway_max), at most
+                              STRIDE_COMFORT_SWAY_MAX; 1 without loads */
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */
@@ -74,5 +77,9 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
  * step: over the stance foot, held through single support and turned over in the double
  * stances (eased over 0.3 of the step at each end; 0 at the step's ends). */
 float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out);
+
+/* The loads changed the gait's sway sizing (bare and loaded centre-of-mass shares): comfort
+ * may widen the sway for a stance hip roll back up to the bare body's, no further. */
+void stride_comfort_sway_max(stride_comfort *cf, float share_bare, float share_loaded);
 
 #endif

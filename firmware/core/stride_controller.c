@@ -251,6 +251,7 @@ static void size_sway(stride_controller *c)
 {
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_gait_measure_com(c->m, &c->gait, &c->gp_run, c->dyn.mass, c->dyn.com);
+    stride_comfort_sway_max(&c->cf, c->gait.com_share_bare, c->gait.com_share);
 }
 
 /* A load or force changed: estimate again now, on the last tick's pose, so that a walk

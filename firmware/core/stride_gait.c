@@ -777,8 +777,10 @@ void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride
     pn.z = p->v[STRIDE_GP_PELVIS_HEIGHT];
     pn.sx = p->v[STRIDE_GP_STYLE_PELVIS_X];
     pn.tp = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
-    g->com_share = 1.0f;
-    g->com_height = g->com_ref_pelvis = pn.z;
+    if (!mass) {   /* what the sway uses if the poses cannot be composed */
+        g->com_share = g->com_share_bare = 1.0f;
+        g->com_height = g->com_ref_pelvis = pn.z;
+    }
     float delta = 0.25f * fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
     stride_kin kin;
     stride_vec3 c[2];
@@ -804,7 +806,10 @@ void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride
     }
     float share = (-(c[1].x - c[0].x) * sinf(mid.yaw) + (c[1].y - c[0].y) * cosf(mid.yaw)) / delta;
     g->com_share = clampf(share, 0.2f, 1.5f);
-    if (!mass) g->com_height = c[0].z;
+    if (!mass) {
+        g->com_share_bare = g->com_share;
+        g->com_height = c[0].z;
+    }
 }
 
 void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)

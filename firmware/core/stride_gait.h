@@ -166,6 +166,7 @@ typedef struct {
     stride_step_limits lim;
     float H;                       /* standing height: pelvis origin above the sole, straight leg */
     float com_share;               /* sideways centre-of-mass motion per unit of pelvis motion (feet planted) */
+    float com_share_bare;          /* ... of the model alone (no loads) */
     float com_height, com_ref_pelvis; /* centre-of-mass height when standing at pelvis height com_ref_pelvis */
     uint8_t mode;
     uint32_t tick;

@@ -5,7 +5,8 @@
  * with nothing left to adapt give up after STRIDE_COMFORT_GIVE_UP steps, mild ones never do;
  * lateral sway beyond the limit narrows the next step; hip-roll violations lean the trunk over
  * the stance foot during the step, on the side that overloaded only, ankle-roll ones do not,
- * and sway the pelvis further over the stance foot (only with a waist roll joint). */
+ * and, carrying a load, sway the pelvis further over the stance foot (back up to the bare
+ * body's sway; only with a waist roll joint). */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -236,27 +237,48 @@ static void hip_roll_violations_widen_the_sway(void **state)
 {
     (void)state;
     const float S = user.v[STRIDE_GP_SWAY];
+    /* no loads declared: the sway is the one sized for this body, never widened */
+    n_hip = 3;
+    for (int k = 0; k < 5; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_SWAY], S, 0.0f);
+    stride_comfort_reset(&cf);
+    /* a backpack: the loaded body's sway is 0.86 / 0.80 narrower than the bare one's */
+    stride_comfort_sway_max(&cf, 0.80f, 0.86f);
+    const float smax = 0.86f / 0.80f;
+    assert_float_equal(cf.sway_max, smax, 1e-6f);
     /* ankle rolls alone: the sway stays the user's */
+    n_hip = 0;
     step(10, 0, 1, 1.1f, 0.0f);
     assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
     assert_float_equal(run.v[STRIDE_GP_SWAY], S, 0.0f);
-    /* a hip roll: further over the stance foot, step by step up to the limit */
+    /* a hip roll: further over the stance foot, step by step back up to the bare body's */
     n_hip = 1;
     float last = 1.0f;
-    for (int k = 0; k < 3; k++) {
+    for (int k = 0; k < 2; k++) {
         step(10, 0, 1, 1.1f, 0.0f);
-        assert_true(cf.sway_scale > last && cf.sway_scale <= STRIDE_COMFORT_SWAY_MAX);
+        assert_true(cf.sway_scale > last && cf.sway_scale <= smax);
         assert_float_equal(run.v[STRIDE_GP_SWAY], S * cf.sway_scale, 1e-6f);
         last = cf.sway_scale;
     }
     for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
-    assert_float_equal(cf.sway_scale, STRIDE_COMFORT_SWAY_MAX, 1e-6f);
+    assert_float_equal(cf.sway_scale, smax, 1e-6f);
     /* clean steps: back to the user's sway */
     n_hip = 0;
     for (int k = 0; k < 60; k++) step(0, 0, 0, 0.5f, 0.0f);
     assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
     assert_float_equal(run.v[STRIDE_GP_SWAY], S, 0.0f);
+    /* never more than STRIDE_COMFORT_SWAY_MAX, and a lighter load takes the excess back */
+    stride_comfort_sway_max(&cf, 0.5f, 1.0f);
+    assert_float_equal(cf.sway_max, STRIDE_COMFORT_SWAY_MAX, 0.0f);
+    n_hip = 2;
+    for (int k = 0; k < 30; k++) step(10, 0, 1, 1.1f, 0.0f);
+    assert_float_equal(cf.sway_scale, STRIDE_COMFORT_SWAY_MAX, 1e-6f);
+    stride_comfort_sway_max(&cf, 0.80f, 0.82f);
+    assert_float_equal(cf.sway_scale, 0.82f / 0.80f, 1e-6f);
     /* a robot without a waist roll joint (no lean either): the sway is left alone */
+    stride_comfort_reset(&cf);
+    stride_comfort_sway_max(&cf, 0.80f, 0.86f);
     cf.lean_max = 0.0f;
     n_hip = 3;
     for (int k = 0; k < 5; k++) step(10, 0, 1, 1.1f, 0.0f);
