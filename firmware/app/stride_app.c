@@ -65,6 +65,17 @@ static stride_link_result result_of(stride_ctl_result r, stride_fp_status fp)
     return STRIDE_RESULT_FAULT;
 }
 
+/* An overloaded refusal's detail: the leg joint that needs the most (index + 1, low byte;
+ * 0 when none) and its torque as a percentage of what its servo gives (high byte, at most
+ * 255), so the host can say which servo to relieve. */
+static uint16_t overload_detail(const stride_controller *c)
+{
+    if (c->overload_joint < 0) return 0u;
+    float pct = c->overload * 100.0f;
+    uint16_t hi = pct >= 255.0f ? 255u : (pct > 0.0f ? (uint16_t)(pct + 0.5f) : 0u);
+    return (uint16_t)((hi << 8) | (uint16_t)(c->overload_joint + 1));
+}
+
 static int moves(stride_link_cmd_kind k)
 {
     return k == STRIDE_CMD_POSTURE || k == STRIDE_CMD_FOOTPRINT || k == STRIDE_CMD_WALK_TO ||
@@ -159,7 +170,9 @@ static void dispatch(stride_app *a, const stride_link_cmd *cmd)
     if (r == STRIDE_CTL_OK &&
         (cmd->kind == STRIDE_CMD_WALK_TO || cmd->kind == STRIDE_CMD_PATH || cmd->kind == STRIDE_CMD_WALK_VELOCITY))
         a->plan_host_seq[(c->plan_seq >> 8) & 15u] = cmd->seq;
-    stride_link_ack(&a->link, cmd, result_of(r, fp), r == STRIDE_CTL_REFUSED ? (uint16_t)fp : 0u);
+    uint16_t detail = r == STRIDE_CTL_REFUSED ? (uint16_t)fp : 0u;
+    if (r == STRIDE_CTL_OVERLOADED) detail = overload_detail(c);
+    stride_link_ack(&a->link, cmd, result_of(r, fp), detail);
     if (cmd->kind == STRIDE_CMD_ESTOP) stride_link_flush(&a->link, STRIDE_RESULT_FAULT);
 }
 

@@ -74,6 +74,7 @@ static void reset_motion(stride_controller *c)
 void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_params *p)
 {
     memset(c, 0, sizeof *c);
+    c->overload_joint = -1;
     c->m = m;
     c->dt = 1.0f / m->gait.control_rate_hz;
     stride_gait_params_default(m, &c->gp);
@@ -226,9 +227,10 @@ void stride_ctl_stop(stride_controller *c)
 
 /* Standing: in single support one leg carries all, so the pose held on one foot alone
  * estimates what the first step will need (the largest leg joint's ratio). */
-static float leg_overload(const stride_controller *c)
+static float leg_overload(const stride_controller *c, int8_t *worst_joint)
 {
     float legs = 0.0f;
+    *worst_joint = -1;
     for (int side = 0; side < 2; side++) {
         for (int k = 0; k < STRIDE_LEG_DOF; k++) {
             int j = c->m->leg[side][k];
@@ -238,7 +240,10 @@ static float leg_overload(const stride_controller *c)
             /* against the servos' own strength: strength_scale chooses how comfortably to
              * walk (comfort control), not what the servos can carry */
             float r = av > 1e-6f ? fabsf(ts) / av * c->overload_scale : 0.0f;
-            if (r > legs) legs = r;
+            if (r > legs) {
+                legs = r;
+                *worst_joint = (int8_t)j;
+            }
         }
     }
     return legs;
@@ -262,7 +267,7 @@ static void reestimate(stride_controller *c)
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
     stride_dyn_ground(c->m, &c->kin, &c->dyn);
-    c->overload = leg_overload(c);
+    c->overload = leg_overload(c, &c->overload_joint);
 }
 
 stride_ctl_result stride_ctl_load(stride_controller *c, int slot, int attach, int body, float mass, stride_vec3 offset)
@@ -354,7 +359,9 @@ static void analyse(stride_controller *c, const stride_params *p)
     if (nviol > 0) c->violation_ticks++;
     c->worst_ratio = worst;
     c->overload_scale = scale;
-    c->overload = c->out.mode == STRIDE_GAIT_STANDING ? leg_overload(c) : 0.0f;
+    c->overload = 0.0f;
+    c->overload_joint = -1;
+    if (c->out.mode == STRIDE_GAIT_STANDING) c->overload = leg_overload(c, &c->overload_joint);
     c->overload_limit = p->v[STRIDE_P_OVERLOAD_LIMIT];
 }
 

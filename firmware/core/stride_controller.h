@@ -33,7 +33,8 @@ typedef enum {
     STRIDE_CTL_FAULTED,       /* the controller is in FAULT: clear errors first */
     STRIDE_CTL_BAD_INDEX,     /* load/force slot or link out of range */
     STRIDE_CTL_FULL,          /* load/force table full */
-    STRIDE_CTL_OVERLOADED     /* a walk refused: the declared loads need more than the legs' servos give */
+    STRIDE_CTL_OVERLOADED     /* a walk refused: the robot with its declared loads needs more than the legs'
+                                 servos give (overload_joint: the one that needs the most) */
 } stride_ctl_result;
 
 #define STRIDE_CTL_SLOTS 8
@@ -79,6 +80,7 @@ typedef struct {
                                                pose held on one foot alone, the single-support
                                                estimate a walk is checked against (again at once
                                                when a load or force changes) */
+    int8_t overload_joint;                  /* the leg joint that ratio belongs to, -1 when none */
     float overload_scale;                   /* strength_scale of the last analysed tick */
     float overload_limit;                   /* from the overload_limit parameter */
     /* measured joint angles (servo present positions), for the gait's placement feedback */

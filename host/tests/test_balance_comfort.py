@@ -275,6 +275,11 @@ def test_load_table_like_the_papers_figure_8(ref_robot):
         assert not out["fell"], out
         if out["refused"]:
             assert "overloaded" in out["refused"]["reason"] and out["final_state"] == "standing", out
+            # the refusal names the servo that needs the most, and how much of its strength
+            m = re.search(r"most loaded: (\w+), (\d+) % of its servo's strength", out["refused"]["reason"])
+            legs = {j.name for j in ref_robot.joints if j.name.startswith(("l_", "r_")) and "sh" not in j.name
+                    and "elbow" not in j.name}
+            assert m and m.group(1) in legs and int(m.group(2)) > 90, out["refused"]
         else:
             assert out["steps_completed"] == out["steps_requested"] > 0, out
             comfort = [s for _, n, s in rows if n == "Comfort"]
@@ -286,6 +291,21 @@ def test_load_table_like_the_papers_figure_8(ref_robot):
     bends = [r["final"]["torso_bend"] for r in walked]
     assert bends[0] < bends[1] < bends[2], bends
     assert runs["load-45"]["final"]["step_length"] <= runs["load-15"]["final"]["step_length"]
+
+
+def test_an_overloaded_refusal_names_the_joint():
+    """The board's overloaded refusal carries the most loaded leg joint (index + 1, low byte)
+    and its share of the servo's strength (percent, high byte); the client names the joint
+    when it knows the robot's joints, else gives its index."""
+    from stride.link import catalogue as cat
+    from stride.link.client import LinkClient
+
+    code = next(i for i in range(64) if cat.result_name(i) == "overloaded")
+    detail = (135 << 8) | (7 + 1)
+    names = [f"j{i}" for i in range(21)]
+    assert LinkClient._field("WalkTo", code, detail, names) == "most loaded: j7, 135 % of its servo's strength on one foot"
+    assert LinkClient._field("WalkTo", code, detail) == "most loaded: joint 7, 135 % of its servo's strength on one foot"
+    assert LinkClient._field("WalkTo", code, 0, names) is None
 
 
 @pytest.mark.parametrize("variant_name", ["short_no_arms", "knee_offset"])

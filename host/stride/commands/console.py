@@ -216,15 +216,26 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__.split("\n\n")[0])
     add_link_args(p)
     p.add_argument("--history", default=str(Path.home() / ".stride_history"), help="readline history file")
-    p.add_argument("--model", help="model folder for the `dashboard` view (default: the reference robot)")
+    p.add_argument("--model", help="model folder for the `dashboard` view (default: the reference robot); "
+                                   "given, refusals name the robot's joints")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    names = None
+    if args.model:   # before connecting: a bad model folder is reported without touching the link
+        from ..model import ModelError, load_robot
+
+        try:
+            names = [j.name for j in load_robot(args.model).joints]
+        except ModelError as exc:
+            print(f"stride console: {exc}", file=sys.stderr)
+            return 2
     try:
         client = connect(args.link, args.timeout)
     except LinkError as exc:
         return report("stride console", exc)
+    client.joint_names = names
     console = Console(client, model=args.model)
     interactive = sys.stdin.isatty()
     try:

@@ -39,7 +39,7 @@ RESULT_TEXT = {
     "unreachable": "the target cannot be reached",
     "fault": "the board is in fault: clear errors first",
     "torque_off": "servo torque is off: turn torque on first",
-    "overloaded": "the declared loads need more than the leg servos can give: lighten the load",
+    "overloaded": "the robot with its declared loads needs more than the leg servos can give: lighten the load",
 }
 
 

@@ -48,6 +48,8 @@ class LinkClient:
         the simulation, calling poll() as frames may arrive, until done() or `timeout`
         simulated seconds passed, returning done(). No threads then: the run is deterministic."""
         self.transport = transport
+        # the robot's joint names, when the caller has its model: refusals then name a joint
+        self.joint_names: list[str] | None = None
         self.node = node
         self.ack_timeout = ack_timeout
         self._seq = 0
@@ -209,12 +211,17 @@ class LinkClient:
                 self._waiters.pop(key, None)
         ack = waiter[1]
         if ack["result"] != 0:
-            raise Refused(name, int(ack["result"]), int(ack["detail"]), self._field(name, int(ack["result"]), int(ack["detail"])))
+            raise Refused(name, int(ack["result"]), int(ack["detail"]),
+                          self._field(name, int(ack["result"]), int(ack["detail"]), self.joint_names))
         return ack
 
     @staticmethod
-    def _field(name: str, result: int, detail: int) -> str | None:
+    def _field(name: str, result: int, detail: int, joint_names: list[str] | None = None) -> str | None:
         rname = cat.result_name(result)
+        if rname == "overloaded" and detail & 0xFF:
+            j = (detail & 0xFF) - 1
+            joint = joint_names[j] if joint_names and j < len(joint_names) else f"joint {j}"
+            return f"most loaded: {joint}, {detail >> 8} % of its servo's strength on one foot"
         if rname in ("out_of_range", "bad_index") and name not in ("ParamSet", "ParamGet"):
             sigs = cat.message(name).signals
             if 1 <= detail <= len(sigs):

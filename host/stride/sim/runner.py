@@ -132,6 +132,7 @@ class SimRunner:
             if self.board is not None:
                 self.client = LinkClient(_connect(self.link_spec[4:]), node=1, heartbeat_period=0,
                                          ack_timeout=1.0, driver=self.drive)
+                self.client.joint_names = [j.name for j in self.robot.joints]
                 self.board.read_until("READY")
             else:
                 while True:
@@ -144,6 +145,7 @@ class SimRunner:
                         break
                 self.client = LinkClient(TcpTransport(self.link_spec[4:]), node=1, heartbeat_period=0,
                                          ack_timeout=1.0, driver=self.drive)
+                self.client.joint_names = [j.name for j in self.robot.joints]
         except BaseException:
             self.close()
             raise
