@@ -63,8 +63,7 @@ static int at_limits(const stride_comfort *cf, float w)
     int lat = (cf->width_scale <= WIDTH_MIN_SCALE + 1e-4f || w * cf->width_scale <= width_floor(cf, w) + 1e-5f) &&
               (cf->viol_hip_roll[0] == 0 || cf->lean[0] >= cf->lean_max - 1e-5f) &&
               (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f) &&
-              (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] == 0 || cf->lean_max <= 0.0f ||
-               cf->sway_scale >= cf->sway_max - 1e-5f);
+              (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] == 0 || cf->sway_scale >= cf->sway_max - 1e-5f);
     return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
 }
 
@@ -101,13 +100,9 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
             if (cf->viol_hip_roll[s] == 0) continue;
             cf->lean[s] = fminf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
         }
-        if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->lean_max > 0.0f && cf->sway_max > 1.0f) {
+        if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->sway_max > 1.0f) {
             /* and sway further over the stance foot: the whole body's centre of mass closer
-             * above the stance hip (both sides: the sway is one amplitude). Like the lean,
-             * only with a waist roll joint: the variant without one, pushed from the side,
-             * fell swaying further where, not swaying, comfort stopped it safely. And only
-             * back up to the sway sized for the bare body (a loaded body's is narrower): a
-             * short heavy test robot, unloaded, widened it in turns and tipped over */
+             * above the stance hip (both sides: the sway is one amplitude), up to sway_max */
             const float smax = cf->sway_max;
             const float rs = fminf(1.0f, 2.0f * r);
             cf->sway_scale = fminf(smax, cf->sway_scale + rs * (smax - 1.0f) + 0.5f * rs * (smax - cf->sway_scale));
@@ -178,7 +173,11 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
 
 void stride_comfort_sway_max(stride_comfort *cf, float share_bare, float share_loaded)
 {
-    float r = share_bare > 0.0f ? share_loaded / share_bare : 1.0f;
+    /* only back up to the sway sized for the bare body (a loaded body's is narrower): a short
+     * heavy test robot, unloaded, widened it in turns and tipped over. And, like the lean,
+     * only with a waist roll joint: the variant without one, pushed from the side, fell
+     * swaying further where, not swaying, comfort stopped it safely */
+    float r = share_bare > 0.0f && cf->lean_max > 0.0f ? share_loaded / share_bare : 1.0f;
     cf->sway_max = clampf(isfinite(r) ? r : 1.0f, 1.0f, STRIDE_COMFORT_SWAY_MAX);
     if (cf->sway_scale > cf->sway_max) cf->sway_scale = cf->sway_max;
 }

@@ -38,7 +38,7 @@ typedef struct {
     float sway_scale;      /* sideways sway factor for a stance hip roll, 1..sway_max */
     float sway_max;        /* the loaded body's sway back up to the bare body's (set by the
                               controller with the loads, stride_comfort_sway_max), at most
-                              STRIDE_COMFORT_SWAY_MAX; 1 without loads */
+                              STRIDE_COMFORT_SWAY_MAX; 1 without loads or a waist roll joint */
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */

@@ -113,7 +113,15 @@ void stride_ctl_estop(stride_controller *c)
     stride_ctl_fault(c, STRIDE_CTL_ERR_ESTOP);
 }
 
-static void size_sway(stride_controller *c);
+/* A load changed: the gait sizes its sideways sway for the loaded body (a backpack on the
+ * torso moves with the pelvis, so more of the centre of mass follows it), from the next step
+ * it plans; set-up takes the bare body's again after a fault, then this for the loads. */
+static void size_sway(stride_controller *c)
+{
+    stride_dyn_bodies(c->m, &c->payload, &c->dyn);
+    stride_gait_measure_com(c->m, &c->gait, &c->gp_run, c->dyn.mass, c->dyn.com);
+    stride_comfort_sway_max(&c->cf, c->gait.com_share_bare, c->gait.com_share);
+}
 
 stride_ctl_result stride_ctl_clear_errors(stride_controller *c, uint16_t mask)
 {
@@ -247,16 +255,6 @@ static float leg_overload(const stride_controller *c, int8_t *worst_joint)
         }
     }
     return legs;
-}
-
-/* A load changed: the gait sizes its sideways sway for the loaded body (a backpack on the
- * torso moves with the pelvis, so more of the centre of mass follows it), from the next step
- * it plans; set-up takes the bare body's again after a fault, then this for the loads. */
-static void size_sway(stride_controller *c)
-{
-    stride_dyn_bodies(c->m, &c->payload, &c->dyn);
-    stride_gait_measure_com(c->m, &c->gait, &c->gp_run, c->dyn.mass, c->dyn.com);
-    stride_comfort_sway_max(&c->cf, c->gait.com_share_bare, c->gait.com_share);
 }
 
 /* A load or force changed: estimate again now, on the last tick's pose, so that a walk

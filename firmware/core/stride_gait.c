@@ -726,7 +726,6 @@ static stride_pose anchor_base(const stride_model *m, const float *q, const stri
     return base;
 }
 
-static void measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p);
 
 static void reset_common(const stride_model *m, stride_gait *g, const stride_gait_params *p, const stride_floor_pose *origin)
 {
@@ -745,7 +744,7 @@ static void reset_common(const stride_model *m, stride_gait *g, const stride_gai
     g->pel[1] = g->origin.y;
     g->pel[2] = g->origin.yaw;
     g->micro_share = 1.0f;
-    measure_com(m, g, p);
+    stride_gait_measure_com(m, g, p, NULL, NULL);
 }
 
 static void standing_feet(const stride_gait *g, const stride_gait_params *p, stride_floor_pose feet[2])
@@ -759,11 +758,6 @@ static void standing_feet(const stride_gait *g, const stride_gait_params *p, str
 
 /* How this model's centre of mass follows the pelvis sideways with the feet planted, and how
  * high it is, from two standing poses: the sway is sized from them. */
-static void measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p)
-{
-    stride_gait_measure_com(m, g, p, NULL, NULL);
-}
-
 void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride_gait_params *p, const float *mass,
                              const stride_vec3 *com)
 {
@@ -790,19 +784,7 @@ void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride
         q.y += cosf(mid.yaw) * delta * (float)i;
         if (compose(m, &q, ZERO_MICRO, 0.0f, soles, kin.q, &kin.base, &g->ik_solves) != STRIDE_IK_OK) return;
         stride_kin_forward(m, &kin);
-        if (!mass || !com) {
-            stride_kin_com(m, &kin);
-            c[i] = kin.com;
-            continue;
-        }
-        stride_vec3 acc = stride_v3(0, 0, 0);
-        float total = 0.0f;
-        for (int b = 0; b < m->n_bodies; b++) {
-            acc = stride_v3_add(acc, stride_v3_scale(stride_pose_apply(&kin.body[b], com[b]), mass[b]));
-            total += mass[b];
-        }
-        if (!(total > 0.0f)) return;
-        c[i] = stride_v3_scale(acc, 1.0f / total);
+        if (!(stride_kin_com_of(m, &kin, mass, com, &c[i]) > 0.0f)) return;
     }
     float share = (-(c[1].x - c[0].x) * sinf(mid.yaw) + (c[1].y - c[0].y) * cosf(mid.yaw)) / delta;
     g->com_share = clampf(share, 0.2f, 1.5f);

@@ -67,17 +67,24 @@ void stride_kin_forward(const stride_model *m, stride_kin *kin)
         child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1]);
 }
 
-void stride_kin_com(const stride_model *m, stride_kin *kin)
+float stride_kin_com_of(const stride_model *m, const stride_kin *kin, const float *mass, const stride_vec3 *com,
+                        stride_vec3 *out)
 {
     stride_vec3 acc = {0, 0, 0};
-    float mass = 0.0f;
+    float total = 0.0f;
     for (int b = 0; b < m->n_bodies; b++) {
-        stride_vec3 c = stride_pose_apply(&kin->body[b], m->bodies[b].com);
-        acc = stride_v3_add(acc, stride_v3_scale(c, m->bodies[b].mass));
-        mass += m->bodies[b].mass;
+        const float mb = mass ? mass[b] : m->bodies[b].mass;
+        stride_vec3 c = stride_pose_apply(&kin->body[b], com ? com[b] : m->bodies[b].com);
+        acc = stride_v3_add(acc, stride_v3_scale(c, mb));
+        total += mb;
     }
-    kin->mass = mass;
-    kin->com = stride_v3_scale(acc, 1.0f / mass);
+    *out = stride_v3_scale(acc, 1.0f / total);
+    return total;
+}
+
+void stride_kin_com(const stride_model *m, stride_kin *kin)
+{
+    kin->mass = stride_kin_com_of(m, kin, NULL, NULL, &kin->com);
 }
 
 stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int side)

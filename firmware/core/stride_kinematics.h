@@ -18,6 +18,10 @@ typedef struct {
 void stride_kin_forward(const stride_model *m, stride_kin *kin);
 /* Whole-body centre of mass from kin->body (run stride_kin_forward first). */
 void stride_kin_com(const stride_model *m, stride_kin *kin);
+/* The same for other body masses and centres of mass (body frames; e.g. with loads,
+ * stride_dyn_bodies), the model's where NULL: the centre into *out, the total mass returned. */
+float stride_kin_com_of(const stride_model *m, const stride_kin *kin, const float *mass, const stride_vec3 *com,
+                        stride_vec3 *out);
 /* World pose of a foot's sole frame from kin->body. */
 stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int side);
 

@@ -278,8 +278,8 @@ static void hip_roll_violations_widen_the_sway(void **state)
     assert_float_equal(cf.sway_scale, 0.82f / 0.80f, 1e-6f);
     /* a robot without a waist roll joint (no lean either): the sway is left alone */
     stride_comfort_reset(&cf);
+    cf.lean_max = 0.0f;   /* as init leaves it, before any load is declared */
     stride_comfort_sway_max(&cf, 0.80f, 0.86f);
-    cf.lean_max = 0.0f;
     n_hip = 3;
     for (int k = 0; k < 5; k++) step(10, 0, 1, 1.1f, 0.0f);
     assert_float_equal(cf.sway_scale, 1.0f, 0.0f);
