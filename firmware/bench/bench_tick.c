@@ -66,7 +66,9 @@ static int walk(long n, float load_share, int timed)
     if (ctl.state != STRIDE_CTL_STANDING) return fail("never stood");
     float mass = load_share * model.total_mass;
     if (mass > 0.0f) {
-        stride_vec3 off = {-0.05f, 0.0f, 0.08f}; /* the load-N scenarios' backpack */
+        /* the load-N scenarios' backpack on the reference robot: 5 cm behind the torso box's
+         * back, at its mid height (stride.sim.scenarios.backpack_position) */
+        stride_vec3 off = {-0.105f, 0.0f, 0.08f};
         if (stride_ctl_load(&ctl, 0, 1, model.torso_body, mass, off) != STRIDE_CTL_OK) return fail("load refused");
     }
     for (int i = 0; i < 20; i++) stride_ctl_tick(&ctl, &params); /* the overload estimate sees the load */

@@ -70,6 +70,7 @@ enum {
     R_LEN_SCALE, R_DZ, R_WIDTH_SCALE, R_LAST_SWAY, R_GAVE_UP, R_STEPS_ENDED, R_LAST_VIOL,
     R_STEP_LENGTH, R_FOOT_ANGLE, R_WIDTH, R_PELVIS_HEIGHT,
     R_COM_X, R_COM_Y, R_COM_Z, R_ZMP_X, R_ZMP_Y, R_ZMP_VALID, R_BASE_X, R_BASE_Y, R_BASE_Z, R_WORST_JOINT, R_OVERLOAD, R_IK_SOLVES, R_SYNC_CHECKS, R_LEAN, R_LEAN_NOW, R_SWAY_SCALE, R_COM_SHARE,
+    R_SETTLE_ERR, R_HOLD_START, R_MICRO_SCALE,
     R_Q /* then n_joints targets, tau, static tau, available +, available - */
 };
 
@@ -115,6 +116,9 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     row[R_LEAN_NOW] = stride_comfort_lean(&c->cf, &c->out);
     row[R_SWAY_SCALE] = c->cf.sway_scale;
     row[R_COM_SHARE] = c->gait.com_share;
+    row[R_SETTLE_ERR] = c->bal.settle_err;
+    row[R_HOLD_START] = c->gait.hold_start;
+    row[R_MICRO_SCALE] = c->out.micro_scale;
     for (int j = 0; j < m->n_joints; j++) {
         row[R_Q + j] = c->q_target[j];
         row[R_Q + m->n_joints + j] = c->dyn.tau[j];

@@ -6,6 +6,8 @@
 #define HUMAN_LEG 0.9f          /* m: the paper's figure, whose pelvis limits are 5 / 10 / 2 cm */
 #define PELVIS_SPEED 1.0f        /* 1/s: fastest pelvis correction, in lateral limits per second */
 #define TORSO_SPEED 0.5f         /* rad/s: fastest torso correction */
+#define TORSO_RELAX 0.5f         /* 1/s: straightening of a torso correction the pelvis no longer needs */
+#define TORSO_MAX 0.35f          /* rad: largest torso correction (20 degrees), inside the waist's range */
 #define SMOOTH_S 0.05f           /* s: smoothing of the applied correction */
 #define FILTER_MIN 0.25f        /* s: shortest low-pass of b: about half a step, so the step's own
                                    rhythm mostly averages out and a steady load or push remains */
@@ -60,7 +62,7 @@ void stride_balance_init(const stride_model *m, const stride_gait *g, stride_bal
             moved[j + 1] = 1;
             for (int b = j + 2; b < m->n_bodies; b++) moved[b] = moved[m->joints[b - 1].parent];
             float lo = m->joints[j].lower, hi = m->joints[j].upper;
-            bal->torso_lim[k] = fminf(0.25f, fminf(fabsf(lo), fabsf(hi)));
+            bal->torso_lim[k] = fminf(TORSO_MAX, fminf(fabsf(lo), fabsf(hi)));
         } else {
             /* no waist joint: the hips turn the pelvis and everything above the legs */
             a = k == 0 ? stride_v3(1, 0, 0) : stride_v3(0, 1, 0);
@@ -138,10 +140,23 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
      * the centre of mass, and no pelvis motion could cancel a steady push.) */
     stride_vec3 zp = stride_v3(out->zmp.x, out->zmp.y, dyn->floor_z);
     stride_vec3 bfull = stride_v3_sub(dyn->ground.n, stride_v3_cross(zp, dyn->ground.f));
+    float yaw = stride_floor_of_pose(&out->base).yaw;
+    float c = cosf(yaw), s = sinf(yaw);
     /* the share of b the loads and external forces cause (held still: their weight and
-     * push, which the ground must answer); the rest is the nominal gait's own imbalance */
-    stride_vec3 df = stride_v3(0, 0, 0), dn = stride_v3(0, 0, 0);
+     * push, which the ground must answer); the rest is the nominal gait's own imbalance.
+     * A load rides on the body, so along the heading its weight counts about the bare
+     * body's centre of mass: what it adds is its lever from the body's own centre. About the
+     * planned ZMP, which runs heel to toe every step, that lever would swing by
+     * m_load / m_robot of the ZMP's travel for the correction to chase (with the centre of
+     * the 45 % backpack 5 cm behind the torso, the reference robot fell at its 2nd step; the
+     * pelvis and torso see-sawed with the step). Across the heading it counts about the
+     * planned ZMP, foot to foot: about the centre of mass there too, six of the ten loaded
+     * walks of the variant models fell sideways (docs/balance-comfort.md). */
+    stride_vec3 df = stride_v3(0, 0, 0);
+    stride_vec3 bpay = stride_v3(0, 0, 0);
     if (pl) {
+        float ml = 0.0f;
+        stride_vec3 ln = stride_v3(0, 0, 0), mr = stride_v3(0, 0, 0);
         for (int i = 0; i < STRIDE_MAX_LOADS; i++) {
             const stride_load *ld = &pl->load[i];
             if (!ld->active) continue;
@@ -149,7 +164,18 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
             stride_vec3 r = stride_pose_apply(bp, ld->pos);
             stride_vec3 w = stride_v3_scale(dyn->gravity, ld->mass);
             df = stride_v3_sub(df, w);
-            dn = stride_v3_sub(dn, stride_v3_cross(r, w));
+            ln = stride_v3_sub(ln, stride_v3_cross(r, w));
+            ml += ld->mass;
+            mr = stride_v3_add(mr, stride_v3_scale(r, ld->mass));
+        }
+        float mb = dyn->total_mass - ml;
+        if (ml > 0.0f && mb > 0.0f) {
+            /* bare centre of mass = (whole - loads) / bare mass; the reference point takes its
+             * along-heading part and the planned ZMP's across-heading part */
+            stride_vec3 cb = stride_v3_scale(stride_v3_sub(stride_v3_scale(dyn->com_world, dyn->total_mass), mr), 1.0f / mb);
+            float along = (cb.x - zp.x) * c + (cb.y - zp.y) * s;
+            stride_vec3 ref = stride_v3(zp.x + along * c, zp.y + along * s, dyn->floor_z);
+            bpay = stride_v3_sub(ln, stride_v3_cross(ref, df));
         }
         for (int i = 0; i < STRIDE_MAX_FORCES; i++) {
             const stride_ext_force *ef = &pl->force[i];
@@ -158,15 +184,12 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
             stride_vec3 r = stride_pose_apply(bp, ef->point);
             stride_vec3 f = ef->frame == STRIDE_FORCE_BODY ? stride_m3_apply(&bp->R, ef->force) : ef->force;
             df = stride_v3_sub(df, f);
-            dn = stride_v3_sub(dn, stride_v3_cross(r, f));
+            bpay = stride_v3_sub(bpay, stride_v3_sub(stride_v3_cross(r, f), stride_v3_cross(zp, f)));
         }
     }
-    stride_vec3 bpay = stride_v3_sub(dn, stride_v3_cross(zp, df));
     /* what the correction itself adds: its centre-of-mass shift moves the robot's weight
      * (b_x = dy F_z, b_y = -dx F_z); kept in b, so the loop settles where the shift cancels
      * the load's moment rather than winding up to its limits */
-    float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c = cosf(yaw), s = sinf(yaw);
     float ux = bal->com_share * bal->applied_pelvis[0] + bal->torso_share[1] * bal->applied_torso[1];
     float uy = bal->com_share * bal->applied_pelvis[1] + bal->torso_share[0] * bal->applied_torso[0];
     float cx = c * ux - s * uy, cy = s * ux + c * uy;
@@ -178,6 +201,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     stride_vec3 bnom = stride_v3_sub(stride_v3_sub(bfull, bpay), bcorr);
     stride_vec3 b = stride_v3_add(stride_v3_add(bpay, bcorr), stride_v3_scale(bnom, wn));
     bal->b[0] = b.x; bal->b[1] = b.y; bal->b[2] = b.z;
+    bal->settle_err = 0.0f;
     if (!active || !isfinite(b.x) || !isfinite(b.y) || !isfinite(b.z)) {
         /* let go smoothly: a correction dropped at once would jump the pose */
         float d = expf(-dt / 0.2f);
@@ -206,6 +230,8 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     float hx = c * ex + s * ey, hy = -s * ex + c * ey;            /* heading frame */
     bal->zmp_err[0] = hx;
     bal->zmp_err[1] = hy;
+    float rx = -bal->b[1] / fz, ry = bal->b[0] / fz;
+    bal->settle_err = fmaxf(fmaxf(fabsf(hx), fabsf(hy)), fminf(sqrtf(rx * rx + ry * ry), bal->err_lim));
     int both = out->support == STRIDE_SUPPORT_BOTH;
     float gain = both ? k->ds_gain : 1.0f;
     /* the centre of mass moves com_share of the pelvis (feet planted): ~1 here, the gait
@@ -240,7 +266,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
             bal->torso[t] = clampf(bal->torso[t] + d, -bal->torso_lim[t], bal->torso_lim[t]);
         } else {
             /* not needed: straighten up at the same rate */
-            bal->torso[t] *= 1.0f - fminf(1.0f, beta * bphase * dt);
+            bal->torso[t] *= 1.0f - fminf(1.0f, TORSO_RELAX * dt);
         }
     }
     smooth(bal, dt);

@@ -32,6 +32,8 @@ typedef struct {
     float pelvis[3];       /* pelvis correction, heading frame (x forward, y left, z up), m */
     float torso[2];        /* torso correction roll, pitch (rad) */
     float zmp_err[2];      /* last ZMP error the correction acted on, heading frame (m) */
+    float settle_err;      /* m: the larger of this tick's unfiltered ZMP error and zmp_err (0 while
+                              inactive): how far balance still is from what the robot carries */
     float applied_pelvis[2], applied_torso[2]; /* what the pose gets: the correction smoothed, so
                               its velocity never jumps (a jump is an acceleration spike) */
     /* lateral sway of the current step: whole-body centre of mass, heading frame */

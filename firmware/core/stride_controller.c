@@ -16,6 +16,11 @@ static const struct { int8_t link; int8_t gait; } param_map[] = {
 };
 #define N_PARAM_MAP (int)(sizeof param_map / sizeof param_map[0])
 #define COMP_MAX 0.3f /* rad: the largest compliance correction a target gets */
+/* A walk starts from standing only once balance has settled on what the robot carries:
+ * the ZMP error it acts on within SETTLE_ERR of the sole's half length (a new load moves it
+ * by centimetres, which the first steps could not also absorb), or after SETTLE_MAX_S. */
+#define SETTLE_ERR 0.3f
+#define SETTLE_MAX_S 3.0f
 
 int stride_ctl_param_ok(const stride_controller *c, int index, float value)
 {
@@ -261,6 +266,7 @@ static float leg_overload(const stride_controller *c, int8_t *worst_joint)
  * requested before the next tick is judged with it. */
 static void reestimate(stride_controller *c)
 {
+    c->bal_stale = 1;   /* balance has not seen it yet: no walk begins before it has */
     if (c->gait.mode != STRIDE_GAIT_STANDING || c->out.mode != STRIDE_GAIT_STANDING) return;
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
@@ -370,6 +376,7 @@ static void correct(stride_controller *c, const stride_params *p)
     int moving = mode == STRIDE_GAIT_WALKING || mode == STRIDE_GAIT_STANDING;
     stride_balance_gains bk = {p->v[STRIDE_P_ALPHA], p->v[STRIDE_P_BETA], 0.5f, p->v[STRIDE_P_BALANCE_NOMINAL]};
     stride_balance_update(c->m, &c->bal, &bk, &c->kin, &c->payload, &c->dyn, &c->out, c->dt, moving);
+    c->bal_stale = 0;
     stride_comfort_gains ck = {p->v[STRIDE_P_COMFORT_RATE], p->v[STRIDE_P_SWAY_LIMIT]};
     int lateral = 0, hip_roll = 0;
     for (int side = 0; side < 2; side++) {
@@ -404,6 +411,20 @@ static void place_feedback(stride_controller *c, const stride_params *p)
     c->meas_valid = 0;
 }
 
+/* Hold a walk's first step while balance is still moving the body onto a new load (not
+ * with balance control off: nothing would move). */
+static void hold_for_balance(stride_controller *c, const stride_params *p)
+{
+    const stride_balance *b = &c->bal;
+    int balancing = p->v[STRIDE_P_ALPHA] > 0.0f || p->v[STRIDE_P_BETA] > 0.0f;
+    int standing = balancing && c->gait.mode == STRIDE_GAIT_STANDING && !c->gait.in_step;
+    float err = b->settle_err;
+    int unsettled = standing && (c->bal_stale || err > SETTLE_ERR * b->err_lim) && c->settle_ticks * c->dt < SETTLE_MAX_S;
+    if (unsettled && c->gait.queue.count > 0) c->settle_ticks++;
+    if (!standing) c->settle_ticks = 0;
+    c->gait.hold_start = (int8_t)unsettled;
+}
+
 void stride_ctl_tick(stride_controller *c, const stride_params *p)
 {
     const stride_model *m = c->m;
@@ -412,6 +433,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
     if (c->state == STRIDE_CTL_BOOTING) return;
     if (!c->hold && c->torque_on) {
         place_feedback(c, p);
+        hold_for_balance(c, p);
         stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
         int finite = 1;
         for (int j = 0; j < m->n_joints; j++) finite &= isfinite(c->out.q[j]);

@@ -1621,6 +1621,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
         if (g->mode == STRIDE_GAIT_STANDING && g->queue.count > 0 && !g->stop_requested &&
             !(g->job.active && g->job.done && job_matches(&g->job, g, p)))
             wait = 1;
+        if (g->mode == STRIDE_GAIT_STANDING && g->hold_start) wait = 1;
         if (!wait && (g->queue.count > 0 || g->stop_requested || g->mode == STRIDE_GAIT_WALKING)) {
             if (begin_step(m, g, p)) g->mode = STRIDE_GAIT_WALKING;
             else g->mode = STRIDE_GAIT_STANDING;

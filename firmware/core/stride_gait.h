@@ -176,6 +176,8 @@ typedef struct {
     int8_t last_foot, planned_last_foot;
     int8_t in_step;
     int8_t stop_requested;
+    int8_t hold_start;             /* set by the caller each tick: 1 = do not begin a walk from standing
+                                      yet (balance is still settling on a new load) */
     int32_t step_tick;             /* ticks into the current step */
     stride_step_plan step;
     float vel[5];                  /* pelvis path (x, y, yaw) rate, then the sway's (x, y) rate, at the end of the last step */

@@ -20,7 +20,7 @@ FIELDS = ("state", "mode", "support", "phase", "steps", "errors", "nviol", "wors
           "step_length", "foot_angle", "width", "pelvis_height",
           "com_x", "com_y", "com_z", "zmp_x", "zmp_y", "zmp_valid", "base_x", "base_y", "base_z",
           "worst_joint", "overload", "ik_solves", "sync_checks", "lean", "lean_now",
-          "sway_scale", "com_share")
+          "sway_scale", "com_share", "settle_err", "hold_start", "micro_scale")
 
 
 class ControllerError(RuntimeError):

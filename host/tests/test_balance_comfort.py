@@ -20,6 +20,7 @@ import pytest
 
 from stride.controller import Controller, ControllerError
 from stride.link import catalogue as cat
+from stride.sim.scenarios import backpack_position
 from stride.sim.session import scenario_session
 
 STANDING = 2
@@ -82,6 +83,12 @@ def test_balance_torso_takes_what_the_pelvis_limit_leaves(ref_robot, ref_core):
     H = -ref_core.leg_fk(0, np.zeros(6))[1][2]
     assert d["pelvis_y"] == pytest.approx(-0.10 * H / 0.9, abs=1e-5)   # at the limit
     assert abs(d["torso_roll"]) > 0.02                                  # the rest went to the torso
+    # it holds that bend while the push lasts, and straightens once the push is gone
+    c.tick(400)
+    assert c.row()["torso_roll"] == pytest.approx(d["torso_roll"], abs=0.01)
+    c.force(0, ref_robot.torso_body, (0.0, 0.0, 0.0), set=False)
+    c.tick(1200)
+    assert abs(c.row()["torso_roll"]) < 0.2 * abs(d["torso_roll"]) and abs(c.row()["pelvis_y"]) < 0.005, c.row()
 
 
 def walk(c: Controller, robot, distance: float, max_ticks: int = 20000) -> list[dict]:
@@ -107,7 +114,7 @@ def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_cor
     the hip-roll violations this leaves do not go away (docs/balance-comfort.md)."""
     c = standing(ref_core, strength_scale=0.85)
     m = 0.45 * ref_robot.total_mass
-    c.load(0, ref_robot.torso_body, m, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, m, backpack_position(ref_robot))
     L, W = ref_robot.gait["step_length"], ref_robot.gait["step_width"]
     H0 = ref_robot.gait["pelvis_height"]
     ends = walk(c, ref_robot, 12 * L)
@@ -132,7 +139,7 @@ def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, r
     step violates until the walk's last, stopping step (its long closing double stance brakes
     the sideways sway, a stance hip-roll peak no earlier step shows, docs/balance-comfort.md)."""
     c = standing(ref_core, strength_scale=0.85)
-    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
     c.tick(20)
     L = ref_robot.gait["step_length"]
     ends = walk(c, ref_robot, 12 * L)
@@ -152,7 +159,7 @@ def test_the_sway_is_sized_for_the_declared_load(ref_robot, ref_core):
     assert 0.5 < bare < 1.5, bare
     last = bare
     for share in (0.15, 0.45):   # the reference robot: 0.80 bare, 0.83 and 0.86 loaded
-        c.load(0, ref_robot.torso_body, share * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+        c.load(0, ref_robot.torso_body, share * ref_robot.total_mass, backpack_position(ref_robot))
         loaded = c.row()["com_share"]
         assert loaded > last + 0.01, (share, last, loaded)
         last = loaded
@@ -164,7 +171,7 @@ def test_a_load_is_judged_before_the_next_tick(ref_robot, ref_core):
     """A walk asked for right after a load is declared (no tick in between, as when both
     commands come in one link read) is checked against that load."""
     c = standing(ref_core)
-    c.load(0, ref_robot.torso_body, 0.6 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, 0.6 * ref_robot.total_mass, backpack_position(ref_robot))
     assert c.row()["overload"] > 0.9
     with pytest.raises(ControllerError, match="code 7"):            # STRIDE_CTL_OVERLOADED
         c.walk_to(0.5, 0.0, 0.0)
@@ -173,11 +180,64 @@ def test_a_load_is_judged_before_the_next_tick(ref_robot, ref_core):
     c.walk_to(0.5, 0.0, 0.0)
 
 
+WALKING = 3
+
+
+def first_step_tick(c: Controller, max_ticks: int = 2000) -> tuple[int, list[dict]]:
+    rows = []
+    for k in range(max_ticks):
+        c.tick()
+        rows.append(c.row())
+        if rows[-1]["mode"] == WALKING:
+            return k, rows
+    raise AssertionError("the walk never began")
+
+
+def test_a_walk_waits_for_balance_to_settle_on_a_new_load(ref_robot, ref_core):
+    """A walk asked for right after the 45 % backpack is declared begins only once balance has
+    moved the body onto it: the ZMP error balance acts on within 30 % of the sole's half
+    length. Without a load, or with balance control off, nothing waits; for a load balance can
+    never cancel (a push beyond the pelvis and torso limits), at most 3 s."""
+    half = 0.5 * max(ref_robot.soles["left"].length, ref_robot.soles["left"].width)
+    c = standing(ref_core)
+    c.walk_to(0.3, 0.0, 0.0)
+    k_bare, rows = first_step_tick(c)
+    assert not any(r["hold_start"] for r in rows), k_bare            # only planning and the checks ahead
+
+    c = standing(ref_core)
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
+    c.walk_to(0.3, 0.0, 0.0)
+    k, rows = first_step_tick(c)
+    assert k_bare + 20 < k < 600, (k_bare, k)                         # 0.1 s .. 3 s at 200 Hz
+    assert rows[0]["settle_err"] > 0.3 * half and rows[0]["hold_start"] == 1, rows[0]
+    assert rows[-2]["settle_err"] <= 0.3 * half + 1e-6, rows[-2]
+    assert rows[-1]["pelvis_x"] > 0.01                                # leaning into the backpack
+    assert rows[-1]["torso_pitch"] > 0.05
+
+    # balance control off: nothing would move, so nothing waits
+    c = standing(ref_core, alpha=0.0, beta=0.0)
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
+    c.walk_to(0.3, 0.0, 0.0)
+    k_off, rows = first_step_tick(c)
+    assert k_off <= k_bare + 1 and not any(r["hold_start"] for r in rows), (k_bare, k_off)
+
+    c = standing(ref_core)
+    w = ref_robot.total_mass * 9.81
+    # 13 % of the weight, forwards: beyond what the pelvis and the torso's lean back can cancel
+    # standing (14 % is more than the ankles can hold: refused as overloaded)
+    c.force(0, ref_robot.torso_body, (0.13 * w, 0.0, 0.0))
+    c.walk_to(0.3, 0.0, 0.0)
+    k, rows = first_step_tick(c)
+    assert all(r["settle_err"] > 0.3 * half for r in rows[:-1])
+    assert rows[-1]["pelvis_x"] < -0.015 and rows[-1]["torso_pitch"] < -0.3     # leaning back into it
+    assert 595 <= k <= 600 + k_bare, (k_bare, k)
+
+
 def test_comfort_stops_in_double_stance_when_the_load_is_beyond_the_servos(ref_robot, ref_core):
     """Four times the robot's mass, the pre-walk check raised out of the way (overload_limit
     10): comfort reaches its limits with the servos near stall and stops the walk."""
     c = standing(ref_core, overload_limit=10.0)
-    c.load(0, ref_robot.torso_body, 4.0 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, 4.0 * ref_robot.total_mass, backpack_position(ref_robot))
     L = ref_robot.gait["step_length"]
     ends = walk(c, ref_robot, 30 * L)
     d = c.row()
@@ -197,22 +257,24 @@ def run(name, robot, extra=()):
     return out, rows
 
 
-def test_balance_control_keeps_the_loaded_robot_up(ref_robot):
-    """The 45 % backpack: with balance control switched off (alpha = beta = 0) the robot
-    falls; with it, it walks every step. (`wind` alone no longer falls without it since each
+@pytest.mark.parametrize("name", ["load-30", "load-45"])
+def test_balance_control_keeps_the_loaded_robot_up(name, ref_robot):
+    """Issue 7's claim: the backpack 5 cm behind the torso (load-30; load-45 too). With
+    balance control switched off (alpha = beta = 0) the robot falls, or its measured ZMP
+    leaves the sole for more than 20 % of single support; with it, it walks every step with
+    the ZMP inside for at least 95 %. (`wind` alone no longer falls without it since each
     foot's double-stance share acts under its own sole: test_wind_is_met_by_leaning_into_it;
     nor does `carry`, the box in a lighter wind, since the sway is sized for the loaded body:
     docs/balance-comfort.md.)"""
-    name = "load-45"
     off, _ = run(name, ref_robot, ["param alpha 0", "param beta 0"])
     on, rows = run(name, ref_robot)
-    assert off["fell"], off
+    assert off["fell"] or off["zmp_inside_ratio"] < 0.8, off
     assert not on["fell"], on
     assert on["steps_completed"] == on["steps_requested"] > 0, on
-    # before it falls the stance foot rolls onto its edge: the ZMP the motion needs has left the sole
-    assert off["zmp_inside_ratio"] < 0.9 and on["zmp_inside_ratio"] >= 0.95, (off, on)
+    assert on["zmp_inside_ratio"] >= 0.95, on
+    # it walks leaning into the backpack: pelvis forward and torso bent forward
     corr = [s for _, n, s in rows if n == "BalanceCorr"]
-    assert corr and max(abs(s["pelvis_x"]) + abs(s["pelvis_y"]) for s in corr) > 0.003
+    assert corr and corr[-1]["pelvis_x"] > 0.01 and corr[-1]["torso_pitch"] > 0.1, corr[-1]
 
 
 def test_stride_sim_switches_balance_off_and_sets_parameters(capsys):
@@ -337,7 +399,7 @@ def test_a_push_declared_mid_walk_acts_at_once_and_comfort_only_at_step_boundari
     before = c.row()
     assert before["mode"] == 3                                   # walking
     c.force(0, ref_robot.torso_body, (0.0, 0.05 * ref_robot.total_mass * 9.81, 0.0))
-    c.load(1, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(1, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
     seen, meta_changes = [], []
     last = (before["step_length"], before["width"], before["pelvis_height"], before["steps_ended"])
     for _ in range(300):
@@ -362,7 +424,7 @@ def test_comfort_changes_never_force_a_whole_step_check_into_one_tick(ref_robot,
     check is unfinished when the step is due and one tick does it all: ~1.3 M instructions
     on the board, an overrun). Walking comfortably, so that the backpack makes violations."""
     c = standing(ref_core, strength_scale=0.85)
-    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, (-0.05, 0.0, 0.08))
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
     c.tick(20)
     s0, ik0 = c.row()["sync_checks"], c.row()["ik_solves"]
     ends = walk(c, ref_robot, 20 * ref_robot.gait["step_length"])

@@ -71,3 +71,27 @@ def test_scenario_walks_on_other_robots(variant_name, name, tmp_path_factory):
     assert summary["steps_completed"] == summary["steps_requested"] > 0, summary
     assert summary["footprint_error_m"] <= 0.02, summary
     assert summary["footprint_error_deg"] <= 3.0, summary
+
+
+def test_the_backpack_sits_5_cm_behind_the_torso(ref_robot, tmp_path):
+    """The load-N scenarios' backpack: its centre 5 cm behind the back of the torso's box, at
+    the box's mid height (the reference torso box spans x -0.055 .. 0.035 m, centre z 0.08 m);
+    a torso without box geometry gets it 5 cm behind its centre of mass."""
+    import re
+    import shutil
+
+    from stride.model import load_robot
+
+    assert scenarios.backpack_position(ref_robot) == pytest.approx((-0.105, 0.0, 0.08), abs=1e-9)
+    lines = [ln for ln in scenarios.script("load-30", ref_robot) if "load" in ln]
+    assert lines[0].endswith("-0.1050 0.0000 0.0800") and lines[1].endswith("--offset -0.1050 0.0000 0.0800"), lines
+    # the same robot with its torso drawn as a cylinder: no box to measure
+    d = tmp_path / "cyl"
+    shutil.copytree(ref_robot.path, d)
+    urdf = next(d.glob("*.urdf"))
+    text = urdf.read_text()
+    torso = re.search(r'<link name="torso">.*?</link>', text, re.S).group(0)
+    urdf.write_text(text.replace(torso, re.sub(r'<box size="[^"]*"/>', '<cylinder radius="0.05" length="0.16"/>', torso)))
+    robot = load_robot(d)
+    com = robot.bodies[robot.torso_body].inertial.com
+    assert scenarios.backpack_position(robot) == pytest.approx((com[0] - 0.05, 0.0, com[2]), abs=1e-9)

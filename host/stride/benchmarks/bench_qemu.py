@@ -28,6 +28,7 @@ from ..dxl.testing import MockServos
 from ..link.client import LinkClient, LinkError
 from ..link import catalogue as cat
 from ..model import load_robot
+from ..sim.scenarios import backpack_position
 from ..qemu import MODE_BENCH, MODE_LOCKSTEP, QemuBoard, QemuError, bench_image_path, qemu_binary
 
 REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
@@ -60,7 +61,7 @@ def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str,
                 c.posture(True)
                 _wait_state(c, "standing", 120)
                 robot = load_robot(REF)
-                c.load(0, robot.torso_body, LOAD * robot.total_mass, (-0.05, 0.0, 0.08))
+                c.load(0, robot.torso_body, LOAD * robot.total_mass, backpack_position(robot))
                 c.walk_to(400 * robot.gait["step_length"], 0.0, 0.0)  # far ahead, as bench_tick
                 end = time.monotonic() + walk_s
                 line, meds = None, []

@@ -13,9 +13,13 @@ gait defaults (step length, width), so they scale to any robot of the class."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
+import numpy as np
+
 from ..model.spec import RobotDescription
+from ..model.urdf import rpy_matrix
 
 SCENARIOS = ("straight", "arc", "s-curve", "turn-in-place", "lateral", "backward", "mixed",
              "load-15", "load-30", "load-45", "load-60", "wind", "carry", "carry-arc")
@@ -29,6 +33,46 @@ def _steps(robot: RobotDescription, n: int, direction: float = 1.0) -> list[str]
         left = i % 2 == 1
         lines.append(f"step {i * L:.4f} {w if left else -w:.4f} 0 --foot {'left' if left else 'right'}")
     return lines
+
+
+BACKPACK_BEHIND = 0.05   # m: the backpack's centre behind the torso's back
+
+
+def _torso_box_back(robot: RobotDescription) -> tuple[float, float] | None:
+    """The torso link's box geometry (collision first, else visual): the x of its backmost
+    corner and the height of its centre, torso frame; None without a box."""
+    link = robot.urdf.links.get(robot.bodies[robot.torso_body].links[0])
+    if link is None:
+        return None
+    for tag in ("collision", "visual"):
+        backs, heights = [], []
+        for el in link.findall(tag):
+            box = el.find("geometry/box")
+            if box is None or box.get("size") is None:
+                continue
+            size = np.array([float(v) for v in box.get("size").split()])
+            origin = el.find("origin")
+            xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
+            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+            R = rpy_matrix(*rpy)
+            corners = [xyz + R @ (size / 2 * np.array(c)) for c in itertools.product((-1, 1), repeat=3)]
+            backs.append(min(c[0] for c in corners))
+            heights.append(xyz[2])
+        if backs:
+            i = int(np.argmin(backs))
+            return backs[i], heights[i]
+    return None
+
+
+def backpack_position(robot: RobotDescription) -> tuple[float, float, float]:
+    """Where the load-N scenarios' backpack sits on the torso (torso frame, m): its centre
+    BACKPACK_BEHIND behind the back of the torso's box, at the box's mid height. A torso
+    without box geometry: that far behind the torso's centre of mass, at its height."""
+    back = _torso_box_back(robot)
+    if back is not None:
+        return (float(back[0]) - BACKPACK_BEHIND, 0.0, float(back[1]))
+    c = robot.bodies[robot.torso_body].inertial.com
+    return (float(c[0]) - BACKPACK_BEHIND, 0.0, float(c[2]))
 
 
 def script(name: str, robot: RobotDescription) -> list[str]:
@@ -66,12 +110,12 @@ def script(name: str, robot: RobotDescription) -> list[str]:
     elif name.startswith("load-"):
         share = int(name.split("-")[1]) / 100.0
         m = share * robot.total_mass
-        # a backpack 5 cm behind the torso, declared to the firmware as a user would
-        pos = (-0.05, 0.0, 0.08)
+        # a backpack 5 cm behind the torso's back, declared to the firmware as a user would
+        pos = backpack_position(robot)
         # walked to a goal 12 default steps ahead, so comfort control may shorten the steps
         # (explicit footprints are always reached as given)
-        body = [f"world-load {torso} {m:.4f} {pos[0]} {pos[1]} {pos[2]}",
-                f"load 0 {robot.torso_body} {m:.4f} --offset {pos[0]} {pos[1]} {pos[2]}",
+        body = [f"world-load {torso} {m:.4f} {pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}",
+                f"load 0 {robot.torso_body} {m:.4f} --offset {pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}",
                 f"walk-to {12 * L:.4f} 0 0"]
     elif name == "wind":
         f = 0.03 * robot.total_mass * 9.81
