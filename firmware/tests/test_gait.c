@@ -147,6 +147,36 @@ static void test_walk_to_exact(void **state)
     assert_side_by_side(&gait, p.v[STRIDE_GP_STEP_WIDTH]);
 }
 
+/* hold_start keeps a queued walk from beginning while the caller sets it (the controller
+ * does while balance settles on a new load); once cleared the walk begins as it would have. */
+static void test_hold_start(void **state)
+{
+    (void)state;
+    stride_gait_params p;
+    stride_gait_params_default(&model, &p);
+    stride_floor_pose o = {0, 0, 0}, goal = {0.2f, 0.0f, 0.0f};
+    stride_gait_init_standing(&model, &gait, &p, &o);
+    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    stride_gait_out out;
+    gait.hold_start = 1;
+    for (int k = 0; k < 400; k++) {
+        stride_gait_tick(&model, &gait, &p, &out);
+        assert_int_equal(out.mode, STRIDE_GAIT_STANDING);
+        assert_int_equal(gait.in_step, 0);
+    }
+    gait.hold_start = 0;
+    int began = -1;
+    for (int k = 0; k < 400 && began < 0; k++) {
+        stride_gait_tick(&model, &gait, &p, &out);
+        if (out.mode == STRIDE_GAIT_WALKING) began = k;
+    }
+    assert_true(began >= 0 && began < 2); /* planned and checked ahead while held */
+    run_stats rs = {0};
+    run_until_idle(&gait, &p, &rs, 100000);
+    stride_floor_pose mid = stride_floor_mid(&gait.feet[0], &gait.feet[1]);
+    assert_float_equal(mid.x, goal.x, 1e-3f);
+}
+
 /* Explicit footprints, run once with the micro parameters still and once with them
  * moving: the same footprints are reached, the pelvis path differs. */
 static void test_micro_parameters_do_not_move_footprints(void **state)
@@ -612,6 +642,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_walk_to_exact),
+        cmocka_unit_test(test_hold_start),
         cmocka_unit_test(test_micro_parameters_do_not_move_footprints),
         cmocka_unit_test(test_rejections),
         cmocka_unit_test(test_stand_up_and_sit_down),
