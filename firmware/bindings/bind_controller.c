@@ -104,7 +104,7 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     int wj = -1;
     float wr = 0.0f;
     for (int j = 0; j < m->n_joints; j++) {
-        float tau = c->dyn.tau[j], av = tau >= 0.0f ? c->avail_pos[j] : -c->avail_neg[j];
+        float tau = c->dyn.tau[j], av = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j]; /* both magnitudes */
         float r = av > 1e-6f ? fabsf(tau) / av : 0.0f;
         if (r > wr) wr = r, wj = j;
     }
