@@ -418,10 +418,12 @@ static void hold_for_balance(stride_controller *c, const stride_params *p)
     const stride_balance *b = &c->bal;
     int balancing = p->v[STRIDE_P_ALPHA] > 0.0f || p->v[STRIDE_P_BETA] > 0.0f;
     int standing = balancing && c->gait.mode == STRIDE_GAIT_STANDING && !c->gait.in_step;
-    float err = b->settle_err;
-    int unsettled = standing && (c->bal_stale || err > SETTLE_ERR * b->err_lim) && c->settle_ticks * c->dt < SETTLE_MAX_S;
-    if (unsettled && c->gait.queue.count > 0) c->settle_ticks++;
-    if (!standing) c->settle_ticks = 0;
+    int queued = standing && (c->gait.queue.count > 0 || stride_path_active(&c->gait.path));
+    int unsettled = standing && (c->bal_stale || b->settle_err > SETTLE_ERR * b->err_lim) &&
+                    c->settle_ticks * c->dt < SETTLE_MAX_S;
+    /* the wait is counted from when there is a walk to begin, and starts again for the next */
+    if (!queued) c->settle_ticks = 0;
+    else if (unsettled) c->settle_ticks++;
     c->gait.hold_start = (int8_t)unsettled;
 }
 
