@@ -26,7 +26,7 @@ import pytest
 from stride import native
 from stride.dxl.testing import MockServos
 from stride.link import catalogue as cat
-from stride.link.client import LinkClient, Refused
+from stride.link.client import LinkClient, LinkTimeout, Refused
 from stride.link.framing import encode_frame
 from stride.procs import link_spec, start_firmware_on_mock, stop
 
@@ -108,13 +108,22 @@ def wait_for(pred, timeout: float = 5.0, step: float = 0.01, what: str = "condit
 
 
 def wait_state(c: LinkClient, want: str, timeout: float = 6.0) -> cat.Decoded:
-    """The first heartbeat from now on that reports `want`."""
+    """The first heartbeat from now on that reports `want`. A gap in the heartbeats counts
+    against the whole timeout, not as a failure by itself: on a loaded machine the host's
+    slcan reader can fall behind and the board, which never blocks on the link, drops
+    frames (seen once in a full `make test`: 2 s without a heartbeat during stand-up)."""
     end = time.monotonic() + timeout
+    gaps = 0
     while time.monotonic() < end:
-        last = c.wait_heartbeat(2.0)
+        try:
+            last = c.wait_heartbeat(min(2.0, max(0.05, end - time.monotonic())))
+        except LinkTimeout:
+            gaps += 1
+            continue
         if cat.state_name(int(last["state"])) == want:
             return last
-    raise AssertionError(f"board never reported {want}; last heartbeat {c.status()}")
+    raise AssertionError(f"board never reported {want} within {timeout} s ({gaps} heartbeat gaps of 2 s); "
+                         f"last heartbeat {c.status()}")
 
 
 def refused(fn, *a, **kw) -> Refused:
