@@ -2,12 +2,15 @@
  * reference robot: it stands up, a load is declared on the torso (a backpack behind it, as
  * the load-N simulation scenarios do) so balance and comfort control do real work, then it
  * walks towards a goal far ahead and each walking tick is measured.
- *   bench_tick walk N [LOAD]   N walking ticks with a load of LOAD x the robot's mass
- *                              (default 0.45). Every other tick the stages are timed in
+ *   bench_tick walk N [LOAD [X Y Z]]  N walking ticks with a load of LOAD x the robot's mass
+ *                              (default 0.45) at X Y Z on the torso (m; the host bench passes
+ *                              the load-N scenarios' backpack position, which it derives from
+ *                              the model; default behind the reference torso's back). Every
+ *                              other tick the stages are timed in
  *                              place (stride_tick_probe: link-time wrappers around the
  *                              stage functions the controller calls, on its own data); the
  *                              ticks in between are timed whole without the probe.
- *   bench_tick count N [LOAD]  the same walk, probe off, each measured tick through
+ *   bench_tick count N [LOAD [X Y Z]]  the same walk, probe off, each measured tick through
  *                              bench_walk_tick(): run under callgrind with
  *                              --toggle-collect=bench_walk_tick, the inclusive cost of each
  *                              stage function is its instructions over the N ticks.
@@ -51,7 +54,7 @@ static int fail(const char *what)
     return 1;
 }
 
-static int walk(long n, float load_share, int timed)
+static int walk(long n, float load_share, stride_vec3 off, int timed)
 {
     stride_params_init(&params, &model);
     /* walking "comfortably" (85 % of the servos' continuous strength): with the default 1 the
@@ -66,9 +69,6 @@ static int walk(long n, float load_share, int timed)
     if (ctl.state != STRIDE_CTL_STANDING) return fail("never stood");
     float mass = load_share * model.total_mass;
     if (mass > 0.0f) {
-        /* the load-N scenarios' backpack on the reference robot: 5 cm behind the torso box's
-         * back, at its mid height (stride.sim.scenarios.backpack_position) */
-        stride_vec3 off = {-0.105f, 0.0f, 0.08f};
         if (stride_ctl_load(&ctl, 0, 1, model.torso_body, mass, off) != STRIDE_CTL_OK) return fail("load refused");
     }
     for (int i = 0; i < 20; i++) stride_ctl_tick(&ctl, &params); /* the overload estimate sees the load */
@@ -151,7 +151,7 @@ static int walk(long n, float load_share, int timed)
 int main(int argc, char **argv)
 {
     if (argc < 3) {
-        fprintf(stderr, "usage: bench_tick walk|count N [LOAD]\n");
+        fprintf(stderr, "usage: bench_tick walk|count N [LOAD [X Y Z]]\n");
         return 2;
     }
     stride_model_result mr = stride_model_load(&model, stride_model_default_blob, stride_model_default_blob_len);
@@ -161,8 +161,10 @@ int main(int argc, char **argv)
     }
     long n = strtol(argv[2], NULL, 10);
     float load = argc > 3 ? strtof(argv[3], NULL) : 0.45f;
-    if (n <= 0 || !(load >= 0.0f && load < 5.0f)) return 2;
-    if (strcmp(argv[1], "walk") == 0) return walk(n, load, 1);
-    if (strcmp(argv[1], "count") == 0) return walk(n, load, 0);
+    stride_vec3 off = {-0.105f, 0.0f, 0.08f};
+    if (argc > 6) off = (stride_vec3){strtof(argv[4], NULL), strtof(argv[5], NULL), strtof(argv[6], NULL)};
+    if (n <= 0 || !(load >= 0.0f && load < 5.0f) || !isfinite(off.x) || !isfinite(off.y) || !isfinite(off.z)) return 2;
+    if (strcmp(argv[1], "walk") == 0) return walk(n, load, off, 1);
+    if (strcmp(argv[1], "count") == 0) return walk(n, load, off, 0);
     return 2;
 }

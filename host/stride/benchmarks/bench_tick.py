@@ -24,8 +24,16 @@ import tempfile
 from pathlib import Path
 
 from ..benchtools import bench_exe, run_figures
+from ..model import load_robot
+from ..sim.scenarios import backpack_position
 
 LOAD = 0.45
+REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
+
+
+def _load_args() -> list[str]:
+    """The load share and where it sits: the load-N scenarios' backpack on the reference robot."""
+    return [str(LOAD), *(f"{v:.6f}" for v in backpack_position(load_robot(REF)))]
 STAGES = ("gait", "dynamics", "balance", "comfort", "other", "tick")
 DYNAMICS = ("stride_kin_forward", "stride_deriv_gen_push", "stride_dyn_plan_soles", "stride_dyn_tick",
             "stride_strength_check", "stride_strength_available")
@@ -33,7 +41,7 @@ DYNAMICS = ("stride_kin_forward", "stride_deriv_gen_push", "stride_dyn_plan_sole
 
 def measure_ns(exe: Path, ticks: int = 6000, repeats: int = 3) -> dict[str, float]:
     """Figures of the run with the fastest plain tick (the least disturbed on a shared machine)."""
-    runs = [run_figures([str(exe), "walk", str(ticks), str(LOAD)]) for _ in range(repeats)]
+    runs = [run_figures([str(exe), "walk", str(ticks), *_load_args()]) for _ in range(repeats)]
     return min(runs, key=lambda r: r["median_ns_tick"])
 
 
@@ -58,7 +66,7 @@ def measure_instructions(exe: Path, ticks: int = 2000) -> dict[str, float] | Non
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "cg.out")
         subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=bench_walk_tick",
-                        f"--callgrind-out-file={out}", str(exe), "count", str(ticks), str(LOAD)],
+                        f"--callgrind-out-file={out}", str(exe), "count", str(ticks), *_load_args()],
                        check=True, capture_output=True, text=True)
         tree = subprocess.run(["callgrind_annotate", "--inclusive=yes", "--tree=calling", "--threshold=100", out],
                               check=True, capture_output=True, text=True).stdout

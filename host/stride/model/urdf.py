@@ -76,7 +76,7 @@ class Body:
     link_frames: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
-def _floats(text: str | None, n: int, what: str) -> np.ndarray:
+def parse_floats(text: str | None, n: int, what: str) -> np.ndarray:
     if text is None:
         return np.zeros(n)
     try:
@@ -88,11 +88,11 @@ def _floats(text: str | None, n: int, what: str) -> np.ndarray:
     return np.array(vals)
 
 
-def _origin(el: ET.Element | None, what: str) -> tuple[np.ndarray, np.ndarray]:
+def parse_origin(el: ET.Element | None, what: str) -> tuple[np.ndarray, np.ndarray]:
     if el is None:
         return np.eye(3), np.zeros(3)
-    xyz = _floats(el.get("xyz"), 3, f"{what} origin xyz")
-    rpy = _floats(el.get("rpy"), 3, f"{what} origin rpy")
+    xyz = parse_floats(el.get("xyz"), 3, f"{what} origin xyz")
+    rpy = parse_floats(el.get("rpy"), 3, f"{what} origin rpy")
     return rpy_matrix(*rpy), xyz
 
 
@@ -101,7 +101,7 @@ def _inertial(link: ET.Element) -> Inertial | None:
     name = link.get("name")
     if el is None:
         return None
-    R, p = _origin(el.find("origin"), f"link '{name}' inertial")
+    R, p = parse_origin(el.find("origin"), f"link '{name}' inertial")
     mass_el = el.find("mass")
     if mass_el is None or mass_el.get("value") is None:
         raise ModelError(f"link '{name}': <inertial> has no <mass value=...>")
@@ -170,10 +170,10 @@ class Urdf:
             seen_children[cl] = name
             if jtype not in ("revolute", "continuous", "fixed"):
                 raise ModelError(f"joint '{name}': type '{jtype}' is not supported (revolute, continuous or fixed)")
-            R, p = _origin(el.find("origin"), f"joint '{name}'")
+            R, p = parse_origin(el.find("origin"), f"joint '{name}'")
             axis = np.array([1.0, 0.0, 0.0])
             if el.find("axis") is not None:
-                axis = _floats(el.find("axis").get("xyz"), 3, f"joint '{name}' axis")
+                axis = parse_floats(el.find("axis").get("xyz"), 3, f"joint '{name}' axis")
             if jtype != "fixed":
                 n = np.linalg.norm(axis)
                 if n < 1e-9:

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from ..model.spec import RobotDescription
-from ..model.urdf import rpy_matrix
+from ..model.urdf import parse_floats, parse_origin
 
 SCENARIOS = ("straight", "arc", "s-curve", "turn-in-place", "lateral", "backward", "mixed",
              "load-15", "load-30", "load-45", "load-60", "wind", "carry", "carry-arc")
@@ -50,11 +50,9 @@ def _torso_box_back(robot: RobotDescription) -> tuple[float, float] | None:
             box = el.find("geometry/box")
             if box is None or box.get("size") is None:
                 continue
-            size = np.array([float(v) for v in box.get("size").split()])
-            origin = el.find("origin")
-            xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
-            rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-            R = rpy_matrix(*rpy)
+            where = f"link '{link.get('name')}' {tag} box"
+            size = parse_floats(box.get("size"), 3, where)
+            R, xyz = parse_origin(el.find("origin"), where)
             corners = [xyz + R @ (size / 2 * np.array(c)) for c in itertools.product((-1, 1), repeat=3)]
             backs.append(min(c[0] for c in corners))
             heights.append(xyz[2])
