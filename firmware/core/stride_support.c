@@ -31,14 +31,6 @@ float stride_sole_distance(const stride_model *m, const stride_kin *kin, int sid
     return sqrtf(ox * ox + oy * oy);
 }
 
-/* Half-extent of a sole rectangle along the horizontal unit direction (ex, ey). */
-static float sole_extent(const stride_model *m, const stride_pose *sp, int side, float ex, float ey)
-{
-    const float ax = sp->R.m[0] * ex + sp->R.m[3] * ey; /* e in sole axes (x, y components) */
-    const float ay = sp->R.m[1] * ex + sp->R.m[4] * ey;
-    return 0.5f * m->sole[side].length * fabsf(ax) + 0.5f * m->sole[side].width * fabsf(ay);
-}
-
 void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_support s, stride_vec3 com,
                            float share[2])
 {
@@ -47,23 +39,15 @@ void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_
     else if (s == STRIDE_SUPPORT_RIGHT) share[1] = 1.0f;
     else if (s == STRIDE_SUPPORT_BOTH) {
         const stride_pose sl = stride_kin_sole(m, kin, STRIDE_LEFT), sr = stride_kin_sole(m, kin, STRIDE_RIGHT);
-        float ex = sl.p.x - sr.p.x, ey = sl.p.y - sr.p.y;
-        const float len = sqrtf(ex * ex + ey * ey);
-        if (len < 1e-6f) {
+        const float ex = sl.p.x - sr.p.x, ey = sl.p.y - sr.p.y;
+        const float len2 = ex * ex + ey * ey;
+        if (len2 < 1e-12f) {
             share[0] = share[1] = 0.5f;
             return;
         }
-        ex /= len;
-        ey /= len;
-        /* coordinate along the right-to-left sole line, 0 at the right sole centre */
-        const float u = (com.x - sr.p.x) * ex + (com.y - sr.p.y) * ey;
-        float lo = sole_extent(m, &sr, STRIDE_RIGHT, ex, ey);         /* inner edge of the right sole */
-        float hi = len - sole_extent(m, &sl, STRIDE_LEFT, ex, ey);    /* inner edge of the left sole */
-        if (hi - lo < 1e-4f) { /* soles overlap along the line (tandem stance): use the centres */
-            lo = 0.0f;
-            hi = len;
-        }
-        float w = (u - lo) / (hi - lo);
+        /* the lever rule between the sole centres: where the centre of mass projects on the
+         * right-to-left centre line, 0 at the right centre, 1 at the left */
+        float w = ((com.x - sr.p.x) * ex + (com.y - sr.p.y) * ey) / len2;
         w = w < 0.0f ? 0.0f : (w > 1.0f ? 1.0f : w);
         share[0] = w;
         share[1] = 1.0f - w;

@@ -30,12 +30,15 @@ void stride_sole_corners(const stride_model *m, const stride_kin *kin, int side,
 float stride_sole_distance(const stride_model *m, const stride_kin *kin, int side, float x, float y);
 
 /* Weight share of each foot, share[0] + share[1] = 1 while anything supports (both 0 for
- * NONE). Single support gives 1 to the stance foot. In double support the centre of mass
- * is projected on the floor line from the right sole centre to the left one: over (or
- * beyond) a sole that foot carries everything; between the soles' inner edges the share
- * goes linearly from one foot to the other. That is continuous in the centre of mass, so
- * lifting or setting down a foot that carries nothing changes no torque. Soles that
- * overlap along the line (tandem stance) interpolate between the sole centres instead. */
+ * NONE). Single support gives 1 to the stance foot. In double support, the lever rule
+ * between the sole centres: the centre of mass is projected on the floor line from the
+ * right sole centre to the left one, and each foot carries the share a beam on two supports
+ * there would (0 / 1 at and beyond a centre). A flat foot on a compliant floor loads close
+ * to that, and so does MuJoCo's floor (docs/dynamics.md). The paper's rule, all on one foot
+ * while the centre of mass is anywhere over its sole, put a stance foot's whole load on one
+ * hip roll while the centre of mass crossed the last centimetre between closely set feet.
+ * Continuous in the centre of mass; lifting or setting down a foot is torque-neutral when
+ * the centre of mass is over the other sole's centre (a dynamic gait's lift-off is not). */
 void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_support s, stride_vec3 com,
                            float share[2]);
 

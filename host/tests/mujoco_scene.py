@@ -106,6 +106,19 @@ class Scene:
             total[3:] += sign * (np.cross(c.pos, f) + tq)
         return total, d.ncon
 
+    def contact_points(self) -> list[tuple[np.ndarray, float]]:
+        """Each floor contact's position and the normal force the floor pushes with there."""
+        m, d = self.model, self.data
+        f6 = np.zeros(6)
+        out = []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self.floor not in (c.geom1, c.geom2):
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            out.append((c.pos.copy(), float(abs(f6[0]))))
+        return out
+
     @staticmethod
     def cop(wrench: np.ndarray, h: float) -> np.ndarray:
         f, n = wrench[:3], wrench[3:]

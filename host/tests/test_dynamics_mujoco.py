@@ -1,7 +1,8 @@
 """The required ground wrench and ZMP against MuJoCo's contact forces (centre of pressure
 from mj_contactForce) for the robot standing still and swaying slowly on a floor; and the
-double-stance split along that sway: shares sum to one, follow the centre of mass, and the
-torques stay continuous when a foot that carries nothing is lifted or set down."""
+double-stance split along that sway: shares sum to one, follow the centre of mass (the lever
+rule between the sole centres) and predict the normal force MuJoCo's floor puts under each
+foot."""
 
 from __future__ import annotations
 
@@ -26,21 +27,26 @@ def our_tick(m: Model, st, support: str = "both"):
 
 def expected_left_share(m: Model, st, com) -> float:
     """The share rule restated: the centre of mass projected on the line from the right
-    sole centre to the left one, linear between the soles' inner edges, 0 / 1 beyond."""
+    sole centre to the left one, the lever rule between the centres, 0 / 1 beyond."""
     R, p, q = st[0], st[1], st[2]
     _, _, soles = m.core.fk(R, p, q)
     (Rl, pl), (Rr, pr) = soles
     e = (pl - pr)[:2]
-    length = np.linalg.norm(e)
-    e /= length
-    u = float(np.dot(com[:2] - pr[:2], e))
+    u = float(np.dot(com[:2] - pr[:2], e)) / float(np.dot(e, e))
+    return float(np.clip(u, 0.0, 1.0))
 
-    def extent(Rs, s):
-        a = Rs[:2, :2].T @ e
-        return s.length / 2 * abs(a[0]) + s.width / 2 * abs(a[1])
-    lo = extent(Rr, m.robot.soles["right"])
-    hi = length - extent(Rl, m.robot.soles["left"])
-    return float(np.clip((u - lo) / (hi - lo), 0.0, 1.0))
+
+def mujoco_left_share(m: Model, sc: Scene, st) -> float:
+    """The share of the floor's normal force MuJoCo puts under the left sole (each contact
+    counted to the nearer sole centre)."""
+    _, _, soles = m.core.fk(st[0], st[1], st[2])
+    (_, pl), (_, pr) = soles
+    left = total = 0.0
+    for pos, fn in sc.contact_points():
+        total += fn
+        if np.linalg.norm(pos[:2] - pl[:2]) < np.linalg.norm(pos[:2] - pr[:2]):
+            left += fn
+    return left / total
 
 
 def test_standing_still_on_mujoco_floor(ref: Model) -> None:
@@ -105,19 +111,23 @@ servos ring a little; the causal stencil lags by a tick)."""
         cop = Scene.cop(mj, res.floor_z)
         worst_zmp = max(worst_zmp, float(np.abs(res.zmp - cop).max()))
         assert np.allclose(res.zmp, cop, atol=1e-3), (k, res.zmp, cop)
-        shares.append((res.share[0], res.share[1], expected_left_share(ref, st, res.com)))
+        shares.append((res.share[0], res.share[1], expected_left_share(ref, st, res.com), mujoco_left_share(ref, sc, st)))
         # the same instant with the firmware's causal estimator on the sampled trajectory
         qd, qdd, mo = derivatives_series(np.array(hist_t[-3:]), np.array(hist_q[-3:]), np.array(hist_b[-3:]))
         est = ref.dyn.tick(st[0], st[1], st[2], qd[-1], qdd[-1], base=BaseMotion.from12(mo[-1]), support="both")
         est_err.append(float(np.abs(est.zmp - cop).max()))
-    # the sway carries the centre of mass from over one sole to over the other; the shares
-    # sum to one and follow its projection
+    # the sway carries the centre of mass a third of the way to each sole centre; the shares
+    # sum to one, follow its projection, and predict how MuJoCo's floor loads each foot
+    # (position servos in a closed chain: their stiffness, not only the weight, decides,
+    # and they ring a little). The paper's rule, all on one foot while the centre of mass is
+    # over its sole, is 0.39 off MuJoCo here; the lever rule 0.11
     shares = np.array(shares)
     assert np.allclose(shares[:, 0] + shares[:, 1], 1.0, atol=1e-6)
     assert np.allclose(shares[:, 0], shares[:, 2], atol=1e-4)
-    assert shares[:, 0].min() == 0.0 and shares[:, 0].max() == 1.0
-    assert np.sum((shares[:, 0] > 0.05) & (shares[:, 0] < 0.95)) >= 5
+    assert shares[:, 0].min() < 0.4 and shares[:, 0].max() > 0.6
+    mj_err = float(np.sqrt(np.mean(np.square(shares[:, 0] - shares[:, 3]))))
+    assert mj_err < 0.15, mj_err
     rms = float(np.sqrt(np.mean(np.square(est_err))))
     assert rms < 3e-3 and max(est_err) < 1e-2
-    print(f"worst force error {worst_f:.2e} mg, ZMP {worst_zmp * 1e3:.3f} mm; "
+    print(f"worst force error {worst_f:.2e} mg, ZMP {worst_zmp * 1e3:.3f} mm; left share {mj_err:.3f} RMS off MuJoCo; "
           f"with the backward stencil {rms * 1e3:.2f} mm RMS, {max(est_err) * 1e3:.2f} mm max")

@@ -27,17 +27,16 @@ def test_shares_follow_the_com_projection(ref: Model) -> None:
     _, _, soles = ref.core.fk(R, p, q)
     yl, yr = soles[0][1][1], soles[1][1][1]
     x = soles[0][1][0]
-    hw = ref.robot.soles["left"].width / 2
     prev = None
     for y in np.linspace(yr - 0.05, yl + 0.05, 101):
         sh = ref.dyn.support_shares(R, p, q, "both", [x, y, 0.2])
         assert abs(sh.sum() - 1.0) < 1e-6 and sh.min() >= 0.0
-        if y >= yl - hw:
-            assert sh[0] == 1.0           # over (or beyond) the left sole: left carries all
-        elif y <= yr + hw:
+        if y >= yl:
+            assert sh[0] == 1.0           # at or beyond the left sole's centre: left carries all
+        elif y <= yr:
             assert sh[1] == 1.0
-        else:                              # between: linear in the distances to the soles
-            expect = (y - (yr + hw)) / ((yl - hw) - (yr + hw))
+        else:                              # between: the lever rule between the sole centres
+            expect = (y - yr) / (yl - yr)
             assert abs(sh[0] - expect) < 1e-5
         if prev is not None:
             assert sh[0] >= prev - 1e-7    # monotonic from right to left
@@ -65,13 +64,13 @@ def test_support_polygon_and_zmp_margin(ref: Model) -> None:
 
 
 def test_torques_continuous_across_support_changes(ref: Model) -> None:
-    """Shift the weight over the left sole, lift the right foot, set it down, shift back.
-    At each change of support the torques computed under the old and the new label agree,
-    and the step in torque across the change is no larger than the steps around it."""
+    """Shift the weight over the left sole's centre, lift the right foot, set it down, shift
+    back. At each change of support the torques computed under the old and the new label
+    agree, and the step in torque across the change is no larger than the steps around it."""
     dt = 0.005
     T = 400
-    lift = (1, 0.6, 1.4)
-    t, Rs, ps, q = sway_motion(ref, T, dt, amp_y=0.032, freq=0.25, lift=lift)
+    lift = (1, 0.75, 1.25)
+    t, Rs, ps, q = sway_motion(ref, T, dt, amp_y=0.05, freq=0.25, lift=lift)
     base12 = np.array([pose_to12(Rs[k], ps[k]) for k in range(T)])
     qd, qdd, mo = derivatives_series(t, q, base12)
     support = ["left" if lift[1] < tk < lift[2] else "both" for tk in t]
@@ -82,7 +81,7 @@ def test_torques_continuous_across_support_changes(ref: Model) -> None:
         if k and support[k] != support[k - 1]:
             other = ref.dyn.tick(Rs[k], ps[k], q[k], qd[k], qdd[k], base=BaseMotion.from12(mo[k]),
                                  support=support[k - 1])
-            assert res.share[0] == 1.0 and other.share[0] == 1.0  # the centre of mass is over the left sole
+            assert res.share[0] == 1.0 and other.share[0] == 1.0  # the centre of mass is past the left sole's centre
             assert np.allclose(res.tau, other.tau, atol=1e-5)
             assert np.allclose(res.tau_static, other.tau_static, atol=1e-5)
             changes.append(k)
