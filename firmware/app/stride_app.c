@@ -292,9 +292,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
     }
     if (stride_link_due(l, STRIDE_TLM_TORQUE, now_ms)) {
         for (int j = 0; j < a->m->n_joints; j++) {
-            float tau = c->dyn.tau[j];
-            float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
-            stride_link_send_joint_torque(l, (uint8_t)j, tau, c->dyn.tau_static[j], avail > 1e-6f ? fabsf(tau) / avail : 0.0f);
+            stride_link_send_joint_torque(l, (uint8_t)j, c->dyn.tau[j], c->dyn.tau_static[j], c->ratio[j]);
             stride_link_send_joint_strength(l, (uint8_t)j, c->avail_pos[j], c->avail_neg[j]);
         }
     }
@@ -313,9 +311,7 @@ static void telemetry(stride_app *a, uint32_t now_ms)
     if (c->violation_ticks && a->violation_step != (uint16_t)(a->step_count + 1)) {
         for (int j = 0; j < a->m->n_joints; j++) {
             if (!c->violation[j]) continue;
-            float tau = c->dyn.tau[j];
-            float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
-            stride_link_send_violation(l, (uint8_t)j, (uint16_t)(a->step_count + 1), fabsf(tau) - avail, 1);
+            stride_link_send_violation(l, (uint8_t)j, (uint16_t)(a->step_count + 1), c->excess[j], 1);
             a->violation_step = (uint16_t)(a->step_count + 1);
         }
     }

@@ -103,11 +103,8 @@ void stride_bind_ctl_row(const stride_controller *c, float *row)
     row[R_BASE_X] = c->out.base.p.x; row[R_BASE_Y] = c->out.base.p.y; row[R_BASE_Z] = c->out.base.p.z;
     int wj = -1;
     float wr = 0.0f;
-    for (int j = 0; j < m->n_joints; j++) {
-        float tau = c->dyn.tau[j], av = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j]; /* both magnitudes */
-        float r = av > 1e-6f ? fabsf(tau) / av : 0.0f;
-        if (r > wr) wr = r, wj = j;
-    }
+    for (int j = 0; j < m->n_joints; j++)
+        if (c->ratio[j] > wr) wr = c->ratio[j], wj = j;
     row[R_WORST_JOINT] = (float)wj;
     row[R_OVERLOAD] = c->overload;
     row[R_IK_SOLVES] = (float)c->gait.ik_solves;

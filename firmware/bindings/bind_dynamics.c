@@ -202,10 +202,11 @@ int stride_bind_deriv_meas_run(int n, int T, float dt, int window, const float *
     return 0;
 }
 
-int stride_bind_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau, float scale,
+int stride_bind_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau,
+                               const float *tau_static, float scale,
                                uint8_t *violation, float *excess)
 {
-    return stride_strength_check(m, q, qd, tau, scale, violation, excess);
+    return stride_strength_check(m, q, qd, tau, tau_static, scale, violation, excess);
 }
 
 void stride_bind_strength_available(const stride_model *m, const float *q, const float *qd, float scale, float *pos,

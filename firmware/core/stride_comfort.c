@@ -56,7 +56,8 @@ static float width_floor(const stride_comfort *cf, float w)
     return fminf(w, cf->min_width + 0.5f * fmaxf(0.0f, w - cf->min_width));
 }
 
-/* Nothing left to adapt for the directions that violated this step. */
+/* Nothing left to adapt for the directions that violated this step (every violation
+ * shortens and raises; roll joints also narrow, lean and sway). */
 static int at_limits(const stride_comfort *cf, float w)
 {
     int sag = cf->len_scale <= cf->min_scale + 1e-4f && cf->dz >= cf->dz_max - 1e-5f;
@@ -64,7 +65,7 @@ static int at_limits(const stride_comfort *cf, float w)
               (cf->viol_hip_roll[0] == 0 || cf->lean[0] >= cf->lean_max - 1e-5f) &&
               (cf->viol_hip_roll[1] == 0 || cf->lean[1] >= cf->lean_max - 1e-5f) &&
               (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] == 0 || cf->sway_scale >= cf->sway_max - 1e-5f);
-    return (cf->viol_sagittal == 0 || sag) && (cf->viol_lateral == 0 || lat);
+    return sag && (cf->viol_lateral == 0 || lat);
 }
 
 /* The end of a step: adapt for the next one. Returns 1 when giving up. */
@@ -83,9 +84,11 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
         } else {
             cf->stuck_steps = 0;
         }
-        if (cf->viol_sagittal > 0) {
-            /* shorter step, less foot angle: less hip torque, hence less down the leg (and less
-             * fore-aft pelvis acceleration for the ankles); a higher pelvis: a straighter knee */
+        {
+            /* any violation (the paper): shorter step, less foot angle: less hip torque, hence
+             * less down the leg (and less fore-aft pelvis acceleration for the ankles); a higher
+             * pelvis: a straighter knee. The paper does this for any violation; for a roll
+             * joint the narrower step, the lean and the sway below add what it lacks. */
             cf->len_scale = fmaxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
             cf->dz = fminf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
         }

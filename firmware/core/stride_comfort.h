@@ -1,9 +1,10 @@
 /* stride_comfort: comfort control (the paper's Dyncontrol, second half). Every tick it
- * counts the joints whose required torque exceeds their strength (stride_strength); at the
- * end of each step with a violation it shortens the step and the foot angle and raises the
- * pelvis during stance (a straighter knee needs less knee torque), step after step until no
- * violation remains (a violation at a hip or ankle roll joint narrows the next step instead:
- * less sideways sway; one at a stance hip roll also leans the trunk over that stance hip
+ * counts the joints whose required torque exceeds their strength (the controller's check:
+ * the motion's torque, or the pose held still, stride_strength); at the end of each step with
+ * a violation it shortens the step and the foot angle and raises the pelvis during stance (a
+ * straighter knee needs less knee torque), step after step until no violation remains, as
+ * the paper does for any violation (a violation at a hip or ankle roll joint also narrows the
+ * next step: less sideways sway; one at a stance hip roll also leans the trunk over that stance hip
  * during the step, as people do with weak hip abductors or a heavy load: the hip roll carries
  * the body above it about the lever from its centre of mass out to the hip, which neither
  * the step's length, width nor the knee changes; and it sways the pelvis a little further

@@ -347,17 +347,29 @@ static void analyse(stride_controller *c, const stride_params *p)
     if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
     stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
     float scale = p->v[STRIDE_P_STRENGTH_SCALE];
-    /* available torque once per joint, and the check against it (as stride_strength_check) */
+    /* available torque once per joint, and the check against it (as stride_strength_check):
+     * the motion's torque against the strength at this speed, and, as the paper's green bar,
+     * the pose held still against the strength at rest. A loaded stance hip that the swing's
+     * dynamics relieve only in mid-step violates as held: comfort adapts until the pose
+     * could be held, so a slower step (a walk's stopping step) stays inside strength too. */
     int nviol = 0;
     float worst = 0.0f;
     for (int j = 0; j < m->n_joints; j++) {
-        stride_strength_available(&m->joints[j], c->kin.q[j], c->dyn.qd[j], scale, &c->avail_pos[j], &c->avail_neg[j]);
-        float tau = c->dyn.tau[j];
-        float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
-        c->violation[j] = fabsf(tau) - avail > 0.0f;
+        const stride_joint *jt = &m->joints[j];
+        float hold_pos, hold_neg;
+        stride_strength_available_held(jt, c->kin.q[j], c->dyn.qd[j], scale, &c->avail_pos[j], &c->avail_neg[j],
+                                       &hold_pos, &hold_neg);
+        const float tau = c->dyn.tau[j], ts = c->dyn.tau_static[j];
+        const float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
+        const float hold = ts >= 0.0f ? hold_pos : hold_neg;
+        const float over = fmaxf(fabsf(tau) - avail, fabsf(ts) - hold);
+        c->violation[j] = over > 0.0f;
+        c->excess[j] = over > 0.0f ? over : 0.0f;
         nviol += c->violation[j];
-        float ratio = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
-        if (ratio > worst) worst = ratio;
+        float r = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
+        float rs = hold > 1e-6f ? fabsf(ts) / hold : (fabsf(ts) > 1e-6f ? 99.0f : 0.0f);
+        c->ratio[j] = fmaxf(r, rs);
+        if (c->ratio[j] > worst) worst = c->ratio[j];
     }
     c->n_violations = (uint8_t)nviol;
     if (nviol > 0) c->violation_ticks++;

@@ -72,10 +72,15 @@ typedef struct {
     float q_target[STRIDE_MAX_JOINTS];      /* servo goals, rad, inside the limits */
     float avail_pos[STRIDE_MAX_JOINTS];     /* available torque +q / -q now, N.m */
     float avail_neg[STRIDE_MAX_JOINTS];
+    /* the strength check, as the paper's torque panels: a joint violates when the motion's
+     * torque (dyn.tau) exceeds what its servo gives at this angle and speed, or the same pose
+     * held still (dyn.tau_static) exceeds what it gives at this angle at rest */
     uint8_t violation[STRIDE_MAX_JOINTS];   /* this tick */
+    float ratio[STRIDE_MAX_JOINTS];         /* required / available, the larger of the two */
+    float excess[STRIDE_MAX_JOINTS];        /* N.m beyond strength, the larger of the two (0 if none) */
     uint8_t n_violations;                   /* joints in violation this tick */
     uint32_t violation_ticks;               /* ticks with any violation since start */
-    float worst_ratio;                      /* max |tau| / available this tick */
+    float worst_ratio;                      /* max ratio[] this tick */
     float overload;                         /* standing: the leg joints' static torque ratio with the
                                                pose held on one foot alone, the single-support
                                                estimate a walk is checked against (again at once

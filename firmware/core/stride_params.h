@@ -27,7 +27,7 @@
     X(LATERAL_WIDTH,   12, "lateral_width",     "m",       -0.05f,  0.40f,   0.07f)            \
     X(ALPHA,           20, "alpha",             "1/s",      0.0f,   50.0f,   8.0f)             \
     X(BETA,            21, "beta",              "1/s",      0.0f,   50.0f,   8.0f)             \
-    X(STRENGTH_SCALE,  22, "strength_scale",    "1",        0.1f,   2.0f,    1.0f)             \
+    X(STRENGTH_SCALE,  22, "strength_scale",    "1",        0.1f,   2.0f,    0.9f)             \
     X(COMPLIANCE,      23, "compliance_comp",   "1",        0.0f,   2.0f,    1.0f)             \
     X(COMFORT_RATE,    24, "comfort_rate",      "1",        0.0f,   1.0f,    0.15f)            \
     X(SWAY_LIMIT,      25, "sway_limit",        "1",        0.0f,   5.0f,    1.5f)             \

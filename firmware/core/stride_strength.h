@@ -15,10 +15,16 @@ float stride_strength_eval(const stride_strength *s, float q, float qd, float sc
  * the model's continuous-duty strength, < 1 comfortable, > 1 up to stall). */
 void stride_strength_available(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg);
 
-/* Flags every joint whose required torque tau exceeds the available torque in its
- * direction: violation[j] = 1, and excess[j] = how far beyond (N.m, 0 when within; excess
- * may be NULL). Returns the number of violating joints. */
-int stride_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau, float scale,
-                          uint8_t *violation, float *excess);
+/* The same moving (at qd) and held still (qd = 0), one polynomial per direction. */
+void stride_strength_available_held(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg,
+                                    float *hold_pos, float *hold_neg);
+
+/* Flags every joint whose required torque exceeds the available torque in its direction,
+ * as the paper's torque panels: the motion's torque tau against the strength at qd, and
+ * (tau_static not NULL) the pose held still against the strength at rest. violation[j] = 1,
+ * and excess[j] = how far beyond, the larger of the two (N.m, 0 when within; excess may be
+ * NULL). Returns the number of violating joints. */
+int stride_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau,
+                          const float *tau_static, float scale, uint8_t *violation, float *excess);
 
 #endif

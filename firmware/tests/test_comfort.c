@@ -111,11 +111,23 @@ static void no_relaxing_near_the_limit(void **state)
 static void roll_violations_narrow_the_step(void **state)
 {
     (void)state;
-    for (int k = 0; k < 30; k++) step(10, 0, 2, 1.2f, 0.0f);
     float w = user.v[STRIDE_GP_STEP_WIDTH];
+    step(10, 0, 2, 1.2f, 0.0f);
+    /* any violation shortens the step and raises the pelvis (the paper); a roll joint's also
+     * narrows it */
     assert_true(run.v[STRIDE_GP_STEP_WIDTH] < w - 1e-4f);
+    assert_true(run.v[STRIDE_GP_STEP_LENGTH] < user.v[STRIDE_GP_STEP_LENGTH] - 1e-4f);
+    assert_true(run.v[STRIDE_GP_PELVIS_HEIGHT] > user.v[STRIDE_GP_PELVIS_HEIGHT] + 1e-5f);
+    for (int k = 0; k < 30; k++) step(10, 0, 2, 1.2f, 0.0f);
     assert_true(run.v[STRIDE_GP_STEP_WIDTH] >= gait.lim.min_lateral - 1e-6f);   /* feet never collide */
-    assert_float_equal(run.v[STRIDE_GP_STEP_LENGTH], user.v[STRIDE_GP_STEP_LENGTH], 1e-6f);
+    assert_true(run.v[STRIDE_GP_STEP_LENGTH] >= 0.4f * user.v[STRIDE_GP_STEP_LENGTH] - 1e-6f);
+}
+
+static void pitch_violations_keep_the_width(void **state)
+{
+    (void)state;
+    for (int k = 0; k < 30; k++) step(10, 2, 0, 1.2f, 0.0f);
+    assert_float_equal(run.v[STRIDE_GP_STEP_WIDTH], user.v[STRIDE_GP_STEP_WIDTH], 1e-6f);
 }
 
 static void severe_at_the_limits_gives_up(void **state)
@@ -293,6 +305,7 @@ int main(void)
         cmocka_unit_test_setup(clean_steps_relax_back, fresh),
         cmocka_unit_test_setup(no_relaxing_near_the_limit, fresh),
         cmocka_unit_test_setup(roll_violations_narrow_the_step, fresh),
+        cmocka_unit_test_setup(pitch_violations_keep_the_width, fresh),
         cmocka_unit_test_setup(severe_at_the_limits_gives_up, fresh),
         cmocka_unit_test_setup(sway_beyond_the_limit_narrows, fresh),
         cmocka_unit_test_setup(rate_zero_switches_comfort_off, fresh),

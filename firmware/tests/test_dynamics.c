@@ -351,11 +351,28 @@ static void test_strength_polynomial_and_violation(void **state)
     const float avail = M.joints[kn].strength_pos.c[0];
     tau[kn] = avail * 1.1f;
     tau[0] = -0.5f * M.joints[0].strength_neg.c[0];
-    assert_int_equal(stride_strength_check(&M, q, qd, tau, 1.0f, v, ex), 1);
+    assert_int_equal(stride_strength_check(&M, q, qd, tau, NULL, 1.0f, v, ex), 1);
     assert_int_equal(v[kn], 1);
     assert_int_equal(v[0], 0);
     NEAR(ex[kn], 0.1f * avail, 1e-5f);
-    assert_int_equal(stride_strength_check(&M, q, qd, tau, 1.2f, v, NULL), 0);
+    assert_int_equal(stride_strength_check(&M, q, qd, tau, NULL, 1.2f, v, NULL), 0);
+    /* the held pose counts too: a knee moving fast has less strength, but the pose held
+     * still is judged at rest; a static torque beyond the strength at rest violates even
+     * when the motion's torque is inside */
+    float ts[STRIDE_MAX_JOINTS] = {0}, mov[2], held[2];
+    const float fast = 0.5f * M.joints[kn].strength_pos.speed0;
+    stride_strength_available_held(&M.joints[kn], 0.0f, fast, 1.0f, &mov[0], &mov[1], &held[0], &held[1]);
+    NEAR(held[0], avail, 1e-6f);
+    NEAR(mov[0], 0.5f * avail, 1e-6f);
+    tau[kn] = 0.4f * avail;
+    ts[kn] = 1.05f * avail;
+    qd[kn] = fast;
+    assert_int_equal(stride_strength_check(&M, q, qd, tau, NULL, 1.0f, v, ex), 0);
+    assert_int_equal(stride_strength_check(&M, q, qd, tau, ts, 1.0f, v, ex), 1);
+    assert_int_equal(v[kn], 1);
+    NEAR(ex[kn], 0.05f * avail, 1e-5f);
+    ts[kn] = 0.9f * avail;   /* held inside strength at rest, though over the moving strength */
+    assert_int_equal(stride_strength_check(&M, q, qd, tau, ts, 1.0f, v, ex), 0);
 }
 
 int main(void)

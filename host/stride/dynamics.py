@@ -45,7 +45,7 @@ def _setup(L: C.CDLL) -> C.CDLL:
     L.stride_bind_deriv_series.argtypes = [C.c_int, C.c_int, _F, _F, _F, C.c_int, _F, _F, _F]
     L.stride_bind_deriv_gen_run.argtypes = [C.c_int, C.c_int, C.c_float, _F, _F, _F, _F, _F]
     L.stride_bind_deriv_meas_run.argtypes = [C.c_int, C.c_int, C.c_float, C.c_int, _F, _I32, _F, _F]
-    L.stride_bind_strength_check.argtypes = [C.c_void_p, _F, _F, _F, C.c_float, _U8, _F]
+    L.stride_bind_strength_check.argtypes = [C.c_void_p, _F, _F, _F, _F, C.c_float, _U8, _F]
     L.stride_bind_strength_available.argtypes = [C.c_void_p, _F, _F, C.c_float, _F, _F]
     L.stride_bind_support_polygon.argtypes = [C.c_void_p, _F, _F, C.c_int, _F]
     L.stride_bind_support_shares.argtypes = [C.c_void_p, _F, _F, C.c_int, _F, _F]
@@ -188,14 +188,16 @@ class Dynamics:
                          x[30:32].copy(), bool(x[32] > 0.5), float(x[33]), x[34:37].copy(),
                          x[37:43].reshape(2, 3).copy(), BaseMotion.from12(x[43:55]), float(x[55]))
 
-    def strength_check(self, q, qd, tau, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-        """(violation 0/1 per joint, excess torque N.m per joint)."""
+    def strength_check(self, q, qd, tau, scale: float = 1.0, tau_static=None) -> tuple[np.ndarray, np.ndarray]:
+        """(violation 0/1 per joint, excess torque N.m per joint): tau against the strength at
+        qd and, given tau_static, the pose held still against the strength at rest."""
         qa, qp = f32(q)
         va, vp = f32(qd)
         ta, tp = f32(tau)
+        sa, sp = f32(tau_static) if tau_static is not None else (None, None)
         viol = (C.c_uint8 * self.n)()
         ex, ep = f32(np.zeros(self.n))
-        self.lib.stride_bind_strength_check(self.model.ptr, qp, vp, tp, scale, viol, ep)
+        self.lib.stride_bind_strength_check(self.model.ptr, qp, vp, tp, sp, scale, viol, ep)
         return np.array(viol[:], dtype=np.uint8), ex.astype(np.float64)
 
     def strength_available(self, q, qd, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

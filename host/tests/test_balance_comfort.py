@@ -107,21 +107,26 @@ def walk(c: Controller, robot, distance: float, max_ticks: int = 20000) -> list[
 
 
 def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_core):
-    """The board's own tick with a 45 % backpack: the first steps overload joints; comfort
-    changes the next steps (narrower for roll joints, shorter and higher for pitch joints);
-    once the load is gone the user's values come back. Walking comfortably (strength_scale
-    0.85): at full strength the 45 % backpack stays inside the servos (worst ratio about 0.9);
-    the hip-roll violations this leaves do not go away (docs/balance-comfort.md)."""
-    c = standing(ref_core, strength_scale=0.85)
-    m = 0.45 * ref_robot.total_mass
-    c.load(0, ref_robot.torso_body, m, backpack_position(ref_robot))
+    """The board's own tick with a 45 % backpack, walking comfortably (the default
+    strength_scale 0.9): the first steps overload joints; comfort shortens the next steps and
+    raises the pelvis (and narrows them for roll joints); once the load is gone the user's
+    values come back. At the servos' full continuous strength the same walk overloads
+    nothing, so comfort leaves it alone."""
+    full = standing(ref_core, strength_scale=1.0)
+    full.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
+    full.tick(20)
     L, W = ref_robot.gait["step_length"], ref_robot.gait["step_width"]
     H0 = ref_robot.gait["pelvis_height"]
+    ends = walk(full, ref_robot, 12 * L)
+    assert all(e["last_viol"] == 0 for e in ends) and ends[-1]["step_length"] == pytest.approx(L), ends[-1]
+    c = standing(ref_core)
+    m = 0.45 * ref_robot.total_mass
+    c.load(0, ref_robot.torso_body, m, backpack_position(ref_robot))
     ends = walk(c, ref_robot, 12 * L)
     assert any(e["last_viol"] > 0 for e in ends[1:4]), "the load should overload some joint at first"
-    adapted = [e for e in ends if e["width"] < W - 1e-4 or e["step_length"] < L - 1e-4 or e["pelvis_height"] > H0 + 1e-4]
-    assert adapted, "comfort changed nothing"
-    assert not ends[-1]["gave_up"]
+    last = ends[-1]
+    assert last["step_length"] < L - 1e-4 and last["pelvis_height"] > H0 + 1e-4 and last["width"] < W - 1e-4, last
+    assert not last["gave_up"]
     # the load goes away: back to the user's step, step by step
     c.load(0, 0, 0.0, attach=False)
     c.tick(20)
@@ -132,22 +137,48 @@ def test_comfort_adapts_to_a_heavy_backpack_and_relaxes_after(ref_robot, ref_cor
     assert last["pelvis_height"] == pytest.approx(H0, abs=5e-4)
 
 
-def test_comfort_leans_over_the_stance_hip_like_the_papers_figure_7(ref_robot, ref_core):
-    """Walking comfortably (strength_scale 0.85) with the 45 % backpack: the stance hip roll
-    overloads in the first steps; comfort leans the trunk over the stance hip, sways the
-    pelvis further over the stance foot (and narrows the step), and from the fifth step on no
-    step violates until the walk's last, stopping step (its long closing double stance brakes
-    the sideways sway, a stance hip-roll peak no earlier step shows, docs/balance-comfort.md)."""
-    c = standing(ref_core, strength_scale=0.85)
+def test_comfort_clears_the_backpack_walk_like_the_papers_figure_7(ref_robot, ref_core):
+    """Walking comfortably (the defaults) with the 45 % backpack: the first steps overload the
+    stance hip roll (the motion, and the pose held still); comfort shortens the step, raises
+    the pelvis (a straighter knee), narrows the step, leans the trunk over the stance hip and
+    sways the pelvis further over the stance foot, and from the sixth step on no step
+    violates, the walk's stopping step included."""
+    c = standing(ref_core)
     c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
     c.tick(20)
-    L = ref_robot.gait["step_length"]
+    L, H0 = ref_robot.gait["step_length"], ref_robot.gait["pelvis_height"]
     ends = walk(c, ref_robot, 12 * L)
     viol = [e["last_viol"] for e in ends[1:]]          # ends[k] closes step k (ends[0]: the walk began)
-    assert viol[0] > 0, viol
-    assert all(v == 0 for v in viol[4:-1]), viol
-    assert 0.0 < ends[-1]["lean"] <= 0.08 and not ends[-1]["gave_up"]
-    assert 1.0 < ends[-1]["sway_scale"] <= 1.12 + 1e-6, ends[-1]["sway_scale"]
+    assert viol[0] > 0 and len(viol) > 8, viol
+    assert all(v == 0 for v in viol[5:]), viol
+    last = ends[-1]
+    assert last["step_length"] <= 0.85 * L and last["pelvis_height"] >= H0 + 0.002, last
+    assert 0.0 < last["lean"] <= 0.08 and not last["gave_up"]
+    assert 1.0 < last["sway_scale"] <= 1.12 + 1e-6, last["sway_scale"]
+
+
+def test_a_pose_that_could_not_be_held_still_is_a_violation(ref_robot, ref_core):
+    """The strength check counts the motion's torque against the strength at its speed and,
+    as the paper's static bar, the same pose held still against the strength at rest: with a
+    backpack the stance hip roll of a comfortable walk's single support is relieved by the
+    swing's dynamics, but the held pose is over, and that violates."""
+    c = standing(ref_core)
+    c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
+    c.tick(20)
+    c.walk_to(12 * ref_robot.gait["step_length"], 0.0, 0.0)
+    held_only = 0
+    for _ in range(3000):
+        c.tick()
+        d = c.row()
+        if d["mode"] != 3 or d["steps_ended"] > 2:
+            continue
+        tau, ts = d["tau"], d["tau_static"]
+        over_motion = np.abs(tau) > np.where(tau >= 0, d["avail_pos"], d["avail_neg"])
+        if d["nviol"] > 0 and not over_motion.any():
+            held_only += 1
+            j = int(d["worst_joint"])
+            assert abs(ts[j]) > abs(tau[j]), (j, ts[j], tau[j])
+    assert held_only > 10
 
 
 def test_the_sway_is_sized_for_the_declared_load(ref_robot, ref_core):
@@ -297,21 +328,25 @@ def test_stride_sim_switches_balance_off_and_sets_parameters(capsys):
         assert captured.out == "", bad
 
 
-def test_comfort_clears_the_fatigued_backpack_walk_in_mujoco(ref_robot):
-    """The same in MuJoCo with the real firmware: walking comfortably with the 45 % backpack,
-    violations only in the first steps (each hip roll leans from its own first overload) and
-    the stopping step, none from the sixth step on, no fall."""
-    out, rows = run("load-45", ref_robot, ["param strength_scale 0.85"])
+def test_comfort_clears_the_backpack_walk_in_mujoco_like_figure_7(ref_robot):
+    """The same in MuJoCo with the real firmware and the scenario's defaults (walking
+    comfortably): with the 45 % backpack the first steps violate, none does from the sixth
+    step to the end (the stopping step included), the steps get visibly shorter and the knee
+    straighter (a higher pelvis), and the robot does not fall."""
+    out, rows = run("load-45", ref_robot)
     assert not out["fell"] and out["steps_completed"] == out["steps_requested"] > 5, out
-    late = [k for k in out["violation_steps"] if 5 < k < out["steps_requested"]]
-    assert out["violation_steps"] and min(out["violation_steps"]) == 1 and not late, out
+    v = out["violation_steps"]
+    assert v and min(v) == 1 and max(v) <= 5, out
     # the same per step in the summary (figure 7 as data): the first step's violations
-    # narrowed the steps after the next one (that one was planned and checked during the
-    # first); none from the sixth to the stopping step
+    # changed the steps after the next one (that one was planned and checked during the first)
     steps = {c["step"]: c for c in out["comfort_steps"]}
-    assert steps[1]["violations"] > 0 and steps[1]["lateral_width"] == pytest.approx(ref_robot.gait["step_width"]), steps
-    assert steps[2]["lateral_width"] < ref_robot.gait["step_width"] - 0.002, steps
-    assert all(steps[k]["violations"] == 0 for k in range(6, out["steps_requested"])), steps
+    L, H0, W = ref_robot.gait["step_length"], ref_robot.gait["pelvis_height"], ref_robot.gait["step_width"]
+    assert steps[1]["violations"] > 0 and steps[1]["step_length"] == pytest.approx(L), steps
+    assert all(steps[k]["violations"] == 0 for k in range(6, out["steps_requested"] + 1) if k in steps), steps
+    last = steps[max(steps)]
+    assert last["step_length"] <= 0.85 * L and last["pelvis_height"] >= H0 + 0.002, last
+    assert last["lateral_width"] < W - 0.002, last
+    assert out["final"]["step_length"] == pytest.approx(last["step_length"]), out["final"]
 
 
 def test_wind_is_met_by_leaning_into_it(ref_robot):
@@ -422,8 +457,9 @@ def test_comfort_changes_never_force_a_whole_step_check_into_one_tick(ref_robot,
     """Comfort changes the next step's parameters; the gait checks each step ahead a few
     samples a tick, so a change must come when a step begins, never late in one (else the
     check is unfinished when the step is due and one tick does it all: ~1.3 M instructions
-    on the board, an overrun). Walking comfortably, so that the backpack makes violations."""
-    c = standing(ref_core, strength_scale=0.85)
+    on the board, an overrun). Walking comfortably (the default), so that the backpack makes
+    violations."""
+    c = standing(ref_core)
     c.load(0, ref_robot.torso_body, 0.45 * ref_robot.total_mass, backpack_position(ref_robot))
     c.tick(20)
     s0, ik0 = c.row()["sync_checks"], c.row()["ik_solves"]

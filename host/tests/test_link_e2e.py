@@ -245,7 +245,7 @@ def test_can_over_tcp_slcan_url():
         link = f"can:slcan:socket://{b.names['slcan-tcp:0']}:sleep_after_open=0"
         with LinkClient.open(link) as c:
             c.check_version()
-            assert c.param_get("strength_scale") == 1.0
+            assert c.param_get("strength_scale") == pytest.approx(0.9)   # walking comfortably
 
 
 def test_two_boards_share_node_space():

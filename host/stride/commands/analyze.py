@@ -199,7 +199,7 @@ def analyze(model_path: str, motion_path: Path, derivatives: str = "backward"):
         support_count[sup] += 1
         res = dyn.tick(motion.base_R[r], motion.base_p[r], motion.q[r], qd[r], qdd[r],
                        base=BaseMotion.from12(base_motion[r]), support=sup)
-        viol, excess = dyn.strength_check(motion.q[r], qd[r], res.tau)
+        viol, excess = dyn.strength_check(motion.q[r], qd[r], res.tau, tau_static=res.tau_static)
         if viol.any():
             viol_frames += 1
             viol_per_joint += viol
