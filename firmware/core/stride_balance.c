@@ -38,7 +38,7 @@ void stride_balance_init(const stride_model *m, const stride_gait *g, stride_bal
     bal->lim[1] = 0.10f * s;
     bal->lim[2] = 0.02f * s;
     bal->com_height = g->com_height > 0.0f ? g->com_height : 0.5f * H;
-    bal->err_lim = 0.5f * fmaxf(m->sole[0].length, m->sole[0].width);
+    bal->err_lim = 0.5f * stride_maxf(m->sole[0].length, m->sole[0].width);
     bal->com_share = g->com_share > 0.0f ? g->com_share : 1.0f;
     /* torso sensitivities at the zero pose, pelvis at the origin */
     stride_kin kin;
@@ -62,7 +62,7 @@ void stride_balance_init(const stride_model *m, const stride_gait *g, stride_bal
             moved[j + 1] = 1;
             for (int b = j + 2; b < m->n_bodies; b++) moved[b] = moved[m->joints[b - 1].parent];
             float lo = m->joints[j].lower, hi = m->joints[j].upper;
-            bal->torso_lim[k] = fminf(TORSO_MAX, fminf(fabsf(lo), fabsf(hi)));
+            bal->torso_lim[k] = stride_minf(TORSO_MAX, stride_minf(fabsf(lo), fabsf(hi)));
         } else {
             /* no waist joint: the hips turn the pelvis and everything above the legs */
             a = k == 0 ? stride_v3(1, 0, 0) : stride_v3(0, 1, 0);
@@ -132,8 +132,8 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
         for (int i = 0; i < 3; i++) bal->pelvis[i] *= out->micro_scale;
         for (int i = 0; i < 2; i++) bal->torso[i] *= out->micro_scale;
     }
-    float alpha = isfinite(k->alpha) ? fmaxf(k->alpha, 0.0f) : 0.0f;
-    float beta = isfinite(k->beta) ? fmaxf(k->beta, 0.0f) : 0.0f;
+    float alpha = isfinite(k->alpha) ? stride_maxf(k->alpha, 0.0f) : 0.0f;
+    float beta = isfinite(k->beta) ? stride_maxf(k->beta, 0.0f) : 0.0f;
     /* b about the gait's planned ZMP, in single and double stance alike: the planned ZMP
      * moves heel to toe on the stance sole and from foot to foot in double stance. (About
      * the share-weighted sole points, dyn->balance, the double-stance reference would follow
@@ -211,13 +211,13 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
         return;
     }
     /* low-pass b: its time constant must exceed alpha z_com / g (see the header) */
-    float tf = fmaxf(FILTER_MIN, 2.0f * alpha * bal->com_height / STRIDE_GRAVITY);
+    float tf = stride_maxf(FILTER_MIN, 2.0f * alpha * bal->com_height / STRIDE_GRAVITY);
     float a = dt / (tf + dt);
     for (int i = 0; i < 3; i++) bal->b_filt[i] += a * (bal->b[i] - bal->b_filt[i]);
     /* b = r x F about the planned ZMP: the ZMP the motion needs lies at (-b_y, b_x) / F_z from
      * it; the centre of mass must move the opposite way, i.e. along b rotated 90 degrees
      * clockwise, b' = (b_y, -b_x) */
-    float fz = fmaxf(dyn->ground.f.z, 0.2f * dyn->total_mass * STRIDE_GRAVITY);
+    float fz = stride_maxf(dyn->ground.f.z, 0.2f * dyn->total_mass * STRIDE_GRAVITY);
     if (!(fz > 0.0f)) {
         smooth(bal, dt);
         return;
@@ -231,7 +231,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     bal->zmp_err[0] = hx;
     bal->zmp_err[1] = hy;
     float rx = -bal->b[1] / fz, ry = bal->b[0] / fz;
-    bal->settle_err = fmaxf(fmaxf(fabsf(hx), fabsf(hy)), fminf(sqrtf(rx * rx + ry * ry), bal->err_lim));
+    bal->settle_err = stride_maxf(stride_maxf(fabsf(hx), fabsf(hy)), stride_minf(sqrtf(rx * rx + ry * ry), bal->err_lim));
     int both = out->support == STRIDE_SUPPORT_BOTH;
     float gain = both ? k->ds_gain : 1.0f;
     /* the centre of mass moves com_share of the pelvis (feet planted): ~1 here, the gait
@@ -266,7 +266,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
             bal->torso[t] = clampf(bal->torso[t] + d, -bal->torso_lim[t], bal->torso_lim[t]);
         } else {
             /* not needed: straighten up at the same rate */
-            bal->torso[t] *= 1.0f - fminf(1.0f, TORSO_RELAX * dt);
+            bal->torso[t] *= 1.0f - stride_minf(1.0f, TORSO_RELAX * dt);
         }
     }
     smooth(bal, dt);

@@ -18,7 +18,7 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
     memset(cf, 0, sizeof *cf);
     float H = -m->leg_geom[0].sole0.p.z;
     /* a straighter knee, but not so straight that a step's reach is lost */
-    cf->dz_max = fmaxf(0.0f, 0.4f * (0.97f * H - user->v[STRIDE_GP_PELVIS_HEIGHT]));
+    cf->dz_max = stride_maxf(0.0f, 0.4f * (0.97f * H - user->v[STRIDE_GP_PELVIS_HEIGHT]));
     cf->min_scale = 0.4f;
     cf->min_width = g->lim.min_lateral;
     /* a few degrees move the upper body's centre of mass a fair part of the way to the hip;
@@ -28,7 +28,7 @@ void stride_comfort_init(const stride_model *m, const stride_gait *g, const stri
      * leaning, comfort stopped it safely */
     cf->lean_max = 0.0f;
     int wr = m->waist[STRIDE_WAIST_ROLL];
-    if (wr >= 0) cf->lean_max = fminf(LEAN_MAX, 0.5f * fminf(m->joints[wr].upper, -m->joints[wr].lower));
+    if (wr >= 0) cf->lean_max = stride_minf(LEAN_MAX, 0.5f * stride_minf(m->joints[wr].upper, -m->joints[wr].lower));
     if (cf->lean_max < 0.0f) cf->lean_max = 0.0f;
     cf->sway_max = 1.0f;
     stride_comfort_reset(cf);
@@ -53,7 +53,7 @@ void stride_comfort_reset(stride_comfort *cf)
  * curve needs some room to toe in. */
 static float width_floor(const stride_comfort *cf, float w)
 {
-    return fminf(w, cf->min_width + 0.5f * fmaxf(0.0f, w - cf->min_width));
+    return stride_minf(w, cf->min_width + 0.5f * stride_maxf(0.0f, w - cf->min_width));
 }
 
 /* Nothing left to adapt for the directions that violated this step (every violation
@@ -89,26 +89,26 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
              * less down the leg (and less fore-aft pelvis acceleration for the ankles); a higher
              * pelvis: a straighter knee. The paper does this for any violation; for a roll
              * joint the narrower step, the lean and the sway below add what it lacks. */
-            cf->len_scale = fmaxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
-            cf->dz = fminf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
+            cf->len_scale = stride_maxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
+            cf->dz = stride_minf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
         }
         if (cf->viol_lateral > 0) {
             /* hip and ankle roll: a narrower step needs less sideways sway, so less roll torque */
-            cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
+            cf->width_scale = stride_maxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
         }
         for (int s = 0; s < 2; s++) {
             /* a stance hip roll: lean the trunk over it, on that side only (a push from one
              * side, or a load off the centre line, overloads one hip; leaning over the other
              * would add to the push) */
             if (cf->viol_hip_roll[s] == 0) continue;
-            cf->lean[s] = fminf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
+            cf->lean[s] = stride_minf(cf->lean_max, cf->lean[s] + r * cf->lean_max + 0.5f * r * (cf->lean_max - cf->lean[s]));
         }
         if (cf->viol_hip_roll[0] + cf->viol_hip_roll[1] > 0 && cf->sway_max > 1.0f) {
             /* and sway further over the stance foot: the whole body's centre of mass closer
              * above the stance hip (both sides: the sway is one amplitude), up to sway_max */
             const float smax = cf->sway_max;
-            const float rs = fminf(1.0f, 2.0f * r);
-            cf->sway_scale = fminf(smax, cf->sway_scale + rs * (smax - 1.0f) + 0.5f * rs * (smax - cf->sway_scale));
+            const float rs = stride_minf(1.0f, 2.0f * r);
+            cf->sway_scale = stride_minf(smax, cf->sway_scale + rs * (smax - 1.0f) + 0.5f * rs * (smax - cf->sway_scale));
         }
     } else {
         cf->stuck_steps = 0;
@@ -131,7 +131,7 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
     /* lateral sway: narrow the next step when this one swayed more than allowed */
     float w = user->v[STRIDE_GP_STEP_WIDTH];
     if (k->sway_limit > 0.0f && w > 1e-6f && last_sway > k->sway_limit * w * cf->width_scale) {
-        cf->width_scale = fmaxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
+        cf->width_scale = stride_maxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
         cf->clean_steps = 0;
     }
     cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
@@ -170,7 +170,7 @@ void stride_comfort_apply(const stride_model *m, const stride_comfort *cf, const
     stride_gait_param_range(m, STRIDE_GP_PELVIS_HEIGHT, &lo, &hi);
     run->v[STRIDE_GP_PELVIS_HEIGHT] = clampf(user->v[STRIDE_GP_PELVIS_HEIGHT] + cf->dz, lo, hi);
     float w = user->v[STRIDE_GP_STEP_WIDTH];
-    run->v[STRIDE_GP_STEP_WIDTH] = fmaxf(width_floor(cf, w), w * cf->width_scale);
+    run->v[STRIDE_GP_STEP_WIDTH] = stride_maxf(width_floor(cf, w), w * cf->width_scale);
     run->v[STRIDE_GP_SWAY] = user->v[STRIDE_GP_SWAY] * cf->sway_scale;
 }
 
@@ -197,6 +197,6 @@ float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
      * single support; it turns over in the double stances, eased in over LEAN_RAMP of the
      * step each side so that the trunk's roll acceleration stays small */
     const float ph = clampf(out->phase, 0.0f, 1.0f);
-    const float u = clampf(fminf(ph, 1.0f - ph) / LEAN_RAMP, 0.0f, 1.0f);
+    const float u = clampf(stride_minf(ph, 1.0f - ph) / LEAN_RAMP, 0.0f, 1.0f);
     return side * lean * 0.5f * (1.0f - cosf(3.14159265f * u));
 }

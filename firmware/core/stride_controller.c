@@ -362,13 +362,13 @@ static void analyse(stride_controller *c, const stride_params *p)
         const float tau = c->dyn.tau[j], ts = c->dyn.tau_static[j];
         const float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
         const float hold = ts >= 0.0f ? hold_pos : hold_neg;
-        const float over = fmaxf(fabsf(tau) - avail, fabsf(ts) - hold);
+        const float om = fabsf(tau) - avail, oh = fabsf(ts) - hold, over = om > oh ? om : oh;
         c->violation[j] = over > 0.0f;
         c->excess[j] = over > 0.0f ? over : 0.0f;
         nviol += c->violation[j];
         float r = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
         float rs = hold > 1e-6f ? fabsf(ts) / hold : (fabsf(ts) > 1e-6f ? 99.0f : 0.0f);
-        c->ratio[j] = fmaxf(r, rs);
+        c->ratio[j] = r > rs ? r : rs;
         if (c->ratio[j] > worst) worst = c->ratio[j];
     }
     c->n_violations = (uint8_t)nviol;

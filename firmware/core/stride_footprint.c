@@ -97,7 +97,7 @@ stride_floor_pose stride_floor_compose(const stride_floor_pose *ref, const strid
 
 static float max_sole_width(const stride_model *m)
 {
-    return fmaxf(m->sole[0].width, m->sole[1].width);
+    return stride_maxf(m->sole[0].width, m->sole[1].width);
 }
 
 void stride_step_limits_from_model(const stride_model *m, stride_step_limits *lim)
@@ -107,7 +107,7 @@ void stride_step_limits_from_model(const stride_model *m, stride_step_limits *li
     lim->max_forward = g->max_step_length;
     lim->max_backward = 0.6f * g->max_step_length;
     lim->min_lateral = max_sole_width(m) + lim->margin;
-    lim->max_lateral = fmaxf(g->step_width, lim->min_lateral) + 0.6f * g->max_step_length;
+    lim->max_lateral = stride_maxf(g->step_width, lim->min_lateral) + 0.6f * g->max_step_length;
     lim->max_turn = g->max_step_turn;
 }
 
@@ -116,7 +116,7 @@ int stride_soles_overlap(const stride_model *m, const stride_floor_pose *a, cons
 {
     /* both soles use their own side's size; which side is which does not change the answer much,
      * so take the larger of the two for both (conservative) */
-    float hl = 0.5f * fmaxf(m->sole[0].length, m->sole[1].length) + 0.5f * margin;
+    float hl = 0.5f * stride_maxf(m->sole[0].length, m->sole[1].length) + 0.5f * margin;
     float hw = 0.5f * max_sole_width(m) + 0.5f * margin;
     float ax[2][2] = {{cosf(a->yaw), sinf(a->yaw)}, {-sinf(a->yaw), cosf(a->yaw)}};
     float bx[2][2] = {{cosf(b->yaw), sinf(b->yaw)}, {-sinf(b->yaw), cosf(b->yaw)}};

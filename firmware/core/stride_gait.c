@@ -48,7 +48,7 @@ void stride_gait_param_range(const stride_model *m, int id, float *lo, float *hi
     case STRIDE_GP_STEP_LENGTH: a = 0.0f; b = m->gait.max_step_length; break;
     case STRIDE_GP_FOOT_ANGLE: a = 0.0f; b = 0.5f; break;
     case STRIDE_GP_STEP_WIDTH: a = lim.min_lateral; b = lim.max_lateral; break;
-    case STRIDE_GP_STEP_DURATION: a = fmaxf(0.2f, 8.0f / m->gait.control_rate_hz); b = 4.0f; break;
+    case STRIDE_GP_STEP_DURATION: a = stride_maxf(0.2f, 8.0f / m->gait.control_rate_hz); b = 4.0f; break;
     case STRIDE_GP_DOUBLE_SUPPORT: a = 0.05f; b = 0.8f; break;
     case STRIDE_GP_CLEARANCE: a = 0.01f * H; b = 0.3f * H; break;
     case STRIDE_GP_PELVIS_HEIGHT: a = 0.5f * H; b = 0.99f * H; break;
@@ -589,11 +589,11 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
      * step; a lone step's sin^2 puts it there at its peak. The centre of mass moves com_share of
      * the pelvis's sideways motion (the feet stay) and stands com_height high: both found for
      * this model at set-up. */
-    float zc = fmaxf(g->com_height + (sp->z1 - g->com_ref_pelvis), 0.05f * g->H);
+    float zc = stride_maxf(g->com_height + (sp->z1 - g->com_ref_pelvis), 0.05f * g->H);
     sp->sway_c = 0.5f * Tb * sqrtf(9.81f / zc);
     float amp_lone = 1.0f / (1.0f + 0.5f * PI_F * PI_F * zc / (9.81f * Tb * Tb));
     float amp_walk = 1.0f - 1.0f / coshf(sp->sway_c);
-    float amp = any ? fmaxf(amp_lone, amp_walk) : (sp->sway_kind == SWAY_LONE ? amp_lone : amp_walk);
+    float amp = any ? stride_maxf(amp_lone, amp_walk) : (sp->sway_kind == SWAY_LONE ? amp_lone : amp_walk);
     sp->sway = p->v[STRIDE_GP_SWAY] * amp / g->com_share;
     if (prim_rhythmic(sp->primitive)) {
         sp->flex = p->v[STRIDE_GP_TORSO_FLEX];
@@ -749,7 +749,7 @@ static void reset_common(const stride_model *m, stride_gait *g, const stride_gai
 
 static void standing_feet(const stride_gait *g, const stride_gait_params *p, stride_floor_pose feet[2])
 {
-    float w = fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    float w = stride_maxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
     for (int s = 0; s < 2; s++) {
         stride_floor_pose off = {0.0f, (s == STRIDE_LEFT ? 0.5f : -0.5f) * w, 0.0f};
         feet[s] = stride_floor_compose(&g->origin, &off);
@@ -775,7 +775,7 @@ void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride
         g->com_share = g->com_share_bare = 1.0f;
         g->com_height = g->com_ref_pelvis = pn.z;
     }
-    float delta = 0.25f * fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    float delta = 0.25f * stride_maxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
     stride_kin kin;
     stride_vec3 c[2];
     for (int i = 0; i < 2; i++) {
@@ -1325,7 +1325,7 @@ static int begin_step(const stride_model *m, stride_gait *g, const stride_gait_p
 {
     int budget = STRIDE_GAIT_VALIDATE_BUDGET;
     int moving = fabsf(g->vel[0]) + fabsf(g->vel[1]) + fabsf(g->vel[2]) + fabsf(g->vel[3]) + fabsf(g->vel[4]) > 1e-6f;
-    float w = fmaxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
+    float w = stride_maxf(p->v[STRIDE_GP_STEP_WIDTH], g->lim.min_lateral);
     if (g->stop_requested) {
         g->stop_requested = 0;
         if (!feet_side_by_side(g, w)) {
@@ -1414,14 +1414,14 @@ static void solve_tick(const stride_model *m, stride_gait *g, const float *micro
     float q[STRIDE_MAX_JOINTS], qt[STRIDE_MAX_JOINTS];
     stride_pose base, bt;
     float prev = g->micro_share;
-    float s = fminf(1.0f, prev + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
+    float s = stride_minf(1.0f, prev + 1.0f / (MICRO_RAMP_S * m->gait.control_rate_hz));
     int ok = try_share(m, g, micro, pn, soles, s, q, &base);
     if (!ok && prev < s) {
         s = prev;
         ok = try_share(m, g, micro, pn, soles, s, q, &base);
     }
     if (!ok) {
-        float hi = s, lo = fmaxf(0.0f, s - MICRO_NEAR);
+        float hi = s, lo = stride_maxf(0.0f, s - MICRO_NEAR);
         ok = try_share(m, g, micro, pn, soles, lo, q, &base);
         if (!ok) {
             hi = lo;

@@ -148,7 +148,7 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
      * them use the cosines and sines those same ratios give, without calling sin and cos */
     float ck = clampf((A * A + B * B - C * C) / (2.0f * A * B), -1.0f, 1.0f);
     float interior = acosf(ck);
-    float si = sqrtf(fmaxf(0.0f, 1.0f - ck * ck));              /* sin(interior) = sin(pi - interior) */
+    float si = sqrtf(stride_maxf(0.0f, 1.0f - ck * ck));              /* sin(interior) = sin(pi - interior) */
     float knee = g->knee_bias0 - interior;                 /* 0 when straight, > 0 bent */
     float kc = g->knee_bias_cos * ck + g->knee_bias_sin * si, ks = g->knee_bias_sin * ck - g->knee_bias_cos * si;
     float b = (r.z >= 0.0f ? 1.0f : -1.0f) * ((branch & 1) ? -1.0f : 1.0f);
@@ -156,7 +156,7 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     float ankle_roll = atan2f(b * r.y, b * r.z);
     float rc = ryz > 1e-9f ? b * r.z / ryz : 1.0f, rs = ryz > 1e-9f ? b * r.y / ryz : 0.0f;
     float sa = clampf(A * si / C, -1.0f, 1.0f);
-    float alpha = asinf(sa), ca = sqrtf(fmaxf(0.0f, 1.0f - sa * sa));
+    float alpha = asinf(sa), ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa));
     float ankle_pitch = -atan2f(r.x, b * ryz) - alpha;
     float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
     float pc = bc * ca - bs * sa, ps = -(bs * ca + bc * sa);  /* of ankle_pitch */

@@ -3,6 +3,8 @@
 #include <math.h>
 
 /* the external definitions of the header's inline functions (C11 6.7.4) */
+extern inline float stride_maxf(float a, float b);
+extern inline float stride_minf(float a, float b);
 extern inline stride_vec3 stride_v3(float x, float y, float z);
 extern inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
 extern inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);
@@ -55,9 +57,9 @@ stride_vec3 stride_m3_log(const stride_mat3 *R)
         return stride_v3_scale(w, 0.5f); /* small angle: sin(th)/th ~ 1 */
     if (th > 3.14f) {
         /* near pi: axis from the diagonal, sign from the skew part */
-        stride_vec3 a = stride_v3(sqrtf(fmaxf(0.0f, (R->m[0] + 1.0f) * 0.5f)),
-                                  sqrtf(fmaxf(0.0f, (R->m[4] + 1.0f) * 0.5f)),
-                                  sqrtf(fmaxf(0.0f, (R->m[8] + 1.0f) * 0.5f)));
+        stride_vec3 a = stride_v3(sqrtf(stride_maxf(0.0f, (R->m[0] + 1.0f) * 0.5f)),
+                                  sqrtf(stride_maxf(0.0f, (R->m[4] + 1.0f) * 0.5f)),
+                                  sqrtf(stride_maxf(0.0f, (R->m[8] + 1.0f) * 0.5f)));
         if (R->m[1] + R->m[3] < 0.0f) a.y = -a.y;
         if (R->m[2] + R->m[6] < 0.0f) a.z = -a.z;
         if (stride_v3_dot(a, w) < 0.0f) a = stride_v3_scale(a, -1.0f);

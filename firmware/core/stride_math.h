@@ -20,6 +20,10 @@ stride_pose stride_pose_inv(const stride_pose *a);
 /* The small ones are inline (C11 inline functions, external definitions in stride_math.c):
  * the kinematics, dynamics and gait call them tens of times a tick, and out of line each
  * call also passed its matrices through memory. m3_apply is a * v, m3_apply_t a^T * v. */
+/* fmaxf / fminf with their NaN rule (the other argument wins), inline: the Cortex-M4 has no
+ * float min/max instruction, so the libm ones are calls, a few dozen a tick. */
+inline float stride_maxf(float a, float b) { return (a > b || b != b) ? a : b; }
+inline float stride_minf(float a, float b) { return (a < b || b != b) ? a : b; }
 inline stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
 inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
 inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }

@@ -158,7 +158,7 @@ static stride_model_status derive_leg(stride_model *m, int side)
     c = c > 1.0f ? 1.0f : (c < -1.0f ? -1.0f : c);
     g->knee_bias0 = acosf(c);
     g->knee_bias_cos = c;
-    g->knee_bias_sin = sqrtf(fmaxf(0.0f, 1.0f - c * c));
+    g->knee_bias_sin = sqrtf(stride_maxf(0.0f, 1.0f - c * c));
     int foot = m->leg[side][STRIDE_ANKLE_ROLL] + 1;
     stride_pose F = zero_pose(m, foot);
     stride_pose Finv = stride_pose_inv(&F);

@@ -46,7 +46,7 @@ stride_fp_status stride_path_walk_to(stride_path *pl, const stride_floor_pose *s
     pl->goal.yaw = stride_wrap_angle(goal->yaw);
     float dx = goal->x - start->x, dy = goal->y - start->y;
     float d = sqrtf(dx * dx + dy * dy);
-    float L = fmaxf(step_length, 1e-3f);
+    float L = stride_maxf(step_length, 1e-3f);
     float bearing = d > 1e-6f ? fabsf(stride_wrap_angle(atan2f(dy, dx) - start->yaw)) : 0.0f;
     /* near goals, or sideways/backward ones not far away, are stepped to without turning */
     if (d < 1e-4f || d <= 2.0f * L || (bearing > 0.8f && d <= 4.0f * L)) {
@@ -187,13 +187,13 @@ static stride_floor_pose clamp_step(const stride_step_limits *lim, int f, const 
         rel = stride_floor_relative(stance, &moved);
     }
     rel.yaw = yaw;
-    rel.x = clampf(rel.x, -fminf(lim->max_backward, 0.6f * fwd), fminf(lim->max_forward, fwd));
+    rel.x = clampf(rel.x, -stride_minf(lim->max_backward, 0.6f * fwd), stride_minf(lim->max_forward, fwd));
     float lat = sg * rel.y;
-    float lat_hi = fminf(lim->max_lateral, fmaxf(w, lim->min_lateral) + fwd);
+    float lat_hi = stride_minf(lim->max_lateral, stride_maxf(w, lim->min_lateral) + fwd);
     lat = clampf(lat, lim->min_lateral, lat_hi);
     if (shrink > 0) {
         float k = ldexpf(1.0f, -shrink);
-        float wn = fmaxf(w, lim->min_lateral);
+        float wn = stride_maxf(w, lim->min_lateral);
         rel.x *= k;
         rel.yaw *= k;
         lat = wn + (lat - wn) * k;
@@ -239,8 +239,8 @@ int stride_path_next(const stride_model *m, stride_path *pl, const stride_step_l
 {
     (void)m;
     if (!stride_path_active(pl)) return 0;
-    float w = fmaxf(pp->step_width, lim->min_lateral);
-    float L = fmaxf(pp->step_length, 0.25f * lim->max_forward); /* a zero step length would never arrive */
+    float w = stride_maxf(pp->step_width, lim->min_lateral);
+    float L = stride_maxf(pp->step_length, 0.25f * lim->max_forward); /* a zero step length would never arrive */
     pl->pending_phase_end = 0;
     pl->pending_s = pl->s_stance;
     /* at most two phase changes per call: bounded */
