@@ -84,14 +84,12 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
         } else {
             cf->stuck_steps = 0;
         }
-        {
-            /* any violation (the paper): shorter step, less foot angle: less hip torque, hence
-             * less down the leg (and less fore-aft pelvis acceleration for the ankles); a higher
-             * pelvis: a straighter knee. The paper does this for any violation; for a roll
-             * joint the narrower step, the lean and the sway below add what it lacks. */
-            cf->len_scale = stride_maxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
-            cf->dz = stride_minf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
-        }
+        /* any violation, as the paper: a shorter step with less foot angle needs less hip
+         * torque, hence less down the leg (and less fore-aft pelvis acceleration for the
+         * ankles); a higher pelvis, a straighter knee. For a roll joint the narrower step,
+         * the lean and the sway below add what this lacks. */
+        cf->len_scale = stride_maxf(cf->min_scale, cf->len_scale - r * (cf->len_scale - cf->min_scale) - 0.5f * r * (1.0f - cf->min_scale));
+        cf->dz = stride_minf(cf->dz_max, cf->dz + r * cf->dz_max + 0.5f * r * (cf->dz_max - cf->dz));
         if (cf->viol_lateral > 0) {
             /* hip and ankle roll: a narrower step needs less sideways sway, so less roll torque */
             cf->width_scale = stride_maxf(WIDTH_MIN_SCALE, cf->width_scale - r * (cf->width_scale - WIDTH_MIN_SCALE) - 0.5f * r * (1.0f - WIDTH_MIN_SCALE));
