@@ -101,8 +101,10 @@ static void row_out(const stride_model *m, const stride_gait_out *o, float *r)
     int n = m->n_joints;
     memcpy(r, o->q, sizeof(float) * (size_t)n);
     pose_out(&o->base, r + n);
-    pose_out(&o->sole[0], r + n + 12);
-    pose_out(&o->sole[1], r + n + 24);
+    stride_pose sole[2];
+    stride_gait_soles(m, o, sole);
+    pose_out(&sole[0], r + n + 12);
+    pose_out(&sole[1], r + n + 24);
     float *t = r + n + 36;
     t[0] = (float)o->support;
     t[1] = (float)o->mode;

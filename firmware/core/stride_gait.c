@@ -1536,16 +1536,20 @@ static void finish_step(const stride_model *m, stride_gait *g)
     g->in_step = 0;
 }
 
+void stride_gait_soles(const stride_model *m, const stride_gait_out *out, stride_pose sole[2])
+{
+    for (int s = 0; s < 2; s++) {
+        float q6[STRIDE_LEG_DOF];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = out->q[m->leg[s][k]];
+        stride_pose local = stride_leg_fk(m, s, q6);
+        sole[s] = stride_pose_mul(&out->base, &local);
+    }
+}
+
 static void fill_out(const stride_model *m, const stride_gait *g, stride_gait_out *out)
 {
     memcpy(out->q, g->q, sizeof(float) * (size_t)m->n_joints);
     out->base = g->base;
-    for (int s = 0; s < 2; s++) {
-        float q6[STRIDE_LEG_DOF];
-        for (int k = 0; k < STRIDE_LEG_DOF; k++) q6[k] = g->q[m->leg[s][k]];
-        stride_pose local = stride_leg_fk(m, s, q6);
-        out->sole[s] = stride_pose_mul(&g->base, &local);
-    }
     out->mode = g->mode;
     out->step_index = g->steps_done;
     out->tick = g->tick;

@@ -148,8 +148,8 @@ typedef struct {
 
 typedef struct {
     float q[STRIDE_MAX_JOINTS];   /* joint targets, rad, inside the limits */
-    stride_pose base;             /* pelvis (root body) in the world */
-    stride_pose sole[2];          /* both sole frames in the world */
+    stride_pose base;             /* pelvis (root body) in the world; the sole frames follow
+                                     from q and base (stride_gait_soles) */
     uint8_t support;              /* stride_support (bit 0 left, bit 1 right): which feet carry weight */
     uint8_t mode;                 /* stride_gait_mode */
     uint8_t primitive;            /* of the current step */
@@ -250,6 +250,11 @@ void stride_gait_stop(stride_gait *g);
 
 /* One control tick: advance time by 1 / control_rate_hz and write the nominal pose. */
 void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p, stride_gait_out *out);
+
+/* Both sole frames in the world of a gait output: the leg kinematics of out->q from
+ * out->base. Not part of the tick (the controller's analysis poses every body anyway; on
+ * the board the two leg chains were some 2 % of the tick): for whoever needs them. */
+void stride_gait_soles(const stride_model *m, const stride_gait_out *out, stride_pose sole[2]);
 
 int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev);
 

@@ -72,20 +72,22 @@ static void tick_checked(stride_gait *g, const stride_gait_params *p, stride_gai
     memcpy(q_prev2, first ? o->q : q_prev, sizeof q_prev);
     memcpy(q_prev, o->q, sizeof q_prev);
     /* a supporting sole is on the floor, flat */
+    stride_pose sole[2];
+    stride_gait_soles(&model, o, sole);
     for (int s = 0; s < 2; s++) {
         if (o->support & (1 << s)) {
-            assert_float_equal(o->sole[s].p.z, 0.0f, 1e-4f);
-            assert_float_equal(o->sole[s].R.m[8], 1.0f, 1e-4f);
+            assert_float_equal(sole[s].p.z, 0.0f, 1e-4f);
+            assert_float_equal(sole[s].R.m[8], 1.0f, 1e-4f);
         } else {
-            assert_true(o->sole[s].p.z > -1e-4f); /* a swing sole never goes under the floor */
+            assert_true(sole[s].p.z > -1e-4f); /* a swing sole never goes under the floor */
         }
     }
     assert_true(o->support >= 1 && o->support <= 3);
     /* in single support the planned ZMP lies on the stance sole */
     if (o->support == STRIDE_SUPPORT_LEFT || o->support == STRIDE_SUPPORT_RIGHT) {
         int st = o->support == STRIDE_SUPPORT_LEFT ? STRIDE_LEFT : STRIDE_RIGHT;
-        stride_vec3 d = stride_v3_sub(o->zmp, o->sole[st].p);
-        stride_vec3 local = stride_m3_apply_t(&o->sole[st].R, d);
+        stride_vec3 d = stride_v3_sub(o->zmp, sole[st].p);
+        stride_vec3 local = stride_m3_apply_t(&sole[st].R, d);
         assert_true(fabsf(local.x) <= 0.5f * model.sole[st].length + 1e-5f);
         assert_true(fabsf(local.y) <= 0.5f * model.sole[st].width + 1e-5f);
     }
