@@ -41,7 +41,7 @@ void stride_comfort_reset(stride_comfort *cf)
     cf->width_scale = 1.0f;
     cf->lean[0] = cf->lean[1] = 0.0f;
     cf->sway_scale = 1.0f;
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->viol_ticks = cf->viol_lateral = 0;
     cf->viol_hip_roll[0] = cf->viol_hip_roll[1] = 0;
     cf->worst = 0.0f;
     cf->last_viol_ticks = 0;
@@ -132,7 +132,7 @@ static int step_end(stride_comfort *cf, const stride_comfort_gains *k, float las
         cf->width_scale = stride_maxf(WIDTH_MIN_SCALE, cf->width_scale * 0.85f);
         cf->clean_steps = 0;
     }
-    cf->viol_ticks = cf->viol_sagittal = cf->viol_lateral = 0;
+    cf->viol_ticks = cf->viol_lateral = 0;
     cf->viol_hip_roll[0] = cf->viol_hip_roll[1] = 0;
     cf->worst = 0.0f;
     return give_up;
@@ -151,7 +151,6 @@ int stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, con
         return give_up;
     }
     if (n_sagittal + n_lateral > 0 && cf->viol_ticks < 0xFFFF) cf->viol_ticks++;
-    if (n_sagittal > 0 && cf->viol_sagittal < 0xFFFF) cf->viol_sagittal++;
     if (n_lateral > 0 && cf->viol_lateral < 0xFFFF) cf->viol_lateral++;
     for (int s = 0; s < 2; s++)
         if ((hip_roll_sides >> s) & 1 && cf->viol_hip_roll[s] < 0xFFFF) cf->viol_hip_roll[s]++;

@@ -43,8 +43,7 @@ typedef struct {
     /* the step being taken */
     uint32_t step_index;
     uint16_t viol_ticks;   /* ticks of this step with any violation */
-    uint16_t viol_sagittal, viol_lateral; /* ... of a pitch joint (hip, knee, ankle; and any
-                              other), of a roll joint (hip, ankle) */
+    uint16_t viol_lateral; /* ... of a roll joint (hip, ankle) */
     uint16_t viol_hip_roll[2]; /* ... of the left / right hip roll joint */
     float worst;           /* worst required / available ratio this step */
     /* outcome of the last finished step */

@@ -355,20 +355,12 @@ static void analyse(stride_controller *c, const stride_params *p)
     int nviol = 0;
     float worst = 0.0f;
     for (int j = 0; j < m->n_joints; j++) {
-        const stride_joint *jt = &m->joints[j];
-        float hold_pos, hold_neg;
-        stride_strength_available_held(jt, c->kin.q[j], c->dyn.qd[j], scale, &c->avail_pos[j], &c->avail_neg[j],
-                                       &hold_pos, &hold_neg);
-        const float tau = c->dyn.tau[j], ts = c->dyn.tau_static[j];
-        const float avail = tau >= 0.0f ? c->avail_pos[j] : c->avail_neg[j];
-        const float hold = ts >= 0.0f ? hold_pos : hold_neg;
-        const float om = fabsf(tau) - avail, oh = fabsf(ts) - hold, over = om > oh ? om : oh;
+        const float over = stride_strength_judge(&m->joints[j], c->kin.q[j], c->dyn.qd[j], c->dyn.tau[j],
+                                                 &c->dyn.tau_static[j], scale, &c->avail_pos[j], &c->avail_neg[j],
+                                                 &c->ratio[j]);
         c->violation[j] = over > 0.0f;
         c->excess[j] = over > 0.0f ? over : 0.0f;
         nviol += c->violation[j];
-        float r = avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
-        float rs = hold > 1e-6f ? fabsf(ts) / hold : (fabsf(ts) > 1e-6f ? 99.0f : 0.0f);
-        c->ratio[j] = r > rs ? r : rs;
         if (c->ratio[j] > worst) worst = c->ratio[j];
     }
     c->n_violations = (uint8_t)nviol;

@@ -2,13 +2,23 @@
 #include "stride_strength.h"
 #include <math.h>
 
+/* The polynomial at q, scaled, never below zero: the strength held still. */
+static float at_rest(const stride_strength *s, float q, float scale)
+{
+    const float t = (s->c[0] + (s->c[1] + s->c[2] * q) * q) * scale;
+    return t > 0.0f ? t : 0.0f;
+}
+
+/* The torque-speed line's share left at speed qd. */
+static float speed_share(const stride_strength *s, float qd)
+{
+    const float k = 1.0f - fabsf(qd) / s->speed0;
+    return k > 0.0f ? k : 0.0f;
+}
+
 float stride_strength_eval(const stride_strength *s, float q, float qd, float scale)
 {
-    const float poly = s->c[0] + (s->c[1] + s->c[2] * q) * q;
-    float speed = 1.0f - fabsf(qd) / s->speed0;
-    if (speed < 0.0f) speed = 0.0f;
-    const float t = poly * speed * scale;
-    return t > 0.0f ? t : 0.0f;
+    return at_rest(s, q, scale) * speed_share(s, qd);
 }
 
 void stride_strength_available(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg)
@@ -17,18 +27,27 @@ void stride_strength_available(const stride_joint *j, float q, float qd, float s
     *neg = stride_strength_eval(&j->strength_neg, q, qd, scale);
 }
 
-void stride_strength_available_held(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg,
-                                    float *hold_pos, float *hold_neg)
+static float ratio_of(float tau, float avail)
 {
-    const stride_strength *s[2] = {&j->strength_pos, &j->strength_neg};
-    float *moving[2] = {pos, neg}, *held[2] = {hold_pos, hold_neg};
-    for (int k = 0; k < 2; k++) {
-        const float poly = (s[k]->c[0] + (s[k]->c[1] + s[k]->c[2] * q) * q) * scale;
-        float speed = 1.0f - fabsf(qd) / s[k]->speed0;
-        if (speed < 0.0f) speed = 0.0f;
-        *held[k] = poly > 0.0f ? poly : 0.0f;
-        *moving[k] = *held[k] * speed;
+    return avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
+}
+
+float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static, float scale,
+                            float *pos, float *neg, float *ratio)
+{
+    const float hold_pos = at_rest(&j->strength_pos, q, scale), hold_neg = at_rest(&j->strength_neg, q, scale);
+    *pos = hold_pos * speed_share(&j->strength_pos, qd);
+    *neg = hold_neg * speed_share(&j->strength_neg, qd);
+    const float avail = tau >= 0.0f ? *pos : *neg;
+    float over = fabsf(tau) - avail, r = ratio_of(tau, avail);
+    if (tau_static) {
+        const float ts = *tau_static, hold = ts >= 0.0f ? hold_pos : hold_neg;
+        const float oh = fabsf(ts) - hold, rh = ratio_of(ts, hold);
+        if (oh > over) over = oh;
+        if (rh > r) r = rh;
     }
+    if (ratio) *ratio = r;
+    return over;
 }
 
 int stride_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau,
@@ -36,13 +55,9 @@ int stride_strength_check(const stride_model *m, const float *q, const float *qd
 {
     int count = 0;
     for (int j = 0; j < m->n_joints; j++) {
-        float pos, neg, hpos, hneg;
-        stride_strength_available_held(&m->joints[j], q[j], qd[j], scale, &pos, &neg, &hpos, &hneg);
-        float over = tau[j] >= 0.0f ? tau[j] - pos : -tau[j] - neg;
-        if (tau_static) {
-            const float ts = tau_static[j], os = ts >= 0.0f ? ts - hpos : -ts - hneg;
-            if (os > over) over = os;
-        }
+        float pos, neg;
+        const float over = stride_strength_judge(&m->joints[j], q[j], qd[j], tau[j], tau_static ? &tau_static[j] : NULL,
+                                                 scale, &pos, &neg, NULL);
         violation[j] = over > 0.0f;
         if (excess) excess[j] = over > 0.0f ? over : 0.0f;
         count += over > 0.0f;

@@ -15,9 +15,13 @@ float stride_strength_eval(const stride_strength *s, float q, float qd, float sc
  * the model's continuous-duty strength, < 1 comfortable, > 1 up to stall). */
 void stride_strength_available(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg);
 
-/* The same moving (at qd) and held still (qd = 0), one polynomial per direction. */
-void stride_strength_available_held(const stride_joint *j, float q, float qd, float scale, float *pos, float *neg,
-                                    float *hold_pos, float *hold_neg);
+/* One joint judged, as the paper's torque panels: the available torque at q and qd in
+ * both directions (pos, neg, as stride_strength_available), and how far the required torque
+ * goes beyond it (N.m, negative when within): the motion's torque tau against the strength
+ * at qd and, when tau_static is not NULL, the pose held still against the strength at rest,
+ * the larger of the two. ratio (may be NULL): required / available, the larger of the two. */
+float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static, float scale,
+                            float *pos, float *neg, float *ratio);
 
 /* Flags every joint whose required torque exceeds the available torque in its direction,
  * as the paper's torque panels: the motion's torque tau against the strength at qd, and

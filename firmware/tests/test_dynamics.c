@@ -361,7 +361,8 @@ static void test_strength_polynomial_and_violation(void **state)
      * when the motion's torque is inside */
     float ts[STRIDE_MAX_JOINTS] = {0}, mov[2], held[2];
     const float fast = 0.5f * M.joints[kn].strength_pos.speed0;
-    stride_strength_available_held(&M.joints[kn], 0.0f, fast, 1.0f, &mov[0], &mov[1], &held[0], &held[1]);
+    stride_strength_available(&M.joints[kn], 0.0f, 0.0f, 1.0f, &held[0], &held[1]);
+    stride_strength_judge(&M.joints[kn], 0.0f, fast, 0.0f, NULL, 1.0f, &mov[0], &mov[1], NULL);
     NEAR(held[0], avail, 1e-6f);
     NEAR(mov[0], 0.5f * avail, 1e-6f);
     tau[kn] = 0.4f * avail;

@@ -125,14 +125,21 @@ static void assert_side_by_side(const stride_gait *g, float w)
 
 static const float DEG05 = 0.5f * 3.14159265f / 180.0f;
 
+/* The default parameters in p, the robot standing at the origin, a walk to goal queued. */
+static void walk_from_origin(stride_gait_params *p, const stride_floor_pose *goal)
+{
+    stride_gait_params_default(&model, p);
+    stride_floor_pose o = {0, 0, 0};
+    stride_gait_init_standing(&model, &gait, p, &o);
+    assert_int_equal(stride_gait_walk_to(&model, &gait, p, goal, 100), STRIDE_FP_OK);
+}
+
 static void test_walk_to_exact(void **state)
 {
     (void)state;
     stride_gait_params p;
-    stride_gait_params_default(&model, &p);
-    stride_floor_pose o = {0, 0, 0}, goal = {0.6f, 0.2f, 0.5f};
-    stride_gait_init_standing(&model, &gait, &p, &o);
-    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    stride_floor_pose goal = {0.6f, 0.2f, 0.5f};
+    walk_from_origin(&p, &goal);
     run_stats rs = {0};
     run_until_idle(&gait, &p, &rs, 100000);
     assert_true(rs.steps > 10);
@@ -155,10 +162,8 @@ static void test_hold_start(void **state)
 {
     (void)state;
     stride_gait_params p;
-    stride_gait_params_default(&model, &p);
-    stride_floor_pose o = {0, 0, 0}, goal = {0.2f, 0.0f, 0.0f};
-    stride_gait_init_standing(&model, &gait, &p, &o);
-    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    stride_floor_pose goal = {0.2f, 0.0f, 0.0f};
+    walk_from_origin(&p, &goal);
     stride_gait_out out;
     gait.hold_start = 1;
     for (int k = 0; k < 400; k++) {
@@ -574,10 +579,8 @@ static void test_param_table(void **state)
 static float walk_with_plant(float gain, float bias, int *steps, int *rejected)
 {
     stride_gait_params p;
-    stride_gait_params_default(&model, &p);
-    stride_floor_pose o = {0, 0, 0}, goal = {0.5f, 0.0f, 0.0f};
-    stride_gait_init_standing(&model, &gait, &p, &o);
-    assert_int_equal(stride_gait_walk_to(&model, &gait, &p, &goal, 100), STRIDE_FP_OK);
+    stride_floor_pose goal = {0.5f, 0.0f, 0.0f};
+    walk_from_origin(&p, &goal);
     run_stats rs = {0};
     stride_gait_out out;
     float meas[STRIDE_MAX_JOINTS];

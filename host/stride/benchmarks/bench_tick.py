@@ -36,7 +36,7 @@ def _load_args() -> list[str]:
     return [str(LOAD), *(f"{v:.6f}" for v in backpack_position(load_robot(REF)))]
 STAGES = ("gait", "dynamics", "balance", "comfort", "other", "tick")
 DYNAMICS = ("stride_kin_forward", "stride_deriv_gen_push", "stride_dyn_plan_soles", "stride_dyn_tick",
-            "stride_strength_check", "stride_strength_available")
+            "stride_strength_check", "stride_strength_available", "stride_strength_judge")
 
 
 def measure_ns(exe: Path, ticks: int = 6000, repeats: int = 3) -> dict[str, float]:
