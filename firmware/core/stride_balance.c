@@ -106,7 +106,8 @@ static void smooth(stride_balance *bal, float dt)
 static void track_sway(stride_balance *bal, const stride_dyn *dyn, const stride_gait_out *out)
 {
     float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c = cosf(-yaw), s = sinf(-yaw);
+    float c, s;
+    stride_sincosf(-yaw, &s, &c);
     float y = s * dyn->com_world.x + c * dyn->com_world.y;
     if (out->step_index != bal->step_index) {
         bal->last_sway = bal->sway_max > bal->sway_min ? bal->sway_max - bal->sway_min : 0.0f;
@@ -141,7 +142,8 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     stride_vec3 zp = stride_v3(out->zmp.x, out->zmp.y, dyn->floor_z);
     stride_vec3 bfull = stride_v3_sub(dyn->ground.n, stride_v3_cross(zp, dyn->ground.f));
     float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c = cosf(yaw), s = sinf(yaw);
+    float c, s;
+    stride_sincosf(yaw, &s, &c);
     /* the share of b the loads and external forces cause (held still: their weight and
      * push, which the ground must answer); the rest is the nominal gait's own imbalance.
      * A load rides on the body, so along the heading its weight counts about the bare
@@ -252,7 +254,7 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     }
     /* torso gain over the step: smallest at heel strike (a bend then would spike the waist
      * torque), largest mid-step */
-    float sp = sinf(3.14159265f * out->phase);
+    float sp = stride_sinf(3.14159265f * out->phase);
     float bphase = 0.2f + 0.8f * sp * sp;
     float bg = gain * beta * bphase * dt;
     /* roll moves the centre of mass in y, pitch in x; torso_share carries the sign */

@@ -81,7 +81,8 @@ float stride_wrap_angle(float a)
 
 stride_floor_pose stride_floor_relative(const stride_floor_pose *ref, const stride_floor_pose *p)
 {
-    float c = cosf(ref->yaw), s = sinf(ref->yaw);
+    float c, s;
+    stride_sincosf(ref->yaw, &s, &c);
     float dx = p->x - ref->x, dy = p->y - ref->y;
     stride_floor_pose r = {c * dx + s * dy, -s * dx + c * dy, stride_wrap_angle(p->yaw - ref->yaw)};
     return r;
@@ -89,7 +90,8 @@ stride_floor_pose stride_floor_relative(const stride_floor_pose *ref, const stri
 
 stride_floor_pose stride_floor_compose(const stride_floor_pose *ref, const stride_floor_pose *rel)
 {
-    float c = cosf(ref->yaw), s = sinf(ref->yaw);
+    float c, s;
+    stride_sincosf(ref->yaw, &s, &c);
     stride_floor_pose r = {ref->x + c * rel->x - s * rel->y, ref->y + s * rel->x + c * rel->y,
                            stride_wrap_angle(ref->yaw + rel->yaw)};
     return r;
@@ -118,8 +120,8 @@ int stride_soles_overlap(const stride_model *m, const stride_floor_pose *a, cons
      * so take the larger of the two for both (conservative) */
     float hl = 0.5f * stride_maxf(m->sole[0].length, m->sole[1].length) + 0.5f * margin;
     float hw = 0.5f * max_sole_width(m) + 0.5f * margin;
-    float ax[2][2] = {{cosf(a->yaw), sinf(a->yaw)}, {-sinf(a->yaw), cosf(a->yaw)}};
-    float bx[2][2] = {{cosf(b->yaw), sinf(b->yaw)}, {-sinf(b->yaw), cosf(b->yaw)}};
+    float ax[2][2] = {{stride_cosf(a->yaw), stride_sinf(a->yaw)}, {-stride_sinf(a->yaw), stride_cosf(a->yaw)}};
+    float bx[2][2] = {{stride_cosf(b->yaw), stride_sinf(b->yaw)}, {-stride_sinf(b->yaw), stride_cosf(b->yaw)}};
     float d[2] = {b->x - a->x, b->y - a->y};
     const float (*axes[4])[2] = {&ax[0], &ax[1], &bx[0], &bx[1]};
     for (int k = 0; k < 4; k++) {

@@ -190,7 +190,7 @@ static stride_footprint aim(const stride_gait *g, const stride_floor_pose *xf, c
     stride_floor_pose d = stride_floor_relative(&u, &t);
     float dl = hypotf(d.x, d.y);
     const stride_floor_pose *rs = &g->req[1 - f->foot], *rw = &g->req[f->foot];
-    const float reach = (f->x - rw->x) * cosf(rs->yaw) + (f->y - rw->y) * sinf(rs->yaw);
+    const float reach = (f->x - rw->x) * stride_cosf(rs->yaw) + (f->y - rw->y) * stride_sinf(rs->yaw);
     const float dmax = PLACE_STEP_M + PLACE_STEP_PROP * fabsf(reach);
     if (dl > dmax) {
         d.x *= dmax / dl;
@@ -309,7 +309,8 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
     }
     stride_pose base;
     base.R = stride_m3_rpy(roll, pitch, yaw);
-    float c = cosf(pn->yaw), s = sinf(pn->yaw);
+    float c, s;
+    stride_sincosf(pn->yaw, &s, &c);
     float ox = pn->sx + scale * micro[STRIDE_GP_PELVIS_X], oy = scale * micro[STRIDE_GP_PELVIS_Y];
     base.p = stride_v3(pn->x + c * ox - s * oy, pn->y + s * ox + c * oy, pn->z + scale * micro[STRIDE_GP_PELVIS_Z]);
     stride_pose inv = stride_pose_inv(&base);
@@ -353,15 +354,15 @@ static float sway_shape(float t, int kind, float c)
     switch (kind) {
     case SWAY_LATER: return sway_walk(t, c);
     case SWAY_FIRST: { /* peak at 2/3, then the walk's second half */
-        if (t <= 2.0f / 3.0f) { float s = sinf(h * t * 1.5f); return s * s; }
+        if (t <= 2.0f / 3.0f) { float s = stride_sinf(h * t * 1.5f); return s * s; }
         return sway_walk(0.5f + 1.5f * (t - 2.0f / 3.0f), c);
     }
     case SWAY_ENDING: { /* the walk's first half, peak at 1/3 */
         if (t <= 1.0f / 3.0f) return sway_walk(1.5f * t, c);
-        float co = cosf(h * (t - 1.0f / 3.0f) * 1.5f);
+        float co = stride_cosf(h * (t - 1.0f / 3.0f) * 1.5f);
         return co * co;
     }
-    default: { float s = sinf(PI_F * t); return s * s; }
+    default: { float s = stride_sinf(PI_F * t); return s * s; }
     }
 }
 
@@ -371,7 +372,7 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     float h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
     float P[3];
     for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
-    float lx = -sinf(P[2]), ly = cosf(P[2]);
+    float lx = -stride_sinf(P[2]), ly = stride_cosf(P[2]);
     float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
     float b = sp->sway * sway_shape(t, sp->sway_kind, sp->sway_c) * e;
     o->x = P[0] + b * lx;
@@ -381,10 +382,10 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     o->z = sp->z0 + u * (sp->z1 - sp->z0);
     o->sx = sp->sx0 + u * (sp->sx1 - sp->sx0);
     o->tp = sp->tp0 + u * (sp->tp1 - sp->tp0);
-    o->flex = sp->flex * 0.5f * (1.0f - cosf(2.0f * PI_F * t));
+    o->flex = sp->flex * 0.5f * (1.0f - stride_cosf(2.0f * PI_F * t));
     /* torso turns against the swinging leg; the sign flips every step and sin(pi t) is 0 at
      * both ends, so the twist is continuous with continuous rate across steps */
-    o->twist = sp->twist * sinf(PI_F * t) * (sp->swing == STRIDE_RIGHT ? -1.0f : 1.0f);
+    o->twist = sp->twist * stride_sinf(PI_F * t) * (sp->swing == STRIDE_RIGHT ? -1.0f : 1.0f);
 }
 
 static float swing_phase(const stride_step_plan *sp, float phi)
@@ -406,11 +407,11 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
     float w = ps * (1.0f - ps);
     float z = sp->clearance * 64.0f * w * w * w;
     float th = 2.0f * PI_F * ps;
-    float pitch = sp->foot_angle * sinf(th) * (1.0f - cosf(th)) * (0.5f / 0.649519f);
+    float pitch = sp->foot_angle * stride_sinf(th) * (1.0f - stride_cosf(th)) * (0.5f / 0.649519f);
     /* toe-down early turns about the toe, heel-first late about the heel, so the sole never
      * dips; the pivot slides smoothly from toe to heel so the foot's velocity stays continuous */
     float half = 0.5f * m->sole[(int)sp->swing].length;
-    stride_vec3 pivot = stride_v3(half * cosf(PI_F * ps), 0.0f, 0.0f);
+    stride_vec3 pivot = stride_v3(half * stride_cosf(PI_F * ps), 0.0f, 0.0f);
     stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), pitch);
     stride_mat3 Rz = rotz(yaw);
     stride_vec3 local = stride_v3_sub(pivot, stride_m3_apply(&Ry, pivot));
@@ -430,7 +431,8 @@ static void eval_soles(const stride_model *m, const stride_step_plan *sp, float 
 
 static stride_vec3 eval_zmp(const stride_model *m, const stride_step_plan *sp, float phi)
 {
-    float c = cosf(sp->stance.yaw), s = sinf(sp->stance.yaw);
+    float c, s;
+    stride_sincosf(sp->stance.yaw, &s, &c);
     float a = 0.3f * m->sole[1 - sp->swing].length;
     float k0 = 0.0f, k1 = 0.0f; /* heel -> toe for forward progress */
     switch (sp->primitive) {
@@ -484,7 +486,8 @@ static float step_T(const stride_model *m, const stride_gait_params *p, const st
 
 static int classify(const stride_model *m, const stride_step_plan *sp, int moving_in, int moving_out)
 {
-    float c = cosf(sp->p0[2]), s = sinf(sp->p0[2]);
+    float c, s;
+    stride_sincosf(sp->p0[2], &s, &c);
     float ax = c * (sp->p1[0] - sp->p0[0]) + s * (sp->p1[1] - sp->p0[1]);
     float ay = -s * (sp->p1[0] - sp->p0[0]) + c * (sp->p1[1] - sp->p0[1]);
     float dyaw = fabsf(stride_wrap_angle(sp->to.yaw - sp->from.yaw));
@@ -780,13 +783,13 @@ void stride_gait_measure_com(const stride_model *m, stride_gait *g, const stride
     stride_vec3 c[2];
     for (int i = 0; i < 2; i++) {
         pelvis_nom q = pn;
-        q.x -= sinf(mid.yaw) * delta * (float)i;
-        q.y += cosf(mid.yaw) * delta * (float)i;
+        q.x -= stride_sinf(mid.yaw) * delta * (float)i;
+        q.y += stride_cosf(mid.yaw) * delta * (float)i;
         if (compose(m, &q, ZERO_MICRO, 0.0f, soles, kin.q, &kin.base, &g->ik_solves) != STRIDE_IK_OK) return;
         stride_kin_forward(m, &kin);
         if (!(stride_kin_com_of(m, &kin, mass, com, &c[i]) > 0.0f)) return;
     }
-    float share = (-(c[1].x - c[0].x) * sinf(mid.yaw) + (c[1].y - c[0].y) * cosf(mid.yaw)) / delta;
+    float share = (-(c[1].x - c[0].x) * stride_sinf(mid.yaw) + (c[1].y - c[0].y) * stride_cosf(mid.yaw)) / delta;
     g->com_share = clampf(share, 0.2f, 1.5f);
     if (!mass) {
         g->com_share_bare = g->com_share;
@@ -1007,7 +1010,7 @@ static void sway_end_rate(const stride_step_plan *sp, float out[2])
     float c = sp->sway_c, ch = coshf(c);
     float d = -2.0f * c * sinhf(c) / ch / (1.0f - 1.0f / ch); /* d sway_walk / du at u = 1 */
     if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
-    float lx = -sinf(sp->p1[2]), ly = cosf(sp->p1[2]);
+    float lx = -stride_sinf(sp->p1[2]), ly = stride_cosf(sp->p1[2]);
     float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
     float r = sp->sway * d * e / sp->T;
     out[0] = r * lx;

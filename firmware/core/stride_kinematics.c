@@ -46,7 +46,8 @@ static void child_pose(const stride_pose *P, const stride_joint *j, float q, str
     B->p.x = pr[0] * op.x + pr[1] * op.y + pr[2] * op.z + P->p.x;
     B->p.y = pr[3] * op.x + pr[4] * op.y + pr[5] * op.z + P->p.y;
     B->p.z = pr[6] * op.x + pr[7] * op.y + pr[8] * op.z + P->p.z;
-    const float c = cosf(q), s = sinf(q);
+    float s, c;
+    stride_sincosf(q, &s, &c);
     float *R = B->R.m;
     switch (j->axis_kind ? j->axis_kind : stride_axis_kind(ax)) {
     case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
@@ -89,8 +90,13 @@ void stride_kin_com(const stride_model *m, stride_kin *kin)
 
 stride_pose stride_kin_sole(const stride_model *m, const stride_kin *kin, int side)
 {
-    int foot = m->leg[side][STRIDE_ANKLE_ROLL] + 1;
-    return stride_pose_mul(&kin->body[foot], &m->sole[side].frame);
+    const stride_pose *F = &kin->body[m->leg[side][STRIDE_ANKLE_ROLL] + 1], *S = &m->sole[side].frame;
+    if (!stride_unit_diagonal(&S->R)) return stride_pose_mul(F, S);
+    /* the usual sole, not rotated in its foot: the same product without the 3x3 one */
+    stride_pose out;
+    out.R = F->R;
+    out.p = stride_v3_add(stride_m3_apply(&F->R, S->p), F->p);
+    return out;
 }
 
 /* Sole pose and, when wanted, each joint's axis and position (pelvis frame). */

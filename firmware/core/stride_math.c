@@ -5,6 +5,9 @@
 /* the external definitions of the header's inline functions (C11 6.7.4) */
 extern inline float stride_maxf(float a, float b);
 extern inline float stride_minf(float a, float b);
+extern inline void stride_sincosf(float x, float *s, float *c);
+extern inline float stride_sinf(float x);
+extern inline float stride_cosf(float x);
 extern inline stride_vec3 stride_v3(float x, float y, float z);
 extern inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
 extern inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);
@@ -23,7 +26,9 @@ extern inline stride_vec3 stride_pose_apply(const stride_pose *a, stride_vec3 v)
 
 stride_mat3 stride_m3_axis_angle(stride_vec3 k, float angle)
 {
-    float c = cosf(angle), s = sinf(angle), t = 1.0f - c;
+    float s, c;
+    stride_sincosf(angle, &s, &c);
+    const float t = 1.0f - c;
     stride_mat3 r = {{t * k.x * k.x + c, t * k.x * k.y - s * k.z, t * k.x * k.z + s * k.y,
                       t * k.x * k.y + s * k.z, t * k.y * k.y + c, t * k.y * k.z - s * k.x,
                       t * k.x * k.z - s * k.y, t * k.y * k.z + s * k.x, t * k.z * k.z + c}};
@@ -32,7 +37,10 @@ stride_mat3 stride_m3_axis_angle(stride_vec3 k, float angle)
 
 stride_mat3 stride_m3_rpy(float roll, float pitch, float yaw)
 {
-    float cr = cosf(roll), sr = sinf(roll), cp = cosf(pitch), sp = sinf(pitch), cy = cosf(yaw), sy = sinf(yaw);
+    float cr, sr, cp, sp, cy, sy;
+    stride_sincosf(roll, &sr, &cr);
+    stride_sincosf(pitch, &sp, &cp);
+    stride_sincosf(yaw, &sy, &cy);
     stride_mat3 r = {{cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
                       sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
                       -sp, cp * sr, cp * cr}};
@@ -65,7 +73,7 @@ stride_vec3 stride_m3_log(const stride_mat3 *R)
         if (stride_v3_dot(a, w) < 0.0f) a = stride_v3_scale(a, -1.0f);
         return stride_v3_scale(a, th);
     }
-    return stride_v3_scale(w, th / (2.0f * sinf(th)));
+    return stride_v3_scale(w, th / (2.0f * stride_sinf(th)));
 }
 
 stride_pose stride_pose_inv(const stride_pose *a)

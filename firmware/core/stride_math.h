@@ -24,6 +24,46 @@ stride_pose stride_pose_inv(const stride_pose *a);
  * float min/max instruction, so the libm ones are calls, a few dozen a tick. */
 inline float stride_maxf(float a, float b) { return (a > b || b != b) ? a : b; }
 inline float stride_minf(float a, float b) { return (a < b || b != b) ? a : b; }
+/* sin and cos of x at once, inline: the core takes a hundred a tick (every joint pose of the
+ * kinematics and the leg chains, the gait's curves), and newlib's sinf and cosf are calls of
+ * some fifty instructions each on the Cortex-M4. Reduction by pi/2 in three parts (Cody and
+ * Waite) and the minimax polynomials of Cephes on [-pi/4, pi/4]: within 2 ulp of the true
+ * values for |x| <= pi and 1.5e-7 of them up to |x| = 1e4 (test_kinematics); beyond, and
+ * for NaN or infinity, libm's. */
+inline void stride_sincosf(float x, float *s, float *c)
+{
+    if (!(x >= -1e4f && x <= 1e4f)) {
+        *s = sinf(x);
+        *c = cosf(x);
+        return;
+    }
+    const float fj = x * 0.636619772f;
+    const int j = (int)(fj + (fj >= 0.0f ? 0.5f : -0.5f));
+    const float fq = (float)j;
+    const float r = ((x - fq * 1.5703125f) - fq * 4.837512969970703125e-4f) - fq * 7.54978995489188216e-8f;
+    const float z = r * r;
+    const float sr = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
+    const float cr = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z + 4.166664568298827e-2f) * z * z -
+                     0.5f * z + 1.0f;
+    switch (j & 3) {
+    case 0: *s = sr; *c = cr; break;
+    case 1: *s = cr; *c = -sr; break;
+    case 2: *s = -sr; *c = -cr; break;
+    default: *s = -cr; *c = sr; break;
+    }
+}
+inline float stride_sinf(float x)
+{
+    float s, c;
+    stride_sincosf(x, &s, &c);
+    return s;
+}
+inline float stride_cosf(float x)
+{
+    float s, c;
+    stride_sincosf(x, &s, &c);
+    return c;
+}
 inline stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
 inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
 inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }

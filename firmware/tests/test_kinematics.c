@@ -25,6 +25,47 @@ static float frand(float lo, float hi)
     return lo + (hi - lo) * (float)(rng >> 8) / 16777216.0f;
 }
 
+/* Distance of got from want in units in the last place of want (as a float). */
+static double ulps(float got, double want)
+{
+    const float w = fabsf((float)want);
+    return fabs((double)got - want) / (double)(nextafterf(w, INFINITY) - w);
+}
+
+/* The inline sin/cos the kinematics and gait use: within 2 ulp of the true values over a
+ * turn either way, within 1.5e-7 up to |x| = 1e4, libm's beyond and for NaN and infinity. */
+static void sincos_close_to_the_true_values(void **state)
+{
+    (void)state;
+    double worst_ulp = 0.0, worst_abs = 0.0;
+    for (long i = 0; i <= 400000; i++) {
+        const float x = -3.14159265f + 6.2831853f * (float)i / 400000.0f;
+        float s, c;
+        stride_sincosf(x, &s, &c);
+        worst_ulp = fmax(worst_ulp, fmax(ulps(s, sin((double)x)), ulps(c, cos((double)x))));
+        assert_true(stride_sinf(x) == s && stride_cosf(x) == c);
+    }
+    for (long i = 0; i <= 400000; i++) {
+        const float x = -1e4f + 2e4f * (float)i / 400000.0f;
+        float s, c;
+        stride_sincosf(x, &s, &c);
+        worst_abs = fmax(worst_abs, fmax(fabs((double)s - sin((double)x)), fabs((double)c - cos((double)x))));
+    }
+    assert_true(worst_ulp <= 2.0);
+    assert_true(worst_abs <= 1.5e-7);
+    const float big[] = {2e4f, -3.5e5f, 1e30f};
+    for (int k = 0; k < 3; k++) {
+        float s, c;
+        stride_sincosf(big[k], &s, &c);
+        assert_true(s == sinf(big[k]) && c == cosf(big[k]));
+    }
+    float s, c;
+    stride_sincosf(NAN, &s, &c);
+    assert_true(isnan(s) && isnan(c));
+    stride_sincosf(INFINITY, &s, &c);
+    assert_true(isnan(s) && isnan(c));
+}
+
 static void zero_pose_matches_leg_geometry(void **state)
 {
     (void)state;
@@ -104,6 +145,7 @@ static void unreachable_reported(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(sincos_close_to_the_true_values),
         cmocka_unit_test(zero_pose_matches_leg_geometry),
         cmocka_unit_test(ik_round_trip),
         cmocka_unit_test(unreachable_reported),
