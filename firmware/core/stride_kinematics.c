@@ -139,7 +139,8 @@ static float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi 
  * `branch` (0..3) picks one, 0 being the usual one. Returns 0 when out of the leg's reach. */
 #define IK_BRANCHES 4
 #define REACH_TOL 1e-5f
-static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int branch, float q[STRIDE_LEG_DOF])
+static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int branch, float q[STRIDE_LEG_DOF],
+                   int *clean)
 {
     const stride_leg_geom *g = &m->leg_geom[side];
     stride_pose sole_inv = stride_pose_inv(&g->ankle_to_sole);
@@ -152,7 +153,8 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     if (C > A + B + REACH_TOL || C < fabsf(A - B) - REACH_TOL || C < 1e-6f) return 0;
     /* the angles come from acos / asin / atan2 of the geometry; the rotations composed from
      * them use the cosines and sines those same ratios give, without calling sin and cos */
-    float ck = clampf((A * A + B * B - C * C) / (2.0f * A * B), -1.0f, 1.0f);
+    const float ck_raw = (A * A + B * B - C * C) / (2.0f * A * B);
+    float ck = clampf(ck_raw, -1.0f, 1.0f);
     float interior = acosf(ck);
     float si = sqrtf(stride_maxf(0.0f, 1.0f - ck * ck));              /* sin(interior) = sin(pi - interior) */
     float knee = g->knee_bias0 - interior;                 /* 0 when straight, > 0 bent */
@@ -161,7 +163,10 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     float ryz = sqrtf(r.y * r.y + r.z * r.z);
     float ankle_roll = atan2f(b * r.y, b * r.z);
     float rc = ryz > 1e-9f ? b * r.z / ryz : 1.0f, rs = ryz > 1e-9f ? b * r.y / ryz : 0.0f;
-    float sa = clampf(A * si / C, -1.0f, 1.0f);
+    const float sa_raw = A * si / C;
+    float sa = clampf(sa_raw, -1.0f, 1.0f);
+    /* nothing clamped or degenerate: the closed form is the exact answer for an ideal leg */
+    *clean = ck == ck_raw && sa == sa_raw && ryz > 1e-9f;
     float alpha = asinf(sa), ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa));
     float ankle_pitch = -atan2f(r.x, b * ryz) - alpha;
     float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
@@ -217,14 +222,21 @@ static void solve6(float A[6][6], float b[6], float x[6])
     }
 }
 
-static int pose_error(const stride_pose *want, const stride_pose *have, float e[6])
+/* e = (position, rotation vector) from have to want; 1 when both are within scale times
+ * the tolerance. */
+static int pose_error_within(const stride_pose *want, const stride_pose *have, float e[6], float scale)
 {
     stride_vec3 dp = stride_v3_sub(want->p, have->p);
     stride_mat3 Ht = stride_m3_transpose(&have->R);
     stride_mat3 dR = stride_m3_mul(&want->R, &Ht);
     stride_vec3 w = stride_m3_log(&dR);
     e[0] = dp.x; e[1] = dp.y; e[2] = dp.z; e[3] = w.x; e[4] = w.y; e[5] = w.z;
-    return stride_v3_norm(dp) < IK_TOL_P && stride_v3_norm(w) < IK_TOL_R;
+    return stride_v3_norm(dp) < scale * IK_TOL_P && stride_v3_norm(w) < scale * IK_TOL_R;
+}
+
+static int pose_error(const stride_pose *want, const stride_pose *have, float e[6])
+{
+    return pose_error_within(want, have, e, 1.0f);
 }
 
 /* Newton iterations on the exact leg chain from seed q; 1 when the residual is in tolerance. */
@@ -273,10 +285,15 @@ stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pos
         if (!isfinite(sole->R.m[i])) return STRIDE_IK_BAD_INPUT;
     if (!isfinite(sole->p.x) || !isfinite(sole->p.y) || !isfinite(sole->p.z)) return STRIDE_IK_BAD_INPUT;
     stride_ik_status why = STRIDE_IK_UNREACHABLE;
+    const int exact_leg = m->leg_geom[side].seed_exact;
     for (int branch = 0; branch < IK_BRANCHES; branch++) {
         float q[STRIDE_LEG_DOF];
-        if (!ik_seed(m, side, sole, branch, q)) return STRIDE_IK_UNREACHABLE;
-        if (!ik_polish(m, side, sole, q)) {
+        int clean = 0;
+        if (!ik_seed(m, side, sole, branch, q, &clean)) return STRIDE_IK_UNREACHABLE;
+        /* on a leg the closed form is exact for, a clean seed is the answer: verifying it on
+         * the chain (six joint poses and a rotation log) is the IK's largest cost, and a
+         * gait tick solves two legs plus the step check's samples */
+        if (!(exact_leg && clean) && !ik_polish(m, side, sole, q)) {
             if (why == STRIDE_IK_UNREACHABLE) why = STRIDE_IK_NO_CONVERGENCE;
             continue;
         }
@@ -297,6 +314,35 @@ stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pos
         return STRIDE_IK_OK;
     }
     return why;
+}
+
+/* Sample poses for the certificate: each joint at fixed fractions of its range (spread by a
+ * golden-ratio sequence, kept off the limits), so every joint moves and the knee is bent. */
+#define SEED_SAMPLES 16
+int stride_leg_seed_exact(const stride_model *m, int side)
+{
+    for (int i = 0; i < SEED_SAMPLES; i++) {
+        float q[STRIDE_LEG_DOF];
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+            const stride_joint *j = &m->joints[m->leg[side][k]];
+            float f = (float)(i * STRIDE_LEG_DOF + k + 1) * 0.6180339887f;
+            f = 0.2f + 0.6f * (f - floorf(f));
+            /* within the limits and at most 1 rad from the middle: clear of the reach boundary */
+            float mid = 0.5f * (j->lower + j->upper), half = 0.5f * (j->upper - j->lower);
+            q[k] = mid + clampf((2.0f * f - 1.0f) * half, -1.0f, 1.0f);
+        }
+        const stride_pose sole = leg_chain(m, side, q, NULL, NULL);
+        int met = 0;
+        for (int branch = 0; branch < IK_BRANCHES && !met; branch++) {
+            float qs[STRIDE_LEG_DOF], e[6];
+            int clean = 0;
+            if (!ik_seed(m, side, &sole, branch, qs, &clean) || !clean) continue;
+            const stride_pose T = leg_chain(m, side, qs, NULL, NULL);
+            met = pose_error_within(&sole, &T, e, 0.5f);
+        }
+        if (!met) return 0;
+    }
+    return 1;
 }
 
 const char *stride_ik_status_str(stride_ik_status s)

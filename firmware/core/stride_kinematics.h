@@ -43,4 +43,11 @@ stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pos
                                float q_out[STRIDE_LEG_DOF]);
 const char *stride_ik_status_str(stride_ik_status s);
 
+/* 1 when the IK's closed form alone meets its tolerance on this leg of the model (axes
+ * exactly yaw-roll-pitch / pitch / pitch-roll through the hip and ankle points, as the
+ * closed form assumes): checked on sample poses across the joint ranges, each at half
+ * of the tolerance. The loader records it (stride_leg_geom.seed_exact); the IK then takes a
+ * seed that needed no clamping without verifying it on the chain. */
+int stride_leg_seed_exact(const stride_model *m, int side);
+
 #endif

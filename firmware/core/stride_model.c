@@ -1,5 +1,6 @@
 /* stride_model: parses and validates the compiled model blob, derives leg geometry. */
 #include "stride_model.h"
+#include "stride_kinematics.h"
 #include <math.h>
 #include <string.h>
 
@@ -303,6 +304,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
     for (int s = 0; s < 2; s++) {
         stride_model_status st = derive_leg(m, s);
         if (st != STRIDE_MODEL_OK) return fail(out, st, m->leg[s][0]);
+        m->leg_geom[s].seed_exact = (uint8_t)stride_leg_seed_exact(m, s);
     }
     stride_model_result ok = {STRIDE_MODEL_OK, -1};
     return ok;

@@ -111,6 +111,7 @@ typedef struct {
     float length;           /* |ankle-hip| at q = 0 (fully straight) */
     float axis_sign[STRIDE_LEG_DOF]; /* +1/-1: joint axis along or against z,x,y,y,y,x */
     stride_vec3 ankle_in_foot; /* the ankle point in the foot body frame */
+    uint8_t seed_exact;     /* 1: the closed form reproduces this leg's chain (stride_leg_seed_exact) */
 } stride_leg_geom;
 
 typedef struct {

@@ -117,6 +117,56 @@ static void ik_round_trip(void **state)
     assert_int_equal(tested, 2000);
 }
 
+/* Largest IK residual (m or rad) over n random poses of a leg, each joint in the middle
+ * `span` of its range; infinite when a pose found no solution. */
+static float worst_round_trip(const stride_model *mm, int s, int n, float span)
+{
+    float worst = 0.0f;
+    for (int it = 0; it < n; it++) {
+        float q[6], out[6];
+        for (int k = 0; k < 6; k++) {
+            const stride_joint *j = &mm->joints[mm->leg[s][k]];
+            const float mid = 0.5f * (j->lower + j->upper), half = 0.5f * span * (j->upper - j->lower);
+            q[k] = frand(mid - half, mid + half);
+        }
+        stride_pose T = stride_leg_fk(mm, s, q);
+        if (stride_leg_ik(mm, s, &T, out) != STRIDE_IK_OK) return INFINITY;
+        stride_pose T2 = stride_leg_fk(mm, s, out);
+        stride_mat3 Tt = stride_m3_transpose(&T2.R);
+        stride_mat3 dR = stride_m3_mul(&T.R, &Tt);
+        float ep = stride_v3_norm(stride_v3_sub(T.p, T2.p)), er = stride_v3_norm(stride_m3_log(&dR));
+        worst = fmaxf(worst, fmaxf(ep, er));
+    }
+    return worst;
+}
+
+/* The closed form is certified exact on the reference legs, and the IK that then skips the
+ * verifying chain still keeps its promised residual; a leg the closed form does not fit (a
+ * knee moved 3 mm sideways) is not certified, and its IK still polishes to the promise.
+ * Certifying that leg anyway would break the promise: the certificate is what guards it. */
+static void closed_form_certified_only_where_exact(void **state)
+{
+    (void)state;
+    for (int s = 0; s < 2; s++) {
+        assert_int_equal(m.leg_geom[s].seed_exact, 1);
+        assert_int_equal(stride_leg_seed_exact(&m, s), 1);
+        float w = worst_round_trip(&m, s, 500, 1.0f);
+        assert_true(w < 2e-6f);
+    }
+    static stride_model bent;
+    bent = m;
+    const int knee = bent.leg[STRIDE_LEFT][STRIDE_KNEE];
+    bent.joints[knee].origin.p.y += 0.003f;
+    assert_int_equal(stride_leg_seed_exact(&bent, STRIDE_LEFT), 0);
+    assert_int_equal(stride_leg_seed_exact(&bent, STRIDE_RIGHT), 1);
+    bent.leg_geom[STRIDE_LEFT].seed_exact = 0;
+    float w = worst_round_trip(&bent, STRIDE_LEFT, 200, 0.6f);
+    assert_true(w < 2e-6f);
+    bent.leg_geom[STRIDE_LEFT].seed_exact = 1;
+    w = worst_round_trip(&bent, STRIDE_LEFT, 200, 0.6f);
+    assert_true(w > 1e-4f);
+}
+
 static void unreachable_reported(void **state)
 {
     (void)state;
@@ -148,6 +198,7 @@ int main(void)
         cmocka_unit_test(sincos_close_to_the_true_values),
         cmocka_unit_test(zero_pose_matches_leg_geometry),
         cmocka_unit_test(ik_round_trip),
+        cmocka_unit_test(closed_form_certified_only_where_exact),
         cmocka_unit_test(unreachable_reported),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
