@@ -206,7 +206,11 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
     bal->settle_err = 0.0f;
     if (!active || !isfinite(b.x) || !isfinite(b.y) || !isfinite(b.z)) {
         /* let go smoothly: a correction dropped at once would jump the pose */
-        float d = expf(-dt / 0.2f);
+        if (dt != bal->decay_dt) {
+            bal->decay_dt = dt;
+            bal->decay = expf(-dt / 0.2f);
+        }
+        const float d = bal->decay;
         for (int i = 0; i < 3; i++) bal->pelvis[i] *= d, bal->b_filt[i] = 0.0f;
         for (int i = 0; i < 2; i++) bal->torso[i] *= d;
         smooth(bal, dt);

@@ -40,6 +40,7 @@ typedef struct {
     float sway_min, sway_max;
     float last_sway;       /* peak-to-peak of the last finished step (m) */
     uint32_t step_index;   /* step the sway belongs to */
+    float decay_dt, decay; /* the let-go factor exp(-dt / 0.2 s) for the last dt (expf is a call) */
 } stride_balance;
 
 typedef struct {

@@ -90,6 +90,7 @@ void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_p
     stride_ctl_params(c, p);
     stride_dyn_init(&c->dyn);
     stride_payload_clear(&c->payload);
+    c->inertials_stale = 1;
     reset_motion(c);
     for (int i = 0; i < STRIDE_CTL_SLOTS; i++) c->load_slot[i] = c->force_slot[i] = -1;
     for (int j = 0; j < m->n_joints; j++) c->q_target[j] = m->joints[j].q_rest;
@@ -267,6 +268,7 @@ static float leg_overload(const stride_controller *c, int8_t *worst_joint)
 static void reestimate(stride_controller *c)
 {
     c->bal_stale = 1;   /* balance has not seen it yet: no walk begins before it has */
+    c->inertials_stale = 1;
     if (c->gait.mode != STRIDE_GAIT_STANDING || c->out.mode != STRIDE_GAIT_STANDING) return;
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
@@ -345,7 +347,14 @@ static void analyse(stride_controller *c, const stride_params *p)
     c->dyn.sole_split = p->v[STRIDE_P_SOLE_SPLIT];
     if (c->dyn.support == STRIDE_SUPPORT_LEFT) c->dyn.zmp_plan[STRIDE_LEFT] = c->out.zmp;
     if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
-    stride_dyn_tick(m, &c->kin, &c->payload, &c->dyn);
+    /* the stages of stride_dyn_tick; the effective inertials change only with the loads */
+    if (c->inertials_stale) {
+        stride_dyn_bodies(m, &c->payload, &c->dyn);
+        c->inertials_stale = 0;
+    }
+    stride_dyn_rnea(m, &c->kin, &c->payload, &c->dyn);
+    stride_dyn_ground(m, &c->kin, &c->dyn);
+    stride_dyn_balance(m, &c->kin, &c->dyn);
     float scale = p->v[STRIDE_P_STRENGTH_SCALE];
     /* available torque once per joint, and the check against it (as stride_strength_check):
      * the motion's torque against the strength at this speed, and, as the paper's green bar,

@@ -97,6 +97,8 @@ typedef struct {
     uint8_t hold;                           /* 1: targets frozen (fault) */
     uint16_t settle_ticks;                  /* ticks a queued walk has waited for balance to settle */
     uint8_t bal_stale;                      /* 1: a load or force changed since balance last ran */
+    uint8_t inertials_stale;                /* 1: dyn's effective inertials (model + loads) need
+                                               recomputing: a load came or went */
     uint16_t errors;                        /* STRIDE_ERR_* style bits, latched */
     uint32_t tick;
     float dt;

@@ -1,10 +1,9 @@
 /* stride_dynamics: Newton-Euler inverse dynamics of one tick (see stride_dynamics.h).
  *
- * The passes run in world axes on the body poses the kinematics already computed, with
- * every position taken relative to the root origin, so the float32 arithmetic does not
- * lose digits to the robot's distance from the world origin. Moments of the inward pass
- * are all about that one point: a child's wrench is added to its parent's as is, and a
- * joint torque is the axis component of the subtree moment moved to the joint. */
+ * The passes run in body axes (stride_dyn_rnea): each body's vectors in its own frame,
+ * about its own origin, so positions stay small and float32 keeps its digits wherever the
+ * robot is; the whole robot's wrench and the ground stage are in world axes, moments about
+ * the root origin. */
 #include "stride_dynamics.h"
 #include <math.h>
 #include <string.h>
@@ -32,13 +31,6 @@ static inline v3 mapply_t(const stride_mat3 *R, v3 v)
     const float *m = R->m;
     v3 r = {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
             m[2] * v.x + m[5] * v.y + m[8] * v.z};
-    return r;
-}
-/* Symmetric inertia (Ixx Iyy Izz Ixy Ixz Iyz, tensor entries) times v. */
-static inline v3 iapply(const float I[6], v3 v)
-{
-    v3 r = {I[0] * v.x + I[3] * v.y + I[4] * v.z, I[3] * v.x + I[1] * v.y + I[5] * v.z,
-            I[4] * v.x + I[5] * v.y + I[2] * v.z};
     return r;
 }
 
@@ -126,227 +118,298 @@ void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, str
     dyn->total_mass = total;
 }
 
-/* Scalar 3-vector helpers on float[3]: kept apart from stride_vec3 by value, whose
- * packing into SSE registers cost more than the arithmetic in the passes below. */
-#define V3(v) float v[3]
-static inline void ld3(float o[3], stride_vec3 v) { o[0] = v.x; o[1] = v.y; o[2] = v.z; }
-static inline void st3(stride_vec3 *o, const float v[3]) { o->x = v[0]; o->y = v[1]; o->z = v[2]; }
-static inline void cross3(float o[3], const float a[3], const float b[3])
-{
-    o[0] = a[1] * b[2] - a[2] * b[1];
-    o[1] = a[2] * b[0] - a[0] * b[2];
-    o[2] = a[0] * b[1] - a[1] * b[0];
-}
-static inline void mul3(float o[3], const float R[9], const float v[3]) /* o = R v */
-{
-    o[0] = R[0] * v[0] + R[1] * v[1] + R[2] * v[2];
-    o[1] = R[3] * v[0] + R[4] * v[1] + R[5] * v[2];
-    o[2] = R[6] * v[0] + R[7] * v[1] + R[8] * v[2];
-}
-static inline void mul3t(float o[3], const float R[9], const float v[3]) /* o = R^T v */
-{
-    o[0] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2];
-    o[1] = R[1] * v[0] + R[4] * v[1] + R[7] * v[2];
-    o[2] = R[2] * v[0] + R[5] * v[1] + R[8] * v[2];
-}
-static inline void imul3(float o[3], const float I[6], const float v[3])
-{
-    o[0] = I[0] * v[0] + I[3] * v[1] + I[4] * v[2];
-    o[1] = I[3] * v[0] + I[1] * v[1] + I[5] * v[2];
-    o[2] = I[4] * v[0] + I[5] * v[1] + I[2] * v[2];
-}
-
 /* World axis of joint j for the child rotation R: a column of R when the axis is a
  * coordinate axis (the usual case), R * axis otherwise. */
-static inline void joint_axis(float a[3], const float R[9], const stride_joint *jt)
+static inline v3 joint_axis(const stride_mat3 *R, const stride_joint *jt)
 {
+    const float *r = R->m;
     switch (jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis)) {
-    case STRIDE_AXIS_X: a[0] = R[0]; a[1] = R[3]; a[2] = R[6]; break;
-    case STRIDE_AXIS_Y: a[0] = R[1]; a[1] = R[4]; a[2] = R[7]; break;
-    case STRIDE_AXIS_Z: a[0] = R[2]; a[1] = R[5]; a[2] = R[8]; break;
-    default: {
-        float v[3];
-        ld3(v, jt->axis);
-        mul3(a, R, v);
-    }
+    case STRIDE_AXIS_X: return stride_v3(r[0], r[3], r[6]);
+    case STRIDE_AXIS_Y: return stride_v3(r[1], r[4], r[7]);
+    case STRIDE_AXIS_Z: return stride_v3(r[2], r[5], r[8]);
+    default: return mapply(R, jt->axis);
     }
 }
 
-/* Newton-Euler of body i about its centre of mass (inertia in body axes), from its motion
- * (w, dw, origin acceleration acc with gravity as an upward acceleration, all world) and
- * origin ri relative to the root: its wrench F, N (about the root origin), static Fs, Ns,
- * and mass * centre of mass added to mc. */
-static inline __attribute__((always_inline)) void body_wrench(stride_dyn *restrict dyn, int i, const float *restrict R,
-                                                              const float w[3], const float dw[3], const float acc[3],
-                                                              const float ri[3], const float up[3], float mc[3])
+/* The rotation from a parent body's axes to its child's. For the usual joint (an origin
+ * without rotation, a coordinate axis) it is the joint's own rotation, a plane rotation by
+ * (c, s) read off the two bodies' world rotations: a vector moves across it in 6 flops.
+ * Otherwise a vector goes through world axes with the two bodies' rotations. */
+typedef struct {
+    uint8_t kind; /* STRIDE_AXIS_X/Y/Z: plane rotation about that axis; else through world */
+    float c, s;
+    const stride_mat3 *Rp, *Ri;
+} rel_rot;
+
+static inline void rel_of(rel_rot *t, const stride_joint *jt, const stride_mat3 *Rp, const stride_mat3 *Ri)
 {
-    V3(cl);
-    V3(dl);
-    V3(c);
-    V3(t);
-    V3(u);
-    V3(F);
-    V3(Fs);
-    ld3(cl, dyn->com[i]);
-    mul3(dl, R, cl);
-    const float mass = dyn->mass[i];
-    cross3(t, w, dl);
-    cross3(u, w, t);
-    cross3(t, dw, dl);
-    for (int k = 0; k < 3; k++) {
-        c[k] = ri[k] + dl[k];
-        F[k] = mass * (acc[k] + t[k] + u[k]);
-        Fs[k] = mass * up[k];
-        mc[k] += mass * c[k];
+    const float *p = Rp->m, *i = Ri->m;
+    t->Rp = Rp;
+    t->Ri = Ri;
+    const uint8_t ak = jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis);
+    const int plain = jt->origin_plain ? jt->origin_plain == 1 : stride_unit_diagonal(&jt->origin.R);
+    t->kind = plain ? ak : STRIDE_AXIS_OTHER;
+    /* R_i = R_p Rot(q): a column of R_i is c (one column of R_p) + s (the next) */
+    switch (t->kind) {
+    case STRIDE_AXIS_X:
+        t->c = p[1] * i[1] + p[4] * i[4] + p[7] * i[7];
+        t->s = p[2] * i[1] + p[5] * i[4] + p[8] * i[7];
+        break;
+    case STRIDE_AXIS_Y:
+        t->c = p[2] * i[2] + p[5] * i[5] + p[8] * i[8];
+        t->s = p[0] * i[2] + p[3] * i[5] + p[6] * i[8];
+        break;
+    case STRIDE_AXIS_Z:
+        t->c = p[0] * i[0] + p[3] * i[3] + p[6] * i[6];
+        t->s = p[1] * i[0] + p[4] * i[3] + p[7] * i[6];
+        break;
+    default: t->c = 1.0f; t->s = 0.0f;
     }
-    st3(&dyn->f[i], F);
-    st3(&dyn->fs[i], Fs);
-    cross3(u, c, Fs);
-    st3(&dyn->ns[i], u);
-    V3(wl);
-    V3(dwl);
-    V3(Iw);
-    V3(Nl);
-    V3(N);
-    const float *I = dyn->inertia[i];
-    mul3t(wl, R, w);
-    mul3t(dwl, R, dw);
-    imul3(Iw, I, wl);
-    imul3(Nl, I, dwl);
-    cross3(t, wl, Iw);
-    for (int k = 0; k < 3; k++) Nl[k] += t[k];
-    mul3(N, R, Nl);
-    cross3(t, c, F);
-    for (int k = 0; k < 3; k++) N[k] += t[k];
-    st3(&dyn->n[i], N);
 }
 
+/* 3-vectors as three scalars v##x, v##y, v##z: the passes below keep every vector in
+ * registers (struct or array temporaries went through the stack on the Cortex-M4, and
+ * those loads and stores cost as much as the arithmetic). */
+#define LD(v, src) const float v##x = (src).x, v##y = (src).y, v##z = (src).z
+#define ST(dst, v) ((dst).x = v##x, (dst).y = v##y, (dst).z = v##z)
+#define ACC(dst, v) ((dst).x += v##x, (dst).y += v##y, (dst).z += v##z)
+#define CROSS(o, a, b) \
+    const float o##x = a##y * b##z - a##z * b##y, o##y = a##z * b##x - a##x * b##z, o##z = a##x * b##y - a##y * b##x
+#define IAPPLY(o, I, v)                                          \
+    const float o##x = I[0] * v##x + I[3] * v##y + I[4] * v##z, \
+                o##y = I[3] * v##x + I[1] * v##y + I[5] * v##z, \
+                o##z = I[4] * v##x + I[5] * v##y + I[2] * v##z
+#define XFORM(o, fn, t, kind, v) \
+    float o##x, o##y, o##z;      \
+    fn(t, kind, v##x, v##y, v##z, &o##x, &o##y, &o##z)
+
+/* (x, y, z) in the parent's axes into the child's; kind is a constant where this is inlined */
+static inline __attribute__((always_inline)) void to_child(const rel_rot *t, int kind, float x, float y, float z,
+                                                           float *ox, float *oy, float *oz)
+{
+    const float c = t->c, s = t->s;
+    switch (kind) {
+    case STRIDE_AXIS_X: *ox = x; *oy = c * y + s * z; *oz = c * z - s * y; break;
+    case STRIDE_AXIS_Y: *ox = c * x - s * z; *oy = y; *oz = c * z + s * x; break;
+    case STRIDE_AXIS_Z: *ox = c * x + s * y; *oy = c * y - s * x; *oz = z; break;
+    default: {
+        const v3 o = mapply_t(t->Ri, mapply(t->Rp, stride_v3(x, y, z)));
+        *ox = o.x; *oy = o.y; *oz = o.z;
+    }
+    }
+}
+
+/* (x, y, z) in the child's axes into the parent's */
+static inline __attribute__((always_inline)) void to_parent(const rel_rot *t, int kind, float x, float y, float z,
+                                                            float *ox, float *oy, float *oz)
+{
+    const float c = t->c, s = t->s;
+    switch (kind) {
+    case STRIDE_AXIS_X: *ox = x; *oy = c * y - s * z; *oz = c * z + s * y; break;
+    case STRIDE_AXIS_Y: *ox = c * x + s * z; *oy = y; *oz = c * z - s * x; break;
+    case STRIDE_AXIS_Z: *ox = c * x - s * y; *oy = c * y + s * x; *oz = z; break;
+    default: {
+        const v3 o = mapply_t(t->Rp, mapply(t->Ri, stride_v3(x, y, z)));
+        *ox = o.x; *oy = o.y; *oz = o.z;
+    }
+    }
+}
+
+/* The joint axis in the child's axes (the joint's rotation leaves it where it is): a
+ * constant unit vector for a coordinate axis, so the products with it fold away. */
+static inline __attribute__((always_inline)) void child_axis(const stride_joint *jt, int kind, float *x, float *y,
+                                                             float *z)
+{
+    switch (kind) {
+    case STRIDE_AXIS_X: *x = 1.0f; *y = 0.0f; *z = 0.0f; break;
+    case STRIDE_AXIS_Y: *x = 0.0f; *y = 1.0f; *z = 0.0f; break;
+    case STRIDE_AXIS_Z: *x = 0.0f; *y = 0.0f; *z = 1.0f; break;
+    default: *x = jt->axis.x; *y = jt->axis.y; *z = jt->axis.z;
+    }
+}
+
+/* Body i's Newton-Euler wrench about its origin (its axes) from its motion: F = m (acc +
+ * dw x c + w x (w x c)), N = I dw + w x I w + c x F; its mass and first moment m c start
+ * the subtree's. */
+static inline __attribute__((always_inline)) void body_wrench(stride_dyn *restrict dyn, int i, float wx, float wy,
+                                                              float wz, float dwx, float dwy, float dwz, float accx,
+                                                              float accy, float accz)
+{
+    LD(c, dyn->com[i]);
+    const float mass = dyn->mass[i];
+    const float *I = dyn->inertia[i];
+    CROSS(u, w, c);
+    CROSS(v, w, u);
+    CROSS(e, dw, c);
+    const float Fx = mass * (accx + ex + vx), Fy = mass * (accy + ey + vy), Fz = mass * (accz + ez + vz);
+    IAPPLY(Iw, I, w);
+    IAPPLY(Id, I, dw);
+    CROSS(g, w, Iw);
+    CROSS(k, c, F);
+    ST(dyn->b[i].f, F);
+    dyn->b[i].n.x = Idx + gx + kx;
+    dyn->b[i].n.y = Idy + gy + ky;
+    dyn->b[i].n.z = Idz + gz + kz;
+    dyn->b[i].h = stride_v3(mass * cx, mass * cy, mass * cz);
+    dyn->b[i].msub = mass;
+}
+
+/* Body i's motion from its parent's (all in the child's axes), then its wrench. */
+static inline __attribute__((always_inline)) void motion_out(const stride_model *restrict m, stride_dyn *restrict dyn,
+                                                             const rel_rot *t, int i, int kind)
+{
+    const int j = i - 1, p = m->joints[j].parent;
+    const stride_joint *jt = &m->joints[j];
+    LD(wp, dyn->b[p].w);
+    LD(dwp, dyn->b[p].dw);
+    LD(d, jt->origin.p);
+    LD(ap0, dyn->b[p].acc);
+    LD(upp, dyn->b[p].up);
+    /* the joint point's acceleration, parent axes: accp + dwp x d + wp x (wp x d) */
+    CROSS(u, wp, d);
+    CROSS(v, wp, u);
+    CROSS(e, dwp, d);
+    const float apx = ap0x + ex + vx, apy = ap0y + ey + vy, apz = ap0z + ez + vz;
+    XFORM(x, to_child, t, kind, wp);
+    XFORM(y, to_child, t, kind, dwp);
+    XFORM(acc, to_child, t, kind, ap);
+    XFORM(up, to_child, t, kind, upp);
+    float ax, ay, az;
+    child_axis(jt, kind, &ax, &ay, &az);
+    const float qd = dyn->qd[j], qdd = dyn->qdd[j];
+    /* w = wp + a qd, dw = dwp + a qdd + wp x (a qd) */
+    CROSS(g, x, a);
+    const float wx = xx + ax * qd, wy = xy + ay * qd, wz = xz + az * qd;
+    const float dwx = yx + ax * qdd + gx * qd, dwy = yy + ay * qdd + gy * qd, dwz = yz + az * qdd + gz * qd;
+    ST(dyn->b[i].w, w);
+    ST(dyn->b[i].dw, dw);
+    ST(dyn->b[i].acc, acc);
+    ST(dyn->b[i].up, up);
+    body_wrench(dyn, i, wx, wy, wz, dwx, dwy, dwz, accx, accy, accz);
+}
+
+/* Joint j's torques from body i's subtree (the axis component of its moment about the
+ * joint; held still, of its weight at its centre of mass), and the subtree added to its
+ * parent's. */
+static inline __attribute__((always_inline)) void wrench_in(const stride_model *restrict m, stride_dyn *restrict dyn,
+                                                            const rel_rot *t, int i, int kind)
+{
+    const int j = i - 1, p = m->joints[j].parent;
+    const stride_joint *jt = &m->joints[j];
+    float ax, ay, az;
+    child_axis(jt, kind, &ax, &ay, &az);
+    LD(f, dyn->b[i].f);
+    LD(n, dyn->b[i].n);
+    LD(h, dyn->b[i].h);
+    LD(u, dyn->b[i].up);
+    LD(d, jt->origin.p);
+    const float ms = dyn->b[i].msub;
+    dyn->tau[j] = ax * nx + ay * ny + az * nz;
+    CROSS(k, h, u);
+    dyn->tau_static[j] = ax * kx + ay * ky + az * kz;
+    XFORM(fp, to_parent, t, kind, f);
+    XFORM(np, to_parent, t, kind, n);
+    XFORM(hp, to_parent, t, kind, h);
+    CROSS(e, d, fp);
+    ACC(dyn->b[p].f, fp);
+    dyn->b[p].n.x += npx + ex;
+    dyn->b[p].n.y += npy + ey;
+    dyn->b[p].n.z += npz + ez;
+    dyn->b[p].h.x += hpx + ms * dx;
+    dyn->b[p].h.y += hpy + ms * dy;
+    dyn->b[p].h.z += hpz + ms * dz;
+    dyn->b[p].msub += ms;
+}
+
+/* The classic recursive Newton-Euler in body axes (Luh, Walker and Paul), every vector of a
+ * body in its own frame about its own origin: a joint's transform is its plane rotation
+ * and its fixed offset, the axis a coordinate vector, a body's centre of mass and inertia
+ * constants. Gravity enters as an upward acceleration of the root. The held pose's torques
+ * come from each subtree's mass and first moment alone (the static wrench of a subtree is
+ * its weight at its centre of mass). External forces are added afterwards in world axes,
+ * joint by joint along their body's path to the root. Each joint kind's code is inlined
+ * with the kind a constant, so a plane rotation costs what it should. */
 void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict kin,
                      const stride_payload *restrict payload, stride_dyn *restrict dyn)
 {
-    V3(p0);
-    V3(up);
-    ld3(p0, kin->body[0].p);
-    ld3(up, dyn->gravity);
-    up[0] = -up[0];
-    up[1] = -up[1];
-    up[2] = -up[2]; /* gravity as an upward acceleration of the root */
-    float mc[3] = {0, 0, 0};
     const int nb = m->n_bodies;
-    if (nb > 0) { /* the root: its motion is the base's */
-        V3(w);
-        V3(dw);
-        V3(acc);
-        const float ri[3] = {0.0f, 0.0f, 0.0f};
-        ld3(w, dyn->base.omega);
-        ld3(dw, dyn->base.alpha);
-        ld3(acc, dyn->base.a);
-        acc[0] += up[0];
-        acc[1] += up[1];
-        acc[2] += up[2];
-        st3(&dyn->r[0], ri);
-        st3(&dyn->w[0], w);
-        st3(&dyn->dw[0], dw);
-        st3(&dyn->acc[0], acc);
-        body_wrench(dyn, 0, kin->body[0].R.m, w, dw, acc, ri, up, mc);
-    }
+    const v3 p0 = kin->body[0].p, upw = vscl(dyn->gravity, -1.0f); /* gravity as the root's upward acceleration */
+    const stride_mat3 *R0 = &kin->body[0].R;
+    rel_rot rel[STRIDE_MAX_JOINTS];
+    /* world axes and origins of the joints, for the ground stage and the external forces */
     for (int i = 1; i < nb; i++) {
-        const float *R = kin->body[i].R.m;
-        V3(w);
-        V3(dw);
-        V3(acc);
-        V3(ri);
-        /* outward: the joint point is fixed on the parent, the axis turns with qd */
-        const int j = i - 1, p = m->joints[j].parent;
-        V3(a);
-        V3(wp);
-        V3(dwp);
-        V3(rp);
-        V3(d);
-        V3(t);
-        V3(u);
-        joint_axis(a, R, &m->joints[j]);
-        ld3(wp, dyn->w[p]);
-        ld3(dwp, dyn->dw[p]);
-        ld3(rp, dyn->r[p]);
-        ld3(acc, dyn->acc[p]);
-        const float qd = dyn->qd[j], qdd = dyn->qdd[j];
-        ld3(ri, kin->body[i].p);
-        for (int k = 0; k < 3; k++) {
-            ri[k] -= p0[k];
-            d[k] = ri[k] - rp[k];
-            w[k] = wp[k] + a[k] * qd;
-        }
-        /* dw = dwp + a qdd + wp x (a qd) */
-        cross3(t, wp, a);
-        for (int k = 0; k < 3; k++) dw[k] = dwp[k] + a[k] * qdd + t[k] * qd;
-        /* acc = accp + dwp x d + wp x (wp x d) */
-        cross3(t, wp, d);
-        cross3(u, wp, t);
-        cross3(t, dwp, d);
-        for (int k = 0; k < 3; k++) acc[k] += t[k] + u[k];
-        st3(&dyn->axis[j], a);
-        st3(&dyn->r[i], ri);
-        st3(&dyn->w[i], w);
-        st3(&dyn->dw[i], dw);
-        st3(&dyn->acc[i], acc);
-        body_wrench(dyn, i, R, w, dw, acc, ri, up, mc);
+        const int j = i - 1;
+        const stride_joint *jt = &m->joints[j];
+        dyn->axis[j] = joint_axis(&kin->body[i].R, jt);
+        dyn->r[i] = vsub(kin->body[i].p, p0);
+        rel_of(&rel[j], jt, &kin->body[jt->parent].R, &kin->body[i].R);
     }
-    const float inv_m = 1.0f / dyn->total_mass;
-    dyn->com_world = stride_v3(p0[0] + mc[0] * inv_m, p0[1] + mc[1] * inv_m, p0[2] + mc[2] * inv_m);
-    if (payload) {
-        /* an external force moved to the body's reference point with its extra moment */
-        for (int s = 0; s < STRIDE_MAX_FORCES; s++) {
-            const stride_ext_force *x = &payload->force[s];
-            if (!x->active || x->body < 0 || x->body >= nb) continue;
-            const int b = x->body;
-            const stride_mat3 *R = &kin->body[b].R;
-            const v3 pt = vadd(dyn->r[b], mapply(R, x->point));
-            const v3 fw = x->frame == STRIDE_FORCE_BODY ? mapply(R, x->force) : x->force;
-            const v3 mo = vcross(pt, fw);
-            dyn->f[b] = vsub(dyn->f[b], fw);
-            dyn->n[b] = vsub(dyn->n[b], mo);
-            dyn->fs[b] = vsub(dyn->fs[b], fw);
-            dyn->ns[b] = vsub(dyn->ns[b], mo);
+    dyn->r[0] = stride_v3(0.0f, 0.0f, 0.0f);
+    if (nb > 0) { /* the root: its motion is the base's, in its own axes */
+        const v3 w = mapply_t(R0, dyn->base.omega), dw = mapply_t(R0, dyn->base.alpha);
+        const v3 acc = mapply_t(R0, vadd(dyn->base.a, upw));
+        dyn->b[0].w = w;
+        dyn->b[0].dw = dw;
+        dyn->b[0].acc = acc;
+        dyn->b[0].up = mapply_t(R0, upw);
+        body_wrench(dyn, 0, w.x, w.y, w.z, dw.x, dw.y, dw.z, acc.x, acc.y, acc.z);
+    }
+    /* outward: parents before children */
+    for (int i = 1; i < nb; i++) {
+        const rel_rot *t = &rel[i - 1];
+        switch (t->kind) {
+        case STRIDE_AXIS_X: motion_out(m, dyn, t, i, STRIDE_AXIS_X); break;
+        case STRIDE_AXIS_Y: motion_out(m, dyn, t, i, STRIDE_AXIS_Y); break;
+        case STRIDE_AXIS_Z: motion_out(m, dyn, t, i, STRIDE_AXIS_Z); break;
+        default: motion_out(m, dyn, t, i, STRIDE_AXIS_OTHER);
         }
     }
     /* inward: children before parents (parent index < child index) */
     for (int i = nb - 1; i >= 1; i--) {
-        const int j = i - 1, p = m->joints[j].parent;
-        V3(a);
-        V3(r);
-        V3(f);
-        V3(n);
-        V3(fs);
-        V3(ns);
-        V3(t);
-        ld3(a, dyn->axis[j]);
-        ld3(r, dyn->r[i]);
-        ld3(f, dyn->f[i]);
-        ld3(n, dyn->n[i]);
-        ld3(fs, dyn->fs[i]);
-        ld3(ns, dyn->ns[i]);
-        cross3(t, r, f);
-        dyn->tau[j] = a[0] * (n[0] - t[0]) + a[1] * (n[1] - t[1]) + a[2] * (n[2] - t[2]);
-        cross3(t, r, fs);
-        dyn->tau_static[j] = a[0] * (ns[0] - t[0]) + a[1] * (ns[1] - t[1]) + a[2] * (ns[2] - t[2]);
-        dyn->f[p].x += f[0];
-        dyn->f[p].y += f[1];
-        dyn->f[p].z += f[2];
-        dyn->n[p].x += n[0];
-        dyn->n[p].y += n[1];
-        dyn->n[p].z += n[2];
-        dyn->fs[p].x += fs[0];
-        dyn->fs[p].y += fs[1];
-        dyn->fs[p].z += fs[2];
-        dyn->ns[p].x += ns[0];
-        dyn->ns[p].y += ns[1];
-        dyn->ns[p].z += ns[2];
+        const rel_rot *t = &rel[i - 1];
+        switch (t->kind) {
+        case STRIDE_AXIS_X: wrench_in(m, dyn, t, i, STRIDE_AXIS_X); break;
+        case STRIDE_AXIS_Y: wrench_in(m, dyn, t, i, STRIDE_AXIS_Y); break;
+        case STRIDE_AXIS_Z: wrench_in(m, dyn, t, i, STRIDE_AXIS_Z); break;
+        default: wrench_in(m, dyn, t, i, STRIDE_AXIS_OTHER);
+        }
     }
-    dyn->ground.f = dyn->f[0];
-    dyn->ground.n = vadd(dyn->n[0], vcross(kin->body[0].p, dyn->f[0]));
-    dyn->ground_static.f = dyn->fs[0];
-    dyn->ground_static.n = vadd(dyn->ns[0], vcross(kin->body[0].p, dyn->fs[0]));
+    /* the whole robot in world axes, moments about the root origin */
+    const v3 hw = mapply(R0, dyn->b[0].h);
+    const float inv_m = 1.0f / dyn->total_mass;
+    dyn->com_world = vadd(p0, vscl(hw, inv_m));
+    v3 F = mapply(R0, dyn->b[0].f), N = mapply(R0, dyn->b[0].n);
+    v3 Fs = vscl(upw, dyn->b[0].msub), Ns = vcross(hw, upw);
+    if (payload) {
+        /* an external force: off the subtree wrench of every joint between it and the root */
+        for (int s = 0; s < STRIDE_MAX_FORCES; s++) {
+            const stride_ext_force *x = &payload->force[s];
+            if (!x->active || x->body < 0 || x->body >= nb) continue;
+            const int b = x->body;
+            const stride_mat3 *Rb = &kin->body[b].R;
+            const v3 pt = vadd(dyn->r[b], mapply(Rb, x->point));
+            const v3 fw = x->frame == STRIDE_FORCE_BODY ? mapply(Rb, x->force) : x->force;
+            const v3 mo = vcross(pt, fw);
+            F = vsub(F, fw);
+            N = vsub(N, mo);
+            Fs = vsub(Fs, fw);
+            Ns = vsub(Ns, mo);
+            for (int i = b; i >= 1; i = m->joints[i - 1].parent) {
+                const int j = i - 1;
+                const float dt = vdot(dyn->axis[j], vcross(vsub(pt, dyn->r[i]), fw));
+                dyn->tau[j] -= dt;
+                dyn->tau_static[j] -= dt;
+            }
+        }
+    }
+    dyn->f_total = F;
+    dyn->n_total = N;
+    dyn->f_static = Fs;
+    dyn->n_static = Ns;
+    dyn->ground.f = F;
+    dyn->ground.n = vadd(N, vcross(p0, F));
+    dyn->ground_static.f = Fs;
+    dyn->ground_static.n = vadd(Ns, vcross(p0, Fs));
 }
 
 /* Each foot's part of a ground wrench (F, N: moment about the root origin) in double
@@ -422,9 +485,9 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
     }
     const float h = dyn->support == STRIDE_SUPPORT_NONE ? zmin : zsum;
     v3 f[2], n[2], fs[2], ns[2];
-    split_wrench(m, kin, dyn, sole, dyn->f[0], dyn->n[0], h, f, n);
-    split_wrench(m, kin, dyn, sole, dyn->fs[0], dyn->ns[0], h, fs, ns);
-    const v3 p0 = kin->body[0].p, Fs = dyn->fs[0], Ns = dyn->ns[0];
+    split_wrench(m, kin, dyn, sole, dyn->f_total, dyn->n_total, h, f, n);
+    split_wrench(m, kin, dyn, sole, dyn->f_static, dyn->n_static, h, fs, ns);
+    const v3 p0 = kin->body[0].p, Fs = dyn->f_static, Ns = dyn->n_static;
     for (int s = 0; s < 2; s++) {
         dyn->foot[s].f = f[s];
         dyn->foot[s].n = vadd(n[s], vcross(p0, f[s]));
@@ -460,7 +523,7 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
 void stride_dyn_balance(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
 {
     (void)m;
-    const v3 p0 = kin->body[0].p, F = dyn->f[0], N = dyn->n[0];
+    const v3 p0 = kin->body[0].p, F = dyn->f_total, N = dyn->n_total;
     v3 b = {0, 0, 0};
     for (int s = 0; s < 2; s++) {
         /* moment of the total wrench about the planned ZMP, taken relative to the root */
@@ -475,6 +538,9 @@ void stride_dyn_tick(const stride_model *m, const stride_kin *kin, const stride_
 {
     stride_dyn_bodies(m, payload, dyn);
     stride_dyn_rnea(m, kin, payload, dyn);
+#ifdef RNEA_TWICE
+    stride_dyn_rnea(m, kin, payload, dyn);
+#endif
     stride_dyn_ground(m, kin, dyn);
     stride_dyn_balance(m, kin, dyn);
 }

@@ -80,9 +80,16 @@ typedef struct {
     /* ---- scratch of the passes (kept for the ground stage and for inspection) ---- */
     stride_vec3 axis[STRIDE_MAX_JOINTS];      /* joint axes, world */
     stride_vec3 r[STRIDE_MAX_BODIES];         /* body origins relative to the root origin, world axes */
-    stride_vec3 w[STRIDE_MAX_BODIES], dw[STRIDE_MAX_BODIES], acc[STRIDE_MAX_BODIES];
-    stride_vec3 f[STRIDE_MAX_BODIES], n[STRIDE_MAX_BODIES];   /* subtree wrench, moment about root origin */
-    stride_vec3 fs[STRIDE_MAX_BODIES], ns[STRIDE_MAX_BODIES]; /* the same, static */
+    /* body axes, about the body's own origin: motion, then the subtree's wrench, first
+     * moment (mass times centre of mass) and mass; gravity's upward acceleration. One
+     * record a body, so a pass reaches all of a body's vectors from one address. */
+    struct {
+        stride_vec3 w, dw, acc, up, f, n, h;
+        float msub;
+    } b[STRIDE_MAX_BODIES];
+    /* the whole robot's wrench, world axes, moment about the root origin, and the same
+     * held still */
+    stride_vec3 f_total, n_total, f_static, n_static;
 } stride_dyn;
 
 /* Zero everything, gravity (0, 0, -9.81), support BOTH. */

@@ -27,28 +27,9 @@ void stride_strength_available(const stride_joint *j, float q, float qd, float s
     *neg = stride_strength_eval(&j->strength_neg, q, qd, scale);
 }
 
-static float ratio_of(float tau, float avail)
-{
-    return avail > 1e-6f ? fabsf(tau) / avail : (fabsf(tau) > 1e-6f ? 99.0f : 0.0f);
-}
-
-float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static, float scale,
-                            float *pos, float *neg, float *ratio)
-{
-    const float hold_pos = at_rest(&j->strength_pos, q, scale), hold_neg = at_rest(&j->strength_neg, q, scale);
-    *pos = hold_pos * speed_share(&j->strength_pos, qd);
-    *neg = hold_neg * speed_share(&j->strength_neg, qd);
-    const float avail = tau >= 0.0f ? *pos : *neg;
-    float over = fabsf(tau) - avail, r = ratio_of(tau, avail);
-    if (tau_static) {
-        const float ts = *tau_static, hold = ts >= 0.0f ? hold_pos : hold_neg;
-        const float oh = fabsf(ts) - hold, rh = ratio_of(ts, hold);
-        if (oh > over) over = oh;
-        if (rh > r) r = rh;
-    }
-    if (ratio) *ratio = r;
-    return over;
-}
+/* the external definition of the header's inline function (C11 6.7.4) */
+extern inline float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static,
+                                          float scale, float *pos, float *neg, float *ratio);
 
 int stride_strength_check(const stride_model *m, const float *q, const float *qd, const float *tau,
                           const float *tau_static, float scale, uint8_t *violation, float *excess)

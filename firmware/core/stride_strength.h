@@ -4,6 +4,7 @@
 #ifndef STRIDE_STRENGTH_H
 #define STRIDE_STRENGTH_H
 
+#include <math.h>
 #include <stdint.h>
 #include "stride_model.h"
 
@@ -20,8 +21,34 @@ void stride_strength_available(const stride_joint *j, float q, float qd, float s
  * goes beyond it (N.m, negative when within): the motion's torque tau against the strength
  * at qd and, when tau_static is not NULL, the pose held still against the strength at rest,
  * the larger of the two. ratio (may be NULL): required / available, the larger of the two. */
-float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static, float scale,
-                            float *pos, float *neg, float *ratio);
+/* Inline: the controller judges every joint every tick, and as a call with nine arguments
+ * it cost a third more. */
+inline float stride_strength_judge(const stride_joint *j, float q, float qd, float tau, const float *tau_static,
+                                   float scale, float *pos, float *neg, float *ratio)
+{
+    const stride_strength *sp = &j->strength_pos, *sn = &j->strength_neg;
+    /* the polynomials at q, scaled, never below zero: the strength held still */
+    float hold_pos = (sp->c[0] + (sp->c[1] + sp->c[2] * q) * q) * scale;
+    float hold_neg = (sn->c[0] + (sn->c[1] + sn->c[2] * q) * q) * scale;
+    hold_pos = hold_pos > 0.0f ? hold_pos : 0.0f;
+    hold_neg = hold_neg > 0.0f ? hold_neg : 0.0f;
+    /* the torque-speed lines' shares left at qd */
+    const float aq = fabsf(qd);
+    float kp = 1.0f - aq / sp->speed0, kn = 1.0f - aq / sn->speed0;
+    *pos = hold_pos * (kp > 0.0f ? kp : 0.0f);
+    *neg = hold_neg * (kn > 0.0f ? kn : 0.0f);
+    const float avail = tau >= 0.0f ? *pos : *neg, at = fabsf(tau);
+    float over = at - avail;
+    float r = avail > 1e-6f ? at / avail : (at > 1e-6f ? 99.0f : 0.0f);
+    if (tau_static) {
+        const float ts = *tau_static, hold = ts >= 0.0f ? hold_pos : hold_neg, as = fabsf(ts);
+        const float oh = as - hold, rh = hold > 1e-6f ? as / hold : (as > 1e-6f ? 99.0f : 0.0f);
+        if (oh > over) over = oh;
+        if (rh > r) r = rh;
+    }
+    if (ratio) *ratio = r;
+    return over;
+}
 
 /* Flags every joint whose required torque exceeds the available torque in its direction,
  * as the paper's torque panels: the motion's torque tau against the strength at qd, and

@@ -36,6 +36,7 @@ def _load_args() -> list[str]:
     return [str(LOAD), *(f"{v:.6f}" for v in backpack_position(load_robot(REF)))]
 STAGES = ("gait", "dynamics", "balance", "comfort", "other", "tick")
 DYNAMICS = ("stride_kin_forward", "stride_deriv_gen_push", "stride_dyn_plan_soles", "stride_dyn_tick",
+            "stride_dyn_bodies", "stride_dyn_rnea", "stride_dyn_ground", "stride_dyn_balance",
             "stride_strength_check", "stride_strength_available", "stride_strength_judge")
 
 
