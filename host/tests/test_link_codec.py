@@ -374,7 +374,7 @@ def test_cortex_m4f_image_links_no_double_soft_float(tmp_path):
     main.write_text(ARM_MAIN)
     fw = REPO_ROOT / "firmware"
     srcs = [main] + [fw / "drivers" / f for f in ("stride_link.c", "stride_link_frame.c", "stride_link_msgs.c")] + \
-        [fw / "core" / f for f in ("stride_params.c", "stride_model.c", "stride_math.c")]
+        [fw / "core" / f for f in ("stride_params.c", "stride_model.c", "stride_kinematics.c", "stride_math.c")]
     elf = tmp_path / "a.elf"
     subprocess.run([gcc, "-std=c11", "-O2", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
                     "-fno-math-errno", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wdouble-promotion",
