@@ -84,9 +84,17 @@ def test_table_crc_equals_the_bitwise_definition(lib, data):
 
 
 def test_table_crc_every_byte(lib):
+    """Every entry of the four slicing tables: a value at each place of a four-byte step
+    (zeros elsewhere pick entry 0 of the other tables), and behind a prefix that leaves the
+    step a non-zero state to mix in."""
     for v in range(256):
         assert lib.stride_bind_dxl_crc16(bytes([v]), 1) == _crc_bitwise(bytes([v]))
         assert lib.stride_bind_dxl_crc16(bytes([0xA5, v]), 2) == _crc_bitwise(bytes([0xA5, v]))
+        for pos in range(4):
+            step = bytearray(4)
+            step[pos] = v
+            for data in (bytes(step), bytes([0x3C, 0xE1, 0x07, 0x99]) + bytes(step)):
+                assert lib.stride_bind_dxl_crc16(data, len(data)) == _crc_bitwise(data), (v, pos, data)
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)
