@@ -240,6 +240,7 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
     b->stats.rx_packets++;
     if (p->inst != STRIDE_DXL_STATUS)
         return; /* our own instruction echoed by a half-duplex line */
+    b->rx_stamp = now_us(b); /* a fast read's one packet carries every servo's feedback */
     if (t->reply == RP_FAST) {
         if (p->id != STRIDE_DXL_BROADCAST_ID) {
             b->stats.stray_packets++;
@@ -402,7 +403,7 @@ static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
         s->current = NAN;
         s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
     }
-    s->stamp_us = now_us(b);
+    s->stamp_us = b->rx_stamp;
     s->valid = true;
     b->cycle_got |= BIT(i);
 }

@@ -182,6 +182,7 @@ typedef struct {
     int8_t torque_request;                    /* -1 none, 0 off, 1 on */
     uint32_t job_t0;
     uint32_t cycle_t0;
+    uint32_t rx_stamp;                        /* clock time the packet being handled arrived (one read a packet) */
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
     uint8_t read_tries;                       /* retries of this cycle's read */
