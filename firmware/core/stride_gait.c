@@ -126,7 +126,7 @@ static stride_pose floor_to_pose(const stride_floor_pose *f)
 
 stride_floor_pose stride_floor_of_pose(const stride_pose *pose)
 {
-    stride_floor_pose f = {pose->p.x, pose->p.y, atan2f(pose->R.m[3], pose->R.m[0])};
+    stride_floor_pose f = {pose->p.x, pose->p.y, stride_atan2f(pose->R.m[3], pose->R.m[0])};
     return f;
 }
 
@@ -718,7 +718,7 @@ static stride_pose anchor_base(const stride_model *m, const float *q, const stri
         qr[k] = q[m->leg[1][k]];
     }
     stride_pose sl = stride_leg_fk(m, STRIDE_LEFT, ql), sr = stride_leg_fk(m, STRIDE_RIGHT, qr);
-    float yl = atan2f(sl.R.m[3], sl.R.m[0]), yr = atan2f(sr.R.m[3], sr.R.m[0]);
+    float yl = stride_atan2f(sl.R.m[3], sl.R.m[0]), yr = stride_atan2f(sr.R.m[3], sr.R.m[0]);
     stride_mat3 Rz = rotz(origin->yaw - 0.5f * stride_wrap_angle(yr - yl));
     stride_mat3 Rt = stride_m3_transpose(&sl.R);
     stride_pose base;

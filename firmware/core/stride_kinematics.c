@@ -155,20 +155,20 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
      * them use the cosines and sines those same ratios give, without calling sin and cos */
     const float ck_raw = (A * A + B * B - C * C) / (2.0f * A * B);
     float ck = clampf(ck_raw, -1.0f, 1.0f);
-    float interior = acosf(ck);
     float si = sqrtf(stride_maxf(0.0f, 1.0f - ck * ck));              /* sin(interior) = sin(pi - interior) */
+    float interior = stride_atan2f(si, ck);                           /* acos(ck), si >= 0 */
     float knee = g->knee_bias0 - interior;                 /* 0 when straight, > 0 bent */
     float kc = g->knee_bias_cos * ck + g->knee_bias_sin * si, ks = g->knee_bias_sin * ck - g->knee_bias_cos * si;
     float b = (r.z >= 0.0f ? 1.0f : -1.0f) * ((branch & 1) ? -1.0f : 1.0f);
     float ryz = sqrtf(r.y * r.y + r.z * r.z);
-    float ankle_roll = atan2f(b * r.y, b * r.z);
+    float ankle_roll = stride_atan2f(b * r.y, b * r.z);
     float rc = ryz > 1e-9f ? b * r.z / ryz : 1.0f, rs = ryz > 1e-9f ? b * r.y / ryz : 0.0f;
     const float sa_raw = A * si / C;
     float sa = clampf(sa_raw, -1.0f, 1.0f);
     /* nothing clamped or degenerate: the closed form is the exact answer for an ideal leg */
     *clean = ck == ck_raw && sa == sa_raw && ryz > 1e-9f;
-    float alpha = asinf(sa), ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa));
-    float ankle_pitch = -atan2f(r.x, b * ryz) - alpha;
+    float ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa)), alpha = stride_atan2f(sa, ca); /* asin(sa), ca >= 0 */
+    float ankle_pitch = -stride_atan2f(r.x, b * ryz) - alpha;
     float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
     float pc = bc * ca - bs * sa, ps = -(bs * ca + bc * sa);  /* of ankle_pitch */
     float tc = kc * pc - ks * ps, ts = ks * pc + kc * ps;     /* of knee + ankle_pitch */
@@ -177,10 +177,10 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     const stride_mat3 Ry = {{tc, 0.0f, -ts, 0.0f, 1.0f, 0.0f, ts, 0.0f, tc}};
     stride_mat3 t = stride_m3_mul(&foot.R, &Rx);
     stride_mat3 R = stride_m3_mul(&t, &Ry);
-    float hy = atan2f(-R.m[1], R.m[4]);
+    float hy = stride_atan2f(-R.m[1], R.m[4]);
     /* -R1 sin(hy) + R4 cos(hy) with hy = atan2(-R1, R4) is hypot(R1, R4) */
-    float hr = atan2f(R.m[7], sqrtf(R.m[1] * R.m[1] + R.m[4] * R.m[4]));
-    float hp = atan2f(-R.m[6], R.m[8]);
+    float hr = stride_atan2f(R.m[7], sqrtf(R.m[1] * R.m[1] + R.m[4] * R.m[4]));
+    float hp = stride_atan2f(-R.m[6], R.m[8]);
     if (branch & 2) { /* the other Euler solution of the same rotation */
         hy += STRIDE_PI;
         hr = STRIDE_PI - hr;

@@ -8,6 +8,7 @@ extern inline float stride_minf(float a, float b);
 extern inline void stride_sincosf(float x, float *s, float *c);
 extern inline float stride_sinf(float x);
 extern inline float stride_cosf(float x);
+extern inline float stride_atan2f(float y, float x);
 extern inline stride_vec3 stride_v3(float x, float y, float z);
 extern inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
 extern inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);
@@ -49,9 +50,9 @@ stride_mat3 stride_m3_rpy(float roll, float pitch, float yaw)
 
 void stride_m3_to_rpy(const stride_mat3 *R, float *roll, float *pitch, float *yaw)
 {
-    *pitch = atan2f(-R->m[6], sqrtf(R->m[7] * R->m[7] + R->m[8] * R->m[8]));
-    *roll = atan2f(R->m[7], R->m[8]);
-    *yaw = atan2f(R->m[3], R->m[0]);
+    *pitch = stride_atan2f(-R->m[6], sqrtf(R->m[7] * R->m[7] + R->m[8] * R->m[8]));
+    *roll = stride_atan2f(R->m[7], R->m[8]);
+    *yaw = stride_atan2f(R->m[3], R->m[0]);
 }
 
 stride_vec3 stride_m3_log(const stride_mat3 *R)

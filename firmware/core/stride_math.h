@@ -64,6 +64,27 @@ inline float stride_cosf(float x)
     stride_sincosf(x, &s, &c);
     return c;
 }
+/* atan2 inline, for the same reason (newlib's atan2f is over a hundred instructions): the
+ * octant folded onto [0, 1], above tan(pi/8) shifted by pi/4, and Cephes' atanf
+ * polynomial; within 4 ulp and 3e-7 of the true value (test_kinematics). Both zero, NaN or
+ * infinite arguments: libm's. */
+inline float stride_atan2f(float y, float x)
+{
+    const float ax = fabsf(x), ay = fabsf(y);
+    if (!(ax <= 3.4e38f && ay <= 3.4e38f) || (ax == 0.0f && ay == 0.0f)) return atan2f(y, x);
+    const int swap = ay > ax;
+    float t = swap ? ax / ay : ay / ax, base = 0.0f;
+    if (t > 0.414213562f) {
+        base = 0.785398163f;
+        t = (t - 1.0f) / (t + 1.0f);
+    }
+    const float z = t * t;
+    float a = ((((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z - 3.33329491539e-1f) * z * t +
+               t) + base;
+    if (swap) a = 1.57079633f - a;
+    if (x < 0.0f) a = 3.14159265f - a;
+    return signbit(y) ? -a : a;
+}
 inline stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
 inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
 inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }

@@ -29,7 +29,7 @@ static int finite_pose(const stride_floor_pose *p) { return isfinite(p->x) && is
 static void table_line(stride_path *pl, const stride_floor_pose *a, float bx, float by)
 {
     float dx = bx - a->x, dy = by - a->y;
-    float h = atan2f(dy, dx);
+    float h = stride_atan2f(dy, dx);
     pl->n_table = 2;
     pl->tx[0] = a->x; pl->ty[0] = a->y; pl->ts[0] = 0.0f; pl->th[0] = h;
     pl->tx[1] = bx; pl->ty[1] = by; pl->ts[1] = sqrtf(dx * dx + dy * dy); pl->th[1] = h;
@@ -47,7 +47,7 @@ stride_fp_status stride_path_walk_to(stride_path *pl, const stride_floor_pose *s
     float dx = goal->x - start->x, dy = goal->y - start->y;
     float d = sqrtf(dx * dx + dy * dy);
     float L = stride_maxf(step_length, 1e-3f);
-    float bearing = d > 1e-6f ? fabsf(stride_wrap_angle(atan2f(dy, dx) - start->yaw)) : 0.0f;
+    float bearing = d > 1e-6f ? fabsf(stride_wrap_angle(stride_atan2f(dy, dx) - start->yaw)) : 0.0f;
     /* near goals, or sideways/backward ones not far away, are stepped to without turning */
     if (d < 1e-4f || d <= 2.0f * L || (bearing > 0.8f && d <= 4.0f * L)) {
         pl->omni = 1;
@@ -105,14 +105,14 @@ stride_fp_status stride_path_spline(stride_path *pl, const stride_floor_pose *st
             float u = (float)j / (float)STRIDE_PATH_SUBSAMPLES, xy[2], der[2];
             catmull(P[seg], P[seg + 1], P[seg + 2], P[seg + 3], u, xy, der);
             if (k > 0) s += sqrtf((xy[0] - pl->tx[k - 1]) * (xy[0] - pl->tx[k - 1]) + (xy[1] - pl->ty[k - 1]) * (xy[1] - pl->ty[k - 1]));
-            pl->tx[k] = xy[0]; pl->ty[k] = xy[1]; pl->ts[k] = s; pl->th[k] = atan2f(der[1], der[0]);
+            pl->tx[k] = xy[0]; pl->ty[k] = xy[1]; pl->ts[k] = s; pl->th[k] = stride_atan2f(der[1], der[0]);
             k++;
         }
     }
     float xy[2], der[2];
     catmull(P[np - 2], P[np - 1], P[np], P[np + 1], 1.0f, xy, der);
     s += sqrtf((xy[0] - pl->tx[k - 1]) * (xy[0] - pl->tx[k - 1]) + (xy[1] - pl->ty[k - 1]) * (xy[1] - pl->ty[k - 1]));
-    pl->tx[k] = xy[0]; pl->ty[k] = xy[1]; pl->ts[k] = s; pl->th[k] = atan2f(der[1], der[0]);
+    pl->tx[k] = xy[0]; pl->ty[k] = xy[1]; pl->ts[k] = s; pl->th[k] = stride_atan2f(der[1], der[0]);
     pl->n_table = k + 1;
     pl->s_total = s;
     pl->mode = STRIDE_PATH_SPLINE;

@@ -66,6 +66,32 @@ static void sincos_close_to_the_true_values(void **state)
     assert_true(isnan(s) && isnan(c));
 }
 
+/* The inline atan2 the IK seeds and the yaw reads use: within 4 ulp and 3e-7 of the true
+ * value across every octant, signed zeros as atan2's, libm's for the special arguments. */
+static void atan2_close_to_the_true_value(void **state)
+{
+    (void)state;
+    double worst_ulp = 0.0, worst_abs = 0.0;
+    uint32_t s = 7u;
+    for (long i = 0; i < 400000; i++) {
+        s = s * 1664525u + 1013904223u;
+        float y = ((float)(s >> 8) / 16777216.0f - 0.5f) * 4.0f;
+        s = s * 1664525u + 1013904223u;
+        const float x = ((float)(s >> 8) / 16777216.0f - 0.5f) * 4.0f;
+        if (i % 3 == 0) y *= 1e-3f; /* near the axes too */
+        const float got = stride_atan2f(y, x);
+        const double want = atan2((double)y, (double)x);
+        worst_ulp = fmax(worst_ulp, ulps(got, want));
+        worst_abs = fmax(worst_abs, fabs((double)got - want));
+    }
+    assert_true(worst_ulp <= 4.0);
+    assert_true(worst_abs <= 3e-7);
+    assert_true(stride_atan2f(1.0f, 0.0f) == 1.57079633f && stride_atan2f(-1.0f, 0.0f) == -1.57079633f);
+    assert_true(signbit(stride_atan2f(-0.0f, 1.0f)) && stride_atan2f(0.0f, -1.0f) == 3.14159265f);
+    assert_true(stride_atan2f(-0.0f, -1.0f) == -3.14159265f && stride_atan2f(0.0f, 0.0f) == atan2f(0.0f, 0.0f));
+    assert_true(isnan(stride_atan2f(NAN, 1.0f)) && stride_atan2f(1.0f, INFINITY) == atan2f(1.0f, INFINITY));
+}
+
 static void zero_pose_matches_leg_geometry(void **state)
 {
     (void)state;
@@ -196,6 +222,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(sincos_close_to_the_true_values),
+        cmocka_unit_test(atan2_close_to_the_true_value),
         cmocka_unit_test(zero_pose_matches_leg_geometry),
         cmocka_unit_test(ik_round_trip),
         cmocka_unit_test(closed_form_certified_only_where_exact),
