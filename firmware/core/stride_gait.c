@@ -36,8 +36,6 @@ static float standing_height(const stride_model *m) { return -m->leg_geom[0].sol
 void stride_gait_param_range(const stride_model *m, int id, float *lo, float *hi)
 {
     float H = standing_height(m);
-    stride_step_limits lim;
-    stride_step_limits_from_model(m, &lim);
     float a = 0.0f, b = 0.0f;
     switch (id) {
     case STRIDE_GP_PELVIS_X: a = -0.06f * H; b = 0.06f * H; break;
@@ -47,7 +45,14 @@ void stride_gait_param_range(const stride_model *m, int id, float *lo, float *hi
     case STRIDE_GP_TORSO_ROLL: case STRIDE_GP_TORSO_PITCH: case STRIDE_GP_TORSO_YAW: a = -0.6f; b = 0.6f; break;
     case STRIDE_GP_STEP_LENGTH: a = 0.0f; b = m->gait.max_step_length; break;
     case STRIDE_GP_FOOT_ANGLE: a = 0.0f; b = 0.5f; break;
-    case STRIDE_GP_STEP_WIDTH: a = lim.min_lateral; b = lim.max_lateral; break;
+    case STRIDE_GP_STEP_WIDTH: {
+        /* only here: the gait clamps its micro parameters through this every tick */
+        stride_step_limits lim;
+        stride_step_limits_from_model(m, &lim);
+        a = lim.min_lateral;
+        b = lim.max_lateral;
+        break;
+    }
     case STRIDE_GP_STEP_DURATION: a = stride_maxf(0.2f, 8.0f / m->gait.control_rate_hz); b = 4.0f; break;
     case STRIDE_GP_DOUBLE_SUPPORT: a = 0.05f; b = 0.8f; break;
     case STRIDE_GP_CLEARANCE: a = 0.01f * H; b = 0.3f * H; break;
@@ -321,13 +326,14 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
         stride_ik_status st = stride_leg_ik(m, side, &local, leg_q[side]);
         if (st != STRIDE_IK_OK) return st;
     }
-    for (int j = 0; j < m->n_joints; j++) q[j] = m->joints[j].q_rest;
+    /* arms (and anything else) hold their rest pose, kept inside the limits; the legs' and
+     * the waist's angles are inside them already (the IK answers within the limits, the
+     * waist is clamped above) */
+    for (int j = 0; j < m->n_joints; j++) q[j] = clampf(m->joints[j].q_rest, m->joints[j].lower, m->joints[j].upper);
     for (int side = 0; side < 2; side++)
         for (int k = 0; k < STRIDE_LEG_DOF; k++) q[m->leg[side][k]] = leg_q[side][k];
     for (int k = 0; k < STRIDE_WAIST_DOF; k++)
         if (m->waist[k] >= 0) q[m->waist[k]] = waist_q[k];
-    /* arms (and anything else) hold their rest pose, kept inside the limits */
-    for (int j = 0; j < m->n_joints; j++) q[j] = clampf(q[j], m->joints[j].lower, m->joints[j].upper);
     *base_out = base;
     return STRIDE_IK_OK;
 }
@@ -1046,6 +1052,24 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
     }
 }
 
+/* memcmp(a, b, n) == 0, a word at a time: newlib's memcmp is a call that goes byte by byte
+ * on the Cortex-M4, and job_matches compares some 200 bytes every tick. The same bytes are
+ * compared (padding included), so the answer is memcmp's. */
+static inline int same_bytes(const void *a, const void *b, size_t n)
+{
+    const unsigned char *x = a, *y = b;
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) {
+        uint32_t u, v;
+        memcpy(&u, x + i, 4);
+        memcpy(&v, y + i, 4);
+        if (u != v) return 0;
+    }
+    for (; i < n; i++)
+        if (x[i] != y[i]) return 0;
+    return 1;
+}
+
 static int job_matches(const stride_step_job *j, const stride_gait *g, const stride_gait_params *p)
 {
     stride_floor_pose feet[2];
@@ -1055,13 +1079,13 @@ static int job_matches(const stride_step_job *j, const stride_gait *g, const str
     if (last != j->last_foot) return 0;
     const stride_footprint *head = stride_fp_queue_peek(&g->queue, 0);
     const stride_footprint *next = stride_fp_queue_peek(&g->queue, 1);
-    if (!head || memcmp(head, &j->head, sizeof *head) != 0) return 0;
+    if (!head || !same_bytes(head, &j->head, sizeof *head)) return 0;
     if ((next != NULL) != (j->has_next != 0)) return 0;
-    if (next && memcmp(next, &j->next, sizeof *next) != 0) return 0;
-    return memcmp(feet, j->feet, sizeof feet) == 0 && memcmp(pel, j->pel, sizeof pel) == 0 &&
-           memcmp(vel, j->vel, sizeof vel) == 0 && memcmp(style, j->style, sizeof style) == 0 &&
-           memcmp(p->v + STRIDE_GP_N_MICRO, j->pv + STRIDE_GP_N_MICRO,
-                  sizeof(float) * (STRIDE_GP_COUNT - STRIDE_GP_N_MICRO)) == 0;
+    if (next && !same_bytes(next, &j->next, sizeof *next)) return 0;
+    return same_bytes(feet, j->feet, sizeof feet) && same_bytes(pel, j->pel, sizeof pel) &&
+           same_bytes(vel, j->vel, sizeof vel) && same_bytes(style, j->style, sizeof style) &&
+           same_bytes(p->v + STRIDE_GP_N_MICRO, j->pv + STRIDE_GP_N_MICRO,
+                      sizeof(float) * (STRIDE_GP_COUNT - STRIDE_GP_N_MICRO));
 }
 
 /* The primitive of a step as requested relative to its stance foot's request: a corrected
