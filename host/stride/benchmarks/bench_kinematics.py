@@ -9,7 +9,7 @@ def run() -> None:
     exe = bench_exe("bench_kinematics")
     figs = run_figures([str(exe), "200000"])
     print(f"fk+com  : {figs['fk_com_ns']:8.1f} ns/call (21 joints, float32)")
-    print(f"leg ik  : {figs['leg_ik_ns']:8.1f} ns/call (closed-form seed + Newton polish)")
+    print(f"leg ik  : {figs['leg_ik_ns']:8.1f} ns/call (closed-form seed; a Newton polish only where the model's closed form is not certified, or after a clamp)")
     a = callgrind_instructions([str(exe), "1000"])
     b = callgrind_instructions([str(exe), "5000"])
     if a is not None and b is not None:
