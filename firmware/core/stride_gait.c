@@ -1229,7 +1229,7 @@ static void plan_tick(const stride_model *m, stride_gait *g, const stride_gait_p
         return;
     }
     if (g->queue.count >= 2 || stride_fp_queue_free(&g->queue) <= 0) return;
-    if (j->active && memcmp(j->feet, g->planned, sizeof j->feet) != 0) j->active = 0; /* an explicit push came between */
+    if (j->active && !same_bytes(j->feet, g->planned, sizeof j->feet)) j->active = 0; /* an explicit push came between */
     if (!j->active) {
         stride_path_params pp = {p->v[STRIDE_GP_STEP_LENGTH], p->v[STRIDE_GP_STEP_WIDTH], p->v[STRIDE_GP_STEP_DURATION]};
         stride_footprint fp;
