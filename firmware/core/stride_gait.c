@@ -1208,12 +1208,33 @@ static void job_advance(const stride_model *m, const stride_gait *g, stride_step
     }
 }
 
+/* Ticks one whole check takes, and the most checks a next-step job runs (two variants, each
+ * possibly slowed once). */
+#define CHECK_TICKS ((STRIDE_GAIT_CHECK_SAMPLES + STRIDE_GAIT_SAMPLES_PER_TICK) / STRIDE_GAIT_SAMPLES_PER_TICK)
+#define JOB_MAX_CHECKS 4
+
+/* 1 while the planner is checking the footprint that will follow the queue's only one, and
+ * the step under way leaves time to check the head after it. A check of the head meanwhile
+ * (as a step ending at rest) would be thrown away when that footprint lands: on a planned
+ * walk that was one whole check per step, some 600 instructions a tick on the board. Nothing
+ * else changes: the check that counts starts on the tick the footprint lands, as before. */
+static int planner_fills_next(const stride_gait *g)
+{
+    const stride_step_job *pj = &g->pjob;
+    if (g->queue.count != 1 || !pj->active || pj->done) return 0;
+    if (!g->in_step) return 1; /* standing: the first step waits for a second footprint anyway */
+    int planner_left = (STRIDE_GAIT_CHECK_SAMPLES + 1 - pj->sample + STRIDE_GAIT_SAMPLES_PER_TICK - 1) /
+                       STRIDE_GAIT_SAMPLES_PER_TICK;
+    return g->step.n_ticks - g->step_tick > planner_left + JOB_MAX_CHECKS * CHECK_TICKS + 1;
+}
+
 static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
 {
     if (g->queue.count == 0 || g->stop_requested || !can_take_steps(g)) {
         g->job.active = 0;
         return;
     }
+    if (planner_fills_next(g)) return;
     if (!g->job.active || !job_matches(&g->job, g, p)) job_start_next(m, g, p);
     job_advance(m, g, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
 }
