@@ -58,11 +58,14 @@ void stride_deriv_gen_init(stride_deriv_gen *d, int n_joints, float dt)
 void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const float *q, float *qd, float *qdd,
                            stride_base_motion *bm)
 {
-    /* shift the history by one tick */
-    memmove(d->q[0], d->q[1], 2 * sizeof d->q[0]);
+    /* the joint history is a ring (the oldest row takes this tick's angles); the root's
+     * three poses shift, as stride_deriv_pose3 takes them in order */
+    const int i2 = d->newest == 2 ? 0 : d->newest + 1, i1 = d->newest, i0 = i2 == 2 ? 0 : i2 + 1;
+    d->newest = i2;
+    const float *q2 = d->q[i2], *q1 = d->q[i1], *q0 = d->q[i0];
     d->base[0] = d->base[1];
     d->base[1] = d->base[2];
-    memcpy(d->q[2], q, (size_t)d->n * sizeof(float));
+    memcpy(d->q[i2], q, (size_t)d->n * sizeof(float));
     if (base) d->base[2] = *base;
     if (d->count < 3) d->count++;
     const float dt = d->dt;
@@ -74,7 +77,7 @@ void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const f
     }
     if (d->count == 2) {
         for (int j = 0; j < d->n; j++) {
-            qd[j] = (d->q[2][j] - d->q[1][j]) / dt;
+            qd[j] = (q2[j] - q1[j]) / dt;
             qdd[j] = 0.0f;
         }
         if (base && bm) {
@@ -90,7 +93,7 @@ void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const f
     /* (3 q_t - 4 q_{t-1} + q_{t-2}) / 2dt and (q_t - 2 q_{t-1} + q_{t-2}) / dt^2 */
     const float k1 = 0.5f / dt, k2 = 1.0f / (dt * dt);
     for (int j = 0; j < d->n; j++) {
-        const float a1 = d->q[1][j] - d->q[2][j], a0 = d->q[0][j] - d->q[2][j];
+        const float a1 = q1[j] - q2[j], a0 = q0[j] - q2[j];
         qd[j] = (-4.0f * a1 + a0) * k1;
         qdd[j] = (-2.0f * a1 + a0) * k2;
     }

@@ -30,8 +30,9 @@ typedef struct {
     int n;                                  /* joints */
     float dt;                               /* tick, s */
     int count;                              /* samples pushed so far (saturates at 3) */
-    float q[3][STRIDE_MAX_JOINTS];          /* [0] = t - 2dt, [1] = t - dt, [2] = t */
-    stride_pose base[3];
+    int newest;                             /* row of q holding t; the rows before it (mod 3) t - dt, t - 2dt */
+    float q[3][STRIDE_MAX_JOINTS];          /* a ring: no history moved each tick */
+    stride_pose base[3];                    /* [0] = t - 2dt, [1] = t - dt, [2] = t */
 } stride_deriv_gen;
 
 void stride_deriv_gen_init(stride_deriv_gen *d, int n_joints, float dt);

@@ -134,6 +134,9 @@ static stride_link_cmd *enqueue(stride_link *l, stride_link_cmd_kind kind, uint8
 
 int stride_link_pop(stride_link *l, stride_link_cmd *cmd)
 {
+    /* the app asks every tick and there is usually nothing: return before clearing the
+     * command (some 150 instructions on the board) */
+    if (!l->estop_pending && !l->stop_pending && l->q_len == 0) return 0;
     memset(cmd, 0, sizeof *cmd);
     if (l->estop_pending) {
         l->estop_pending = 0;
@@ -149,7 +152,6 @@ int stride_link_pop(stride_link *l, stride_link_cmd *cmd)
         cmd->seq = l->stop_seq;
         return 1;
     }
-    if (l->q_len == 0) return 0;
     *cmd = l->queue[l->q_head];
     l->q_head = (uint8_t)((l->q_head + 1) % STRIDE_LINK_CMD_QUEUE);
     l->q_len--;

@@ -203,7 +203,8 @@ void stride_link_init(stride_link *l, uint8_t node, stride_params *params, uint8
 void stride_link_rx_bytes(stride_link *l, const uint8_t *data, size_t n, uint32_t now_ms);
 void stride_link_rx_frame(stride_link *l, const stride_can_frame *f, uint32_t now_ms);
 
-/* Controller side: pop the next command (1) or nothing (0); estop first, then stop. */
+/* Controller side: pop the next command (1) or nothing (0, cmd untouched); estop first,
+ * then stop. */
 int stride_link_pop(stride_link *l, stride_link_cmd *cmd);
 int stride_link_queue_depth(const stride_link *l);
 /* Answer a popped command: STRIDE_RESULT_OK or the controller's refusal. detail: the
