@@ -55,15 +55,15 @@ static volatile uint32_t bus_isr_ticks;
 void USART1_IRQHandler(void)
 {
     uint32_t t0 = stm32f4_ticks();
-    stm32f4_uart_irq(&bus_uart);
+    stm32f4_uart_service(&bus_uart, USART1_BASE);
     bus_isr_ticks += stm32f4_ticks() - t0;
 }
 #else
 static const uint32_t bus_isr_ticks = 0;
-void USART1_IRQHandler(void) { stm32f4_uart_irq(&bus_uart); }
+void USART1_IRQHandler(void) { stm32f4_uart_service(&bus_uart, USART1_BASE); }
 #endif
-void USART2_IRQHandler(void) { stm32f4_uart_irq(&host_uart); }
-void USART3_IRQHandler(void) { stm32f4_uart_irq(&con_uart); }
+void USART2_IRQHandler(void) { stm32f4_uart_service(&host_uart, USART2_BASE); }
+void USART3_IRQHandler(void) { stm32f4_uart_service(&con_uart, USART3_BASE); }
 
 /* ---- console: a few words of text, no printf (it would link double-precision code) ---- */
 

@@ -26,50 +26,30 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     stm32f4_irq_enable(irq, 0x20); /* above the tick: a byte must never wait for the controller */
 }
 
-/* The indices are volatile (shared with the main loop): each function works on a local copy
- * and stores it once, and the main loop's side copies with memcpy (the servo bus moves some
- * 500 bytes a tick through here). */
-void stm32f4_uart_irq(stm32f4_uart *u)
-{
-    /* Runs for every byte the servo bus receives (some 320 a tick): 32-bit local indices, a
-     * short path for a byte that fits, and the bytes that landed meanwhile taken in the same
-     * entry (under QEMU the next byte is in the data register as soon as the last is read;
-     * at 2 Mbps on silicon it is 5 us away, and RXNE pends the interrupt again). */
-    const uint32_t base = u->base;
-    uint32_t sr = USART_SR(base);
-    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        uint32_t head = u->rx_head;
-        const uint32_t tail = u->rx_tail; /* the reader cannot run while this does */
-        uint8_t *const rx = u->rx;
-        do {
-            const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
-            const uint32_t next = (head + 1u) & MASK;
-            if (__builtin_expect((sr & USART_SR_ORE) != 0u || next == tail, 0)) {
-                u->rx_overruns += ((sr & USART_SR_ORE) ? 1u : 0u) + (next == tail ? 1u : 0u);
-                if (next == tail) { /* ring full: the byte is lost */
-                    sr = USART_SR(base);
-                    continue;
-                }
-            }
-            rx[head] = (uint8_t)b;
-            head = next;
-            sr = USART_SR(base);
-        } while (sr & (USART_SR_RXNE | USART_SR_ORE));
-        u->rx_head = head;
-    }
-    if (USART_CR1(base) & USART_CR1_TXEIE) {
-        uint32_t t = u->tx_tail;
-        const uint32_t h = u->tx_head;
-        while (t != h && (USART_SR(base) & USART_SR_TXE)) {
-            USART_DR(base) = u->tx[t];
-            t = (t + 1u) & MASK;
-        }
-        u->tx_tail = t;
-        if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
-    }
-}
+void stm32f4_uart_irq(stm32f4_uart *u) { stm32f4_uart_service(u, u->base); }
+
+static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len);
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
+{
+    size_t direct = 0;
+    if (len && u->tx_head == u->tx_tail) {
+        /* nothing queued: hand the data register what it takes now, straight from the
+         * caller's buffer, and queue only the rest (on silicon one or two bytes go at once;
+         * QEMU's register takes every byte, so a servo-bus packet never touches the ring) */
+        const uint32_t base = u->base;
+        /* the interrupt only sends from the ring, which is empty, and the main loop is the
+         * only writer: no lock needed, and the receive interrupt stays free to run */
+        while (direct < len && (USART_SR(base) & USART_SR_TXE)) USART_DR(base) = data[direct++];
+        if (direct == len) return len;
+        data += direct;
+        len -= direct;
+    }
+    return direct + ring_write(u, data, len);
+}
+
+/* Queue data behind what the ring holds and start the transmit interrupt. */
+static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
     const uint32_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
     size_t room = (size_t)((tail - head - 1u) & MASK), n = len < room ? len : room;

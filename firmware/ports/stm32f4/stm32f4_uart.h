@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "stride_hal_uart.h"
+#include "stm32f4_regs.h"
 
 #define STM32F4_UART_RING 1024u /* power of two; a whole servo-bus reply burst fits */
 
@@ -29,6 +30,46 @@ size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap);
 bool stm32f4_uart_tx_done(stm32f4_uart *u);
 size_t stm32f4_uart_rx_count(const stm32f4_uart *u);
 void stm32f4_uart_irq(stm32f4_uart *u);
+
+/* The interrupt's work, inline so that a handler gets its USART's base as a constant and
+ * no call: QEMU hands the servo bus's reply over a byte or two an interrupt, so the entry
+ * is most of a byte's cost (some 320 a tick). The indices are volatile (shared with the
+ * main loop): this works on local copies and stores each once; the main loop's side copies
+ * with memcpy. */
+static inline __attribute__((always_inline)) void stm32f4_uart_service(stm32f4_uart *u, const uint32_t base)
+{
+    uint32_t sr = USART_SR(base);
+    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
+        uint32_t head = u->rx_head;
+        const uint32_t tail = u->rx_tail; /* the reader cannot run while this does */
+        uint8_t *const rx = u->rx;
+        do { /* the bytes that landed meanwhile too (at 2 Mbps on silicon the next is 5 us away) */
+            const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
+            const uint32_t next = (head + 1u) & (STM32F4_UART_RING - 1u);
+            if (__builtin_expect((sr & USART_SR_ORE) != 0u || next == tail, 0)) {
+                u->rx_overruns += ((sr & USART_SR_ORE) ? 1u : 0u) + (next == tail ? 1u : 0u);
+                if (next == tail) { /* ring full: the byte is lost */
+                    sr = USART_SR(base);
+                    continue;
+                }
+            }
+            rx[head] = (uint8_t)b;
+            head = next;
+            sr = USART_SR(base);
+        } while (sr & (USART_SR_RXNE | USART_SR_ORE));
+        u->rx_head = head;
+    }
+    if (USART_CR1(base) & USART_CR1_TXEIE) {
+        uint32_t t = u->tx_tail;
+        const uint32_t h = u->tx_head;
+        while (t != h && (USART_SR(base) & USART_SR_TXE)) {
+            USART_DR(base) = u->tx[t];
+            t = (t + 1u) & (STM32F4_UART_RING - 1u);
+        }
+        u->tx_tail = t;
+        if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
+    }
+}
 /* Write with interrupts off, waiting on the register: only for the fault handler. */
 void stm32f4_uart_write_polled(uint32_t base, const uint8_t *data, size_t len);
 stride_hal_uart stm32f4_uart_hal(stm32f4_uart *u);
