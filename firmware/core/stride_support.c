@@ -59,6 +59,26 @@ static float cross2(float ox, float oy, float ax, float ay, float bx, float by)
     return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox);
 }
 
+/* One sole: its corners, counter-clockwise, already are the hull when every turn is strictly
+ * to the left (a sole seen from above; not when it stands on edge). The hull below would
+ * give the same points in the same order, starting from the lowest x (then y), so that is
+ * where this one starts too. 0 when the corners are not such a polygon. */
+static int sole_polygon(const float px[4], const float py[4], stride_polygon *poly)
+{
+    int first = 0;
+    for (int i = 0; i < 4; i++) {
+        const int a = (i + 1) & 3, b = (i + 2) & 3;
+        if (!(cross2(px[i], py[i], px[a], py[a], px[b], py[b]) > 0.0f)) return 0;
+        if (px[i] < px[first] || (px[i] == px[first] && py[i] < py[first])) first = i;
+    }
+    poly->n = 4;
+    for (int i = 0; i < 4; i++) {
+        poly->x[i] = px[(first + i) & 3];
+        poly->y[i] = py[(first + i) & 3];
+    }
+    return 1;
+}
+
 void stride_support_polygon(const stride_model *m, const stride_kin *kin, stride_support s, stride_polygon *poly)
 {
     float px[STRIDE_SUPPORT_MAX_VERTS], py[STRIDE_SUPPORT_MAX_VERTS];
@@ -73,6 +93,7 @@ void stride_support_polygon(const stride_model *m, const stride_kin *kin, stride
             n++;
         }
     }
+    if (n == 4 && sole_polygon(px, py, poly)) return;
     /* Andrew's monotone chain on at most 8 points: insertion sort, then two sweeps. */
     for (int i = 1; i < n; i++) {
         const float tx = px[i], ty = py[i];

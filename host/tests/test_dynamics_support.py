@@ -139,3 +139,30 @@ def test_support_polygon_of_turned_feet(ref: Model) -> None:
         v = res.zmp - want[i]
         dists.append((e[0] * v[1] - e[1] * v[0]) / np.linalg.norm(e))
     assert min(dists) > 0 and abs(res.zmp_margin - min(dists)) < 1e-5
+
+
+def test_support_polygon_of_one_sole_is_its_hull(ref: Model) -> None:
+    """One supporting sole, turned and tilted by the leg joints: its polygon is the hull of
+    its four corners, counter-clockwise (up to where the cycle starts: with the sole square to
+    the axes, which corner has the lowest x is a matter of rounding)."""
+    rng = np.random.default_rng(7)
+    R0, p, q0 = stand(ref)
+    for trial in range(40):
+        q = q0.copy()
+        for side in (0, 1):
+            yaw, roll = ref.core.legs[side][0], ref.core.legs[side][5]
+            q[yaw] = rng.uniform(-0.6, 0.6)
+            q[roll] += rng.uniform(-0.2, 0.2)
+        if trial == 0:
+            q[ref.core.legs[0][0]] = q[ref.core.legs[1][0]] = 0.0   # soles square to the axes: ties in x
+        _, _, soles = ref.core.fk(R0, p, q)
+        for side, name in ((0, "left"), (1, "right")):
+            Rs, ps = soles[side]
+            s = ref.robot.soles[name]
+            corners = [(ps + Rs @ np.array([x, y, 0.0]))[:2] for x in (-s.length / 2, s.length / 2)
+                       for y in (-s.width / 2, s.width / 2)]
+            want = _hull(np.array(corners))
+            got = ref.dyn.support_polygon(R0, p, q, name)
+            assert len(got) == len(want) == 4
+            k = int(np.argmin(np.linalg.norm(want - got[0], axis=1)))
+            assert np.allclose(np.roll(want, -k, axis=0), got, atol=1e-6), (trial, name, got, want)
