@@ -1225,7 +1225,7 @@ static int planner_fills_next(const stride_gait *g)
     if (!g->in_step) return 1; /* standing: the first step waits for a second footprint anyway */
     int planner_left = (STRIDE_GAIT_CHECK_SAMPLES + 1 - pj->sample + STRIDE_GAIT_SAMPLES_PER_TICK - 1) /
                        STRIDE_GAIT_SAMPLES_PER_TICK;
-    return g->step.n_ticks - g->step_tick > planner_left + JOB_MAX_CHECKS * CHECK_TICKS + 1;
+    return g->step.n_ticks - g->step_tick > planner_left + 1 + JOB_MAX_CHECKS * CHECK_TICKS + 1;
 }
 
 static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_params *p)
@@ -1235,7 +1235,13 @@ static void job_tick(const stride_model *m, stride_gait *g, const stride_gait_pa
         return;
     }
     if (planner_fills_next(g)) return;
-    if (!g->job.active || !job_matches(&g->job, g, p)) job_start_next(m, g, p);
+    if (!g->job.active || !job_matches(&g->job, g, p)) {
+        job_start_next(m, g, p);
+        /* during a step its samples begin next tick: the tick that plans the check (and,
+         * after the planner, took the planner's last samples) carries no IK of it; standing,
+         * the first step waits for this check, so it samples at once */
+        if (g->in_step) return;
+    }
     job_advance(m, g, &g->job, p, STRIDE_GAIT_SAMPLES_PER_TICK, &g->ik_solves);
 }
 

@@ -27,7 +27,7 @@ typedef struct {
     int steps, rejected, cancelled, ik_hold, standing_ticks_while_busy;
     float max_pos_err, max_yaw_err, max_speed_ratio, max_dd;
     int prim_seen[STRIDE_PRIM_COUNT];
-    uint32_t max_ik_per_tick;  /* leg IK solves in one tick, checks ahead included */
+    uint32_t max_ik_per_tick;  /* leg IK solves in one tick during a step, checks ahead included */
 } run_stats;
 
 static float q_prev[STRIDE_MAX_JOINTS], q_prev2[STRIDE_MAX_JOINTS];
@@ -58,8 +58,9 @@ static void drain(stride_gait *g, run_stats *rs)
 static void tick_checked(stride_gait *g, const stride_gait_params *p, stride_gait_out *o, run_stats *rs, int first)
 {
     const uint32_t ik0 = g->ik_solves;
+    const int stepping = g->in_step;
     stride_gait_tick(&model, g, p, o);
-    if (g->ik_solves - ik0 > rs->max_ik_per_tick) rs->max_ik_per_tick = g->ik_solves - ik0;
+    if (stepping && g->ik_solves - ik0 > rs->max_ik_per_tick) rs->max_ik_per_tick = g->ik_solves - ik0;
     float dt = 1.0f / model.gait.control_rate_hz;
     for (int j = 0; j < model.n_joints; j++) {
         const stride_joint *jt = &model.joints[j];
@@ -152,11 +153,12 @@ static void test_walk_to_exact(void **state)
     assert_true(rs.max_speed_ratio <= 1.0f); /* steps were slowed to the servos' speed */
     /* every step was checked ahead, a few samples per tick: no tick did a whole check */
     assert_int_equal(gait.sync_checks, 0);
-    /* and no check was thrown away: the next step's check waits while the planner checks the
-     * footprint after it, so a tick holds its own two legs, one check's samples, and at most
-     * the planner's last samples on the tick its footprint lands (14 when both checked) */
-    const uint32_t planner_last = STRIDE_GAIT_CHECK_SAMPLES % STRIDE_GAIT_SAMPLES_PER_TICK + 1;
-    assert_true(rs.max_ik_per_tick <= 2u + 2u * STRIDE_GAIT_SAMPLES_PER_TICK + 2u * planner_last);
+    /* and no check was thrown away: during a step the next step's check waits while the
+     * planner checks the footprint after it, and samples from the tick after it starts, so a
+     * tick holds its own two legs and one check's samples (14 when the planner and a check
+     * to be thrown away both sampled, 10 with the planner's last samples and a check's first
+     * in one tick; standing, the first step's check samples at once, as the step waits) */
+    assert_true(rs.max_ik_per_tick <= 2u + 2u * STRIDE_GAIT_SAMPLES_PER_TICK);
     stride_floor_pose mid = stride_floor_mid(&gait.feet[0], &gait.feet[1]);
     assert_float_equal(mid.x, goal.x, 1e-3f);
     assert_float_equal(mid.y, goal.y, 1e-3f);
