@@ -44,7 +44,8 @@ void stride_dyn_init(stride_dyn *dyn)
 
 void stride_dyn_plan_soles(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
 {
-    for (int s = 0; s < 2; s++) dyn->zmp_plan[s] = stride_kin_sole(m, kin, s).p;
+    (void)m;
+    for (int s = 0; s < 2; s++) dyn->zmp_plan[s] = kin->sole[s].p;
 }
 
 void stride_dyn_base_from_stance(const stride_model *m, const stride_kin *kin, int side, stride_dyn *dyn)
@@ -467,7 +468,7 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
     /* shares judged from where the centre of mass projects (the paper), or share_zmp of the
      * way towards the ZMP of the required wrench (where the weight really goes while it
      * moves from foot to foot) */
-    const stride_pose sole[2] = {stride_kin_sole(m, kin, 0), stride_kin_sole(m, kin, 1)};
+    const stride_pose *sole = kin->sole;
     v3 judge = dyn->com_world;
     const float kz = dyn->share_zmp > 0.0f ? (dyn->share_zmp < 1.0f ? dyn->share_zmp : 1.0f) : 0.0f;
     if (kz > 0.0f && dyn->support == STRIDE_SUPPORT_BOTH && dyn->ground.f.z > 0.2f * dyn->total_mass * STRIDE_GRAVITY) {

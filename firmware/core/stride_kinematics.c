@@ -66,6 +66,7 @@ void stride_kin_forward(const stride_model *m, stride_kin *kin)
     kin->body[0] = kin->base;
     for (int j = 0; j < m->n_joints; j++)
         child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1]);
+    for (int s = 0; s < 2; s++) kin->sole[s] = stride_kin_sole(m, kin, s);
 }
 
 float stride_kin_com_of(const stride_model *m, const stride_kin *kin, const float *mass, const stride_vec3 *com,

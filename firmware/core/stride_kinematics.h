@@ -10,11 +10,13 @@ typedef struct {
     stride_pose base;                       /* root body in the world */
     float q[STRIDE_MAX_JOINTS];             /* joint positions, rad */
     stride_pose body[STRIDE_MAX_BODIES];    /* world pose of every body frame */
+    stride_pose sole[2];                    /* world pose of each sole frame (stride_kin_sole), left first */
     stride_vec3 com;                        /* whole-body centre of mass, world */
     float mass;                             /* total mass, kg */
 } stride_kin;
 
-/* World pose of every body from kin->base and kin->q. */
+/* World pose of every body from kin->base and kin->q, and of the two soles (kin->sole: the
+ * support polygon, the ground stage and the planned ZMP read them several times a tick). */
 void stride_kin_forward(const stride_model *m, stride_kin *kin);
 /* Whole-body centre of mass from kin->body (run stride_kin_forward first). */
 void stride_kin_com(const stride_model *m, stride_kin *kin);

@@ -14,7 +14,7 @@ const char *stride_support_str(stride_support s)
 
 void stride_sole_corners(const stride_model *m, const stride_kin *kin, int side, stride_vec3 out[4])
 {
-    const stride_pose sp = stride_kin_sole(m, kin, side);
+    const stride_pose sp = kin->sole[side];
     const float hl = 0.5f * m->sole[side].length, hw = 0.5f * m->sole[side].width;
     const float sx[4] = {hl, -hl, -hl, hl}, sy[4] = {hw, hw, -hw, -hw};
     for (int k = 0; k < 4; k++) out[k] = stride_pose_apply(&sp, stride_v3(sx[k], sy[k], 0.0f));
@@ -22,7 +22,7 @@ void stride_sole_corners(const stride_model *m, const stride_kin *kin, int side,
 
 float stride_sole_distance(const stride_model *m, const stride_kin *kin, int side, float x, float y)
 {
-    const stride_pose sp = stride_kin_sole(m, kin, side);
+    const stride_pose sp = kin->sole[side];
     /* the horizontal offset in sole axes (drop the vertical so height does not count) */
     const stride_vec3 d = stride_v3(x - sp.p.x, y - sp.p.y, 0.0f);
     const stride_vec3 l = stride_m3_apply_t(&sp.R, d);
@@ -38,7 +38,8 @@ void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_
     if (s == STRIDE_SUPPORT_LEFT) share[0] = 1.0f;
     else if (s == STRIDE_SUPPORT_RIGHT) share[1] = 1.0f;
     else if (s == STRIDE_SUPPORT_BOTH) {
-        const stride_pose sl = stride_kin_sole(m, kin, STRIDE_LEFT), sr = stride_kin_sole(m, kin, STRIDE_RIGHT);
+        (void)m;
+        const stride_pose sl = kin->sole[STRIDE_LEFT], sr = kin->sole[STRIDE_RIGHT];
         const float ex = sl.p.x - sr.p.x, ey = sl.p.y - sr.p.y;
         const float len2 = ex * ex + ey * ey;
         if (len2 < 1e-12f) {

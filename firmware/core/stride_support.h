@@ -22,7 +22,9 @@ typedef struct {
 
 const char *stride_support_str(stride_support s);
 
-/* The four sole corners of one foot in the world (x, y, z each), from kin->body. */
+/* Each takes a kin that stride_kin_forward filled: the soles come from kin->sole. */
+
+/* The four sole corners of one foot in the world (x, y, z each). */
 void stride_sole_corners(const stride_model *m, const stride_kin *kin, int side, stride_vec3 out[4]);
 
 /* Horizontal distance from (x, y) to a foot's sole rectangle (0 inside). The rectangle is
