@@ -338,6 +338,16 @@ static void measured(stride_app *a)
 static const float *gate_targets(stride_app *a)
 {
     stride_controller *c = &a->ctl;
+    /* the usual tick: every target inside its limits (so finite too), sent as it is */
+    int inside = 1;
+    for (int j = 0; j < a->m->n_joints && inside; j++) {
+        const float q = c->q_target[j];
+        inside = q >= a->m->joints[j].lower && q <= a->m->joints[j].upper;
+    }
+    if (inside) {
+        memcpy(a->q_sent, c->q_target, sizeof(float) * (size_t)a->m->n_joints);
+        return a->q_sent;
+    }
     int bad = 0;
     for (int j = 0; j < a->m->n_joints; j++) bad |= !isfinite(c->q_target[j]);
     if (bad) {
