@@ -144,8 +144,7 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
                    int *clean)
 {
     const stride_leg_geom *g = &m->leg_geom[side];
-    stride_pose sole_inv = stride_pose_inv(&g->ankle_to_sole);
-    stride_pose foot = stride_pose_mul(sole, &sole_inv);                 /* foot body in pelvis */
+    stride_pose foot = stride_pose_mul(sole, &g->sole_to_ankle);         /* foot body in pelvis */
     stride_vec3 ankle = stride_pose_apply(&foot, g->ankle_in_foot);
     /* hip relative to the ankle, in foot axes */
     stride_vec3 r = stride_m3_apply_t(&foot.R, stride_v3_sub(g->hip, ankle));

@@ -165,6 +165,7 @@ static stride_model_status derive_leg(stride_model *m, int side)
     stride_pose Finv = stride_pose_inv(&F);
     g->ankle_in_foot = stride_pose_apply(&Finv, g->ankle);
     g->ankle_to_sole = m->sole[side].frame;
+    g->sole_to_ankle = stride_pose_inv(&g->ankle_to_sole);
     g->sole0 = stride_pose_mul(&F, &m->sole[side].frame);
     return STRIDE_MODEL_OK;
 }

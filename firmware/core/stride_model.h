@@ -58,7 +58,7 @@ typedef struct {
     float lower, upper;     /* position limits, rad */
     float vel_limit;        /* rad/s */
     float effort_limit;     /* N.m (URDF) */
-    float q_rest;           /* rest (sitting / powered-down) pose, rad */
+    float q_rest;           /* rest (sitting / powered-down) pose, rad, inside [lower, upper] (the loader checks) */
     /* servo */
     uint8_t servo_id;
     uint16_t servo_model;   /* Dynamixel model number */
@@ -104,6 +104,7 @@ typedef struct {
     stride_vec3 knee;       /* a point on the knee axis, pelvis frame, q = 0 */
     stride_vec3 ankle;      /* intersection of the ankle axes, pelvis frame, q = 0 */
     stride_pose ankle_to_sole; /* sole frame in the foot body frame */
+    stride_pose sole_to_ankle; /* its inverse (the IK seed starts from a sole pose) */
     stride_pose sole0;      /* sole frame in the pelvis frame at q = 0 */
     float thigh, shank;     /* |knee-hip|, |ankle-knee| */
     float knee_bias0;       /* interior angle offset hip-knee-ankle at q = 0 */
