@@ -348,23 +348,23 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
  * mid-swing, then falls as in the walk; the last step mirrors it; a lone step is sin^2. */
 enum { SWAY_LONE = 0, SWAY_FIRST, SWAY_LATER, SWAY_ENDING };
 #define CHECK_ANY (-2) /* build_plan's last_foot for a check made when a footprint is queued */
-static float sway_walk(float u, float c)
+static float sway_walk(float u, float c, float ch)
 {
-    float ch = coshf(c);
     return (1.0f - coshf(c * (2.0f * u - 1.0f)) / ch) / (1.0f - 1.0f / ch);
 }
 
-static float sway_shape(float t, int kind, float c)
+/* c = sway_c, ch = cosh(c): the step plan keeps it (coshf is a libm call) */
+static float sway_shape(float t, int kind, float c, float ch)
 {
     const float h = 0.5f * PI_F;
     switch (kind) {
-    case SWAY_LATER: return sway_walk(t, c);
+    case SWAY_LATER: return sway_walk(t, c, ch);
     case SWAY_FIRST: { /* peak at 2/3, then the walk's second half */
         if (t <= 2.0f / 3.0f) { float s = stride_sinf(h * t * 1.5f); return s * s; }
-        return sway_walk(0.5f + 1.5f * (t - 2.0f / 3.0f), c);
+        return sway_walk(0.5f + 1.5f * (t - 2.0f / 3.0f), c, ch);
     }
     case SWAY_ENDING: { /* the walk's first half, peak at 1/3 */
-        if (t <= 1.0f / 3.0f) return sway_walk(1.5f * t, c);
+        if (t <= 1.0f / 3.0f) return sway_walk(1.5f * t, c, ch);
         float co = stride_cosf(h * (t - 1.0f / 3.0f) * 1.5f);
         return co * co;
     }
@@ -380,7 +380,7 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
     float lx = -stride_sinf(P[2]), ly = stride_cosf(P[2]);
     float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
-    float b = sp->sway * sway_shape(t, sp->sway_kind, sp->sway_c) * e;
+    float b = sp->sway * sway_shape(t, sp->sway_kind, sp->sway_c, sp->sway_ch) * e;
     o->x = P[0] + b * lx;
     o->y = P[1] + b * ly;
     o->yaw = P[2];
@@ -600,8 +600,12 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
      * this model at set-up. */
     float zc = stride_maxf(g->com_height + (sp->z1 - g->com_ref_pelvis), 0.05f * g->H);
     sp->sway_c = 0.5f * Tb * sqrtf(9.81f / zc);
+    sp->sway_ch = coshf(sp->sway_c);
+    sp->sway_rate1 = sp->sway_kind == SWAY_FIRST || sp->sway_kind == SWAY_LATER
+                         ? -2.0f * sp->sway_c * sinhf(sp->sway_c) / sp->sway_ch / (1.0f - 1.0f / sp->sway_ch)
+                         : 0.0f; /* d sway_walk / du at u = 1 */
     float amp_lone = 1.0f / (1.0f + 0.5f * PI_F * PI_F * zc / (9.81f * Tb * Tb));
-    float amp_walk = 1.0f - 1.0f / coshf(sp->sway_c);
+    float amp_walk = 1.0f - 1.0f / sp->sway_ch;
     float amp = any ? stride_maxf(amp_lone, amp_walk) : (sp->sway_kind == SWAY_LONE ? amp_lone : amp_walk);
     sp->sway = p->v[STRIDE_GP_SWAY] * amp / g->com_share;
     if (prim_rhythmic(sp->primitive)) {
@@ -1013,8 +1017,7 @@ static void sway_end_rate(const stride_step_plan *sp, float out[2])
 {
     out[0] = out[1] = 0.0f;
     if (sp->sway_kind != SWAY_FIRST && sp->sway_kind != SWAY_LATER) return;
-    float c = sp->sway_c, ch = coshf(c);
-    float d = -2.0f * c * sinhf(c) / ch / (1.0f - 1.0f / ch); /* d sway_walk / du at u = 1 */
+    float d = sp->sway_rate1;
     if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
     float lx = -stride_sinf(sp->p1[2]), ly = stride_cosf(sp->p1[2]);
     float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
