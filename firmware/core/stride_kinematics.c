@@ -268,6 +268,9 @@ static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF
     int n = 0;
     for (int k = 0; k < STRIDE_LEG_DOF; k++) {
         const stride_joint *j = &m->joints[m->leg[side][k]];
+        /* the usual angle, already wrapped and inside the limits: nothing to do (what the
+         * steps below would find, in four comparisons) */
+        if (q[k] >= j->lower && q[k] <= j->upper && q[k] <= STRIDE_PI && q[k] >= -STRIDE_PI) continue;
         float a = wrap(q[k]);
         if (!isfinite(a) || a < j->lower - LIMIT_EPS || a > j->upper + LIMIT_EPS) return 0;
         float c = clampf(a, j->lower, j->upper);
