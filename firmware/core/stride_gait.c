@@ -129,6 +129,13 @@ static stride_pose floor_to_pose(const stride_floor_pose *f)
     return p;
 }
 
+static void plan_soles(stride_step_plan *sp)
+{
+    sp->from_sole = floor_to_pose(&sp->from);
+    sp->to_sole = floor_to_pose(&sp->to);
+    sp->stance_sole = floor_to_pose(&sp->stance);
+}
+
 stride_floor_pose stride_floor_of_pose(const stride_pose *pose)
 {
     stride_floor_pose f = {pose->p.x, pose->p.y, stride_atan2f(pose->R.m[3], pose->R.m[0])};
@@ -404,8 +411,8 @@ static float swing_phase(const stride_step_plan *sp, float phi)
 static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp, float phi)
 {
     float ps = swing_phase(sp, phi);
-    if (ps <= 0.0f) return floor_to_pose(&sp->from);
-    if (ps >= 1.0f) return floor_to_pose(&sp->to);
+    if (ps <= 0.0f) return sp->from_sole;
+    if (ps >= 1.0f) return sp->to_sole;
     float u = s5(ps);
     float x = sp->from.x + u * (sp->to.x - sp->from.x);
     float y = sp->from.y + u * (sp->to.y - sp->from.y);
@@ -413,7 +420,9 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
     float w = ps * (1.0f - ps);
     float z = sp->clearance * 64.0f * w * w * w;
     float th = 2.0f * PI_F * ps;
-    float pitch = sp->foot_angle * stride_sinf(th) * (1.0f - stride_cosf(th)) * (0.5f / 0.649519f);
+    float sth, cth;
+    stride_sincosf(th, &sth, &cth);
+    float pitch = sp->foot_angle * sth * (1.0f - cth) * (0.5f / 0.649519f);
     /* toe-down early turns about the toe, heel-first late about the heel, so the sole never
      * dips; the pivot slides smoothly from toe to heel so the foot's velocity stays continuous */
     float half = 0.5f * m->sole[(int)sp->swing].length;
@@ -431,7 +440,7 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
 static void eval_soles(const stride_model *m, const stride_step_plan *sp, float phi, stride_pose soles[2])
 {
     int sw = sp->swing;
-    soles[1 - sw] = floor_to_pose(&sp->stance);
+    soles[1 - sw] = sp->stance_sole;
     soles[sw] = eval_swing(m, sp, phi);
 }
 
@@ -543,6 +552,7 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
     sp->to.x = fp->x;
     sp->to.y = fp->y;
     sp->to.yaw = stride_wrap_angle(fp->yaw);
+    plan_soles(sp);
     sp->T_base = step_T(m, p, fp, NULL);
     float d = p->v[STRIDE_GP_DOUBLE_SUPPORT];
     int moving_in = fabsf(vel[0]) + fabsf(vel[1]) + fabsf(vel[2]) + fabsf(vel[3]) + fabsf(vel[4]) > 1e-6f;
@@ -622,6 +632,7 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
     sp->swing = (int8_t)sw;
     sp->from = sp->to = g->feet[sw];
     sp->stance = g->feet[1 - sw];
+    plan_soles(sp);
     sp->fp.seq = STRIDE_SEQ_INTERNAL;
     sp->fp.foot = (int8_t)sw;
     sp->fp.x = sp->to.x; sp->fp.y = sp->to.y; sp->fp.yaw = sp->to.yaw;

@@ -117,6 +117,7 @@ typedef struct {
     uint8_t primitive;
     uint8_t sway_kind;          /* lone, first, later, ending: how the sway meets the neighbours */
     stride_floor_pose from, to, stance;
+    stride_pose from_sole, to_sole, stance_sole; /* the three as sole poses (the feet that stay put, every tick) */
     int32_t n_ticks;
     float T, T_base;            /* s: this step, and the base step time it was planned from */
     float ds0, ds1;             /* share of the step in double support before and after the swing */
