@@ -450,9 +450,11 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
         place_feedback(c, p);
         hold_for_balance(c, p);
         stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
-        int finite = 1;
-        for (int j = 0; j < m->n_joints; j++) finite &= isfinite(c->out.q[j]);
-        if (!finite) {
+        /* every angle finite: q * 0 is 0 for a finite q and NaN for NaN or an infinity, so
+         * the sum is finite only when all are (a multiply-add a joint, no compare each) */
+        float any_bad = 0.0f;
+        for (int j = 0; j < m->n_joints; j++) any_bad += c->out.q[j] * 0.0f;
+        if (!isfinite(any_bad)) {
             stride_ctl_fault(c, STRIDE_CTL_ERR_NUMERIC);
             return;
         }
