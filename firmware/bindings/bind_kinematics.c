@@ -48,10 +48,7 @@ void stride_bind_fk(const stride_model *m, const float *base, const float *q, fl
     com[0] = kin.com.x;
     com[1] = kin.com.y;
     com[2] = kin.com.z;
-    for (int s = 0; s < 2; s++) {
-        stride_pose sp = stride_kin_sole(m, &kin, s);
-        pose_out(&sp, soles + 12 * s);
-    }
+    for (int s = 0; s < 2; s++) pose_out(&kin.sole[s], soles + 12 * s);
 }
 
 void stride_bind_leg_fk(const stride_model *m, int side, const float *q6, float *sole)

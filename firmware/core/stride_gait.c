@@ -1237,8 +1237,9 @@ static int planner_fills_next(const stride_gait *g)
     const stride_step_job *pj = &g->pjob;
     if (g->queue.count != 1 || !pj->active || pj->done) return 0;
     if (!g->in_step) return 1; /* standing: the first step waits for a second footprint anyway */
-    int planner_left = (STRIDE_GAIT_CHECK_SAMPLES + 1 - pj->sample + STRIDE_GAIT_SAMPLES_PER_TICK - 1) /
-                       STRIDE_GAIT_SAMPLES_PER_TICK;
+    const int planner_left = (STRIDE_GAIT_CHECK_SAMPLES + 1 - pj->sample + STRIDE_GAIT_SAMPLES_PER_TICK - 1) /
+                             STRIDE_GAIT_SAMPLES_PER_TICK;
+    /* then the tick the check starts on (it samples from the next), its checks, and one spare */
     return g->step.n_ticks - g->step_tick > planner_left + 1 + JOB_MAX_CHECKS * CHECK_TICKS + 1;
 }
 

@@ -34,11 +34,11 @@ float stride_sole_distance(const stride_model *m, const stride_kin *kin, int sid
 void stride_support_shares(const stride_model *m, const stride_kin *kin, stride_support s, stride_vec3 com,
                            float share[2])
 {
+    (void)m; /* the soles come from kin */
     share[0] = share[1] = 0.0f;
     if (s == STRIDE_SUPPORT_LEFT) share[0] = 1.0f;
     else if (s == STRIDE_SUPPORT_RIGHT) share[1] = 1.0f;
     else if (s == STRIDE_SUPPORT_BOTH) {
-        (void)m;
         const stride_pose sl = kin->sole[STRIDE_LEFT], sr = kin->sole[STRIDE_RIGHT];
         const float ex = sl.p.x - sr.p.x, ey = sl.p.y - sr.p.y;
         const float len2 = ex * ex + ey * ey;

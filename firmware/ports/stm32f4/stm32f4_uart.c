@@ -7,8 +7,6 @@
 
 #include <string.h>
 
-#define MASK (STM32F4_UART_RING - 1u)
-
 void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex)
 {
     u->base = base;
@@ -52,11 +50,11 @@ size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 {
     const uint32_t head = u->tx_head, tail = u->tx_tail; /* tail may move on meanwhile: that only frees room */
-    size_t room = (size_t)((tail - head - 1u) & MASK), n = len < room ? len : room;
+    size_t room = (size_t)((tail - head - 1u) & STM32F4_UART_MASK), n = len < room ? len : room;
     size_t first = STM32F4_UART_RING - head < n ? STM32F4_UART_RING - head : n; /* up to the ring's end */
     memcpy(&u->tx[head], data, first);
     memcpy(u->tx, data + first, n - first);
-    u->tx_head = (head + n) & MASK;
+    u->tx_head = (head + n) & STM32F4_UART_MASK;
     if (n) {
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
@@ -72,15 +70,15 @@ static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len)
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
     const uint32_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
-    size_t have = (size_t)((head - tail) & MASK), n = cap < have ? cap : have;
+    size_t have = (size_t)((head - tail) & STM32F4_UART_MASK), n = cap < have ? cap : have;
     size_t first = STM32F4_UART_RING - tail < n ? STM32F4_UART_RING - tail : n; /* up to the ring's end */
     memcpy(buf, &u->rx[tail], first);
     memcpy(buf + first, u->rx, n - first);
-    u->rx_tail = (tail + n) & MASK;
+    u->rx_tail = (tail + n) & STM32F4_UART_MASK;
     return n;
 }
 
-size_t stm32f4_uart_rx_count(const stm32f4_uart *u) { return (size_t)((u->rx_head - u->rx_tail) & MASK); }
+size_t stm32f4_uart_rx_count(const stm32f4_uart *u) { return (size_t)((u->rx_head - u->rx_tail) & STM32F4_UART_MASK); }
 
 bool stm32f4_uart_tx_done(stm32f4_uart *u)
 {

@@ -13,6 +13,7 @@
 #include "stm32f4_regs.h"
 
 #define STM32F4_UART_RING 1024u /* power of two; a whole servo-bus reply burst fits */
+#define STM32F4_UART_MASK (STM32F4_UART_RING - 1u)
 
 typedef struct {
     uint32_t base;
@@ -45,7 +46,7 @@ static inline __attribute__((always_inline)) void stm32f4_uart_service(stm32f4_u
         uint8_t *const rx = u->rx;
         do { /* the bytes that landed meanwhile too (at 2 Mbps on silicon the next is 5 us away) */
             const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
-            const uint32_t next = (head + 1u) & (STM32F4_UART_RING - 1u);
+            const uint32_t next = (head + 1u) & STM32F4_UART_MASK;
             if (__builtin_expect((sr & USART_SR_ORE) != 0u || next == tail, 0)) {
                 u->rx_overruns += ((sr & USART_SR_ORE) ? 1u : 0u) + (next == tail ? 1u : 0u);
                 if (next == tail) { /* ring full: the byte is lost */
@@ -64,7 +65,7 @@ static inline __attribute__((always_inline)) void stm32f4_uart_service(stm32f4_u
         const uint32_t h = u->tx_head;
         while (t != h && (USART_SR(base) & USART_SR_TXE)) {
             USART_DR(base) = u->tx[t];
-            t = (t + 1u) & (STM32F4_UART_RING - 1u);
+            t = (t + 1u) & STM32F4_UART_MASK;
         }
         u->tx_tail = t;
         if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
