@@ -34,6 +34,9 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
         stride_dxl_config cfg;
         stride_dxl_config_defaults(&cfg);
         cfg.reply_margin_us = reply_margin_us;
+        /* the controller reads the servos' positions and nothing else: velocity and current
+         * would be 6 more bytes a servo each tick on the wire (126 for the reference robot) */
+        cfg.feedback = STRIDE_DXL_FEEDBACK_POSITION;
         int bad = stride_dxl_config_from_model(&cfg, m);
         if (bad >= 0) {
             *bad_servo = bad;

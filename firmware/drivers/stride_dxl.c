@@ -9,7 +9,6 @@
 
 #define BIT(i) (1u << (i))
 #define FEEDBACK_ADDR 126u
-#define FEEDBACK_LEN 10u
 #define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
 #define RX_CHUNK 64u   /* bytes read from the UART at a time */
 #define RX_HOLD 512u   /* a fast reply is left in the port's buffer until it has all landed or this
@@ -54,6 +53,21 @@ bool stride_dxl_config_add(stride_dxl_config *cfg, const stride_dxl_servo_config
     return true;
 }
 
+static bool position_only(const stride_dxl_config *cfg) { return cfg->feedback == STRIDE_DXL_FEEDBACK_POSITION; }
+
+/* The feedback block's length and its offset from the model's full block (Present
+ * Current/Load .. Present Position). */
+static uint16_t feedback_len(const stride_dxl_config *cfg)
+{
+    return position_only(cfg) ? STRIDE_DXL_FEEDBACK_LEN_POSITION : STRIDE_DXL_FEEDBACK_LEN_FULL;
+}
+static uint16_t feedback_skip(const stride_dxl_config *cfg) { return position_only(cfg) ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u; }
+
+uint16_t stride_dxl_read_len(const stride_dxl_config *cfg)
+{
+    return (uint16_t)(feedback_len(cfg) + (cfg->sequence_check ? 1u : 0u));
+}
+
 uint32_t stride_dxl_wire_us(uint32_t baud, uint32_t n_bytes)
 {
     if (baud == 0)
@@ -81,14 +95,14 @@ uint32_t stride_dxl_cycle_bytes(const stride_dxl_config *cfg)
         if (cfg->servo[i].operating_mode == STRIDE_DXL_MODE_PWM)
             n_pwm++;
     }
-    uint32_t tag = cfg->sequence_check ? 1u : 0u;
+    const uint32_t tag = cfg->sequence_check ? 1u : 0u;
     uint32_t bytes = 14u + (5u + tag) * n;          /* SYNC_WRITE Goal Position (+ tag) */
     if (n_cur)
         bytes += 14u + 3u * n_cur;                  /* SYNC_WRITE Goal Current */
     if (n_pwm)
         bytes += 14u + 3u * n_pwm;                  /* SYNC_WRITE Goal PWM */
     bytes += 14u + n;                               /* FAST_SYNC_READ instruction */
-    bytes += 8u + n * (FEEDBACK_LEN + tag + 4u);    /* its one reply */
+    bytes += 8u + n * (stride_dxl_read_len(cfg) + 4u); /* its one reply */
     return bytes;
 }
 
@@ -126,7 +140,8 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
     if (bad_index)
         *bad_index = -1;
     if (cfg->n_servos == 0 || cfg->n_servos > STRIDE_DXL_MAX_SERVOS || uart->baud == 0 || !uart->write ||
-        !uart->read || !uart->tx_done || !clock->now_us || cfg->status_return_level < 1 || cfg->status_return_level > 2)
+        !uart->read || !uart->tx_done || !clock->now_us || cfg->status_return_level < 1 || cfg->status_return_level > 2 ||
+        (cfg->feedback != STRIDE_DXL_FEEDBACK_FULL && cfg->feedback != STRIDE_DXL_FEEDBACK_POSITION))
         return false;
     for (int i = 0; i < cfg->n_servos; i++) {
         const stride_dxl_servo_config *s = &cfg->servo[i];
@@ -389,6 +404,15 @@ static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
     const stride_dxl_servo_config *c = &b->cfg.servo[i];
     const stride_dxl_model_info *m = b->model[i];
     stride_dxl_servo_status *s = &b->servo[i];
+    if (position_only(&b->cfg)) {
+        const int32_t pos = (int32_t)stride_dxl_get32(d);
+        s->raw_position = pos;
+        s->q = stride_dxl_ticks_to_joint(c, pos);
+        s->stamp_us = b->rx_stamp;
+        s->valid = true;
+        b->cycle_got |= BIT(i);
+        return; /* qd, current and load stay NAN (as boot left them) */
+    }
     int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
     int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
     int32_t pos = (int32_t)stride_dxl_get32(&d[6]);
@@ -443,13 +467,13 @@ static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data
                 if (data[0])
                     s->fault |= STRIDE_DXL_FAULT_HARDWARE;
             }
-        } else if (!e && b->cfg.sequence_check && n >= STRIDE_DXL_SEQ_READ_LEN) {
+        } else if (!e && b->cfg.sequence_check && n >= stride_dxl_read_len(&b->cfg)) {
             if (data[0] != b->seq) {
                 b->stats.stale_replies++;
                 return false;
             }
             feedback(b, i, &data[1]);
-        } else if (!e && n >= FEEDBACK_LEN) {
+        } else if (!e && !b->cfg.sequence_check && n >= feedback_len(&b->cfg)) {
             feedback(b, i, data);
         }
         break;
@@ -543,15 +567,18 @@ static bool config_step(stride_dxl_bus *b, int i, uint8_t step)
         if (!b->cfg.sequence_check)
             return false;
         /* Indirect Address 1..4 -> Goal Position, 5 stays on itself (the tag byte),
-         * 6..15 -> Present Current/Load .. Present Position */
-        uint8_t map[30];
-        for (int k = 0; k < 15; k++) {
+         * 6..15 -> Present Current/Load .. Present Position (6..9 -> Present Position when
+         * only the position is read) */
+        uint8_t map[2 * (5 + STRIDE_DXL_FEEDBACK_LEN_FULL)];
+        const int n_map = 5 + feedback_len(&b->cfg);
+        const uint16_t first = (uint16_t)(m->feedback_addr + feedback_skip(&b->cfg));
+        for (int k = 0; k < n_map; k++) {
             uint16_t target = k < 4 ? (uint16_t)(STRIDE_DXL_ADDR_GOAL_POSITION + k)
                             : k == 4 ? (uint16_t)(STRIDE_DXL_INDIRECT_DATA + 4)
-                                     : (uint16_t)(m->feedback_addr + (k - 5));
+                                     : (uint16_t)(first + (k - 5));
             stride_dxl_put16(&map[2 * k], target);
         }
-        write_reg(b, i, STRIDE_DXL_INDIRECT_ADDR, map, sizeof map);
+        write_reg(b, i, STRIDE_DXL_INDIRECT_ADDR, map, (size_t)(2 * n_map));
         return true;
     }
     case B_SRL:
@@ -638,6 +665,8 @@ void stride_dxl_boot(stride_dxl_bus *bus)
         memset(&bus->servo[i], 0, sizeof bus->servo[i]);
         bus->servo[i].current = NAN;
         bus->servo[i].load = NAN;
+        if (position_only(&bus->cfg))
+            bus->servo[i].qd = NAN; /* never read */
         bus->srl[i] = 2;     /* power-up default; READ_STATE learns the real one */
         bus->rdt[i] = 254;   /* assume the longest Return Delay Time until it is written */
     }
@@ -678,11 +707,11 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     bool bulk = mode == STRIDE_DXL_READ_BULK || mode == STRIDE_DXL_READ_FAST_BULK;
     bool fast = mode == STRIDE_DXL_READ_FAST_SYNC || mode == STRIDE_DXL_READ_FAST_BULK;
     bool seq = b->cfg.sequence_check;
-    uint16_t sync_addr = seq ? STRIDE_DXL_SEQ_READ_ADDR : FEEDBACK_ADDR;
-    uint16_t sync_len = seq ? STRIDE_DXL_SEQ_READ_LEN : FEEDBACK_LEN;
+    const uint16_t skip = feedback_skip(&b->cfg), len = stride_dxl_read_len(&b->cfg);
+    uint16_t sync_addr = seq ? STRIDE_DXL_SEQ_READ_ADDR : (uint16_t)(FEEDBACK_ADDR + skip);
     if (!bulk) {
         stride_dxl_put16(&p[0], sync_addr);
-        stride_dxl_put16(&p[2], sync_len);
+        stride_dxl_put16(&p[2], len);
         n = 4;
     }
     for (int i = 0; i < b->cfg.n_servos; i++) {
@@ -690,8 +719,8 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
             continue;
         p[n++] = b->cfg.servo[i].id;
         if (bulk) {
-            stride_dxl_put16(&p[n], seq ? STRIDE_DXL_SEQ_READ_ADDR : b->model[i]->feedback_addr);
-            stride_dxl_put16(&p[n + 2], seq ? STRIDE_DXL_SEQ_READ_LEN : b->model[i]->feedback_len);
+            stride_dxl_put16(&p[n], seq ? STRIDE_DXL_SEQ_READ_ADDR : (uint16_t)(b->model[i]->feedback_addr + skip));
+            stride_dxl_put16(&p[n + 2], len);
             n += 4;
         }
     }
@@ -700,7 +729,7 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     txn_new(b, STRIDE_DXL_BROADCAST_ID, inst, p, n, fast ? RP_FAST : RP_EACH);
     for (int i = 0; i < b->cfg.n_servos; i++)
         if (mask & BIT(i))
-            txn_expect(b, i, seq ? STRIDE_DXL_SEQ_READ_LEN : (bulk ? b->model[i]->feedback_len : FEEDBACK_LEN));
+            txn_expect(b, i, len);
 }
 
 static void cycle_issue(stride_dxl_bus *b)

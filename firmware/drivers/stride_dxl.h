@@ -3,7 +3,7 @@
  * check its model, then set return delay, operating mode, limits and status return
  * level), the per-tick exchange (SYNC_WRITE of goal positions, plus goal current for
  * current-based position servos, then one FAST_SYNC_READ of present current, velocity and
- * position, or BULK_READ where the models' layouts differ), unit conversion with each
+ * position, or of position alone, or BULK_READ where the models' layouts differ), unit conversion with each
  * joint's direction and offset, reply timeouts from baud and packet length, bounded
  * retries, per-servo error counters, Alert / Hardware Error Status handling, reboot on
  * request, and bus statistics.
@@ -26,8 +26,9 @@
 #define STRIDE_DXL_TX_BUF 512u
 
 /* Defaults that follow from the bus budget (docs/servo-bus.md, `make bench`): the reference
- * robot's 21 servos take about 500 bytes a tick, so 2 Mbps carries a 200 Hz loop with the
- * bus under 60 % busy; 500 Hz needs 4 Mbps (about 85 % busy, 80 % without the sequence tag). */
+ * robot's 21 servos take 372 bytes a tick (position feedback, as the firmware reads), so
+ * 2 Mbps carries a 200 Hz loop with the bus under 50 % busy; 500 Hz wants 4 Mbps (about 70 %
+ * busy). */
 #define STRIDE_DXL_DEFAULT_BAUD 2000000u
 #define STRIDE_DXL_DEFAULT_RATE_HZ 200u
 
@@ -52,6 +53,17 @@ typedef enum {
     STRIDE_DXL_READ_FAST_BULK
 } stride_dxl_read_mode;
 
+/* What each cycle reads back from every servo. */
+typedef enum {
+    STRIDE_DXL_FEEDBACK_FULL = 0, /* Present Current/Load, Velocity and Position: 10 bytes a servo */
+    STRIDE_DXL_FEEDBACK_POSITION  /* Present Position alone, 4 bytes: all the controller reads, and
+                                     the reply is 126 bytes shorter for 21 servos (qd, current and
+                                     load stay NAN) */
+} stride_dxl_feedback;
+#define STRIDE_DXL_FEEDBACK_LEN_FULL 10u    /* current/load (2), velocity (4), position (4) */
+#define STRIDE_DXL_FEEDBACK_LEN_POSITION 4u
+#define STRIDE_DXL_POSITION_IN_FEEDBACK 6u  /* Present Position's offset in the full block */
+
 typedef struct {
     uint8_t n_servos;
     stride_dxl_servo_config servo[STRIDE_DXL_MAX_SERVOS];
@@ -64,13 +76,15 @@ typedef struct {
     uint32_t reboot_timeout_us;  /* how long a rebooted servo may take to answer pings again (default 1 s) */
     stride_dxl_read_mode read_mode;
     bool sequence_check;         /* tag each cycle (default on): see below */
+    stride_dxl_feedback feedback; /* what each cycle reads (default FULL) */
 } stride_dxl_config;
 
 /* Sequence check. Protocol 2.0 carries no sequence number, so a reply that comes later than
  * its timeout could pass for the reply to the next identical request, and a lost SYNC_WRITE
  * goes unnoticed. With sequence_check the boot maps, through the X series' indirect
  * addresses, a write window (Indirect Data 1..5 = Goal Position, then a plain tag byte) and
- * a read window (Indirect Data 5..15 = the tag, Present Current/Load, Velocity, Position).
+ * a read window (Indirect Data 5..15 = the tag, Present Current/Load, Velocity, Position;
+ * with STRIDE_DXL_FEEDBACK_POSITION Indirect Data 5..9 = the tag, Present Position).
  * Each cycle writes goal + a new tag with one SYNC_WRITE and reads tag + feedback with one
  * FAST_SYNC_READ: feedback whose tag is not this cycle's (a late reply, or a servo that
  * missed the write) is refused and counted as stale. Costs one byte per servo each way. */
@@ -79,6 +93,10 @@ typedef struct {
 #define STRIDE_DXL_SEQ_WRITE_LEN 5u    /* goal position (4) + tag */
 #define STRIDE_DXL_SEQ_READ_ADDR (STRIDE_DXL_INDIRECT_DATA + 4u) /* the tag */
 #define STRIDE_DXL_SEQ_READ_LEN 11u    /* tag + current/load (2) + velocity (4) + position (4) */
+
+/* Bytes each servo's feedback takes in a cycle's read: the tag (with sequence_check) and
+ * the feedback block cfg->feedback asks for. */
+uint16_t stride_dxl_read_len(const stride_dxl_config *cfg);
 
 /* Defaults for every field; n_servos = 0. */
 void stride_dxl_config_defaults(stride_dxl_config *cfg);

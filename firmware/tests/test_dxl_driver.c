@@ -140,32 +140,44 @@ static void serve(void)
                     fake_servo *s = servo_by_id(p[k]);
                     if (s && !s->deaf_to_sync_write) reg_write(s, a, &p[k + 1], l);
                 }
-            } else if (ipkt.inst == STRIDE_DXL_FAST_SYNC_READ || ipkt.inst == STRIDE_DXL_SYNC_READ) {
-                uint16_t a = stride_dxl_get16(p), l = stride_dxl_get16(&p[2]);
-                size_t n = ipkt.n_params - 4;
-                if (ipkt.inst == STRIDE_DXL_SYNC_READ) {
+            } else if (ipkt.inst == STRIDE_DXL_FAST_SYNC_READ || ipkt.inst == STRIDE_DXL_SYNC_READ ||
+                       ipkt.inst == STRIDE_DXL_FAST_BULK_READ || ipkt.inst == STRIDE_DXL_BULK_READ) {
+                /* each servo's (ID, address, length): one address and length for all in a sync
+                 * read, (ID, address, length) per servo in a bulk read */
+                const bool bulk = ipkt.inst == STRIDE_DXL_FAST_BULK_READ || ipkt.inst == STRIDE_DXL_BULK_READ;
+                const size_t n = bulk ? ipkt.n_params / 5u : ipkt.n_params - 4u;
+                uint8_t ids[32];
+                uint16_t addr[32], len[32];
+                for (size_t k = 0; k < n && k < 32; k++) {
+                    ids[k] = bulk ? p[5 * k] : p[4 + k];
+                    addr[k] = stride_dxl_get16(bulk ? &p[5 * k + 1] : p);
+                    len[k] = stride_dxl_get16(bulk ? &p[5 * k + 3] : &p[2]);
+                }
+                if (ipkt.inst == STRIDE_DXL_SYNC_READ || ipkt.inst == STRIDE_DXL_BULK_READ) {
                     for (size_t k = 0; k < n; k++) {
-                        fake_servo *s = servo_by_id(p[4 + k]);
+                        fake_servo *s = servo_by_id(ids[k]);
                         uint8_t data[64];
                         if (s && !s->silent) {
-                            reg_read(s, a, l, data);
-                            put_status(s->id, alert(s), data, l);
+                            reg_read(s, addr[k], len[k], data);
+                            put_status(s->id, alert(s), data, len[k]);
                         }
                     }
                 } else {
                     uint8_t *o = &U.rx[U.rx_len];
                     const uint8_t h[] = {0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0, 0, 0x55};
                     memcpy(o, h, 8);
-                    stride_dxl_put16(&o[5], (uint16_t)(1 + n * (l + 4u)));
+                    size_t total = 1;
+                    for (size_t j = 0; j < n; j++) total += len[j] + 4u;
+                    stride_dxl_put16(&o[5], (uint16_t)total);
                     size_t k = 8;
                     bool broken = false;
                     for (size_t j = 0; j < n && !broken; j++) {
-                        fake_servo *s = servo_by_id(p[4 + j]);
+                        fake_servo *s = servo_by_id(ids[j]);
                         if (!s || s->silent) { broken = true; break; }
                         o[k++] = alert(s);
                         o[k++] = s->id;
-                        reg_read(s, a, l, &o[k]);
-                        k += l;
+                        reg_read(s, addr[j], len[j], &o[k]);
+                        k += len[j];
                         stride_dxl_put16(&o[k], stride_dxl_crc16(0, o, k));
                         k += 2;
                     }
@@ -695,6 +707,76 @@ static void test_without_sequence_check(void **st)
     assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[0], 0.3f));
 }
 
+/* feedback = POSITION (the firmware's control loop): boot maps tag + Present Position into
+ * the read window, each cycle reads 5 bytes a servo (4 without the tag) in every read mode,
+ * the position arrives in joint units, velocity, current and load stay NaN, and the tag
+ * still refuses stale feedback. */
+static void test_position_only_feedback(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1060);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1060, -1, 0.1f, 0);
+    cfg.feedback = STRIDE_DXL_FEEDBACK_POSITION;
+    assert_int_equal(stride_dxl_read_len(&cfg), 5);
+    setup_bus(2000000);
+    booted();
+    assert_int_equal(stride_dxl_get16(&S[0].reg[176]), 228);      /* Indirect Address 5: the tag */
+    for (int k = 0; k < 4; k++) assert_int_equal(stride_dxl_get16(&S[0].reg[178 + 2 * k]), 132 + k);
+    assert_int_equal(stride_dxl_get16(&S[0].reg[186]), 233);      /* Indirect Address 10: left alone */
+    stride_dxl_put32(&S[0].reg[132], 3072);                       /* +pi/2 */
+    stride_dxl_put32(&S[0].reg[128], 100);
+    stride_dxl_put16(&S[0].reg[126], (uint16_t)-200);
+    stride_dxl_put32(&S[1].reg[132], 2048 + 65 - 652);            /* reversed, offset 0.1: q = 1 */
+    const stride_dxl_read_mode modes[] = {STRIDE_DXL_READ_AUTO, STRIDE_DXL_READ_SYNC, STRIDE_DXL_READ_BULK,
+                                          STRIDE_DXL_READ_FAST_BULK};
+    float q[2] = {0.1f, 0.2f};
+    for (int seq = 1; seq >= 0; seq--) {
+        for (size_t m = 0; m < sizeof modes / sizeof modes[0]; m++) {
+            bus.cfg.read_mode = modes[m];
+            bus.cfg.sequence_check = seq != 0; /* the map stays: without the tag the read goes to 132 */
+            const stride_dxl_stats *stats = stride_dxl_get_stats(&bus);
+            uint32_t rx0 = stats->rx_bytes, c0 = stats->cycles, r0 = stats->retries;
+            assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+            run(100000);
+            assert_int_equal(stats->cycles, c0 + 1);
+            assert_int_equal(stats->retries, r0);
+            uint32_t per = (uint32_t)(4 + seq), got = stats->rx_bytes - rx0;
+            /* one fast reply (8 + 2 x (per + 4)) or two status packets (2 x (11 + per)) */
+            if (modes[m] == STRIDE_DXL_READ_AUTO || modes[m] == STRIDE_DXL_READ_FAST_BULK)
+                assert_int_equal(got, 8 + 2 * (per + 4));
+            else
+                assert_int_equal(got, 2 * (11 + per));
+            const stride_dxl_servo_status *a = stride_dxl_servo(&bus, 0), *b = stride_dxl_servo(&bus, 1);
+            assert_true(fabsf(a->q - 1.5707963f) < 1e-5f);
+            assert_true(fabsf(b->q - 1.0f) < 2e-3f);
+            assert_int_equal(a->raw_position, 3072);
+            assert_true(isnan(a->qd) && isnan(a->current) && isnan(a->load));
+            assert_true(isnan(b->qd) && isnan(b->current) && isnan(b->load));
+        }
+    }
+    bus.cfg.read_mode = STRIDE_DXL_READ_AUTO;
+    bus.cfg.sequence_check = true;
+    S[1].deaf_to_sync_write = true; /* its tag is last cycle's: refused */
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_get_stats(&bus)->stale_replies, 2);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 1);
+    /* the reference robot's cycle: the reply 126 bytes shorter */
+    stride_dxl_config ref;
+    stride_dxl_config_defaults(&ref);
+    for (int i = 0; i < 21; i++) {
+        stride_dxl_servo_config sc = {(uint8_t)(i + 1), 1020, 1, 0.0f, -1.0f, 1.0f, 0, 0.0f, 0};
+        assert_true(stride_dxl_config_add(&ref, &sc));
+    }
+    ref.feedback = STRIDE_DXL_FEEDBACK_POSITION;
+    assert_int_equal(stride_dxl_cycle_bytes(&ref), 140 + 35 + 197);
+    ref.feedback = (stride_dxl_feedback)7; /* not a feedback set: refused */
+    stride_hal_uart hal = {u_write, u_read, u_tx_done, u_dir, NULL, 2000000, NULL};
+    stride_hal_clock clk = {clock_now, NULL};
+    int bad = 0;
+    assert_false(stride_dxl_init(&bus, &ref, &hal, &clk, &bad));
+}
+
 /* A NaN or infinite goal (a bug upstream) never reaches a servo: it keeps its last goal,
  * and the count says it happened; a NaN effort writes no effort. */
 static void test_non_finite_goals_are_never_sent(void **st)
@@ -738,6 +820,7 @@ int main(void)
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
         cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
+        cmocka_unit_test_setup(test_position_only_feedback, setup),
         cmocka_unit_test_setup(test_non_finite_goals_are_never_sent, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -6,9 +6,11 @@
  *   reboot INDEX | clear-stats | quit
  * Usage: stride_dxl_probe --port PATH|tcp:HOST:PORT [--baud B] [--margin-us US]
  *        [--retries N] [--missed N] [--read auto|fast-sync|sync|bulk|fast-bulk]
- *        [--return-delay R] [--srl 1|2] (--model FILE|default | --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...)
+ *        [--feedback full|position] [--return-delay R] [--srl 1|2]
+ *        (--model FILE|default | --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...)
  * --model takes the servo list (IDs, models, directions, offsets, joint limits) from a
- * compiled robot model, as the firmware does. */
+ * compiled robot model, as the firmware does. --feedback position reads what the firmware's
+ * control loop reads (present position only); the default reads current, velocity too. */
 #define _DEFAULT_SOURCE
 #include <math.h>
 #include <stdio.h>
@@ -90,7 +92,8 @@ static int usage(const char *why)
 {
     fprintf(stderr, "stride_dxl_probe: %s\n"
                     "usage: stride_dxl_probe --port PATH|tcp:HOST:PORT [--baud B] [--margin-us US] [--retries N]\n"
-                    "       [--missed N] [--read auto|fast-sync|sync|bulk|fast-bulk] [--return-delay R] [--srl 1|2]\n"
+                    "       [--missed N] [--read auto|fast-sync|sync|bulk|fast-bulk] [--feedback full|position]\n"
+                    "       [--return-delay R] [--srl 1|2]\n"
                     "       (--model FILE|default | --servo ID:MODEL[:DIR[:OFFSET[:MODE]]] ...)\n", why);
     return 2;
 }
@@ -128,6 +131,10 @@ int main(int argc, char **argv)
             else if (!strcmp(v, "bulk")) cfg.read_mode = STRIDE_DXL_READ_BULK;
             else if (!strcmp(v, "fast-bulk")) cfg.read_mode = STRIDE_DXL_READ_FAST_BULK;
             else return usage("--read must be auto, fast-sync, sync, bulk or fast-bulk");
+        } else if (!strcmp(k, "--feedback")) {
+            if (!strcmp(v, "full")) cfg.feedback = STRIDE_DXL_FEEDBACK_FULL;
+            else if (!strcmp(v, "position")) cfg.feedback = STRIDE_DXL_FEEDBACK_POSITION;
+            else return usage("--feedback must be full or position");
         } else if (!strcmp(k, "--model")) {
             static stride_model model;
             if (stride_posix_load_model(&model, strcmp(v, "default") ? v : NULL) != 0)

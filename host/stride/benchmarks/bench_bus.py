@@ -15,7 +15,8 @@ from ..dxl.config import load_servo_map
 
 REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
 BAUDS = (1_000_000, 2_000_000, 3_000_000, 4_000_000)
-FEEDBACK_LEN = 10          # Present Current/Load (2), Velocity (4), Position (4)
+FEEDBACK_LEN = 4           # Present Position: what the firmware's control loop reads each tick
+FEEDBACK_LEN_FULL = 10     # Present Current/Load (2), Velocity (4), Position (4) (the driver's default)
 # Assumptions behind the "computed" rate (ROBOTIS publishes no figure; see docs/servo-bus.md):
 SERVO_LATENCY_US = 20.0    # each servo's reply start after its turn, Return Delay Time 0
                            # (about 20 us reported for AX-12 at RDT 0, about 50 us for MX-64/106)
@@ -35,12 +36,12 @@ class Tick:
         return self.sync_write + self.current_write + self.read_instruction + self.read_reply
 
 
-def tick_bytes(n: int, n_current: int = 0, tag: bool = True) -> Tick:
+def tick_bytes(n: int, n_current: int = 0, tag: bool = True, feedback: int = FEEDBACK_LEN) -> Tick:
     """Bytes of one tick (no stuffing), as the firmware driver sends them: SYNC_WRITE Goal
     Position (+ the sequence tag), optionally SYNC_WRITE Goal Current for n_current servos,
-    FAST_SYNC_READ and its single reply (tag + feedback per servo)."""
+    FAST_SYNC_READ and its single reply (tag + feedback bytes per servo)."""
     t = 1 if tag else 0
-    return Tick(14 + (5 + t) * n, (14 + 3 * n_current) if n_current else 0, 14 + n, 8 + n * (FEEDBACK_LEN + t + 4))
+    return Tick(14 + (5 + t) * n, (14 + 3 * n_current) if n_current else 0, 14 + n, 8 + n * (feedback + t + 4))
 
 
 def tick_time_us(t: Tick, n: int, baud: int, servo_latency_us: float = SERVO_LATENCY_US) -> float:
@@ -58,7 +59,7 @@ def _measure(baud: int, cycles: int, pace: bool) -> float | None:
     args = ["--model", str(REF), "--return-delay", "0"] + (["--pace-baud", str(baud)] if pace else [])
     with MockServos(*args) as mock:
         p = subprocess.Popen([str(probe), "--port", mock.path, "--baud", str(baud), "--model", "default",
-                              "--margin-us", "30000"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                              "--margin-us", "30000", "--feedback", "position"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         out, _ = p.communicate("boot\ntorque on\nclear-stats\ncycles %d 0.1\nquit\n" % cycles, timeout=120)
     m = re.search(r"CYCLES .*rtt_avg_us=(\d+)", out)
     return float(m.group(1)) if m else None
@@ -69,11 +70,14 @@ def run() -> None:
     n = len(servos)
     n_current = sum(1 for s in servos if s.model != "xl430-w250")
     plain, with_current, untagged = tick_bytes(n), tick_bytes(n, n_current), tick_bytes(n, tag=False)
+    full = tick_bytes(n, feedback=FEEDBACK_LEN_FULL)
     print(f"reference robot: {n} servos ({', '.join(sorted({s.model for s in servos}))})")
     print(f"bytes per tick, position only: {plain.total} = SYNC_WRITE {plain.sync_write} + FAST_SYNC_READ "
           f"{plain.read_instruction} + reply {plain.read_reply} (with the driver's sequence tag; "
           f"{untagged.total} without)")
     print(f"bytes per tick, plus Goal Current for the {n_current} current-sensing servos: {with_current.total}")
+    print(f"the firmware reads Present Position alone; reading current and velocity too would make it "
+          f"{full.total} (reply {full.read_reply})")
     print(f"assumed: {SERVO_LATENCY_US:.0f} us per servo reply, {TURNAROUND_US:.0f} us turnaround per packet, "
           f"bus busy at most {UTILISATION:.0%} of a tick")
     print(f"{'baud':>9} {'wire ms':>8} {'tick ms':>8} {'max Hz':>7} {'at 80%':>7} {'+current':>9} "
