@@ -167,6 +167,8 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
     bus->uart = *uart;
     bus->clock = *clock;
     stride_dxl_decoder_init(&bus->dec);
+    bus->read_cache.valid = false;
+    bus->mask_stale = true;
     bus->state = STRIDE_DXL_OFF;
     bus->torque_request = -1;
     return true;
@@ -194,6 +196,7 @@ static void txn_new(stride_dxl_bus *b, uint8_t id, uint8_t inst, const uint8_t *
     t->n_expect = 0;
     t->got_mask = 0;
     t->tries = 0;
+    t->timed = false;
 }
 
 static void txn_expect(stride_dxl_bus *b, int servo, uint16_t data_len)
@@ -223,6 +226,7 @@ static void txn_timeout(stride_dxl_bus *b)
             us += stride_dxl_wire_us(baud, 11u + t->expect_len[k] + STUFF_SLACK) + 2u * b->rdt[t->expect[k]];
     }
     t->timeout_us = us;
+    t->timed = true;
 }
 
 static void txn_restart(stride_dxl_bus *b)
@@ -323,7 +327,8 @@ static bool txn_poll(stride_dxl_bus *b)
             t->crc_at_start = b->dec.crc_errors;
             set_dir(b, STRIDE_UART_TX);
             t->t_start = now_us(b);
-            txn_timeout(b);
+            if (!t->timed)
+                txn_timeout(b);
         }
         size_t w = b->uart.write(b->uart.ctx, &t->tx[t->tx_sent], (size_t)(t->tx_len - t->tx_sent));
         t->tx_sent = (uint16_t)(t->tx_sent + w);
@@ -593,6 +598,7 @@ static bool config_step(stride_dxl_bus *b, int i, uint8_t step)
 /* After a configuration step's transaction succeeded: what it changed. */
 static void config_done(stride_dxl_bus *b, int i, uint8_t step)
 {
+    b->read_cache.valid = false; /* a Return Delay Time changes the read's timeout */
     if (step == B_RETURN_DELAY)
         b->rdt[i] = b->cfg.return_delay;
     else if (step == B_SRL)
@@ -670,6 +676,8 @@ void stride_dxl_boot(stride_dxl_bus *bus)
         bus->srl[i] = 2;     /* power-up default; READ_STATE learns the real one */
         bus->rdt[i] = 254;   /* assume the longest Return Delay Time until it is written */
     }
+    bus->read_cache.valid = false; /* Return Delay Times back to the assumed longest */
+    bus->mask_stale = true;
     bus->alert_mask = 0;
     bus->reboot_mask = 0;
     bus->torque_request = -1;
@@ -702,6 +710,27 @@ static stride_dxl_read_mode read_mode(const stride_dxl_bus *b)
 
 static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mode)
 {
+    stride_dxl_read_cache *rc = &b->read_cache;
+    stride_dxl_txn *t = &b->txn;
+    if (rc->valid && rc->mask == mask && rc->mode == (uint8_t)mode && rc->seq == b->cfg.sequence_check &&
+        rc->feedback == (uint8_t)b->cfg.feedback && rc->margin_us == b->cfg.reply_margin_us) {
+        /* the tick's usual read: as built before (txn_new's state, then the expectations) */
+        memcpy(t->tx, rc->tx, rc->tx_len);
+        t->tx_len = rc->tx_len;
+        t->tx_sent = 0;
+        t->phase = PH_SEND;
+        t->failed = false;
+        t->reply = rc->reply;
+        t->got_mask = 0;
+        t->tries = 0;
+        t->n_expect = rc->n_expect;
+        memcpy(t->expect, rc->expect, rc->n_expect);
+        memcpy(t->expect_len, rc->expect_len, sizeof t->expect_len[0] * rc->n_expect);
+        t->timeout_us = rc->timeout_us;
+        t->reply_bytes = rc->reply_bytes;
+        t->timed = true;
+        return;
+    }
     uint8_t p[4 + 5 * STRIDE_DXL_MAX_SERVOS];
     size_t n = 0;
     bool bulk = mode == STRIDE_DXL_READ_BULK || mode == STRIDE_DXL_READ_FAST_BULK;
@@ -730,7 +759,25 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     for (int i = 0; i < b->cfg.n_servos; i++)
         if (mask & BIT(i))
             txn_expect(b, i, len);
+    txn_timeout(b); /* what it depends on (baud, lengths, delays, margin) is in the key or clears it */
+    rc->valid = t->tx_len > 0 && t->tx_len <= sizeof rc->tx;
+    if (!rc->valid)
+        return;
+    rc->mask = mask;
+    rc->mode = (uint8_t)mode;
+    rc->seq = b->cfg.sequence_check;
+    rc->feedback = (uint8_t)b->cfg.feedback;
+    rc->margin_us = b->cfg.reply_margin_us;
+    rc->reply = t->reply;
+    rc->n_expect = t->n_expect;
+    rc->tx_len = t->tx_len;
+    memcpy(rc->tx, t->tx, t->tx_len);
+    memcpy(rc->expect, t->expect, t->n_expect);
+    memcpy(rc->expect_len, t->expect_len, sizeof t->expect_len[0] * t->n_expect);
+    rc->timeout_us = t->timeout_us;
+    rc->reply_bytes = t->reply_bytes;
 }
+
 
 static void cycle_issue(stride_dxl_bus *b)
 {
@@ -775,7 +822,7 @@ static void cycle_issue(stride_dxl_bus *b)
             return;
         }
         case C_READ: {
-            uint32_t m = active_mask(b);
+            uint32_t m = b->cycle_mask;
             if (!m)
                 break;
             cycle_read(b, m, read_mode(b));
@@ -785,7 +832,7 @@ static void cycle_issue(stride_dxl_bus *b)
             break; /* issued by cycle_done when needed; reached here only to move past it */
         case C_HW:
             /* read Hardware Error Status of servos that raised the Alert bit, one by one */
-            while (b->index < n) {
+            while (b->index < n && (b->alert_mask >> b->index)) {
                 int i = b->index;
                 if ((b->alert_mask & BIT(i)) && !(b->servo[i].fault & STRIDE_DXL_FAULT_HARDWARE)) {
                     read_reg(b, i, STRIDE_DXL_ADDR_HW_ERROR, 1);
@@ -796,7 +843,7 @@ static void cycle_issue(stride_dxl_bus *b)
             break;
         default: {
             /* end of cycle: book-keeping */
-            uint32_t expected = active_mask(b);
+            uint32_t expected = b->cycle_mask;
             uint32_t rtt = now_us(b) - b->cycle_t0;
             b->stats.rtt_last_us = rtt;
             if (rtt > b->stats.rtt_max_us)
@@ -810,6 +857,7 @@ static void cycle_issue(stride_dxl_bus *b)
                     s->missed = 0;
                 } else if (++s->missed > b->cfg.max_missed_cycles) {
                     s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
+                    b->mask_stale = true;
                 }
             }
             if (expected && (b->cycle_got & expected) == expected)
@@ -831,7 +879,7 @@ static void cycle_done(stride_dxl_bus *b)
 {
     stride_dxl_txn *t = &b->txn;
     if (b->step == C_READ || b->step == C_READ_RETRY) {
-        uint32_t missing = active_mask(b) & ~b->cycle_got;
+        uint32_t missing = b->cycle_mask & ~b->cycle_got;
         if (t->failed && missing && b->read_tries < b->cfg.max_retries) {
             /* retry with SYNC_READ of the missing servos: separate replies show who is silent */
             b->read_tries++;
@@ -887,6 +935,11 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
     bus->step = C_WRITE_POS;
     bus->index = 0;
     bus->cycle_got = 0;
+    /* who is read: only a boot, a reboot or a servo falling silent at a cycle's end changes it */
+    if (bus->mask_stale) {
+        bus->cycle_mask = active_mask(bus);
+        bus->mask_stale = false;
+    }
     bus->read_tries = 0;
     bus->seq++;
     bus->cycle_t0 = now_us(bus);
@@ -993,6 +1046,7 @@ static void start_pending(stride_dxl_bus *b)
         while (!(b->reboot_mask & BIT(i)))
             i++;
         b->reboot_mask &= ~BIT(i);
+        b->mask_stale = true; /* its faults are cleared, or it stays silent */
         b->job = STRIDE_DXL_JOB_REBOOT;
         b->step = R_REBOOT;
         b->index = (uint8_t)i;

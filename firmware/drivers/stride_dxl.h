@@ -176,8 +176,30 @@ typedef struct {
     uint32_t reply_bytes;                 /* a fast read's reply length, unstuffed (else 0) */
     uint32_t crc_at_start;
     bool failed;                          /* timed out / corrupt (after the last byte was waited for) */
+    bool timed;                           /* timeout_us and reply_bytes already computed */
     uint8_t tries;
 } stride_dxl_txn;
+
+/* The cycle's read instruction as last built, with its expected replies and timeout
+ * (internal): the same every tick until a servo drops out or the configuration changes, so
+ * it is built once and copied. Its parameters hold no 0xFD after FF FF (IDs stop at 252),
+ * so it is never stuffed. */
+#define STRIDE_DXL_READ_CACHE_TX (14u + 5u * STRIDE_DXL_MAX_SERVOS)
+typedef struct {
+    bool valid;
+    uint32_t mask;                        /* servos read */
+    uint8_t mode;                         /* stride_dxl_read_mode in force */
+    bool seq;
+    uint8_t feedback;
+    uint32_t margin_us;
+    uint8_t reply;
+    uint8_t n_expect;
+    uint16_t tx_len;
+    uint8_t tx[STRIDE_DXL_READ_CACHE_TX];
+    uint8_t expect[STRIDE_DXL_MAX_SERVOS];
+    uint16_t expect_len[STRIDE_DXL_MAX_SERVOS];
+    uint32_t timeout_us, reply_bytes;
+} stride_dxl_read_cache;
 
 typedef struct {
     stride_dxl_config cfg;
@@ -191,6 +213,7 @@ typedef struct {
     stride_dxl_decoder dec;
     stride_dxl_packet pkt;
     stride_dxl_txn txn;
+    stride_dxl_read_cache read_cache;
     /* job sequencing */
     stride_dxl_job job;
     uint8_t step, index;
@@ -203,6 +226,8 @@ typedef struct {
     uint32_t rx_stamp;                        /* clock time the packet being handled arrived (one read a packet) */
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
+    uint32_t cycle_mask;                      /* servos this cycle reads (not silent, not missing) */
+    bool mask_stale;                          /* a fault that changes cycle_mask may have been set or cleared */
     uint8_t read_tries;                       /* retries of this cycle's read */
     uint8_t seq;                              /* tag of the cycle in flight */
     bool torque_on;

@@ -151,10 +151,11 @@ static const uint16_t crc_t[4][256] = {
     },
 };
 
-uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n)
+/* The CRC's loop, inline where it runs over the 21 short segments of a fast reply: there a
+ * call's set-up would cost as much as a segment's two words. */
+static inline __attribute__((always_inline)) uint32_t crc_run(uint32_t c, const uint8_t *data, size_t n)
 {
     const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
-    uint32_t c = crc;
     for (const uint8_t *end4 = data + (n & ~(size_t)3u); data < end4; data += 4) {
         /* first byte lowest: one (unaligned) word load on a little-endian part */
         const uint32_t w = (uint32_t)data[0] | ((uint32_t)data[1] << 8) | ((uint32_t)data[2] << 16) | ((uint32_t)data[3] << 24);
@@ -163,8 +164,10 @@ uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n)
     /* the last bytes one at a time: bits above 16 of c collect garbage that never reaches
      * bits 8..15, the only ones read, so no masking in the loop */
     for (const uint8_t *end = data + (n & 3u); data < end; data++) c = (c << 8) ^ t0[((c >> 8) ^ *data) & 0xFFu];
-    return (uint16_t)c;
+    return c;
 }
+
+uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n) { return (uint16_t)crc_run(crc, data, n); }
 
 /* Whether a 0xFD byte is among data[0..n): stuffing can only follow one. A word at a time
  * (the per-tick SYNC_WRITE has some 130 parameter bytes): a byte of w ^ 0xFDFDFDFD is
@@ -308,15 +311,15 @@ void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengt
  * at each servo's check point. */
 static bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
 {
-    uint16_t crc = 0;
+    uint32_t crc = 0;
     size_t pos = 0;
     for (int k = 0; k < d->fast_n; k++) {
-        crc = stride_dxl_crc16(crc, &b[pos], d->fast_at[k] - pos);
-        d->fast_crc[k] = crc;
+        crc = crc_run(crc, &b[pos], d->fast_at[k] - pos);
+        d->fast_crc[k] = (uint16_t)crc;
         pos = d->fast_at[k];
     }
-    crc = stride_dxl_crc16(crc, &b[pos], total - 2 - pos);
-    return crc == stride_dxl_get16(&b[total - 2]);
+    crc = crc_run(crc, &b[pos], total - 2 - pos);
+    return (uint16_t)crc == stride_dxl_get16(&b[total - 2]);
 }
 
 /* A complete CRC-valid packet starts at off. */

@@ -82,6 +82,9 @@ static void reg_write(fake_servo *s, uint16_t a, const uint8_t *d, uint16_t n)
 
 static fake_servo S[4];
 static int n_fake;
+static uint8_t last_read[64];  /* parameters of the last broadcast read the servos saw */
+static size_t last_read_n;
+static uint8_t last_read_inst;
 static stride_dxl_decoder servo_dec;
 static stride_dxl_packet ipkt;
 
@@ -145,6 +148,9 @@ static void serve(void)
                 /* each servo's (ID, address, length): one address and length for all in a sync
                  * read, (ID, address, length) per servo in a bulk read */
                 const bool bulk = ipkt.inst == STRIDE_DXL_FAST_BULK_READ || ipkt.inst == STRIDE_DXL_BULK_READ;
+                last_read_inst = ipkt.inst;
+                last_read_n = ipkt.n_params < sizeof last_read ? ipkt.n_params : sizeof last_read;
+                memcpy(last_read, p, last_read_n);
                 const size_t n = bulk ? ipkt.n_params / 5u : ipkt.n_params - 4u;
                 uint8_t ids[32];
                 uint16_t addr[32], len[32];
@@ -777,6 +783,59 @@ static void test_position_only_feedback(void **st)
     assert_false(stride_dxl_init(&bus, &ref, &hal, &clk, &bad));
 }
 
+/* The tick's read instruction is built once and copied after (stride_dxl_read_cache): the
+ * same packet and timeout every cycle; a servo that falls silent is left out of the next
+ * read, and it is read again once a reboot brings it back. */
+static void test_read_instruction_rebuilt_when_the_servos_change(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020); add_servo(3, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0); add_cfg(3, 1020, 1, 0.0f, 0);
+    cfg.max_missed_cycles = 1;
+    setup_bus(2000000);
+    booted();
+    float q[3] = {0.1f, 0.2f, 0.3f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    const uint8_t all[7] = {228, 0, 11, 0, 1, 2, 3}; /* the tag's address, 11 bytes, IDs 1..3 */
+    assert_int_equal(last_read_inst, STRIDE_DXL_FAST_SYNC_READ);
+    assert_int_equal(last_read_n, sizeof all);
+    assert_memory_equal(last_read, all, sizeof all);
+    const uint32_t timeout = bus.txn.timeout_us;
+    last_read_n = 0;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(last_read_n, sizeof all);
+    assert_memory_equal(last_read, all, sizeof all);
+    assert_int_equal(bus.txn.timeout_us, timeout);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, 2);
+    /* servo 2 falls silent: after max_missed_cycles + 1 cycles it is faulted and not read */
+    S[1].silent = true;
+    for (int k = 0; k < 2; k++) {
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        run(100000);
+    }
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, STRIDE_DXL_FAULT_NO_REPLY);
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    const uint8_t two[6] = {228, 0, 11, 0, 1, 3};
+    assert_int_equal(last_read_inst, STRIDE_DXL_FAST_SYNC_READ);
+    assert_int_equal(last_read_n, sizeof two);
+    assert_memory_equal(last_read, two, sizeof two);
+    assert_true(bus.txn.timeout_us < timeout); /* one reply fewer to wait for */
+    /* back after a reboot: read again, with the first packet's timeout */
+    S[1].silent = false;
+    assert_true(stride_dxl_reboot(&bus, 1));
+    run(1000000);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(last_read_n, sizeof all);
+    assert_memory_equal(last_read, all, sizeof all);
+    assert_int_equal(bus.txn.timeout_us, timeout);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 0);
+}
+
 /* A NaN or infinite goal (a bug upstream) never reaches a servo: it keeps its last goal,
  * and the count says it happened; a NaN effort writes no effort. */
 static void test_non_finite_goals_are_never_sent(void **st)
@@ -821,6 +880,7 @@ int main(void)
         cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
         cmocka_unit_test_setup(test_position_only_feedback, setup),
+        cmocka_unit_test_setup(test_read_instruction_rebuilt_when_the_servos_change, setup),
         cmocka_unit_test_setup(test_non_finite_goals_are_never_sent, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
