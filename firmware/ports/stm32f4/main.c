@@ -356,10 +356,18 @@ static void lockstep_bus(bool bench)
          * work, the others (an empty ring, or a fast read's reply left there until it has all
          * landed: a count and a compare) as waiting, apart; each without the USART interrupts
          * that fell in it, which are counted whole below wherever they fell */
-        uint32_t rx = app.bus.stats.rx_bytes, tx = app.bus.stats.tx_packets, in_isr = bus_isr_ticks;
-        uint32_t t0 = stm32f4_ticks();
+        uint32_t rx = app.bus.stats.rx_bytes, tx = app.bus.stats.tx_packets;
+        /* the interrupt count and the clock read together (masked): an interrupt between the
+         * two reads would be subtracted without having been timed, and a short poll's
+         * difference would wrap */
+        __asm volatile("cpsid i" ::: "memory");
+        const uint32_t in_isr = bus_isr_ticks, t0 = stm32f4_ticks();
+        __asm volatile("cpsie i" ::: "memory");
         bool busy = stride_dxl_poll(&app.bus);
-        uint32_t dt = stm32f4_ticks() - t0 - (bus_isr_ticks - in_isr);
+        __asm volatile("cpsid i" ::: "memory");
+        const uint32_t t1 = stm32f4_ticks(), isr_in_poll = bus_isr_ticks - in_isr;
+        __asm volatile("cpsie i" ::: "memory");
+        uint32_t dt = t1 - t0 - isr_in_poll;
         if (first || app.bus.stats.rx_bytes != rx || app.bus.stats.tx_packets != tx) {
             bus_ticks += dt;
             polls++;
