@@ -95,6 +95,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     in = (fuzz_in){data, size};
     uint8_t mode = fz_u8(&in);
+    /* bit 3: the firmware's position-only feedback (else the driver's full default) */
+    cfg.feedback = (mode & 8u) ? STRIDE_DXL_FEEDBACK_POSITION : STRIDE_DXL_FEEDBACK_FULL;
     clock_us = 0;
     have_last = 0;
     stride_dxl_decoder_init(&wdec);
@@ -133,7 +135,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         (void)stride_dxl_cycle_start(&bus, goal, (mode & 4u) ? effort : NULL);
         for (int i = 0; i < cfg.n_servos; i++) {
             const stride_dxl_servo_status *s = stride_dxl_servo(&bus, i);
-            if (s->valid) FUZZ_CHECK(isfinite(s->q) && isfinite(s->qd));
+            if (s->valid) FUZZ_CHECK(isfinite(s->q) && ((mode & 8u) ? isnan(s->qd) : isfinite(s->qd)));
         }
     }
     return 0;
