@@ -184,19 +184,26 @@ static void set_dir(stride_dxl_bus *b, stride_uart_dir d)
         b->uart.set_direction(b->uart.ctx, d);
 }
 
-/* Encode the instruction into the transaction buffer; reply expectations are set after. */
-static void txn_new(stride_dxl_bus *b, uint8_t id, uint8_t inst, const uint8_t *params, size_t n, uint8_t reply)
+/* A new transaction of the tx_len bytes in t->tx (0: the encoding failed): nothing sent,
+ * nothing received, no expectations or timeout yet. */
+static void txn_begin(stride_dxl_txn *t, uint16_t tx_len, uint8_t reply)
 {
-    stride_dxl_txn *t = &b->txn;
-    t->tx_len = (uint16_t)stride_dxl_encode(t->tx, sizeof t->tx, id, inst, params, n);
+    t->tx_len = tx_len;
     t->tx_sent = 0;
-    t->phase = t->tx_len ? PH_SEND : PH_DONE;
-    t->failed = t->tx_len == 0;
+    t->phase = tx_len ? PH_SEND : PH_DONE;
+    t->failed = tx_len == 0;
     t->reply = reply;
     t->n_expect = 0;
     t->got_mask = 0;
     t->tries = 0;
     t->timed = false;
+}
+
+/* Encode the instruction into the transaction buffer; reply expectations are set after. */
+static void txn_new(stride_dxl_bus *b, uint8_t id, uint8_t inst, const uint8_t *params, size_t n, uint8_t reply)
+{
+    stride_dxl_txn *t = &b->txn;
+    txn_begin(t, (uint16_t)stride_dxl_encode(t->tx, sizeof t->tx, id, inst, params, n), reply);
 }
 
 static void txn_expect(stride_dxl_bus *b, int servo, uint16_t data_len)
@@ -409,28 +416,22 @@ static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
     const stride_dxl_servo_config *c = &b->cfg.servo[i];
     const stride_dxl_model_info *m = b->model[i];
     stride_dxl_servo_status *s = &b->servo[i];
-    if (position_only(&b->cfg)) {
-        const int32_t pos = (int32_t)stride_dxl_get32(d);
-        s->raw_position = pos;
-        s->q = stride_dxl_ticks_to_joint(c, pos);
-        s->stamp_us = b->rx_stamp;
-        s->valid = true;
-        b->cycle_got |= BIT(i);
-        return; /* qd, current and load stay NAN (as boot left them) */
-    }
-    int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
-    int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
-    int32_t pos = (int32_t)stride_dxl_get32(&d[6]);
-    float dir = (float)c->direction;
+    const bool full = !position_only(&b->cfg); /* position alone: qd, current, load stay NaN (boot) */
+    const int32_t pos = (int32_t)stride_dxl_get32(&d[full ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u]);
     s->raw_position = pos;
     s->q = stride_dxl_ticks_to_joint(c, pos);
-    s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
-    if (m->has_current) {
-        s->current = (float)cur * m->amp_per_count * dir;
-        s->load = NAN;
-    } else {
-        s->current = NAN;
-        s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
+    if (full) {
+        int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
+        int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
+        float dir = (float)c->direction;
+        s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
+        if (m->has_current) {
+            s->current = (float)cur * m->amp_per_count * dir;
+            s->load = NAN;
+        } else {
+            s->current = NAN;
+            s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
+        }
     }
     s->stamp_us = b->rx_stamp;
     s->valid = true;
@@ -714,15 +715,9 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     stride_dxl_txn *t = &b->txn;
     if (rc->valid && rc->mask == mask && rc->mode == (uint8_t)mode && rc->seq == b->cfg.sequence_check &&
         rc->feedback == (uint8_t)b->cfg.feedback && rc->margin_us == b->cfg.reply_margin_us) {
-        /* the tick's usual read: as built before (txn_new's state, then the expectations) */
+        /* the tick's usual read: as built before, with its expectations and timeout */
         memcpy(t->tx, rc->tx, rc->tx_len);
-        t->tx_len = rc->tx_len;
-        t->tx_sent = 0;
-        t->phase = PH_SEND;
-        t->failed = false;
-        t->reply = rc->reply;
-        t->got_mask = 0;
-        t->tries = 0;
+        txn_begin(t, rc->tx_len, rc->reply);
         t->n_expect = rc->n_expect;
         memcpy(t->expect, rc->expect, rc->n_expect);
         memcpy(t->expect_len, rc->expect_len, sizeof t->expect_len[0] * rc->n_expect);
@@ -777,7 +772,6 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
     rc->timeout_us = t->timeout_us;
     rc->reply_bytes = t->reply_bytes;
 }
-
 
 static void cycle_issue(stride_dxl_bus *b)
 {

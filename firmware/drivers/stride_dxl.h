@@ -3,10 +3,10 @@
  * check its model, then set return delay, operating mode, limits and status return
  * level), the per-tick exchange (SYNC_WRITE of goal positions, plus goal current for
  * current-based position servos, then one FAST_SYNC_READ of present current, velocity and
- * position, or of position alone, or BULK_READ where the models' layouts differ), unit conversion with each
- * joint's direction and offset, reply timeouts from baud and packet length, bounded
- * retries, per-servo error counters, Alert / Hardware Error Status handling, reboot on
- * request, and bus statistics.
+ * position or of position alone, or BULK_READ where the models' layouts differ), unit
+ * conversion with each joint's direction and offset, reply timeouts from baud and packet
+ * length, bounded retries, per-servo error counters, Alert / Hardware Error Status
+ * handling, reboot on request, and bus statistics.
  *
  * It is a state machine: stride_dxl_poll() does whatever can be done now and returns at
  * once, so the control loop calls it every tick (and may call it more often to finish
@@ -92,7 +92,7 @@ typedef struct {
 #define STRIDE_DXL_INDIRECT_DATA 224u  /* Indirect Data 1 */
 #define STRIDE_DXL_SEQ_WRITE_LEN 5u    /* goal position (4) + tag */
 #define STRIDE_DXL_SEQ_READ_ADDR (STRIDE_DXL_INDIRECT_DATA + 4u) /* the tag */
-#define STRIDE_DXL_SEQ_READ_LEN 11u    /* tag + current/load (2) + velocity (4) + position (4) */
+#define STRIDE_DXL_SEQ_READ_LEN (1u + STRIDE_DXL_FEEDBACK_LEN_FULL) /* tag + the full feedback */
 
 /* Bytes each servo's feedback takes in a cycle's read: the tag (with sequence_check) and
  * the feedback block cfg->feedback asks for. */
