@@ -13,9 +13,12 @@ MODEL ?= ref_biped
 
 ARCH   := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 # -funroll-loops: the kinematics and dynamics are short fixed loops (3-vectors, 6 leg joints);
-# unrolled, the tick takes about 11 % fewer instructions for some 30 KB more flash. It does not
-# change a result: C11 mode contracts no a*b+c into FMA and nothing is reassociated.
-CFLAGS := $(ARCH) -std=c11 -O2 -funroll-loops -g -ffunction-sections -fdata-sections -fno-math-errno -fsingle-precision-constant \
+# unrolled, the tick takes about 11 % fewer instructions for some 30 KB more flash.
+# -ffp-contract=fast: a*b+c becomes one VFMA (the M4F's fused multiply-add, rounded once, so
+# as exact or more than the two operations). C11 mode would keep them apart; contracted, the
+# walking tick takes about 10 % fewer instructions. Results differ from the host build's only
+# in float rounding (test_stm32f4_image walks both builds side by side). Nothing is reassociated.
+CFLAGS := $(ARCH) -std=c11 -O2 -funroll-loops -ffp-contract=fast -g -ffunction-sections -fdata-sections -fno-math-errno -fsingle-precision-constant \
           -Wall -Wextra -Werror -Wshadow -Wdouble-promotion \
           -I. -I$(FW)/core -I$(FW)/drivers -I$(FW)/hal -I$(FW)/app
 LDFLAGS := $(ARCH) -T stm32f405.ld -nostartfiles --specs=nano.specs --specs=nosys.specs \
