@@ -121,17 +121,22 @@ static int32_t round_i32(float x)
     return i;
 }
 
-int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q)
+/* The conversions inline where a tick converts every servo (the goals, the feedback) */
+static inline __attribute__((always_inline)) int32_t joint_to_ticks(const stride_dxl_servo_config *s, float q)
 {
     float angle = (float)s->direction * q + s->offset;
     return round_i32(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
 }
 
-float stride_dxl_ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
+static inline __attribute__((always_inline)) float ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
 {
     float angle = (float)(ticks - STRIDE_DXL_POSITION_CENTRE) * STRIDE_DXL_RAD_PER_TICK;
     return (angle - s->offset) * (float)s->direction;
 }
+
+int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q) { return joint_to_ticks(s, q); }
+
+float stride_dxl_ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks) { return ticks_to_joint(s, ticks); }
 
 bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const stride_hal_uart *uart,
                      const stride_hal_clock *clock, int *bad_index)
@@ -260,6 +265,51 @@ static void status_seen(stride_dxl_bus *b, int i, uint8_t err)
 
 static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n);
 
+static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
+{
+    const stride_dxl_servo_config *c = &b->cfg.servo[i];
+    const stride_dxl_model_info *m = b->model[i];
+    stride_dxl_servo_status *s = &b->servo[i];
+    const bool full = !position_only(&b->cfg); /* position alone: qd, current, load stay NaN (boot) */
+    const int32_t pos = (int32_t)stride_dxl_get32(&d[full ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u]);
+    s->raw_position = pos;
+    s->q = ticks_to_joint(c, pos);
+    if (full) {
+        int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
+        int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
+        float dir = (float)c->direction;
+        s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
+        if (m->has_current) {
+            s->current = (float)cur * m->amp_per_count * dir;
+            s->load = NAN;
+        } else {
+            s->current = NAN;
+            s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
+        }
+    }
+    s->stamp_us = b->rx_stamp;
+    s->valid = true;
+    b->cycle_got |= BIT(i);
+}
+
+/* Servo i's part of the cycle's feedback read (e: its ERR byte less the alert bit): its
+ * feedback, or false when the tag shows the reply stale. Inline: the fast read's loop in
+ * txn_packet runs it for every servo every tick. */
+static inline __attribute__((always_inline)) bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e,
+                                                                  const uint8_t *data, uint16_t n)
+{
+    if (!e && b->cfg.sequence_check && n >= stride_dxl_read_len(&b->cfg)) {
+        if (data[0] != b->seq) {
+            b->stats.stale_replies++;
+            return false;
+        }
+        feedback(b, i, &data[1]);
+    } else if (!e && !b->cfg.sequence_check && n >= feedback_len(&b->cfg)) {
+        feedback(b, i, data);
+    }
+    return true;
+}
+
 static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
 {
     stride_dxl_txn *t = &b->txn;
@@ -272,16 +322,34 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             b->stats.stray_packets++;
             return;
         }
-        stride_dxl_fast_part parts[STRIDE_DXL_MAX_SERVOS];
-        size_t ok = stride_dxl_fast_split_checked(p, t->expect_len, t->n_expect, parts,
-                                                  b->dec.fast_have ? b->dec.fast_crc : NULL);
-        for (size_t k = 0; k < ok; k++) {
-            int i = t->expect[k];
-            if (parts[k].id != b->cfg.servo[i].id)
-                break;
-            status_seen(b, i, parts[k].error);
-            if (job_reply(b, i, parts[k].error, parts[k].data, t->expect_len[k]))
-                t->got_mask |= BIT(k);
+        /* A fast read is only ever the cycle's. The decoder marks the reply fast_have when it
+         * has the layout these expectations give (the total length, broadcast, status), so
+         * every part lies where the lengths put it; it checked the packet's CRC and kept the
+         * running CRC at each part's end. A reply of another length has no parts to take
+         * (stride_dxl_fast_split_checked would find none either): the cycle retries. Each
+         * part, in order, is checked as that split does (its ID, then its CRC; the last
+         * one's is the packet's) and goes straight to the feedback, no list of parts
+         * between: this runs for every servo every tick. */
+        if (b->job == STRIDE_DXL_JOB_CYCLE && b->step != C_HW && b->dec.fast_have &&
+            (size_t)p->n_params + 11u == b->dec.fast_total) {
+            const uint8_t *q = p->params; /* this part's ID; its ERR is err */
+            uint8_t err = p->error;
+            const int n = t->n_expect;
+            uint32_t got = t->got_mask;
+            for (int k = 0; k < n; k++) {
+                const int i = t->expect[k];
+                const uint16_t len = t->expect_len[k];
+                const bool last = k + 1 == n;
+                if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != b->dec.fast_crc[k]))
+                    break;
+                status_seen(b, i, err);
+                if (cycle_read_part(b, i, err & 0x7Fu, &q[1], len))
+                    got |= BIT(k);
+                if (!last)
+                    err = q[3 + len];
+                q += 4 + len;
+            }
+            t->got_mask = got;
         }
         if (t->got_mask != (uint32_t)(BIT(t->n_expect) - 1u))
             t->failed = true;
@@ -411,33 +479,6 @@ static bool txn_poll(stride_dxl_bus *b)
 
 /* ---- jobs ------------------------------------------------------------------------------ */
 
-static void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
-{
-    const stride_dxl_servo_config *c = &b->cfg.servo[i];
-    const stride_dxl_model_info *m = b->model[i];
-    stride_dxl_servo_status *s = &b->servo[i];
-    const bool full = !position_only(&b->cfg); /* position alone: qd, current, load stay NaN (boot) */
-    const int32_t pos = (int32_t)stride_dxl_get32(&d[full ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u]);
-    s->raw_position = pos;
-    s->q = stride_dxl_ticks_to_joint(c, pos);
-    if (full) {
-        int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
-        int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
-        float dir = (float)c->direction;
-        s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
-        if (m->has_current) {
-            s->current = (float)cur * m->amp_per_count * dir;
-            s->load = NAN;
-        } else {
-            s->current = NAN;
-            s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
-        }
-    }
-    s->stamp_us = b->rx_stamp;
-    s->valid = true;
-    b->cycle_got |= BIT(i);
-}
-
 static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n)
 {
     stride_dxl_servo_status *s = &b->servo[i];
@@ -467,20 +508,12 @@ static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data
         break;
     }
     case STRIDE_DXL_JOB_CYCLE:
-        if (b->step == C_HW) {
-            if (!e && n >= 1) {
-                s->hw_error = data[0];
-                if (data[0])
-                    s->fault |= STRIDE_DXL_FAULT_HARDWARE;
-            }
-        } else if (!e && b->cfg.sequence_check && n >= stride_dxl_read_len(&b->cfg)) {
-            if (data[0] != b->seq) {
-                b->stats.stale_replies++;
-                return false;
-            }
-            feedback(b, i, &data[1]);
-        } else if (!e && !b->cfg.sequence_check && n >= feedback_len(&b->cfg)) {
-            feedback(b, i, data);
+        if (b->step != C_HW)
+            return cycle_read_part(b, i, e, data, n);
+        if (!e && n >= 1) {
+            s->hw_error = data[0];
+            if (data[0])
+                s->fault |= STRIDE_DXL_FAULT_HARDWARE;
         }
         break;
     default:
@@ -910,7 +943,7 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
         }
         if (c->q_min < c->q_max)
             q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
-        bus->goal_ticks[i] = stride_dxl_joint_to_ticks(c, q);
+        bus->goal_ticks[i] = joint_to_ticks(c, q);
         bus->goal_sent |= BIT(i);
         bus->goal_current[i] = 0;
         if (effort_goal && !isfinite(effort_goal[i])) {

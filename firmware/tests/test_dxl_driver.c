@@ -61,6 +61,8 @@ typedef struct {
     uint8_t reg[700];
     bool silent;
     bool deaf_to_sync_write;  /* misses every SYNC_WRITE (a lost packet) */
+    bool bad_fast_crc;        /* its part of a fast reply ends with a wrong CRC */
+    uint8_t fast_id;          /* not 0: the ID it puts in its part of a fast reply */
 } fake_servo;
 
 /* X-series indirect addressing: Indirect Data k (224 + k - 1) stands for the address held
@@ -181,10 +183,10 @@ static void serve(void)
                         fake_servo *s = servo_by_id(ids[j]);
                         if (!s || s->silent) { broken = true; break; }
                         o[k++] = alert(s);
-                        o[k++] = s->id;
+                        o[k++] = s->fast_id ? s->fast_id : s->id;
                         reg_read(s, addr[j], len[j], &o[k]);
                         k += len[j];
-                        stride_dxl_put16(&o[k], stride_dxl_crc16(0, o, k));
+                        stride_dxl_put16(&o[k], (uint16_t)(stride_dxl_crc16(0, o, k) ^ (s->bad_fast_crc ? 0x0101u : 0u)));
                         k += 2;
                     }
                     U.rx_len += k; /* a silent servo leaves the packet short */
@@ -471,6 +473,54 @@ static void test_short_fast_reply_with_avail_retries(void **st)
     assert_int_equal(stride_dxl_servo(&bus, 2)->missed, 1);
     assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
     assert_int_equal(U.rx_pos, U.rx_len); /* everything that came was read */
+}
+
+/* A fast reply whose packet CRC holds but one servo's part is wrong (its own CRC, or
+ * another ID in its place): the parts before it are taken, that part and those after it are
+ * not (even when valid), and the cycle's SYNC_READ retry asks only for those. */
+static void test_fast_reply_part_refused(void **st)
+{
+    (void)st;
+    for (int bad = 0; bad < 2; bad++) {
+        n_fake = 0;
+        memset(&cfg, 0, sizeof cfg);
+        stride_dxl_config_defaults(&cfg);
+        for (uint8_t id = 1; id <= 4; id++) {
+            add_servo(id, 1060);
+            add_cfg(id, 1060, 1, 0.0f, STRIDE_DXL_MODE_POSITION);
+        }
+        setup_bus(2000000);
+        booted();
+        if (bad == 0)
+            S[1].bad_fast_crc = true; /* the last part's CRC is the packet's: a middle one */
+        else
+            S[1].fast_id = 9;
+        stride_dxl_put32(&S[0].reg[132], 3072); /* +pi/2 */
+        stride_dxl_put32(&S[3].reg[132], 1024); /* -pi/2 */
+        uint32_t replies[4];
+        for (int i = 0; i < 4; i++) replies[i] = stride_dxl_servo(&bus, i)->replies;
+        const uint32_t retries = stride_dxl_get_stats(&bus)->retries, crc = stride_dxl_get_stats(&bus)->crc_errors;
+        float q[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        assert_true(run(1000000) < 1000000);
+        const stride_dxl_stats *stats = stride_dxl_get_stats(&bus);
+        assert_int_equal(stats->retries, retries + 1);
+        assert_int_equal(stats->crc_errors, crc); /* the packet itself was sound */
+        assert_int_equal(last_read_inst, STRIDE_DXL_SYNC_READ);
+        assert_int_equal(last_read_n, 4 + 3);    /* the retry: address, length, IDs 2, 3, 4 */
+        assert_int_equal(last_read[4], 2);
+        assert_int_equal(last_read[5], 3);
+        assert_int_equal(last_read[6], 4);
+        /* the first servo once (its fast part), the others once (the retry's replies) */
+        for (int i = 0; i < 4; i++) {
+            assert_int_equal(stride_dxl_servo(&bus, i)->replies, replies[i] + 1);
+            assert_true(stride_dxl_servo(&bus, i)->valid);
+            assert_int_equal(stride_dxl_servo(&bus, i)->missed, 0);
+        }
+        assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
+        assert_true(fabsf(stride_dxl_servo(&bus, 3)->q + 1.5707963f) < 1e-5f);
+        assert_int_equal(stats->cycles_partial, 0); /* everyone answered in the end */
+    }
 }
 
 static void test_efforts_only_when_given_and_pwm(void **st)
@@ -876,6 +926,7 @@ int main(void)
         cmocka_unit_test_setup(test_overrun_and_torque, setup),
         cmocka_unit_test_setup(test_bad_configuration, setup),
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
+        cmocka_unit_test_setup(test_fast_reply_part_refused, setup),
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
         cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
