@@ -8,6 +8,8 @@
 #include <string.h>
 
 #define BIT(i) (1u << (i))
+/* the n lowest bits, n up to 32 (1u << 32 is undefined: x86 shifts by 0, so it gave 0) */
+#define LOW_BITS(n) ((n) >= 32 ? 0xFFFFFFFFu : BIT(n) - 1u)
 #define FEEDBACK_ADDR 126u
 #define STUFF_SLACK 4u /* bytes a reply may grow by stuffing, allowed for in timeouts */
 #define RX_CHUNK 64u   /* bytes read from the UART at a time */
@@ -351,7 +353,7 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             }
             t->got_mask = got;
         }
-        if (t->got_mask != (uint32_t)(BIT(t->n_expect) - 1u))
+        if (t->got_mask != LOW_BITS(t->n_expect))
             t->failed = true;
         t->phase = PH_DONE;
         return;
@@ -367,7 +369,7 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
             if (!job_reply(b, i, p->error, p->params, p->n_params))
                 return;
             t->got_mask |= BIT(k);
-            if (t->got_mask == (uint32_t)(BIT(t->n_expect) - 1u))
+            if (t->got_mask == LOW_BITS(t->n_expect))
                 t->phase = PH_DONE;
             return;
         }
@@ -816,15 +818,18 @@ static void cycle_issue(stride_dxl_bus *b)
             bool seq = b->cfg.sequence_check;
             stride_dxl_put16(&p[0], seq ? STRIDE_DXL_INDIRECT_DATA : STRIDE_DXL_ADDR_GOAL_POSITION);
             stride_dxl_put16(&p[2], seq ? STRIDE_DXL_SEQ_WRITE_LEN : 4);
-            size_t k = 4;
-            for (int i = 0; i < n; i++) {
-                p[k] = b->cfg.servo[i].id;
-                stride_dxl_put32(&p[k + 1], (uint32_t)b->goal_ticks[i]);
-                k += 5;
-                if (seq)
-                    p[k++] = b->seq;
+            /* ID and goal per servo, and the cycle's tag after each with the sequence check */
+            uint8_t *o = &p[4];
+            const stride_dxl_servo_config *sc = b->cfg.servo;
+            const int32_t *goal = b->goal_ticks;
+            const size_t step = seq ? 6u : 5u;
+            const uint8_t tag = b->seq;
+            for (int i = 0; i < n; i++, o += step) {
+                o[0] = sc[i].id;
+                stride_dxl_put32(&o[1], (uint32_t)goal[i]);
+                o[5] = tag; /* the next servo's ID overwrites it without the check */
             }
-            txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, k, RP_NONE);
+            txn_new(b, STRIDE_DXL_BROADCAST_ID, STRIDE_DXL_SYNC_WRITE, p, (size_t)(o - p), RP_NONE);
             return;
         }
         case C_WRITE_CUR:
@@ -932,26 +937,33 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
         bus->stats.overruns++;
         return false;
     }
-    for (int i = 0; i < bus->cfg.n_servos; i++) {
+    const int n = bus->cfg.n_servos;
+    const uint32_t sent = bus->goal_sent;
+    for (int i = 0; i < n; i++) {
         const stride_dxl_servo_config *c = &bus->cfg.servo[i];
         float q = q_goal[i];
         if (!isfinite(q)) {
             /* never a wild target: hold the last goal sent (or where the servo is) */
             bus->stats.bad_goals++;
-            q = bus->goal_sent & BIT(i) ? stride_dxl_ticks_to_joint(c, bus->goal_ticks[i])
-                                        : (bus->servo[i].valid ? bus->servo[i].q : 0.5f * (c->q_min + c->q_max));
+            q = sent & BIT(i) ? ticks_to_joint(c, bus->goal_ticks[i])
+                              : (bus->servo[i].valid ? bus->servo[i].q : 0.5f * (c->q_min + c->q_max));
         }
         if (c->q_min < c->q_max)
             q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
         bus->goal_ticks[i] = joint_to_ticks(c, q);
-        bus->goal_sent |= BIT(i);
+    }
+    bus->goal_sent = sent | LOW_BITS(n);
+    for (int i = 0; i < n; i++) {
+        const stride_dxl_servo_config *c = &bus->cfg.servo[i];
         bus->goal_current[i] = 0;
-        if (effort_goal && !isfinite(effort_goal[i])) {
+        if (!effort_goal) {
+            continue;
+        } else if (!isfinite(effort_goal[i])) {
             bus->stats.bad_goals++; /* no effort rather than a wild one */
-        } else if (effort_goal && c->operating_mode == STRIDE_DXL_MODE_PWM) {
+        } else if (c->operating_mode == STRIDE_DXL_MODE_PWM) {
             int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] * (float)STRIDE_DXL_PWM_MAX);
             bus->goal_current[i] = (int16_t)clamp_i32(v, -STRIDE_DXL_PWM_MAX, STRIDE_DXL_PWM_MAX);
-        } else if (effort_goal && bus->model[i]->has_current) {
+        } else if (bus->model[i]->has_current) {
             int32_t lim = bus->model[i]->current_limit_max;
             int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] / bus->model[i]->amp_per_count);
             bus->goal_current[i] = (int16_t)clamp_i32(v, -lim, lim);

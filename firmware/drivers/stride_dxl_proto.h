@@ -10,6 +10,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #define STRIDE_DXL_BROADCAST_ID 0xFEu
 #define STRIDE_DXL_MAX_ID 252u
@@ -121,14 +122,26 @@ size_t stride_dxl_fast_split(const stride_dxl_packet *p, const uint16_t *lengths
 size_t stride_dxl_fast_split_checked(const stride_dxl_packet *p, const uint16_t *lengths, size_t n,
                                      stride_dxl_fast_part *out, const uint16_t *running);
 
-/* Little-endian helpers. */
+/* Little-endian helpers. On a little-endian target (the Cortex-M4, x86-64) a 32-bit value
+ * is one word access (unaligned is allowed on both): the per-tick goals and feedback are 21
+ * of them each way. Elsewhere, byte by byte. */
 static inline void stride_dxl_put16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); }
 static inline void stride_dxl_put32(uint8_t *p, uint32_t v) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    memcpy(p, &v, 4);
+#else
     p[0] = (uint8_t)v; p[1] = (uint8_t)(v >> 8); p[2] = (uint8_t)(v >> 16); p[3] = (uint8_t)(v >> 24);
+#endif
 }
 static inline uint16_t stride_dxl_get16(const uint8_t *p) { return (uint16_t)(p[0] | (p[1] << 8)); }
 static inline uint32_t stride_dxl_get32(const uint8_t *p) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    uint32_t v;
+    memcpy(&v, p, 4);
+    return v;
+#else
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+#endif
 }
 
 #endif

@@ -82,7 +82,7 @@ static void reg_write(fake_servo *s, uint16_t a, const uint8_t *d, uint16_t n)
         s->reg[resolve(s, (uint16_t)(a + k))] = d[k];
 }
 
-static fake_servo S[4];
+static fake_servo S[STRIDE_DXL_MAX_SERVOS];
 static int n_fake;
 static uint8_t last_read[64];  /* parameters of the last broadcast read the servos saw */
 static size_t last_read_n;
@@ -523,6 +523,41 @@ static void test_fast_reply_part_refused(void **st)
     }
 }
 
+/* As many servos as the bus takes (STRIDE_DXL_MAX_SERVOS = 32, every bit of the masks): one
+ * fast read brings them all, no retry, and every goal counts as sent. */
+static void test_a_full_bus(void **st)
+{
+    (void)st;
+    for (int i = 0; i < STRIDE_DXL_MAX_SERVOS; i++) {
+        add_servo((uint8_t)(i + 1), 1060);
+        add_cfg((uint8_t)(i + 1), 1060, 1, 0.0f, STRIDE_DXL_MODE_POSITION);
+        stride_dxl_put32(&S[i].reg[132], (uint32_t)(2048 + 10 * i));
+    }
+    setup_bus(4000000);
+    booted();
+    float q[STRIDE_DXL_MAX_SERVOS] = {0};
+    for (int c = 0; c < 3; c++) {
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        assert_true(run(1000000) < 1000000);
+    }
+    const stride_dxl_stats *stats = stride_dxl_get_stats(&bus);
+    assert_int_equal(stats->retries, 0);
+    assert_int_equal(stats->cycles, 3);
+    assert_int_equal(stats->cycles_partial, 0);
+    assert_int_equal(last_read_inst, STRIDE_DXL_FAST_SYNC_READ);
+    for (int i = 0; i < STRIDE_DXL_MAX_SERVOS; i++) {
+        assert_true(stride_dxl_servo(&bus, i)->valid);
+        assert_true(fabsf(stride_dxl_servo(&bus, i)->q - (float)(10 * i) * STRIDE_DXL_RAD_PER_TICK) < 1e-5f);
+        assert_int_equal(stride_dxl_get32(&S[i].reg[116]), 2048); /* Goal Position: q = 0 */
+    }
+    /* a goal that is not finite holds the last one sent, for the last servo (bit 31) too */
+    q[STRIDE_DXL_MAX_SERVOS - 1] = NAN;
+    stride_dxl_put32(&S[STRIDE_DXL_MAX_SERVOS - 1].reg[116], 0);
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(1000000);
+    assert_int_equal(stride_dxl_get32(&S[STRIDE_DXL_MAX_SERVOS - 1].reg[116]), 2048);
+}
+
 static void test_efforts_only_when_given_and_pwm(void **st)
 {
     (void)st;
@@ -927,6 +962,7 @@ int main(void)
         cmocka_unit_test_setup(test_bad_configuration, setup),
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
         cmocka_unit_test_setup(test_fast_reply_part_refused, setup),
+        cmocka_unit_test_setup(test_a_full_bus, setup),
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
         cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
