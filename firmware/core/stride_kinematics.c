@@ -172,15 +172,19 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
     float pc = bc * ca - bs * sa, ps = -(bs * ca + bc * sa);  /* of ankle_pitch */
     float tc = kc * pc - ks * ps, ts = ks * pc + kc * ps;     /* of knee + ankle_pitch */
-    /* hip rotation: R_hip = R_foot * Rx(roll)^T * Ry(knee + pitch)^T = Rz(y) Rx(r) Ry(p) */
-    const stride_mat3 Rx = {{1.0f, 0.0f, 0.0f, 0.0f, rc, rs, 0.0f, -rs, rc}};
-    const stride_mat3 Ry = {{tc, 0.0f, -ts, 0.0f, 1.0f, 0.0f, ts, 0.0f, tc}};
-    stride_mat3 t = stride_m3_mul(&foot.R, &Rx);
-    stride_mat3 R = stride_m3_mul(&t, &Ry);
-    float hy = stride_atan2f(-R.m[1], R.m[4]);
+    /* hip rotation: R_hip = R_foot * Rx(roll)^T * Ry(knee + pitch)^T = Rz(y) Rx(r) Ry(p).
+     * The Euler angles read five of its entries: R's middle column is that of
+     * t = R_foot Rx^T (Ry^T leaves it), and the outer two of R's bottom row mix t's outer
+     * columns there; Rx^T mixes only R_foot's last two columns. Only those products are
+     * formed, not the two 3x3 ones. */
+    const float *F = foot.R.m;
+    const float r1 = F[1] * rc - F[2] * rs, r4 = F[4] * rc - F[5] * rs, r7 = F[7] * rc - F[8] * rs;
+    const float t6 = F[6], t8 = F[7] * rs + F[8] * rc;
+    const float r6 = t6 * tc + t8 * ts, r8 = t8 * tc - t6 * ts;
+    float hy = stride_atan2f(-r1, r4);
     /* -R1 sin(hy) + R4 cos(hy) with hy = atan2(-R1, R4) is hypot(R1, R4) */
-    float hr = stride_atan2f(R.m[7], sqrtf(R.m[1] * R.m[1] + R.m[4] * R.m[4]));
-    float hp = stride_atan2f(-R.m[6], R.m[8]);
+    float hr = stride_atan2f(r7, sqrtf(r1 * r1 + r4 * r4));
+    float hp = stride_atan2f(-r6, r8);
     if (branch & 2) { /* the other Euler solution of the same rotation */
         hy += STRIDE_PI;
         hr = STRIDE_PI - hr;
