@@ -121,7 +121,15 @@ static float s5(float x) /* quintic smoothstep: zero velocity and acceleration a
     return x * x * x * (x * (6.0f * x - 15.0f) + 10.0f);
 }
 
-static stride_mat3 rotz(float a) { return stride_m3_axis_angle(stride_v3(0, 0, 1), a); }
+/* A rotation about z (or y, below) written out: the general axis-angle form costs some 30
+ * products more, and the swing sole takes two of them a tick (and each step check sample). */
+static stride_mat3 rotz(float a)
+{
+    float s, c;
+    stride_sincosf(a, &s, &c);
+    const stride_mat3 r = {{c, -s, 0.0f, s, c, 0.0f, 0.0f, 0.0f, 1.0f}};
+    return r;
+}
 
 static stride_pose floor_to_pose(const stride_floor_pose *f)
 {
@@ -426,14 +434,17 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
     /* toe-down early turns about the toe, heel-first late about the heel, so the sole never
      * dips; the pivot slides smoothly from toe to heel so the foot's velocity stays continuous */
     float half = 0.5f * m->sole[(int)sp->swing].length;
-    stride_vec3 pivot = stride_v3(half * stride_cosf(PI_F * ps), 0.0f, 0.0f);
-    stride_mat3 Ry = stride_m3_axis_angle(stride_v3(0, 1, 0), pitch);
-    stride_mat3 Rz = rotz(yaw);
-    stride_vec3 local = stride_v3_sub(pivot, stride_m3_apply(&Ry, pivot));
-    stride_vec3 off = stride_m3_apply(&Rz, local);
+    const float px = half * stride_cosf(PI_F * ps);
+    float sp_, cp_, sy, cy;
+    stride_sincosf(pitch, &sp_, &cp_);
+    stride_sincosf(yaw, &sy, &cy);
+    /* R = Rz(yaw) Ry(pitch), turned about the pivot (px, 0, 0): the offset is
+     * Rz (pivot - Ry pivot), whose y part before Rz is zero */
+    const float lx = px - cp_ * px, lz = sp_ * px;
     stride_pose p;
-    p.R = stride_m3_mul(&Rz, &Ry);
-    p.p = stride_v3(x + off.x, y + off.y, z + off.z);
+    const stride_mat3 R = {{cy * cp_, -sy, cy * sp_, sy * cp_, cy, sy * sp_, -sp_, 0.0f, cp_}};
+    p.R = R;
+    p.p = stride_v3(x + cy * lx, y + sy * lx, z + lz);
     return p;
 }
 
