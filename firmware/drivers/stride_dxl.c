@@ -300,15 +300,17 @@ static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, in
 static inline __attribute__((always_inline)) bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e,
                                                                   const uint8_t *data, uint16_t n)
 {
-    if (!e && b->cfg.sequence_check && n >= stride_dxl_read_len(&b->cfg)) {
-        if (data[0] != b->seq) {
-            b->stats.stale_replies++;
-            return false;
-        }
-        feedback(b, i, &data[1]);
-    } else if (!e && !b->cfg.sequence_check && n >= feedback_len(&b->cfg)) {
+    if (e || n < stride_dxl_read_len(&b->cfg)) /* an error reply, or too short: nothing to take */
+        return true;
+    if (!b->cfg.sequence_check) {
         feedback(b, i, data);
+        return true;
     }
+    if (data[0] != b->seq) { /* the tag first, then the feedback */
+        b->stats.stale_replies++;
+        return false;
+    }
+    feedback(b, i, &data[1]);
     return true;
 }
 
@@ -953,12 +955,10 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
         bus->goal_ticks[i] = joint_to_ticks(c, q);
     }
     bus->goal_sent = sent | LOW_BITS(n);
-    for (int i = 0; i < n; i++) {
+    memset(bus->goal_current, 0, sizeof bus->goal_current[0] * (size_t)n);
+    for (int i = 0; effort_goal && i < n; i++) {
         const stride_dxl_servo_config *c = &bus->cfg.servo[i];
-        bus->goal_current[i] = 0;
-        if (!effort_goal) {
-            continue;
-        } else if (!isfinite(effort_goal[i])) {
+        if (!isfinite(effort_goal[i])) {
             bus->stats.bad_goals++; /* no effort rather than a wild one */
         } else if (c->operating_mode == STRIDE_DXL_MODE_PWM) {
             int32_t v = (int32_t)lroundf((float)c->direction * effort_goal[i] * (float)STRIDE_DXL_PWM_MAX);

@@ -157,8 +157,7 @@ static inline __attribute__((always_inline)) uint32_t crc_run(uint32_t c, const 
 {
     const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
     for (const uint8_t *end4 = data + (n & ~(size_t)3u); data < end4; data += 4) {
-        /* first byte lowest: one (unaligned) word load on a little-endian part */
-        const uint32_t w = (uint32_t)data[0] | ((uint32_t)data[1] << 8) | ((uint32_t)data[2] << 16) | ((uint32_t)data[3] << 24);
+        const uint32_t w = stride_dxl_get32(data); /* first byte lowest */
         c = (uint32_t)t3[((c >> 8) ^ w) & 0xFFu] ^ t2[(c ^ (w >> 8)) & 0xFFu] ^ t1[(w >> 16) & 0xFFu] ^ t0[w >> 24];
     }
     /* the last bytes one at a time: bits above 16 of c collect garbage that never reaches
