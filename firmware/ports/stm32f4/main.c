@@ -334,9 +334,9 @@ static uint32_t virtual_now(void *ctx)
 static void wait_for_interrupt(bool (*work)(void))
 {
     /* with interrupts masked, an interrupt that comes after the check still ends the WFI */
-    __asm volatile("cpsid i" ::: "memory");
+    stm32f4_irq_off();
     if (!work()) __asm volatile("wfi");
-    __asm volatile("cpsie i" ::: "memory");
+    stm32f4_irq_on();
 }
 
 static bool bus_bytes(void) { return stm32f4_uart_rx_count(&bus_uart) > 0; }
@@ -360,13 +360,13 @@ static void lockstep_bus(bool bench)
         /* the interrupt count and the clock read together (masked): an interrupt between the
          * two reads would be subtracted without having been timed, and a short poll's
          * difference would wrap */
-        __asm volatile("cpsid i" ::: "memory");
+        stm32f4_irq_off();
         const uint32_t in_isr = bus_isr_ticks, t0 = stm32f4_ticks();
-        __asm volatile("cpsie i" ::: "memory");
+        stm32f4_irq_on();
         bool busy = stride_dxl_poll(&app.bus);
-        __asm volatile("cpsid i" ::: "memory");
+        stm32f4_irq_off();
         const uint32_t t1 = stm32f4_ticks(), isr_in_poll = bus_isr_ticks - in_isr;
-        __asm volatile("cpsie i" ::: "memory");
+        stm32f4_irq_on();
         uint32_t dt = t1 - t0 - isr_in_poll;
         if (first || app.bus.stats.rx_bytes != rx || app.bus.stats.tx_packets != tx) {
             bus_ticks += dt;

@@ -27,7 +27,7 @@ extern stm32f4_clocks stm32f4_clk;
 
 void stm32f4_board_init(void);          /* clocks, pins, TIM2/TIM5 free-running */
 uint32_t stm32f4_now_us(void);          /* TIM2: wraps at 2^32 us */
-static inline uint32_t stm32f4_ticks(void) { return *(volatile uint32_t *)0x40000C24u; } /* TIM5 CNT */
+static inline uint32_t stm32f4_ticks(void) { return *(volatile uint32_t *)(uintptr_t)0x40000C24u; } /* TIM5 CNT */
 void stm32f4_tick_start(uint32_t period_us); /* TIM3 update interrupt every period */
 void stm32f4_tick_stop(void);
 extern volatile uint32_t stm32f4_tick_pending; /* set by the TIM3 interrupt, cleared by main */
@@ -36,5 +36,26 @@ void stm32f4_iwdg_start(uint32_t timeout_ms);
 void stm32f4_iwdg_kick(void);
 void stm32f4_irq_enable(int irq, uint8_t priority);
 __attribute__((noreturn)) void stm32f4_reset(void);
+
+/* Interrupts masked and unmasked (PRIMASK). A host build of the port's ring code (its unit
+ * test, firmware/tests/test_stm32f4_uart.c) has no interrupts: there only the compiler
+ * barrier remains. */
+static inline void stm32f4_irq_off(void)
+{
+#if defined(__arm__)
+    __asm volatile("cpsid i" ::: "memory");
+#else
+    __asm volatile("" ::: "memory");
+#endif
+}
+
+static inline void stm32f4_irq_on(void)
+{
+#if defined(__arm__)
+    __asm volatile("cpsie i" ::: "memory");
+#else
+    __asm volatile("" ::: "memory");
+#endif
+}
 
 #endif

@@ -6,7 +6,7 @@
 
 #include <stdint.h>
 
-#define REG32(addr) (*(volatile uint32_t *)(addr))
+#define REG32(addr) (*(volatile uint32_t *)(uintptr_t)(addr))
 
 /* ---- Cortex-M4 core ---------------------------------------------------------------------- */
 #define SCB_CPACR REG32(0xE000ED88u)   /* coprocessor access: CP10/CP11 full for the FPU */

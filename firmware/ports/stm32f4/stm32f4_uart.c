@@ -13,7 +13,7 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     u->baud = baud;
     u->half_duplex = half_duplex;
     u->rx_head = u->rx_tail = u->tx_head = u->tx_tail = 0;
-    u->rx_overruns = 0;
+    u->rx_overruns = u->rx_lapped = 0;
     USART_CR1(base) = 0;
     USART_BRR(base) = (bus_hz + baud / 2u) / baud; /* 16x oversampling: BRR = f / baud */
     USART_CR3(base) = 0;
@@ -59,26 +59,53 @@ static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len)
         /* start at once, with the interrupt masked so the ring keeps one consumer; the TXE
          * interrupt takes the rest. (QEMU 7.2's USART raises no TXE interrupt, but its data
          * register takes every byte at once, so this call already sends all there.) */
-        __asm volatile("cpsid i" ::: "memory");
+        stm32f4_irq_off();
         USART_CR1(u->base) |= USART_CR1_TXEIE;
         stm32f4_uart_irq(u);
-        __asm volatile("cpsie i" ::: "memory");
+        stm32f4_irq_on();
     }
     return n;
 }
 
+/* What waits in the receive ring from tail on, never more than the ring: beyond that the
+ * interrupt has lapped the reader and the oldest bytes are gone. */
+static uint32_t rx_waiting(const stm32f4_uart *u, uint32_t tail)
+{
+    const uint32_t have = u->rx_head - tail;
+    return have < STM32F4_UART_RING ? have : STM32F4_UART_RING;
+}
+
 size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
 {
-    const uint32_t tail = u->rx_tail, head = u->rx_head; /* bytes landing after this are read next time */
-    size_t have = (size_t)((head - tail) & STM32F4_UART_MASK), n = cap < have ? cap : have;
-    size_t first = STM32F4_UART_RING - tail < n ? STM32F4_UART_RING - tail : n; /* up to the ring's end */
-    memcpy(buf, &u->rx[tail], first);
+    uint32_t tail = u->rx_tail;
+    uint32_t lapped = u->rx_head - tail;
+    if (__builtin_expect(lapped > STM32F4_UART_RING, 0)) { /* skip what was overwritten */
+        lapped -= STM32F4_UART_RING;
+        u->rx_lapped += lapped;
+        tail += lapped;
+    }
+    const uint32_t have = rx_waiting(u, tail);
+    size_t n = cap < have ? cap : have;
+    const uint32_t at = tail & STM32F4_UART_MASK;
+    size_t first = STM32F4_UART_RING - at < n ? STM32F4_UART_RING - at : n; /* up to the ring's end */
+    memcpy(buf, &u->rx[at], first);
     memcpy(buf + first, u->rx, n - first);
-    u->rx_tail = (tail + n) & STM32F4_UART_MASK;
+    /* bytes the interrupt overwrote while they were copied (it went round once more):
+     * the front of the copy is not what arrived then, so it is dropped */
+    const uint32_t after = u->rx_head - tail;
+    if (__builtin_expect(after > STM32F4_UART_RING, 0)) {
+        size_t bad = after - STM32F4_UART_RING;
+        bad = bad < n ? bad : n;
+        memmove(buf, buf + bad, n - bad);
+        u->rx_lapped += (uint32_t)bad;
+        tail += (uint32_t)bad;
+        n -= bad;
+    }
+    u->rx_tail = tail + (uint32_t)n; /* bytes landing after the copy are read next time */
     return n;
 }
 
-size_t stm32f4_uart_rx_count(const stm32f4_uart *u) { return (size_t)((u->rx_head - u->rx_tail) & STM32F4_UART_MASK); }
+size_t stm32f4_uart_rx_count(const stm32f4_uart *u) { return rx_waiting(u, u->rx_tail); }
 
 bool stm32f4_uart_tx_done(stm32f4_uart *u)
 {

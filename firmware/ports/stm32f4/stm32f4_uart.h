@@ -18,8 +18,12 @@
 typedef struct {
     uint32_t base;
     uint32_t baud;
-    volatile uint32_t rx_head, rx_tail, tx_head, tx_tail; /* 32 bits: no narrowing in the interrupt */
-    volatile uint32_t rx_overruns; /* bytes lost: ring full or the USART's own overrun */
+    /* rx_head and rx_tail run free (the byte count so far; the ring index is the low bits):
+     * head - tail is what waits, and more than the ring means the interrupt lapped the
+     * reader. tx_head and tx_tail are ring indices. 32 bits: no narrowing in the interrupt. */
+    volatile uint32_t rx_head, rx_tail, tx_head, tx_tail;
+    volatile uint32_t rx_overruns; /* bytes the USART itself lost (its overrun flag): the interrupt's */
+    uint32_t rx_lapped;            /* bytes the interrupt overwrote before they were read: the reader's */
     bool half_duplex;              /* drives the direction pin */
     uint8_t rx[STM32F4_UART_RING];
     uint8_t tx[STM32F4_UART_RING];
@@ -33,32 +37,22 @@ size_t stm32f4_uart_rx_count(const stm32f4_uart *u);
 void stm32f4_uart_irq(stm32f4_uart *u);
 
 /* The interrupt's work, inline so that a handler gets its USART's base as a constant and
- * no call: QEMU hands the servo bus's reply over a byte or two an interrupt, so the entry
- * is most of a byte's cost (some 320 a tick). The indices are volatile (shared with the
- * main loop): this works on local copies and stores each once; the main loop's side copies
- * with memcpy. */
+ * no call: QEMU hands the servo bus's reply over a byte an interrupt (some 200 a tick), so
+ * every instruction here counts 200 times. The indices are volatile (shared with the main
+ * loop): this reads and stores each once; the main loop's side copies with memcpy. */
 static inline __attribute__((always_inline)) void stm32f4_uart_service(stm32f4_uart *u, const uint32_t base)
 {
-    uint32_t sr = USART_SR(base);
+    const uint32_t sr = USART_SR(base);
     if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        uint32_t head = u->rx_head;
-        const uint32_t tail = u->rx_tail; /* the reader cannot run while this does */
-        uint8_t *const rx = u->rx;
-        do { /* the bytes that landed meanwhile too (at 2 Mbps on silicon the next is 5 us away) */
-            const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
-            const uint32_t next = (head + 1u) & STM32F4_UART_MASK;
-            if (__builtin_expect((sr & USART_SR_ORE) != 0u || next == tail, 0)) {
-                u->rx_overruns += ((sr & USART_SR_ORE) ? 1u : 0u) + (next == tail ? 1u : 0u);
-                if (next == tail) { /* ring full: the byte is lost */
-                    sr = USART_SR(base);
-                    continue;
-                }
-            }
-            rx[head] = (uint8_t)b;
-            head = next;
-            sr = USART_SR(base);
-        } while (sr & (USART_SR_RXNE | USART_SR_ORE));
-        u->rx_head = head;
+        /* one byte an entry: one that lands meanwhile keeps RXNE set, so the interrupt is
+         * pending again at once (on silicon a tail-chain; at 4 Mbps the next byte is 2.5 us
+         * away, so this is rare). The ring is never checked for room here: the reader
+         * finds a lap from the free-running indices (stm32f4_uart_read) and counts it. */
+        const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
+        const uint32_t head = u->rx_head;
+        u->rx[head & STM32F4_UART_MASK] = (uint8_t)b;
+        u->rx_head = head + 1u;
+        if (__builtin_expect((sr & USART_SR_ORE) != 0u, 0)) u->rx_overruns++;
     }
     if (USART_CR1(base) & USART_CR1_TXEIE) {
         uint32_t t = u->tx_tail;

@@ -1,0 +1,170 @@
+/* The STM32F4 port's USART rings (ports/stm32f4/stm32f4_uart.c) on the host: the port's own
+ * code, its registers a block of ordinary memory mapped where USART1 sits on the chip, the
+ * interrupt called by hand a byte at a time as the NVIC would. What QEMU cannot show: the
+ * receive ring going round, the interrupt lapping a slow reader, the USART's overrun flag,
+ * and the transmit ring drained by the TXE interrupt. */
+#define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <sys/mman.h>
+
+#include <cmocka.h>
+
+#include "../ports/stm32f4/stm32f4_uart.c"
+
+/* the board calls the ring code makes (nothing to drive on the host) */
+static int dir_tx;
+void stm32f4_bus_dir(bool tx) { dir_tx = tx; }
+void stm32f4_irq_enable(int irq, uint8_t priority)
+{
+    (void)irq;
+    (void)priority;
+}
+
+#define PERIPH 0x40000000u
+#define PERIPH_SIZE 0x20000u /* APB1 and APB2: USART1 at 0x40011000 */
+
+static stm32f4_uart u;
+
+static int map_registers(void **state)
+{
+    (void)state;
+    void *at = mmap((void *)(uintptr_t)PERIPH, PERIPH_SIZE, PROT_READ | PROT_WRITE,
+                    MAP_PRIVATE | MAP_ANONYMOUS | MAP_FIXED_NOREPLACE, -1, 0);
+    if (at != (void *)(uintptr_t)PERIPH) {
+        print_error("cannot map fake registers at 0x%08x\n", PERIPH);
+        return -1;
+    }
+    return 0;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    memset((void *)(uintptr_t)USART1_BASE, 0, 0x20);
+    memset(&u, 0, sizeof u);
+    stm32f4_uart_init(&u, USART1_BASE, 37, 84000000u, 4000000u, true);
+    USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC; /* transmitter idle */
+    return 0;
+}
+
+/* One received byte: the data register and its flag set, the interrupt taken. */
+static void land(uint8_t b, uint32_t extra_sr)
+{
+    USART_DR(USART1_BASE) = b;
+    USART_SR(USART1_BASE) = USART_SR_RXNE | USART_SR_TXE | USART_SR_TC | extra_sr;
+    stm32f4_uart_irq(&u);
+    USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC;
+}
+
+static uint8_t byte_of(uint32_t k) { return (uint8_t)(k * 7u + 3u); }
+
+/* Bytes come out in the order they landed, across the ring's end many times over, read in
+ * pieces of every size. */
+static void test_rx_in_order_round_the_ring(void **state)
+{
+    (void)state;
+    uint32_t sent = 0, got = 0;
+    uint8_t buf[300];
+    for (int round = 0; round < 40; round++) {
+        const uint32_t n = 1u + (uint32_t)(round * 37) % 290u;
+        for (uint32_t k = 0; k < n; k++) land(byte_of(sent++), 0);
+        assert_int_equal(stm32f4_uart_rx_count(&u), sent - got);
+        while (got < sent) {
+            const size_t cap = 1u + (size_t)(got % 97u);
+            const size_t r = stm32f4_uart_read(&u, buf, cap);
+            assert_true(r > 0 && r <= cap);
+            for (size_t k = 0; k < r; k++) assert_int_equal(buf[k], byte_of(got + (uint32_t)k));
+            got += (uint32_t)r;
+        }
+        assert_int_equal(stm32f4_uart_rx_count(&u), 0);
+    }
+    assert_true(sent > 3u * STM32F4_UART_RING);
+    assert_int_equal(stm32f4_uart_read(&u, buf, sizeof buf), 0);
+    assert_int_equal(u.rx_overruns, 0);
+    assert_int_equal(u.rx_lapped, 0);
+}
+
+/* A reader too slow for the ring: what waits is never more than the ring, the oldest bytes
+ * are the ones lost, they are counted, and the reading goes on in order after them. */
+static void test_rx_lapped_reader_loses_the_oldest(void **state)
+{
+    (void)state;
+    const uint32_t extra = 10u, total = STM32F4_UART_RING + extra;
+    for (uint32_t k = 0; k < total; k++) land(byte_of(k), 0);
+    assert_int_equal(stm32f4_uart_rx_count(&u), STM32F4_UART_RING);
+    static uint8_t buf[STM32F4_UART_RING + 16];
+    size_t r = stm32f4_uart_read(&u, buf, sizeof buf);
+    assert_int_equal(r, STM32F4_UART_RING);
+    for (size_t k = 0; k < r; k++) assert_int_equal(buf[k], byte_of(extra + (uint32_t)k));
+    assert_int_equal(u.rx_lapped, extra);
+    assert_int_equal(stm32f4_uart_rx_count(&u), 0);
+    /* and on: the next bytes follow, nothing more counted lost */
+    for (uint32_t k = 0; k < 5; k++) land(byte_of(total + k), 0);
+    r = stm32f4_uart_read(&u, buf, sizeof buf);
+    assert_int_equal(r, 5);
+    for (size_t k = 0; k < r; k++) assert_int_equal(buf[k], byte_of(total + (uint32_t)k));
+    assert_int_equal(u.rx_lapped, extra);
+    assert_int_equal(u.rx_overruns, 0);
+}
+
+/* The USART's own overrun (a byte lost in the shift register): counted, and the byte the
+ * data register holds is still taken. */
+static void test_rx_overrun_flag_counted(void **state)
+{
+    (void)state;
+    land(0x11, 0);
+    land(0x22, USART_SR_ORE);
+    land(0x33, 0);
+    uint8_t buf[8];
+    assert_int_equal(stm32f4_uart_read(&u, buf, sizeof buf), 3);
+    assert_int_equal(buf[0], 0x11);
+    assert_int_equal(buf[1], 0x22);
+    assert_int_equal(buf[2], 0x33);
+    assert_int_equal(u.rx_overruns, 1);
+    assert_int_equal(u.rx_lapped, 0);
+}
+
+/* An interrupt with nothing received (the transmitter's) leaves the receive ring alone. */
+static void test_rx_no_byte_no_change(void **state)
+{
+    (void)state;
+    USART_DR(USART1_BASE) = 0x5A;
+    stm32f4_uart_irq(&u); /* RXNE clear */
+    assert_int_equal(stm32f4_uart_rx_count(&u), 0);
+}
+
+/* A write the data register cannot take now waits in the transmit ring with the TXE
+ * interrupt on; the interrupt sends it all once the register is free, last byte last, and
+ * turns itself off. */
+static void test_tx_queued_then_drained_by_interrupt(void **state)
+{
+    (void)state;
+    uint8_t msg[40];
+    for (size_t k = 0; k < sizeof msg; k++) msg[k] = (uint8_t)(0xA0u + k);
+    USART_SR(USART1_BASE) = 0; /* busy: TXE clear */
+    assert_int_equal(stm32f4_uart_write(&u, msg, sizeof msg), sizeof msg);
+    assert_true(USART_CR1(USART1_BASE) & USART_CR1_TXEIE);
+    assert_false(stm32f4_uart_tx_done(&u));
+    USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC;
+    stm32f4_uart_irq(&u);
+    assert_int_equal(USART_DR(USART1_BASE), msg[sizeof msg - 1]);
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TXEIE);
+    assert_true(stm32f4_uart_tx_done(&u));
+    assert_int_equal(stm32f4_uart_rx_count(&u), 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup(test_rx_in_order_round_the_ring, setup),
+        cmocka_unit_test_setup(test_rx_lapped_reader_loses_the_oldest, setup),
+        cmocka_unit_test_setup(test_rx_overrun_flag_counted, setup),
+        cmocka_unit_test_setup(test_rx_no_byte_no_change, setup),
+        cmocka_unit_test_setup(test_tx_queued_then_drained_by_interrupt, setup),
+    };
+    return cmocka_run_group_tests(tests, map_registers, NULL);
+}
