@@ -29,13 +29,15 @@ static inline __attribute__((always_inline)) void rotate_cols(float *R, const fl
  * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
  * their short forms: an origin without rotation skips one product, and a coordinate axis
  * turns the last product into a rotation of two columns (which case a joint is, the model
- * loader has noted: stride_joint.origin_plain, axis_kind). */
-static void child_pose(const stride_pose *P, const stride_joint *j, float q, stride_pose *B)
+ * loader has noted: stride_joint.origin_plain, axis_kind). The usual joint (both) is
+ * inlined where the chains are walked; the others take the general form, out of line, so
+ * the usual one carries none of its temporaries. */
+static __attribute__((noinline)) void child_pose_general(const stride_pose *P, const stride_joint *j, float q,
+                                                         stride_pose *B, int plain, int kind)
 {
     const float *pr = P->R.m, *o = j->origin.R.m;
     float Ab[9];
     const float *A = pr;
-    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
     if (!plain) {
         for (int r = 0; r < 3; r++)
             for (int c = 0; c < 3; c++)
@@ -49,7 +51,7 @@ static void child_pose(const stride_pose *P, const stride_joint *j, float q, str
     float s, c;
     stride_sincosf(q, &s, &c);
     float *R = B->R.m;
-    switch (j->axis_kind ? j->axis_kind : stride_axis_kind(ax)) {
+    switch (kind) {
     case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
     case STRIDE_AXIS_Y: rotate_cols(R, A, c, s, 2, 0); break;
     case STRIDE_AXIS_Z: rotate_cols(R, A, c, s, 0, 1); break;
@@ -58,6 +60,33 @@ static void child_pose(const stride_pose *P, const stride_joint *j, float q, str
         const stride_mat3 rot = stride_m3_axis_angle(ax, q);
         B->R = stride_m3_mul(&Am, &rot);
     }
+    }
+}
+
+static inline __attribute__((always_inline)) void child_pose(const stride_pose *restrict P,
+                                                             const stride_joint *restrict j, float q,
+                                                             stride_pose *restrict B)
+{
+    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+    const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
+    if (!plain || kind == STRIDE_AXIS_OTHER) {
+        child_pose_general(P, j, q, B, plain, kind);
+        return;
+    }
+    /* the parent's rotation read once, into registers: B is another pose */
+    const float *pm = P->R.m;
+    const float pr[9] = {pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], pm[6], pm[7], pm[8]};
+    const float ox = j->origin.p.x, oy = j->origin.p.y, oz = j->origin.p.z;
+    B->p.x = pr[0] * ox + pr[1] * oy + pr[2] * oz + P->p.x;
+    B->p.y = pr[3] * ox + pr[4] * oy + pr[5] * oz + P->p.y;
+    B->p.z = pr[6] * ox + pr[7] * oy + pr[8] * oz + P->p.z;
+    float s, c;
+    stride_sincosf(q, &s, &c);
+    float *R = B->R.m;
+    switch (kind) {
+    case STRIDE_AXIS_X: rotate_cols(R, pr, c, s, 1, 2); break;
+    case STRIDE_AXIS_Y: rotate_cols(R, pr, c, s, 2, 0); break;
+    default: rotate_cols(R, pr, c, s, 0, 1); break; /* STRIDE_AXIS_Z */
     }
 }
 
