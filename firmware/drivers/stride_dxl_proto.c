@@ -289,6 +289,7 @@ void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengt
     d->fast_total = 0;
     d->fast_n = 0;
     d->fast_have = 0;
+    d->fast_seg = 0;
     if (n == 0 || n > STRIDE_DXL_MAX_PARTS)
         return;
     /* header, INST, then ERR ID data CRC per servo: servo k's CRC follows its data */
@@ -304,21 +305,57 @@ void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengt
         return;
     d->fast_total = (uint16_t)total;
     d->fast_n = (uint8_t)(n - 1u);
+    /* from one check point to the next: CRC, ERR, ID and the next servo's data */
+    size_t seg = 4u + lengths[0];
+    for (size_t k = 1; k < n; k++)
+        if (lengths[k] != lengths[0])
+            seg = 0;
+    d->fast_seg = seg <= 255u ? (uint8_t)seg : 0u;
 }
 
 /* crc_ok for the expected fast reply: the same check in segments, keeping the running CRC
- * at each servo's check point. */
-static bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
+ * at each servo's check point. The segments are short (a servo's CRC, ERR, ID and data:
+ * some 9 bytes), so a segment's set-up matters as much as its words: when they are all one
+ * length (fast_seg), its words and tail bytes are counted once for all of them, and the
+ * loops run plain (unrolled, their set-up cost more than a segment's two words). */
+static inline __attribute__((always_inline)) uint32_t crc_word(uint32_t c, const uint8_t *p, const uint16_t *t0,
+                                                              const uint16_t *t1, const uint16_t *t2,
+                                                              const uint16_t *t3)
 {
-    uint32_t crc = 0;
-    size_t pos = 0;
-    for (int k = 0; k < d->fast_n; k++) {
-        crc = crc_run(crc, &b[pos], d->fast_at[k] - pos);
-        d->fast_crc[k] = (uint16_t)crc;
-        pos = d->fast_at[k];
+    const uint32_t w = stride_dxl_get32(p); /* first byte lowest */
+    return (uint32_t)t3[((c >> 8) ^ w) & 0xFFu] ^ t2[(c ^ (w >> 8)) & 0xFFu] ^ t1[(w >> 16) & 0xFFu] ^ t0[w >> 24];
+}
+
+static __attribute__((noinline)) bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
+{
+    const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
+    uint32_t c = 0; /* bits above 16 collect garbage that is never read, as in crc_run */
+    const uint8_t *p = b;
+    const int n = d->fast_n;
+    int k = 0;
+    if (d->fast_seg && n > 1) {
+        c = crc_run(c, b, d->fast_at[0]);
+        d->fast_crc[0] = (uint16_t)c;
+        p = b + d->fast_at[0];
+        const unsigned nw = d->fast_seg >> 2, nt = d->fast_seg & 3u;
+        for (k = 1; k < n; k++) {
+#pragma GCC unroll 1
+            for (unsigned i = 0; i < nw; i++, p += 4) c = crc_word(c, p, t0, t1, t2, t3);
+#pragma GCC unroll 1
+            for (unsigned i = 0; i < nt; i++, p++) c = (c << 8) ^ t0[((c >> 8) ^ *p) & 0xFFu];
+            d->fast_crc[k] = (uint16_t)c;
+        }
     }
-    crc = crc_run(crc, &b[pos], total - 2 - pos);
-    return (uint16_t)crc == stride_dxl_get16(&b[total - 2]);
+    for (; k <= n; k++) {
+        const uint8_t *end = k < n ? b + d->fast_at[k] : b + total - 2;
+        const uint8_t *end4 = p + ((size_t)(end - p) & ~(size_t)3u);
+#pragma GCC unroll 1
+        for (; p < end4; p += 4) c = crc_word(c, p, t0, t1, t2, t3);
+#pragma GCC unroll 1
+        for (; p < end; p++) c = (c << 8) ^ t0[((c >> 8) ^ *p) & 0xFFu];
+        if (k < n) d->fast_crc[k] = (uint16_t)c;
+    }
+    return (uint16_t)c == stride_dxl_get16(&b[total - 2]);
 }
 
 /* A complete CRC-valid packet starts at off. */

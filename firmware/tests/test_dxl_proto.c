@@ -270,11 +270,69 @@ static void test_fast_reply_checkpoints(void **s)
     assert_false(dec.fast_have);
 }
 
+/* A fast reply of n servos with data lengths len[] (data bytes kept below 0xFD: no
+ * stuffing), each servo's CRC over everything before it; returns its length. */
+static size_t fast_reply_of(uint8_t *out, const uint16_t *len, size_t n, uint8_t seed)
+{
+    const uint8_t head[] = {0xFF, 0xFF, 0xFD, 0x00, 0xFE, 0, 0, 0x55};
+    memcpy(out, head, sizeof head);
+    size_t total = sizeof head;
+    for (size_t i = 0; i < n; i++) total += 4u + len[i];
+    stride_dxl_put16(&out[5], (uint16_t)(total - 7)); /* INST, then everything to the end */
+    size_t k = sizeof head;
+    for (size_t i = 0; i < n; i++) {
+        out[k++] = 0;
+        out[k++] = (uint8_t)(1 + i);
+        for (size_t b = 0; b < len[i]; b++) out[k++] = (uint8_t)((seed + 37u * i + 11u * b) % 0xFDu);
+        stride_dxl_put16(&out[k], stride_dxl_crc16(0, out, k));
+        k += 2;
+    }
+    return k;
+}
+
+/* The running CRC at every check point is the CRC from scratch over the bytes before it,
+ * for every servo count and data length (one length for all, as a fast sync read, and
+ * lengths that differ, as a fast bulk read: the decoder counts the two apart), and the
+ * split from it takes every part. */
+static void test_fast_reply_running_crcs(void **s)
+{
+    (void)s;
+    static uint8_t out[STRIDE_DXL_RX_BUF];
+    uint16_t len[STRIDE_DXL_MAX_PARTS];
+    stride_dxl_fast_part parts[STRIDE_DXL_MAX_PARTS];
+    int runs = 0;
+    for (size_t n = 1; n <= 12; n++) {
+        for (int mixed = 0; mixed < 2; mixed++) {
+            for (uint16_t l0 = 0; l0 <= 9; l0++) {
+                for (size_t i = 0; i < n; i++) len[i] = mixed ? (uint16_t)((l0 + 3u * i) % 10u) : l0;
+                const size_t total = fast_reply_of(out, len, n, (uint8_t)(n + l0));
+                stride_dxl_decoder_init(&dec);
+                stride_dxl_decoder_expect_fast(&dec, len, n);
+                stride_dxl_decoder_push(&dec, out, total);
+                assert_true(stride_dxl_decoder_next(&dec, &pkt));
+                assert_true(dec.fast_have);
+                size_t at = 8;
+                for (size_t k = 0; k + 1 < n; k++) {
+                    at += 2u + len[k];
+                    assert_int_equal(dec.fast_crc[k], stride_dxl_crc16(0, out, at));
+                    assert_int_equal(dec.fast_crc[k], stride_dxl_get16(&out[at]));
+                    at += 2;
+                }
+                assert_int_equal(stride_dxl_fast_split_checked(&pkt, len, n, parts, dec.fast_crc), n);
+                for (size_t k = 0; k < n; k++) assert_int_equal(parts[k].id, 1 + k);
+                runs++;
+            }
+        }
+    }
+    assert_int_equal(runs, 12 * 2 * 10);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crc_check_value),
         cmocka_unit_test(test_fast_reply_checkpoints),
+        cmocka_unit_test(test_fast_reply_running_crcs),
         cmocka_unit_test(test_encode_ping_example),
         cmocka_unit_test(test_decode_ping_reply_example),
         cmocka_unit_test(test_stuffing_encode_and_decode),
