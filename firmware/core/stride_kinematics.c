@@ -25,57 +25,21 @@ static inline __attribute__((always_inline)) void rotate_cols(float *R, const fl
     }
 }
 
-/* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
- * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
- * their short forms: an origin without rotation skips one product, and a coordinate axis
- * turns the last product into a rotation of two columns (which case a joint is, the model
- * loader has noted: stride_joint.origin_plain, axis_kind). The usual joint (both) is
- * inlined where the chains are walked; the others take the general form, out of line, so
- * the usual one carries none of its temporaries. */
-static __attribute__((noinline)) void child_pose_general(const stride_pose *P, const stride_joint *j, float q,
-                                                         stride_pose *B, int plain, int kind)
+/* Rotation of a joint about an axis off the coordinate axes: R = A Rot(axis, q). */
+static __attribute__((noinline)) void rotate_other(float *R, const float *A, stride_vec3 ax, float q)
 {
-    const float *pr = P->R.m, *o = j->origin.R.m;
-    float Ab[9];
-    const float *A = pr;
-    if (!plain) {
-        for (int r = 0; r < 3; r++)
-            for (int c = 0; c < 3; c++)
-                Ab[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
-        A = Ab;
-    }
-    const stride_vec3 op = j->origin.p, ax = j->axis;
-    B->p.x = pr[0] * op.x + pr[1] * op.y + pr[2] * op.z + P->p.x;
-    B->p.y = pr[3] * op.x + pr[4] * op.y + pr[5] * op.z + P->p.y;
-    B->p.z = pr[6] * op.x + pr[7] * op.y + pr[8] * op.z + P->p.z;
-    float s, c;
-    stride_sincosf(q, &s, &c);
-    float *R = B->R.m;
-    switch (kind) {
-    case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
-    case STRIDE_AXIS_Y: rotate_cols(R, A, c, s, 2, 0); break;
-    case STRIDE_AXIS_Z: rotate_cols(R, A, c, s, 0, 1); break;
-    default: {
-        const stride_mat3 Am = {{A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8]}};
-        const stride_mat3 rot = stride_m3_axis_angle(ax, q);
-        B->R = stride_m3_mul(&Am, &rot);
-    }
-    }
+    const stride_mat3 Am = {{A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8]}};
+    const stride_mat3 rot = stride_m3_axis_angle(ax, q);
+    const stride_mat3 out = stride_m3_mul(&Am, &rot);
+    memcpy(R, out.m, sizeof out.m);
 }
 
-static inline __attribute__((always_inline)) void child_pose(const stride_pose *restrict P,
-                                                             const stride_joint *restrict j, float q,
-                                                             stride_pose *restrict B)
+/* B from the parent's rotation pr (and origin P->p), and A: pr itself for an origin without
+ * rotation, else pr times the origin's rotation. */
+static inline __attribute__((always_inline)) void child_pose_from(const float *pr, const float *A,
+                                                                  const stride_pose *P, const stride_joint *j,
+                                                                  float q, int kind, stride_pose *restrict B)
 {
-    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
-    const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
-    if (!plain || kind == STRIDE_AXIS_OTHER) {
-        child_pose_general(P, j, q, B, plain, kind);
-        return;
-    }
-    /* the parent's rotation read once, into registers: B is another pose */
-    const float *pm = P->R.m;
-    const float pr[9] = {pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], pm[6], pm[7], pm[8]};
     const float ox = j->origin.p.x, oy = j->origin.p.y, oz = j->origin.p.z;
     B->p.x = pr[0] * ox + pr[1] * oy + pr[2] * oz + P->p.x;
     B->p.y = pr[3] * ox + pr[4] * oy + pr[5] * oz + P->p.y;
@@ -84,10 +48,46 @@ static inline __attribute__((always_inline)) void child_pose(const stride_pose *
     stride_sincosf(q, &s, &c);
     float *R = B->R.m;
     switch (kind) {
-    case STRIDE_AXIS_X: rotate_cols(R, pr, c, s, 1, 2); break;
-    case STRIDE_AXIS_Y: rotate_cols(R, pr, c, s, 2, 0); break;
-    default: rotate_cols(R, pr, c, s, 0, 1); break; /* STRIDE_AXIS_Z */
+    case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
+    case STRIDE_AXIS_Y: rotate_cols(R, A, c, s, 2, 0); break;
+    case STRIDE_AXIS_Z: rotate_cols(R, A, c, s, 0, 1); break;
+    default: rotate_other(R, A, j->axis, q);
     }
+}
+
+/* A joint whose origin is rotated: A = pr times that rotation (out of line: rare). */
+static __attribute__((noinline)) void child_pose_rotated(const stride_pose *P, const stride_joint *j, float q,
+                                                         stride_pose *B, int kind)
+{
+    const float *pr = P->R.m, *o = j->origin.R.m;
+    float A[9];
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            A[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
+    child_pose_from(pr, A, P, j, q, kind, B);
+}
+
+/* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
+ * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
+ * their short forms: an origin without rotation skips one product, and a coordinate axis
+ * turns the last product into a rotation of two columns (which case a joint is, the model
+ * loader has noted: stride_joint.origin_plain, axis_kind). Inlined where the chains are
+ * walked; a rotated origin and an axis off the coordinate axes go out of line, so the usual
+ * joint carries none of their temporaries. */
+static inline __attribute__((always_inline)) void child_pose(const stride_pose *restrict P,
+                                                             const stride_joint *restrict j, float q,
+                                                             stride_pose *restrict B)
+{
+    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+    const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
+    if (!plain) {
+        child_pose_rotated(P, j, q, B, kind);
+        return;
+    }
+    /* the parent's rotation read once, into registers: B is another pose */
+    const float *pm = P->R.m;
+    const float pr[9] = {pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], pm[6], pm[7], pm[8]};
+    child_pose_from(pr, pr, P, j, q, kind, B);
 }
 
 void stride_kin_forward(const stride_model *m, stride_kin *kin)
