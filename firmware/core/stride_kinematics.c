@@ -35,10 +35,12 @@ static __attribute__((noinline)) void rotate_other(float *R, const float *A, str
 }
 
 /* B from the parent's rotation pr (and origin P->p), and A: pr itself for an origin without
- * rotation, else pr times the origin's rotation. */
+ * rotation, else pr times the origin's rotation. general = 0 (a constant where inlined):
+ * kind is a coordinate axis, and no call is left in the usual joint's code. */
 static inline __attribute__((always_inline)) void child_pose_from(const float *pr, const float *A,
                                                                   const stride_pose *P, const stride_joint *j,
-                                                                  float q, int kind, stride_pose *restrict B)
+                                                                  float q, int kind, stride_pose *restrict B,
+                                                                  int general)
 {
     const float ox = j->origin.p.x, oy = j->origin.p.y, oz = j->origin.p.z;
     B->p.x = pr[0] * ox + pr[1] * oy + pr[2] * oz + P->p.x;
@@ -50,21 +52,29 @@ static inline __attribute__((always_inline)) void child_pose_from(const float *p
     switch (kind) {
     case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
     case STRIDE_AXIS_Y: rotate_cols(R, A, c, s, 2, 0); break;
-    case STRIDE_AXIS_Z: rotate_cols(R, A, c, s, 0, 1); break;
-    default: rotate_other(R, A, j->axis, q);
+    default: /* Z, or (general only) an axis off the coordinate axes */
+        if (general && kind != STRIDE_AXIS_Z)
+            rotate_other(R, A, j->axis, q);
+        else
+            rotate_cols(R, A, c, s, 0, 1);
     }
 }
 
-/* A joint whose origin is rotated: A = pr times that rotation (out of line: rare). */
-static __attribute__((noinline)) void child_pose_rotated(const stride_pose *P, const stride_joint *j, float q,
-                                                         stride_pose *B, int kind)
+/* A joint whose origin is rotated (A = pr times that rotation) or whose axis is off the
+ * coordinate axes: out of line, rare. */
+static __attribute__((noinline)) void child_pose_general(const stride_pose *P, const stride_joint *j, float q,
+                                                         stride_pose *B, int plain, int kind)
 {
     const float *pr = P->R.m, *o = j->origin.R.m;
-    float A[9];
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++)
-            A[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
-    child_pose_from(pr, A, P, j, q, kind, B);
+    float Ab[9];
+    const float *A = pr;
+    if (!plain) {
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++)
+                Ab[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
+        A = Ab;
+    }
+    child_pose_from(pr, A, P, j, q, kind, B, 1);
 }
 
 /* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
@@ -80,14 +90,14 @@ static inline __attribute__((always_inline)) void child_pose(const stride_pose *
 {
     const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
     const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
-    if (!plain) {
-        child_pose_rotated(P, j, q, B, kind);
+    if (!plain || kind == STRIDE_AXIS_OTHER) {
+        child_pose_general(P, j, q, B, plain, kind);
         return;
     }
     /* the parent's rotation read once, into registers: B is another pose */
     const float *pm = P->R.m;
     const float pr[9] = {pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], pm[6], pm[7], pm[8]};
-    child_pose_from(pr, pr, P, j, q, kind, B);
+    child_pose_from(pr, pr, P, j, q, kind, B, 0);
 }
 
 void stride_kin_forward(const stride_model *m, stride_kin *kin)
