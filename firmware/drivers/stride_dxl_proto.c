@@ -151,18 +151,29 @@ static const uint16_t crc_t[4][256] = {
     },
 };
 
-/* The CRC's loop, inline where it runs over the 21 short segments of a fast reply: there a
- * call's set-up would cost as much as a segment's two words. */
+/* One step of the CRC: a word (four bytes, first byte lowest) through the four tables, or
+ * one byte through the first. Bits above 16 of c collect garbage that never reaches bits
+ * 8..15, the only ones read, so neither step masks it. */
+static inline __attribute__((always_inline)) uint32_t crc_word(uint32_t c, const uint8_t *p, const uint16_t *t0,
+                                                              const uint16_t *t1, const uint16_t *t2,
+                                                              const uint16_t *t3)
+{
+    const uint32_t w = stride_dxl_get32(p);
+    return (uint32_t)t3[((c >> 8) ^ w) & 0xFFu] ^ t2[(c ^ (w >> 8)) & 0xFFu] ^ t1[(w >> 16) & 0xFFu] ^ t0[w >> 24];
+}
+
+static inline __attribute__((always_inline)) uint32_t crc_byte(uint32_t c, uint8_t byte, const uint16_t *t0)
+{
+    return (c << 8) ^ t0[((c >> 8) ^ byte) & 0xFFu];
+}
+
+/* The CRC over n bytes: words, then the last bytes one at a time (inline, so a fast
+ * reply's first segment costs no call). */
 static inline __attribute__((always_inline)) uint32_t crc_run(uint32_t c, const uint8_t *data, size_t n)
 {
     const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
-    for (const uint8_t *end4 = data + (n & ~(size_t)3u); data < end4; data += 4) {
-        const uint32_t w = stride_dxl_get32(data); /* first byte lowest */
-        c = (uint32_t)t3[((c >> 8) ^ w) & 0xFFu] ^ t2[(c ^ (w >> 8)) & 0xFFu] ^ t1[(w >> 16) & 0xFFu] ^ t0[w >> 24];
-    }
-    /* the last bytes one at a time: bits above 16 of c collect garbage that never reaches
-     * bits 8..15, the only ones read, so no masking in the loop */
-    for (const uint8_t *end = data + (n & 3u); data < end; data++) c = (c << 8) ^ t0[((c >> 8) ^ *data) & 0xFFu];
+    for (const uint8_t *end4 = data + (n & ~(size_t)3u); data < end4; data += 4) c = crc_word(c, data, t0, t1, t2, t3);
+    for (const uint8_t *end = data + (n & 3u); data < end; data++) c = crc_byte(c, *data, t0);
     return c;
 }
 
@@ -313,23 +324,29 @@ void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengt
     d->fast_seg = seg <= 255u ? (uint8_t)seg : 0u;
 }
 
+/* The CRC on over nw words and nt bytes from *pp, which moves past them: plain loops */
+static inline __attribute__((always_inline)) uint32_t crc_span(uint32_t c, const uint8_t **pp, size_t nw, size_t nt,
+                                                              const uint16_t *t0, const uint16_t *t1,
+                                                              const uint16_t *t2, const uint16_t *t3)
+{
+    const uint8_t *p = *pp;
+#pragma GCC unroll 1
+    for (size_t i = 0; i < nw; i++, p += 4) c = crc_word(c, p, t0, t1, t2, t3);
+#pragma GCC unroll 1
+    for (size_t i = 0; i < nt; i++, p++) c = crc_byte(c, *p, t0);
+    *pp = p;
+    return c;
+}
+
 /* crc_ok for the expected fast reply: the same check in segments, keeping the running CRC
  * at each servo's check point. The segments are short (a servo's CRC, ERR, ID and data:
  * some 9 bytes), so a segment's set-up matters as much as its words: when they are all one
  * length (fast_seg), its words and tail bytes are counted once for all of them, and the
  * loops run plain (unrolled, their set-up cost more than a segment's two words). */
-static inline __attribute__((always_inline)) uint32_t crc_word(uint32_t c, const uint8_t *p, const uint16_t *t0,
-                                                              const uint16_t *t1, const uint16_t *t2,
-                                                              const uint16_t *t3)
-{
-    const uint32_t w = stride_dxl_get32(p); /* first byte lowest */
-    return (uint32_t)t3[((c >> 8) ^ w) & 0xFFu] ^ t2[(c ^ (w >> 8)) & 0xFFu] ^ t1[(w >> 16) & 0xFFu] ^ t0[w >> 24];
-}
-
 static __attribute__((noinline)) bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
 {
     const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
-    uint32_t c = 0; /* bits above 16 collect garbage that is never read, as in crc_run */
+    uint32_t c = 0;
     const uint8_t *p = b;
     const int n = d->fast_n;
     int k = 0;
@@ -337,22 +354,15 @@ static __attribute__((noinline)) bool crc_ok_fast(stride_dxl_decoder *d, const u
         c = crc_run(c, b, d->fast_at[0]);
         d->fast_crc[0] = (uint16_t)c;
         p = b + d->fast_at[0];
-        const unsigned nw = d->fast_seg >> 2, nt = d->fast_seg & 3u;
+        const size_t nw = d->fast_seg >> 2, nt = d->fast_seg & 3u;
         for (k = 1; k < n; k++) {
-#pragma GCC unroll 1
-            for (unsigned i = 0; i < nw; i++, p += 4) c = crc_word(c, p, t0, t1, t2, t3);
-#pragma GCC unroll 1
-            for (unsigned i = 0; i < nt; i++, p++) c = (c << 8) ^ t0[((c >> 8) ^ *p) & 0xFFu];
+            c = crc_span(c, &p, nw, nt, t0, t1, t2, t3);
             d->fast_crc[k] = (uint16_t)c;
         }
     }
     for (; k <= n; k++) {
-        const uint8_t *end = k < n ? b + d->fast_at[k] : b + total - 2;
-        const uint8_t *end4 = p + ((size_t)(end - p) & ~(size_t)3u);
-#pragma GCC unroll 1
-        for (; p < end4; p += 4) c = crc_word(c, p, t0, t1, t2, t3);
-#pragma GCC unroll 1
-        for (; p < end; p++) c = (c << 8) ^ t0[((c >> 8) ^ *p) & 0xFFu];
+        const size_t len = (size_t)((k < n ? b + d->fast_at[k] : b + total - 2) - p);
+        c = crc_span(c, &p, len >> 2, len & 3u, t0, t1, t2, t3);
         if (k < n) d->fast_crc[k] = (uint16_t)c;
     }
     return (uint16_t)c == stride_dxl_get16(&b[total - 2]);

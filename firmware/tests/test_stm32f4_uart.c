@@ -46,7 +46,7 @@ static int setup(void **state)
     (void)state;
     memset((void *)(uintptr_t)USART1_BASE, 0, 0x20);
     memset(&u, 0, sizeof u);
-    stm32f4_uart_init(&u, USART1_BASE, 37, 84000000u, 4000000u, true);
+    stm32f4_uart_init(&u, USART1_BASE, IRQ_USART1, 84000000u, 4000000u, true);
     USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC; /* transmitter idle */
     return 0;
 }
