@@ -2,7 +2,7 @@
  * code, its registers a block of ordinary memory mapped where USART1 sits on the chip, the
  * interrupt called by hand a byte at a time as the NVIC would. What QEMU cannot show: the
  * receive ring going round, the interrupt lapping a slow reader, the USART's overrun flag,
- * and the transmit ring drained by the TXE interrupt. */
+ * the transmit ring drained by the TXE interrupt, and both at once. */
 #define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -157,6 +157,29 @@ static void test_tx_queued_then_drained_by_interrupt(void **state)
     assert_int_equal(stm32f4_uart_rx_count(&u), 0);
 }
 
+/* A byte landing while the transmit ring waits: that entry only takes the byte (the usual
+ * entry, no transmit work), and the TXE interrupt, still pending, sends the ring on the next
+ * entry. Nothing is lost either way. */
+static void test_rx_entry_leaves_tx_to_the_next(void **state)
+{
+    (void)state;
+    uint8_t msg[12];
+    for (size_t k = 0; k < sizeof msg; k++) msg[k] = (uint8_t)(0x40u + k);
+    USART_SR(USART1_BASE) = 0; /* busy: TXE clear */
+    assert_int_equal(stm32f4_uart_write(&u, msg, sizeof msg), sizeof msg);
+    land(0x77, 0); /* TXE set by now too */
+    assert_true(USART_CR1(USART1_BASE) & USART_CR1_TXEIE);
+    assert_false(stm32f4_uart_tx_done(&u));
+    assert_int_equal(stm32f4_uart_rx_count(&u), 1);
+    stm32f4_uart_irq(&u); /* TXE with TXEIE: pending again at once */
+    assert_int_equal(USART_DR(USART1_BASE), msg[sizeof msg - 1]);
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TXEIE);
+    assert_true(stm32f4_uart_tx_done(&u));
+    uint8_t b = 0;
+    assert_int_equal(stm32f4_uart_read(&u, &b, 1), 1);
+    assert_int_equal(b, 0x77);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -165,6 +188,7 @@ int main(void)
         cmocka_unit_test_setup(test_rx_overrun_flag_counted, setup),
         cmocka_unit_test_setup(test_rx_no_byte_no_change, setup),
         cmocka_unit_test_setup(test_tx_queued_then_drained_by_interrupt, setup),
+        cmocka_unit_test_setup(test_rx_entry_leaves_tx_to_the_next, setup),
     };
     return cmocka_run_group_tests(tests, map_registers, NULL);
 }

@@ -26,6 +26,27 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
 
 void stm32f4_uart_irq(stm32f4_uart *u) { stm32f4_uart_service(u, u->base); }
 
+void stm32f4_uart_service_rest(stm32f4_uart *u, const uint32_t base, const uint32_t sr)
+{
+    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
+        stm32f4_uart_take(u, base);
+        if (sr & USART_SR_ORE) u->rx_overruns++;
+    }
+    if (USART_CR1(base) & USART_CR1_TXEIE) stm32f4_uart_tx_pump(u, base);
+}
+
+void stm32f4_uart_tx_pump(stm32f4_uart *u, const uint32_t base)
+{
+    uint32_t t = u->tx_tail;
+    const uint32_t h = u->tx_head;
+    while (t != h && (USART_SR(base) & USART_SR_TXE)) {
+        USART_DR(base) = u->tx[t];
+        t = (t + 1u) & STM32F4_UART_MASK;
+    }
+    u->tx_tail = t;
+    if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
+}
+
 static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len);
 
 size_t stm32f4_uart_write(stm32f4_uart *u, const uint8_t *data, size_t len)
@@ -61,7 +82,7 @@ static size_t ring_write(stm32f4_uart *u, const uint8_t *data, size_t len)
          * register takes every byte at once, so this call already sends all there.) */
         stm32f4_irq_off();
         USART_CR1(u->base) |= USART_CR1_TXEIE;
-        stm32f4_uart_irq(u);
+        stm32f4_uart_tx_pump(u, u->base);
         stm32f4_irq_on();
     }
     return n;

@@ -36,34 +36,40 @@ bool stm32f4_uart_tx_done(stm32f4_uart *u);
 size_t stm32f4_uart_rx_count(const stm32f4_uart *u);
 void stm32f4_uart_irq(stm32f4_uart *u);
 
+/* The interrupt's rarer work: an overrun, an entry with nothing received, the transmit ring. */
+void stm32f4_uart_service_rest(stm32f4_uart *u, uint32_t base, uint32_t sr);
+/* Move what waits in the transmit ring into the data register while it takes bytes (with
+ * the interrupt masked, or from it). */
+void stm32f4_uart_tx_pump(stm32f4_uart *u, uint32_t base);
+
+/* One received byte into the ring. The ring is never checked for room here: the reader
+ * finds a lap from the free-running indices (stm32f4_uart_read) and counts it. */
+static inline __attribute__((always_inline)) void stm32f4_uart_take(stm32f4_uart *u, const uint32_t base)
+{
+    const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
+    const uint32_t head = u->rx_head;
+    u->rx[head & STM32F4_UART_MASK] = (uint8_t)b;
+    u->rx_head = head + 1u;
+}
+
 /* The interrupt's work, inline so that a handler gets its USART's base as a constant and
  * no call: QEMU hands the servo bus's reply over a byte an interrupt (some 200 a tick), so
- * every instruction here counts 200 times. The indices are volatile (shared with the main
- * loop): this reads and stores each once; the main loop's side copies with memcpy. */
+ * every instruction of the usual entry, a byte received and no overrun, counts 200 times.
+ * That entry takes the byte and returns, without a register saved or the transmit side
+ * looked at: one byte an entry, and a byte that lands meanwhile keeps RXNE set, so the
+ * interrupt is pending again at once (on silicon a tail-chain; at 4 Mbps the next byte is
+ * 2.5 us away, so this is rare). So is a transmit in progress: TXE with TXEIE holds the
+ * interrupt line, and the next entry finds RXNE clear and sends. The indices are volatile
+ * (shared with the main loop): this reads and stores each once; the main loop's side
+ * copies with memcpy. */
 static inline __attribute__((always_inline)) void stm32f4_uart_service(stm32f4_uart *u, const uint32_t base)
 {
     const uint32_t sr = USART_SR(base);
-    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        /* one byte an entry: one that lands meanwhile keeps RXNE set, so the interrupt is
-         * pending again at once (on silicon a tail-chain; at 4 Mbps the next byte is 2.5 us
-         * away, so this is rare). The ring is never checked for room here: the reader
-         * finds a lap from the free-running indices (stm32f4_uart_read) and counts it. */
-        const uint32_t b = USART_DR(base); /* SR then DR also clears an overrun */
-        const uint32_t head = u->rx_head;
-        u->rx[head & STM32F4_UART_MASK] = (uint8_t)b;
-        u->rx_head = head + 1u;
-        if (__builtin_expect((sr & USART_SR_ORE) != 0u, 0)) u->rx_overruns++;
+    if (__builtin_expect((sr & (USART_SR_RXNE | USART_SR_ORE)) == USART_SR_RXNE, 1)) {
+        stm32f4_uart_take(u, base);
+        return;
     }
-    if (USART_CR1(base) & USART_CR1_TXEIE) {
-        uint32_t t = u->tx_tail;
-        const uint32_t h = u->tx_head;
-        while (t != h && (USART_SR(base) & USART_SR_TXE)) {
-            USART_DR(base) = u->tx[t];
-            t = (t + 1u) & STM32F4_UART_MASK;
-        }
-        u->tx_tail = t;
-        if (t == h) USART_CR1(base) &= ~USART_CR1_TXEIE;
-    }
+    stm32f4_uart_service_rest(u, base, sr);
 }
 /* Write with interrupts off, waiting on the register: only for the fault handler. */
 void stm32f4_uart_write_polled(uint32_t base, const uint8_t *data, size_t len);
