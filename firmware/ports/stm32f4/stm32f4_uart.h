@@ -16,6 +16,10 @@
 #define STM32F4_UART_MASK (STM32F4_UART_RING - 1u)
 
 typedef struct {
+    /* the rings first: the interrupt stores a byte at the ring's own address plus the index,
+     * one instruction fewer a byte than an offset into the struct would take */
+    uint8_t rx[STM32F4_UART_RING];
+    uint8_t tx[STM32F4_UART_RING];
     uint32_t base;
     uint32_t baud;
     /* rx_head and rx_tail run free (the byte count so far; the ring index is the low bits):
@@ -25,8 +29,6 @@ typedef struct {
     volatile uint32_t rx_overruns; /* bytes the USART itself lost (its overrun flag): the interrupt's */
     uint32_t rx_lapped;            /* bytes the interrupt overwrote before they were read: the reader's */
     bool half_duplex;              /* drives the direction pin */
-    uint8_t rx[STM32F4_UART_RING];
-    uint8_t tx[STM32F4_UART_RING];
 } stm32f4_uart;
 
 void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex);
