@@ -254,25 +254,32 @@ static void txn_restart(stride_dxl_bus *b)
     b->stats.retries++;
 }
 
-static void status_seen(stride_dxl_bus *b, int i, uint8_t err)
+/* A status packet's ERR byte in its servo's health counts (the Alert bit is the bus's) */
+static inline __attribute__((always_inline)) void status_note(stride_dxl_servo_status *s, uint8_t err)
 {
-    stride_dxl_servo_status *s = &b->servo[i];
     s->replies++;
     s->last_error = err;
     if (err & 0x7Fu)
         s->error_replies++;
+}
+
+static void status_seen(stride_dxl_bus *b, int i, uint8_t err)
+{
+    status_note(&b->servo[i], err);
     if (err & STRIDE_DXL_ALERT)
         b->alert_mask |= BIT(i);
 }
 
 static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data, uint16_t n);
 
-static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
+/* One servo's feedback block d into its status, as of stamp (full: current, velocity and
+ * position; else position alone, and qd, current, load stay NaN from boot). What is the same
+ * for every servo comes in as arguments: the fast read's loop works it out once. */
+static inline __attribute__((always_inline)) void feedback_into(stride_dxl_servo_status *s,
+                                                                const stride_dxl_servo_config *c,
+                                                                const stride_dxl_model_info *m, const uint8_t *d,
+                                                                bool full, uint32_t stamp)
 {
-    const stride_dxl_servo_config *c = &b->cfg.servo[i];
-    const stride_dxl_model_info *m = b->model[i];
-    stride_dxl_servo_status *s = &b->servo[i];
-    const bool full = !position_only(&b->cfg); /* position alone: qd, current, load stay NaN (boot) */
     const int32_t pos = (int32_t)stride_dxl_get32(&d[full ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u]);
     s->raw_position = pos;
     s->q = ticks_to_joint(c, pos);
@@ -289,8 +296,13 @@ static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, in
             s->load = (float)cur * STRIDE_DXL_LOAD_PER_COUNT * dir;
         }
     }
-    s->stamp_us = b->rx_stamp;
+    s->stamp_us = stamp;
     s->valid = true;
+}
+
+static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
+{
+    feedback_into(&b->servo[i], &b->cfg.servo[i], b->model[i], d, !position_only(&b->cfg), b->rx_stamp);
     b->cycle_got |= BIT(i);
 }
 
@@ -314,6 +326,65 @@ static inline __attribute__((always_inline)) bool cycle_read_part(stride_dxl_bus
     return true;
 }
 
+/* The parts of a fast read's reply, from q (the first part's ID; its ERR is err), each as
+ * status_seen and cycle_read_part take a reply, in order, until one is not the servo's
+ * (its ID, then its CRC; the last one's is the packet's). It runs for every servo every
+ * tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts has
+ * one for each), what is the same for every servo is read once, and the rare counts (an
+ * alert, a stale reply) go straight to the bus, which leaves registers for the rest. */
+static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *b, const uint8_t *restrict q,
+                                                                uint8_t err, const bool seq, const bool full)
+{
+    stride_dxl_txn *t = &b->txn;
+    const int n = t->n_expect;
+    const uint16_t need = stride_dxl_read_len(&b->cfg);
+    const uint8_t tag = b->seq;
+    const uint32_t stamp = b->rx_stamp;
+    uint32_t got = t->got_mask, seen = b->cycle_got;
+    for (int k = 0; k < n; k++) {
+        const int i = t->expect[k];
+        const uint16_t len = t->expect_len[k];
+        const bool last = k + 1 == n;
+        if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != b->dec.fast_crc[k]))
+            break;
+        stride_dxl_servo_status *s = &b->servo[i];
+        status_note(s, err);
+        if (err & STRIDE_DXL_ALERT)
+            b->alert_mask |= BIT(i);
+        if ((err & 0x7Fu) || len < need) { /* an error reply, or too short: nothing to take */
+            got |= BIT(k);
+        } else if (seq && q[1] != tag) { /* the tag first, then the feedback */
+            b->stats.stale_replies++;
+        } else {
+            feedback_into(s, &b->cfg.servo[i], b->model[i], &q[seq ? 2 : 1], full, stamp);
+            seen |= BIT(i);
+            got |= BIT(k);
+        }
+        if (!last)
+            err = q[3 + len];
+        q += 4 + len;
+    }
+    t->got_mask = got;
+    b->cycle_got = seen;
+}
+
+/* Out of line: a loop of its own registers, where inside txn_poll it spilled them. */
+static __attribute__((noinline)) void fast_parts(stride_dxl_bus *b, const uint8_t *q, uint8_t err)
+{
+    const bool full = !position_only(&b->cfg);
+    if (b->cfg.sequence_check) {
+        if (full)
+            fast_parts_as(b, q, err, true, true);
+        else
+            fast_parts_as(b, q, err, true, false);
+    } else {
+        if (full)
+            fast_parts_as(b, q, err, false, true);
+        else
+            fast_parts_as(b, q, err, false, false);
+    }
+}
+
 static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
 {
     stride_dxl_txn *t = &b->txn;
@@ -335,26 +406,8 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
          * one's is the packet's) and goes straight to the feedback, no list of parts
          * between: this runs for every servo every tick. */
         if (b->job == STRIDE_DXL_JOB_CYCLE && b->step != C_HW && b->dec.fast_have &&
-            (size_t)p->n_params + 11u == b->dec.fast_total) {
-            const uint8_t *q = p->params; /* this part's ID; its ERR is err */
-            uint8_t err = p->error;
-            const int n = t->n_expect;
-            uint32_t got = t->got_mask;
-            for (int k = 0; k < n; k++) {
-                const int i = t->expect[k];
-                const uint16_t len = t->expect_len[k];
-                const bool last = k + 1 == n;
-                if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != b->dec.fast_crc[k]))
-                    break;
-                status_seen(b, i, err);
-                if (cycle_read_part(b, i, err & 0x7Fu, &q[1], len))
-                    got |= BIT(k);
-                if (!last)
-                    err = q[3 + len];
-                q += 4 + len;
-            }
-            t->got_mask = got;
-        }
+            (size_t)p->n_params + 11u == b->dec.fast_total)
+            fast_parts(b, p->params, p->error);
         if (t->got_mask != LOW_BITS(t->n_expect))
             t->failed = true;
         t->phase = PH_DONE;
@@ -468,14 +521,16 @@ static bool txn_poll(stride_dxl_bus *b)
             b->stats.crc_errors += crc;
             if (t->failed && crc == 0)
                 b->stats.timeouts++;
-            /* a checksum failure is the fault of the servos that did not get through */
-            for (int k = 0; k < t->n_expect; k++)
-                if (!(t->got_mask & BIT(k))) {
-                    if (crc)
-                        b->servo[t->expect[k]].crc_errors++;
-                    else
-                        b->servo[t->expect[k]].timeouts++;
-                }
+            /* a checksum failure is the fault of the servos that did not get through (none,
+             * as a rule: then not one bit of the mask is looked at) */
+            if (t->got_mask != LOW_BITS(t->n_expect))
+                for (int k = 0; k < t->n_expect; k++)
+                    if (!(t->got_mask & BIT(k))) {
+                        if (crc)
+                            b->servo[t->expect[k]].crc_errors++;
+                        else
+                            b->servo[t->expect[k]].timeouts++;
+                    }
         }
     }
     return t->phase == PH_DONE;
