@@ -179,11 +179,21 @@ static inline __attribute__((always_inline)) uint32_t crc_run(uint32_t c, const 
 
 uint16_t stride_dxl_crc16(uint16_t crc, const uint8_t *data, size_t n) { return (uint16_t)crc_run(crc, data, n); }
 
-/* Whether a 0xFD byte is among data[0..n): stuffing can only follow one. A word at a time
- * (the per-tick SYNC_WRITE has some 130 parameter bytes): a byte of w ^ 0xFDFDFDFD is
- * zero exactly where w has 0xFD, and (x - 0x01..) & ~x & 0x80.. is non-zero exactly when
- * a byte of x is zero. */
-static bool has_fd(const uint8_t *data, size_t n)
+/* Whether the 0xFD at data[i] ends FF FF FD (the bytes before data[0]: the instruction) */
+static bool stuffed_at(uint8_t inst, const uint8_t *data, size_t i)
+{
+    if (i == 0) return false; /* only the instruction byte before it */
+    return data[i - 1] == 0xFF && (i >= 2 ? data[i - 2] : inst) == 0xFF;
+}
+
+/* Whether the instruction byte and data[0..n) hold FF FF FD, the pattern stuffing breaks up
+ * (the stuffed area is the instruction and its parameters). Only a 0xFD can end one, so a
+ * word at a time first (the per-tick SYNC_WRITE has some 130 parameter bytes): a byte of
+ * w ^ 0xFDFDFDFD is zero exactly where w has 0xFD, and (x - 0x01..) & ~x & 0x80.. is
+ * non-zero exactly when a byte of x is zero; then a word with a 0xFD a byte at a time. A
+ * lone 0xFD is common (a goal's low byte, the cycle's tag: about one tick in eight), the
+ * pattern is not, so the usual packet is one copy. */
+static bool needs_stuffing(uint8_t inst, const uint8_t *data, size_t n)
 {
     size_t i = 0;
     for (; i + 4 <= n; i += 4) {
@@ -191,10 +201,12 @@ static bool has_fd(const uint8_t *data, size_t n)
         memcpy(&w, &data[i], 4);
         w ^= 0xFDFDFDFDu;
         if ((w - 0x01010101u) & ~w & 0x80808080u)
-            return true;
+            for (size_t j = i; j < i + 4; j++)
+                if (data[j] == 0xFD && stuffed_at(inst, data, j))
+                    return true;
     }
     for (; i < n; i++)
-        if (data[i] == 0xFD)
+        if (data[i] == 0xFD && stuffed_at(inst, data, i))
             return true;
     return false;
 }
@@ -207,7 +219,7 @@ size_t stride_dxl_encode(uint8_t *out, size_t cap, uint8_t id, uint8_t inst, con
     out[4] = id;
     size_t k = STRIDE_DXL_HEADER_LEN;
     out[k++] = inst;
-    if (!has_fd(params, n)) { /* nothing to stuff (the usual case): one copy */
+    if (!needs_stuffing(inst, params, n)) { /* nothing to stuff (the usual case): one copy */
         if (n)
             memcpy(&out[k], params, n);
         k += n;

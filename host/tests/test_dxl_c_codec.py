@@ -104,6 +104,16 @@ def test_encoders_agree(lib, dxl_id, inst, params):
     assert c_encode(lib, dxl_id, inst, params) == P.instruction(dxl_id, inst, params)
 
 
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(st.integers(0, 0xFE), st.sampled_from([int(x) for x in P.Inst if x != P.Inst.STATUS]),
+       st.lists(st.sampled_from([0xFF, 0xFD, 0x00, 0x01]), max_size=40).map(bytes))
+def test_encoders_agree_where_stuffing_is_likely(lib, dxl_id, inst, params):
+    """Parameters of FF, FD and little else: FF FF FD at every place (across the C encoder's
+    four-byte steps, straight after the instruction, twice running) and lone FDs that need
+    no stuffing, both sides of its quick path."""
+    assert c_encode(lib, dxl_id, inst, params) == P.instruction(dxl_id, inst, params)
+
+
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(st.integers(0, 252), st.integers(0, 255), st.binary(max_size=40)), min_size=1, max_size=4),
        st.binary(max_size=30), st.integers(0, 2**32 - 1))
