@@ -196,16 +196,14 @@ static void send_servo(stride_app *a, int i)
 static void watch_bus(stride_app *a)
 {
     if (!a->have_bus) return;
-    /* a servo that has just faulted is reported at once (which one and why), not at rate_servo */
-    for (int i = 0; i < a->bus.cfg.n_servos; i++) {
-        uint32_t bit = 1u << i;
-        if (a->bus.servo[i].fault && !(a->servo_fault_seen & bit)) {
-            a->servo_fault_seen |= bit;
-            send_servo(a, i);
-        } else if (!a->bus.servo[i].fault) {
-            a->servo_fault_seen &= ~bit;
-        }
-    }
+    /* a servo that has just faulted is reported at once (which one and why), not at rate_servo;
+     * the faulted ones as a mask first: the usual tick has none new, and looks no further */
+    uint32_t faulted = 0;
+    for (int i = 0; i < a->bus.cfg.n_servos; i++) faulted |= (uint32_t)(a->bus.servo[i].fault != 0) << i;
+    const uint32_t fresh = faulted & ~a->servo_fault_seen;
+    a->servo_fault_seen = faulted;
+    for (int i = 0; i < a->bus.cfg.n_servos && (fresh >> i); i++)
+        if (fresh & (1u << i)) send_servo(a, i);
     stride_dxl_state st = stride_dxl_get_state(&a->bus);
     if (st == STRIDE_DXL_READY) stride_ctl_bus_ready(&a->ctl);
     stride_controller *c = &a->ctl;
