@@ -315,25 +315,34 @@ void stride_dxl_decoder_expect_fast(stride_dxl_decoder *d, const uint16_t *lengt
     d->fast_seg = 0;
     if (n == 0 || n > STRIDE_DXL_MAX_PARTS)
         return;
-    /* header, INST, then ERR ID data CRC per servo: servo k's CRC follows its data */
-    size_t at = 9; /* the first servo's ID */
-    for (size_t k = 0; k < n; k++) {
-        at += 1u + lengths[k];
-        if (k + 1 < n)
-            d->fast_at[k] = (uint16_t)at;
-        at += 2u + 1u; /* CRC, the next ERR */
+    /* header, INST, then ERR ID data CRC per servo: servo k's CRC follows its data; from one
+     * check point to the next, CRC, ERR, ID and the next servo's data */
+    size_t same = 1;
+    while (same < n && lengths[same] == lengths[0]) same++;
+    const size_t seg = 4u + lengths[0];
+    size_t total;
+    if (same == n && seg <= 255u) {
+        /* one length for all (a fast sync read's): crc_ok_fast needs only the first check
+         * point, and the spacing */
+        total = 8u + n * seg;
+        d->fast_at[0] = (uint16_t)(10u + lengths[0]);
+        d->fast_seg = (uint8_t)seg;
+    } else {
+        size_t at = 9; /* the first servo's ID */
+        for (size_t k = 0; k < n; k++) {
+            at += 1u + lengths[k];
+            if (k + 1 < n)
+                d->fast_at[k] = (uint16_t)at;
+            at += 2u + 1u; /* CRC, the next ERR */
+        }
+        total = at - 1u; /* no ERR after the last CRC */
     }
-    size_t total = at - 1u; /* no ERR after the last CRC */
-    if (total > STRIDE_DXL_RX_BUF)
+    if (total > STRIDE_DXL_RX_BUF) {
+        d->fast_seg = 0;
         return;
+    }
     d->fast_total = (uint16_t)total;
     d->fast_n = (uint8_t)(n - 1u);
-    /* from one check point to the next: CRC, ERR, ID and the next servo's data */
-    size_t seg = 4u + lengths[0];
-    for (size_t k = 1; k < n; k++)
-        if (lengths[k] != lengths[0])
-            seg = 0;
-    d->fast_seg = seg <= 255u ? (uint8_t)seg : 0u;
 }
 
 /* The CRC on over nw words and nt bytes from *pp, which moves past them: plain loops */

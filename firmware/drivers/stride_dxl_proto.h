@@ -78,7 +78,8 @@ typedef struct {
     uint8_t fast_have;     /* the packet just returned is that reply: fast_crc holds its values */
     uint8_t fast_seg;      /* the check points' spacing when it is one (every servo reads one
                             * length, as a fast sync read's do); 0: they differ */
-    uint16_t fast_at[STRIDE_DXL_MAX_PARTS];  /* packet offsets of the servos' CRCs but the last */
+    uint16_t fast_at[STRIDE_DXL_MAX_PARTS];  /* packet offsets of the servos' CRCs but the last
+                                              * (with fast_seg, only the first is set) */
     uint16_t fast_crc[STRIDE_DXL_MAX_PARTS]; /* running CRC over the bytes before each */
     uint32_t crc_errors;   /* packets dropped for a bad CRC */
     uint32_t discarded;    /* bytes skipped while hunting for a header */
