@@ -300,37 +300,43 @@ static inline __attribute__((always_inline)) void feedback_into(stride_dxl_servo
     s->valid = true;
 }
 
-static inline __attribute__((always_inline)) void feedback(stride_dxl_bus *b, int i, const uint8_t *d)
+/* What a reply part of the cycle's feedback read gives (e: its ERR byte less the alert bit;
+ * data, n: its data; the rest the same for every servo of the read): PART_TAKEN, its
+ * feedback into s; PART_EMPTY, nothing to take (an error reply, or too short); PART_STALE,
+ * refused: its tag is another cycle's (counted). */
+enum { PART_STALE = -1, PART_EMPTY = 0, PART_TAKEN = 1 };
+static inline __attribute__((always_inline)) int read_part(stride_dxl_bus *b, stride_dxl_servo_status *s,
+                                                           const stride_dxl_servo_config *c,
+                                                           const stride_dxl_model_info *m, uint8_t e,
+                                                           const uint8_t *data, uint16_t n, bool seq, bool full,
+                                                           uint16_t need, uint8_t tag, uint32_t stamp)
 {
-    feedback_into(&b->servo[i], &b->cfg.servo[i], b->model[i], d, !position_only(&b->cfg), b->rx_stamp);
-    b->cycle_got |= BIT(i);
+    if (e || n < need)
+        return PART_EMPTY;
+    if (seq && data[0] != tag) { /* the tag first, then the feedback */
+        b->stats.stale_replies++;
+        return PART_STALE;
+    }
+    feedback_into(s, c, m, &data[seq ? 1 : 0], full, stamp);
+    return PART_TAKEN;
 }
 
-/* Servo i's part of the cycle's feedback read (e: its ERR byte less the alert bit): its
- * feedback, or false when the tag shows the reply stale. Inline: the fast read's loop in
- * txn_packet runs it for every servo every tick. */
-static inline __attribute__((always_inline)) bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e,
-                                                                  const uint8_t *data, uint16_t n)
+/* Servo i's part of the cycle's feedback read, from its own reply: false when the tag shows
+ * it stale. */
+static bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e, const uint8_t *data, uint16_t n)
 {
-    if (e || n < stride_dxl_read_len(&b->cfg)) /* an error reply, or too short: nothing to take */
-        return true;
-    if (!b->cfg.sequence_check) {
-        feedback(b, i, data);
-        return true;
-    }
-    if (data[0] != b->seq) { /* the tag first, then the feedback */
-        b->stats.stale_replies++;
-        return false;
-    }
-    feedback(b, i, &data[1]);
-    return true;
+    const int r = read_part(b, &b->servo[i], &b->cfg.servo[i], b->model[i], e, data, n, b->cfg.sequence_check,
+                            !position_only(&b->cfg), stride_dxl_read_len(&b->cfg), b->seq, b->rx_stamp);
+    if (r == PART_TAKEN)
+        b->cycle_got |= BIT(i);
+    return r != PART_STALE;
 }
 
 /* The parts of a fast read's reply, from q (the first part's ID; its ERR is err), each as
- * status_seen and cycle_read_part take a reply, in order, until one is not the servo's
- * (its ID, then its CRC; the last one's is the packet's). It runs for every servo every
- * tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts has
- * one for each), what is the same for every servo is read once, and the rare counts (an
+ * status_seen and cycle_read_part take a reply (read_part), in order, until one is not the
+ * servo's (its ID, then its CRC; the last one's is the packet's). It runs for every servo
+ * every tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts
+ * has one for each), what is the same for every servo is read once, and the rare counts (an
  * alert, a stale reply) go straight to the bus, which leaves registers for the rest. */
 static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *b, const uint8_t *restrict q,
                                                                 uint8_t err, const bool seq, const bool full)
@@ -351,15 +357,12 @@ static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *
         status_note(s, err);
         if (err & STRIDE_DXL_ALERT)
             b->alert_mask |= BIT(i);
-        if ((err & 0x7Fu) || len < need) { /* an error reply, or too short: nothing to take */
-            got |= BIT(k);
-        } else if (seq && q[1] != tag) { /* the tag first, then the feedback */
-            b->stats.stale_replies++;
-        } else {
-            feedback_into(s, &b->cfg.servo[i], b->model[i], &q[seq ? 2 : 1], full, stamp);
+        const int r = read_part(b, s, &b->cfg.servo[i], b->model[i], err & 0x7Fu, &q[1], len, seq, full, need, tag,
+                                stamp);
+        if (r == PART_TAKEN)
             seen |= BIT(i);
+        if (r != PART_STALE)
             got |= BIT(k);
-        }
         if (!last)
             err = q[3 + len];
         q += 4 + len;

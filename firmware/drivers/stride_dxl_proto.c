@@ -360,27 +360,24 @@ static inline __attribute__((always_inline)) uint32_t crc_span(uint32_t c, const
 }
 
 /* The check points 1 .. n-1 of segments of NW words and NT bytes each, from *pp: with NW
- * and NT constants (the usual layouts below) each segment is straight-line code, no loop
- * set up per segment. */
+ * and NT constants (the usual layouts below) the compiler lays each segment out for its
+ * counts, with nothing worked out per segment at run time. */
 static inline __attribute__((always_inline)) uint32_t crc_segments(stride_dxl_decoder *d, uint32_t c,
                                                                    const uint8_t **pp, int n, const size_t NW,
                                                                    const size_t NT)
 {
     const uint16_t *t0 = crc_t[0], *t1 = crc_t[1], *t2 = crc_t[2], *t3 = crc_t[3];
-    const uint8_t *p = *pp;
     for (int k = 1; k < n; k++) {
-        for (size_t i = 0; i < NW; i++, p += 4) c = crc_word(c, p, t0, t1, t2, t3);
-        for (size_t i = 0; i < NT; i++, p++) c = crc_byte(c, *p, t0);
+        c = crc_span(c, pp, NW, NT, t0, t1, t2, t3);
         d->fast_crc[k] = (uint16_t)c;
     }
-    *pp = p;
     return c;
 }
 
 /* crc_ok for the expected fast reply: the same check in segments, keeping the running CRC
  * at each servo's check point. The segments are short (a servo's CRC, ERR, ID and data:
  * some 9 bytes), so a segment's set-up matters as much as its words: when they are all one
- * length (fast_seg), the driver's usual lengths run as straight-line segments, any other
+ * length (fast_seg), the driver's usual lengths run with their counts constants, any other
  * one with its words and tail bytes counted once for all of them, in plain loops
  * (unrolled, their set-up cost more than a segment's two words). */
 static __attribute__((noinline)) bool crc_ok_fast(stride_dxl_decoder *d, const uint8_t *b, size_t total)
@@ -401,11 +398,7 @@ static __attribute__((noinline)) bool crc_ok_fast(stride_dxl_decoder *d, const u
         case 9u: c = crc_segments(d, c, &p, n, 2, 1); break;
         case 14u: c = crc_segments(d, c, &p, n, 3, 2); break;
         case 15u: c = crc_segments(d, c, &p, n, 3, 3); break;
-        default:
-            for (k = 1; k < n; k++) {
-                c = crc_span(c, &p, d->fast_seg >> 2, d->fast_seg & 3u, t0, t1, t2, t3);
-                d->fast_crc[k] = (uint16_t)c;
-            }
+        default: c = crc_segments(d, c, &p, n, d->fast_seg >> 2, d->fast_seg & 3u);
         }
         k = n;
     }

@@ -304,7 +304,7 @@ static void test_fast_reply_running_crcs(void **s)
     for (size_t n = 1; n <= 12; n++) {
         for (int mixed = 0; mixed < 2; mixed++) {
             /* 0 to 12 bytes of data: the driver's reads (4 and 10, 5 and 11 with the tag) run
-             * as straight-line segments, the other lengths through the general loops */
+             * with their counts constants, the other lengths through the general loops */
             for (uint16_t l0 = 0; l0 <= 12; l0++) {
                 for (size_t i = 0; i < n; i++) len[i] = mixed ? (uint16_t)((l0 + 3u * i) % 13u) : l0;
                 const size_t total = fast_reply_of(out, len, n, (uint8_t)(n + l0));

@@ -40,22 +40,12 @@ __attribute__((noreturn)) void stm32f4_reset(void);
 /* Interrupts masked and unmasked (PRIMASK). A host build of the port's ring code (its unit
  * test, firmware/tests/test_stm32f4_uart.c) has no interrupts: there only the compiler
  * barrier remains. */
-static inline void stm32f4_irq_off(void)
-{
 #if defined(__arm__)
-    __asm volatile("cpsid i" ::: "memory");
+#define STM32F4_PRIMASK_ASM(insn) __asm volatile(insn ::: "memory")
 #else
-    __asm volatile("" ::: "memory");
+#define STM32F4_PRIMASK_ASM(insn) __asm volatile("" ::: "memory")
 #endif
-}
-
-static inline void stm32f4_irq_on(void)
-{
-#if defined(__arm__)
-    __asm volatile("cpsie i" ::: "memory");
-#else
-    __asm volatile("" ::: "memory");
-#endif
-}
+static inline void stm32f4_irq_off(void) { STM32F4_PRIMASK_ASM("cpsid i"); }
+static inline void stm32f4_irq_on(void) { STM32F4_PRIMASK_ASM("cpsie i"); }
 
 #endif
