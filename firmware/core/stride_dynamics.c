@@ -134,38 +134,25 @@ static inline v3 joint_axis(const stride_mat3 *R, const stride_joint *jt)
 
 /* The rotation from a parent body's axes to its child's. For the usual joint (an origin
  * without rotation, a coordinate axis) it is the joint's own rotation, a plane rotation by
- * (c, s) read off the two bodies' world rotations: a vector moves across it in 6 flops.
- * Otherwise a vector goes through world axes with the two bodies' rotations. */
+ * (c, s) = (cos q, sin q) as the kinematics turned it (stride_kin.qcs): a vector moves
+ * across it in 6 flops. Otherwise a vector goes through world axes with the two bodies'
+ * rotations. */
 typedef struct {
     uint8_t kind; /* STRIDE_AXIS_X/Y/Z: plane rotation about that axis; else through world */
     float c, s;
     const stride_mat3 *Rp, *Ri;
 } rel_rot;
 
-static inline void rel_of(rel_rot *t, const stride_joint *jt, const stride_mat3 *Rp, const stride_mat3 *Ri)
+static inline void rel_of(rel_rot *t, const stride_joint *jt, const float cs[2], const stride_mat3 *Rp,
+                          const stride_mat3 *Ri)
 {
-    const float *p = Rp->m, *i = Ri->m;
     t->Rp = Rp;
     t->Ri = Ri;
     const uint8_t ak = jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis);
     const int plain = jt->origin_plain ? jt->origin_plain == 1 : stride_unit_diagonal(&jt->origin.R);
     t->kind = plain ? ak : STRIDE_AXIS_OTHER;
-    /* R_i = R_p Rot(q): a column of R_i is c (one column of R_p) + s (the next) */
-    switch (t->kind) {
-    case STRIDE_AXIS_X:
-        t->c = p[1] * i[1] + p[4] * i[4] + p[7] * i[7];
-        t->s = p[2] * i[1] + p[5] * i[4] + p[8] * i[7];
-        break;
-    case STRIDE_AXIS_Y:
-        t->c = p[2] * i[2] + p[5] * i[5] + p[8] * i[8];
-        t->s = p[0] * i[2] + p[3] * i[5] + p[6] * i[8];
-        break;
-    case STRIDE_AXIS_Z:
-        t->c = p[0] * i[0] + p[3] * i[3] + p[6] * i[6];
-        t->s = p[1] * i[0] + p[4] * i[3] + p[7] * i[6];
-        break;
-    default: t->c = 1.0f; t->s = 0.0f;
-    }
+    t->c = cs[0];
+    t->s = cs[1];
 }
 
 /* 3-vectors as three scalars v##x, v##y, v##z: the passes below keep every vector in
@@ -343,7 +330,7 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
         const stride_joint *jt = &m->joints[j];
         dyn->axis[j] = joint_axis(&kin->body[i].R, jt);
         dyn->r[i] = vsub(kin->body[i].p, p0);
-        rel_of(&rel[j], jt, &kin->body[jt->parent].R, &kin->body[i].R);
+        rel_of(&rel[j], jt, kin->qcs[j], &kin->body[jt->parent].R, &kin->body[i].R);
     }
     dyn->r[0] = stride_v3(0.0f, 0.0f, 0.0f);
     if (nb > 0) { /* the root: its motion is the base's, in its own axes */

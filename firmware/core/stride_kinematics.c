@@ -40,7 +40,7 @@ static __attribute__((noinline)) void rotate_other(float *R, const float *A, str
 static inline __attribute__((always_inline)) void child_pose_from(const float *pr, const float *A,
                                                                   const stride_pose *P, const stride_joint *j,
                                                                   float q, int kind, stride_pose *restrict B,
-                                                                  int general)
+                                                                  int general, float *cs)
 {
     const float ox = j->origin.p.x, oy = j->origin.p.y, oz = j->origin.p.z;
     B->p.x = pr[0] * ox + pr[1] * oy + pr[2] * oz + P->p.x;
@@ -48,6 +48,10 @@ static inline __attribute__((always_inline)) void child_pose_from(const float *p
     B->p.z = pr[6] * ox + pr[7] * oy + pr[8] * oz + P->p.z;
     float s, c;
     stride_sincosf(q, &s, &c);
+    if (cs) {
+        cs[0] = c;
+        cs[1] = s;
+    }
     float *R = B->R.m;
     switch (kind) {
     case STRIDE_AXIS_X: rotate_cols(R, A, c, s, 1, 2); break;
@@ -63,7 +67,7 @@ static inline __attribute__((always_inline)) void child_pose_from(const float *p
 /* A joint whose origin is rotated (A = pr times that rotation) or whose axis is off the
  * coordinate axes: out of line, rare. */
 static __attribute__((noinline)) void child_pose_general(const stride_pose *P, const stride_joint *j, float q,
-                                                         stride_pose *B, int plain, int kind)
+                                                         stride_pose *B, int plain, int kind, float *cs)
 {
     const float *pr = P->R.m, *o = j->origin.R.m;
     float Ab[9];
@@ -74,7 +78,7 @@ static __attribute__((noinline)) void child_pose_general(const stride_pose *P, c
                 Ab[3 * r + c] = pr[3 * r] * o[c] + pr[3 * r + 1] * o[3 + c] + pr[3 * r + 2] * o[6 + c];
         A = Ab;
     }
-    child_pose_from(pr, A, P, j, q, kind, B, 1);
+    child_pose_from(pr, A, P, j, q, kind, B, 1, cs);
 }
 
 /* World pose of a joint's child: parent * origin * Rot(axis, q). It runs for every joint
@@ -86,25 +90,26 @@ static __attribute__((noinline)) void child_pose_general(const stride_pose *P, c
  * joint carries none of their temporaries. */
 static inline __attribute__((always_inline)) void child_pose(const stride_pose *restrict P,
                                                              const stride_joint *restrict j, float q,
-                                                             stride_pose *restrict B)
+                                                             stride_pose *restrict B, float *cs)
 {
     const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
     const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
     if (!plain || kind == STRIDE_AXIS_OTHER) {
-        child_pose_general(P, j, q, B, plain, kind);
+        child_pose_general(P, j, q, B, plain, kind, cs);
         return;
     }
     /* the parent's rotation read once, into registers: B is another pose */
     const float *pm = P->R.m;
     const float pr[9] = {pm[0], pm[1], pm[2], pm[3], pm[4], pm[5], pm[6], pm[7], pm[8]};
-    child_pose_from(pr, pr, P, j, q, kind, B, 0);
+    child_pose_from(pr, pr, P, j, q, kind, B, 0, cs);
 }
 
 void stride_kin_forward(const stride_model *m, stride_kin *kin)
 {
     kin->body[0] = kin->base;
+    /* each joint's cos and sin kept: the dynamics' plane rotations are the same ones */
     for (int j = 0; j < m->n_joints; j++)
-        child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1]);
+        child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1], kin->qcs[j]);
     for (int s = 0; s < 2; s++) kin->sole[s] = stride_kin_sole(m, kin, s);
 }
 
@@ -149,7 +154,7 @@ static stride_pose leg_chain(const stride_model *m, int side, const float q[STRI
     stride_pose T = stride_pose_identity(), B;
     for (int k = 0; k < STRIDE_LEG_DOF; k++) {
         const stride_joint *j = &m->joints[m->leg[side][k]];
-        child_pose(&T, j, q[k], &B);
+        child_pose(&T, j, q[k], &B, NULL);
         T = B;
         if (axis) {
             axis[k] = stride_m3_apply(&T.R, j->axis);

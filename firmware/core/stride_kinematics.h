@@ -10,6 +10,7 @@ typedef struct {
     stride_pose base;                       /* root body in the world */
     float q[STRIDE_MAX_JOINTS];             /* joint positions, rad */
     stride_pose body[STRIDE_MAX_BODIES];    /* world pose of every body frame */
+    float qcs[STRIDE_MAX_JOINTS][2];        /* cos q, sin q of each joint (the dynamics' plane rotations) */
     stride_pose sole[2];                    /* world pose of each sole frame (stride_kin_sole), left first */
     stride_vec3 com;                        /* whole-body centre of mass, world */
     float mass;                             /* total mass, kg */
