@@ -211,10 +211,12 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
     float sa = clampf(sa_raw, -1.0f, 1.0f);
     /* nothing clamped or degenerate: the closed form is the exact answer for an ideal leg */
     *clean = ck == ck_raw && sa == sa_raw && ryz > 1e-9f;
-    float ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa)), alpha = stride_atan2f(sa, ca); /* asin(sa), ca >= 0 */
-    float ankle_pitch = -stride_atan2f(r.x, b * ryz) - alpha;
+    /* ankle_pitch = -(atan2(r.x, b ryz) + asin(sa)), up to 2 pi: one atan2 of its cosine
+     * and sine, which the hip needs anyway */
+    float ca = sqrtf(stride_maxf(0.0f, 1.0f - sa * sa));     /* of asin(sa), ca >= 0 */
     float bc = b * ryz / C, bs = r.x / C;                     /* of atan2(r.x, b ryz): |r| = C */
     float pc = bc * ca - bs * sa, ps = -(bs * ca + bc * sa);  /* of ankle_pitch */
+    float ankle_pitch = stride_atan2f(ps, pc);
     float tc = kc * pc - ks * ps, ts = ks * pc + kc * ps;     /* of knee + ankle_pitch */
     /* hip rotation: R_hip = R_foot * Rx(roll)^T * Ry(knee + pitch)^T = Rz(y) Rx(r) Ry(p).
      * The Euler angles read five of its entries: R's middle column is that of
@@ -235,7 +237,12 @@ static int ik_seed(const stride_model *m, int side, const stride_pose *sole, int
         hp += STRIDE_PI;
     }
     float ideal[STRIDE_LEG_DOF] = {hy, hr, hp, knee, ankle_pitch, ankle_roll};
-    for (int k = 0; k < STRIDE_LEG_DOF; k++) q[k] = wrap(g->axis_sign[k] * ideal[k]);
+    /* an atan2 is inside [-pi, pi] already, and so is its negative: only the knee's offset
+     * angle and the other Euler solution's shifted ones need wrapping */
+    for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+        const float a = g->axis_sign[k] * ideal[k];
+        q[k] = (branch & 2) || k == STRIDE_KNEE ? wrap(a) : a;
+    }
     return 1;
 }
 
