@@ -206,6 +206,20 @@ static void unreachable_reported(void **state)
     for (int k = 0; k < 6; k++) assert_true(out[k] == 9.0f);
     T.p.x = NAN;
     assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &T, out), STRIDE_IK_BAD_INPUT);
+    /* any one of the twelve entries not finite (NaN, +inf or -inf), on a reachable target:
+     * refused as bad input, nothing written */
+    const stride_pose good = stride_leg_fk(&m, STRIDE_LEFT, (float[6]){0.0f, 0.0f, -0.4f, 0.8f, -0.4f, 0.0f});
+    const float bad[3] = {NAN, INFINITY, -INFINITY};
+    for (int e = 0; e < 12; e++)
+        for (int b = 0; b < 3; b++) {
+            stride_pose P = good;
+            float *entry = e < 9 ? &P.R.m[e] : (e == 9 ? &P.p.x : (e == 10 ? &P.p.y : &P.p.z));
+            *entry = bad[b];
+            assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &P, out), STRIDE_IK_BAD_INPUT);
+            for (int k = 0; k < 6; k++) assert_true(out[k] == 9.0f);
+        }
+    assert_int_equal(stride_leg_ik(&m, STRIDE_LEFT, &good, out), STRIDE_IK_OK);
+    for (int k = 0; k < 6; k++) out[k] = 9.0f;
     /* foot yawed far beyond the hip yaw range: a solution exists only past the limit */
     float q_yaw[6] = {0.0f, 0.0f, -0.4f, 0.8f, -0.4f, 0.0f};
     stride_pose Y = stride_leg_fk(&m, STRIDE_LEFT, q_yaw);
