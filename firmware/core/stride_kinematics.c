@@ -317,15 +317,17 @@ static int ik_polish(const stride_model *m, int side, const stride_pose *sole, f
 }
 
 /* 1 when every angle (wrapped) lies inside its joint's limits; clamps rounding slack and
- * counts in *clamped the angles that moved. */
-static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF], int *clamped)
+ * counts in *clamped the angles that moved. in_pi (a constant where inlined): the leg's
+ * limits lie inside [-pi, pi], so an angle inside them is a wrapped one already. */
+static inline __attribute__((always_inline)) int limits_met(const stride_model *m, int side,
+                                                            float q[STRIDE_LEG_DOF], int *clamped, int in_pi)
 {
     int n = 0;
     for (int k = 0; k < STRIDE_LEG_DOF; k++) {
         const stride_joint *j = &m->joints[m->leg[side][k]];
         /* the usual angle, already wrapped and inside the limits: nothing to do (what the
-         * steps below would find, in four comparisons) */
-        if (q[k] >= j->lower && q[k] <= j->upper && q[k] <= STRIDE_PI && q[k] >= -STRIDE_PI) continue;
+         * steps below would find, in two comparisons or four) */
+        if (q[k] >= j->lower && q[k] <= j->upper && (in_pi || (q[k] <= STRIDE_PI && q[k] >= -STRIDE_PI))) continue;
         float a = wrap(q[k]);
         if (!isfinite(a) || a < j->lower - LIMIT_EPS || a > j->upper + LIMIT_EPS) return 0;
         float c = clampf(a, j->lower, j->upper);
@@ -334,6 +336,11 @@ static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF
     }
     if (clamped) *clamped = n;
     return 1;
+}
+
+static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF], int *clamped)
+{
+    return m->leg_geom[side].limits_in_pi ? limits_met(m, side, q, clamped, 1) : limits_met(m, side, q, clamped, 0);
 }
 
 stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF])

@@ -306,6 +306,12 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
         stride_model_status st = derive_leg(m, s);
         if (st != STRIDE_MODEL_OK) return fail(out, st, m->leg[s][0]);
         m->leg_geom[s].seed_exact = (uint8_t)stride_leg_seed_exact(m, s);
+        int in_pi = 1;
+        for (int k = 0; k < STRIDE_LEG_DOF; k++) {
+            const stride_joint *jt = &m->joints[m->leg[s][k]];
+            in_pi &= jt->lower >= -3.14159265f && jt->upper <= 3.14159265f;
+        }
+        m->leg_geom[s].limits_in_pi = (uint8_t)in_pi;
     }
     stride_model_result ok = {STRIDE_MODEL_OK, -1};
     return ok;

@@ -113,6 +113,7 @@ typedef struct {
     float axis_sign[STRIDE_LEG_DOF]; /* +1/-1: joint axis along or against z,x,y,y,y,x */
     stride_vec3 ankle_in_foot; /* the ankle point in the foot body frame */
     uint8_t seed_exact;     /* 1: the closed form reproduces this leg's chain (stride_leg_seed_exact) */
+    uint8_t limits_in_pi;   /* 1: every joint's limits inside [-pi, pi] (a wrapped angle needs no other check) */
 } stride_leg_geom;
 
 typedef struct {
