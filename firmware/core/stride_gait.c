@@ -344,7 +344,7 @@ static stride_ik_status compose(const stride_model *m, const pelvis_nom *pn, con
     /* arms (and anything else) hold their rest pose, inside the limits as the model loader
      * requires; the legs' and the waist's angles are inside them already (the IK answers
      * within the limits, the waist is clamped above) */
-    for (int j = 0; j < m->n_joints; j++) q[j] = m->joints[j].q_rest;
+    memcpy(q, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     for (int side = 0; side < 2; side++)
         for (int k = 0; k < STRIDE_LEG_DOF; k++) q[m->leg[side][k]] = leg_q[side][k];
     for (int k = 0; k < STRIDE_WAIST_DOF; k++)

@@ -313,6 +313,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
         }
         m->leg_geom[s].limits_in_pi = (uint8_t)in_pi;
     }
+    for (int j = 0; j < m->n_joints; j++) m->rest_q[j] = m->joints[j].q_rest;
     stride_model_result ok = {STRIDE_MODEL_OK, -1};
     return ok;
 }

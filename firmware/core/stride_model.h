@@ -131,6 +131,7 @@ typedef struct {
     /* derived by stride_model_load */
     float total_mass;
     stride_leg_geom leg_geom[2];
+    float rest_q[STRIDE_MAX_JOINTS];      /* joints[j].q_rest side by side: a whole pose in one copy */
 } stride_model;
 
 /* Result codes of the loader: the first problem found, with the offending element. */
