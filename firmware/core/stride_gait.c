@@ -393,7 +393,9 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     float h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
     float P[3];
     for (int k = 0; k < 3; k++) P[k] = h00 * sp->p0[k] + h10 * sp->T * sp->v0[k] + h01 * sp->p1[k] + h11 * sp->T * sp->v1[k];
-    float lx = -stride_sinf(P[2]), ly = stride_cosf(P[2]);
+    float lx, ly; /* -sin, cos: one sincos */
+    stride_sincosf(P[2], &lx, &ly);
+    lx = -lx;
     float e = (sp->stance.x - P[0]) * lx + (sp->stance.y - P[1]) * ly;
     float b = sp->sway * sway_shape(t, sp->sway_kind, sp->sway_c, sp->sway_ch) * e;
     o->x = P[0] + b * lx;
@@ -1041,7 +1043,9 @@ static void sway_end_rate(const stride_step_plan *sp, float out[2])
     if (sp->sway_kind != SWAY_FIRST && sp->sway_kind != SWAY_LATER) return;
     float d = sp->sway_rate1;
     if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
-    float lx = -stride_sinf(sp->p1[2]), ly = stride_cosf(sp->p1[2]);
+    float lx, ly; /* -sin, cos: one sincos */
+    stride_sincosf(sp->p1[2], &lx, &ly);
+    lx = -lx;
     float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
     float r = sp->sway * d * e / sp->T;
     out[0] = r * lx;
