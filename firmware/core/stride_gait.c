@@ -769,6 +769,8 @@ static void reset_common(const stride_model *m, stride_gait *g, const stride_gai
     memset(g, 0, sizeof *g);
     stride_step_limits_from_model(m, &g->lim);
     g->H = standing_height(m);
+    /* the micro parameters are clamped every tick: their ranges (the model's) looked up once */
+    for (int i = 0; i < STRIDE_GP_N_MICRO; i++) stride_gait_param_range(m, i, &g->micro_lo[i], &g->micro_hi[i]);
     g->origin = *origin;
     g->origin.yaw = stride_wrap_angle(origin->yaw);
     g->last_foot = g->planned_last_foot = -1;
@@ -1467,14 +1469,11 @@ started:
     return 1;
 }
 
-static void micro_clamped(const stride_model *m, const stride_gait_params *p, float out[STRIDE_GP_COUNT])
+static void micro_clamped(const stride_gait *g, const stride_gait_params *p, float out[STRIDE_GP_COUNT])
 {
     memset(out, 0, sizeof(float) * STRIDE_GP_COUNT);
-    for (int i = 0; i < STRIDE_GP_N_MICRO; i++) {
-        float lo, hi;
-        stride_gait_param_range(m, i, &lo, &hi);
-        out[i] = isfinite(p->v[i]) ? clampf(p->v[i], lo, hi) : 0.0f;
-    }
+    for (int i = 0; i < STRIDE_GP_N_MICRO; i++)
+        out[i] = isfinite(p->v[i]) ? clampf(p->v[i], g->micro_lo[i], g->micro_hi[i]) : 0.0f;
 }
 
 /* Targets for this tick with as much of the micro parameters as the IK allows. The share
@@ -1649,7 +1648,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
     out->phase = 0.0f;
     out->micro_scale = 1.0f;
     float micro[STRIDE_GP_COUNT];
-    micro_clamped(m, p, micro);
+    micro_clamped(g, p, micro);
     plan_tick(m, g, p);
     job_tick(m, g, p);
 

@@ -202,6 +202,7 @@ typedef struct {
     uint32_t ev_dropped;
     uint32_t steps_done;
     float micro_share;             /* share of the micro parameters applied last tick */
+    float micro_lo[STRIDE_GP_N_MICRO], micro_hi[STRIDE_GP_N_MICRO]; /* their ranges (stride_gait_param_range) */
     stride_step_job job;           /* the next step, checked ahead */
     stride_step_job pjob;          /* the planner's candidate */
     uint32_t sync_checks;          /* whole-step checks a tick had to do at once (nothing checked ahead) */
