@@ -273,10 +273,12 @@ void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, floa
     g->meas_valid = 0;
     g->place_gain = isfinite(gain) ? clampf(gain, 0.0f, 1.0f) : 0.0f;
     if (!valid || !q || n <= 0 || n > STRIDE_MAX_JOINTS) return;
-    for (int j = 0; j < n; j++) {
-        if (!isfinite(q[j])) return;
-        g->q_meas[j] = q[j];
-    }
+    /* all finite or none taken: x * 0 is 0 for a finite x and NaN otherwise, so the sum
+     * is finite only when every angle is (q_meas is read only while meas_valid) */
+    float any_bad = 0.0f;
+    for (int j = 0; j < n; j++) any_bad += q[j] * 0.0f;
+    if (!isfinite(any_bad)) return;
+    memcpy(g->q_meas, q, sizeof(float) * (size_t)n);
     g->meas_valid = 1;
 }
 

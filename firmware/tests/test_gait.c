@@ -653,6 +653,30 @@ static void test_placement_feedback(void **state)
     assert_true(e_fb < 0.3f * e_open);
 }
 
+/* A measurement is taken whole or not at all: any angle not finite (NaN, either infinity, at
+ * any joint) leaves it invalid; a finite one is copied as it is. */
+static void test_measured_angles_all_finite_or_refused(void **state)
+{
+    (void)state;
+    const int n = model.n_joints;
+    float meas[STRIDE_MAX_JOINTS] = {0};
+    for (int j = 0; j < n; j++) meas[j] = 0.01f * (float)(j + 1);
+    stride_gait_measured(&gait, meas, n, 1, 0.5f);
+    assert_int_equal(gait.meas_valid, 1);
+    for (int j = 0; j < n; j++) assert_true(gait.q_meas[j] == meas[j]);
+    const float bad[3] = {NAN, INFINITY, -INFINITY};
+    for (int j = 0; j < n; j++)
+        for (int b = 0; b < 3; b++) {
+            float q[STRIDE_MAX_JOINTS];
+            memcpy(q, meas, sizeof q);
+            q[j] = bad[b];
+            stride_gait_measured(&gait, q, n, 1, 0.5f);
+            assert_int_equal(gait.meas_valid, 0);
+        }
+    stride_gait_measured(&gait, meas, n, 0, 0.5f); /* the caller says invalid */
+    assert_int_equal(gait.meas_valid, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -669,6 +693,7 @@ int main(void)
         cmocka_unit_test(test_rhythmic_torso),
         cmocka_unit_test(test_param_table),
         cmocka_unit_test(test_placement_feedback),
+        cmocka_unit_test(test_measured_angles_all_finite_or_refused),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }
