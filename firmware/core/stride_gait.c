@@ -407,10 +407,12 @@ static void eval_pelvis(const stride_step_plan *sp, float phi, pelvis_nom *o)
     o->z = sp->z0 + u * (sp->z1 - sp->z0);
     o->sx = sp->sx0 + u * (sp->sx1 - sp->sx0);
     o->tp = sp->tp0 + u * (sp->tp1 - sp->tp0);
-    o->flex = sp->flex * 0.5f * (1.0f - stride_cosf(2.0f * PI_F * t));
+    /* (1 - cos(2 pi t)) / 2 = sin(pi t)^2: one sine for the flex and the twist */
+    const float spt = stride_sinf(PI_F * t);
+    o->flex = sp->flex * spt * spt;
     /* torso turns against the swinging leg; the sign flips every step and sin(pi t) is 0 at
      * both ends, so the twist is continuous with continuous rate across steps */
-    o->twist = sp->twist * stride_sinf(PI_F * t) * (sp->swing == STRIDE_RIGHT ? -1.0f : 1.0f);
+    o->twist = sp->twist * spt * (sp->swing == STRIDE_RIGHT ? -1.0f : 1.0f);
 }
 
 static float swing_phase(const stride_step_plan *sp, float phi)
@@ -431,14 +433,15 @@ static stride_pose eval_swing(const stride_model *m, const stride_step_plan *sp,
     float yaw = sp->from.yaw + u * stride_wrap_angle(sp->to.yaw - sp->from.yaw);
     float w = ps * (1.0f - ps);
     float z = sp->clearance * 64.0f * w * w * w;
-    float th = 2.0f * PI_F * ps;
-    float sth, cth;
-    stride_sincosf(th, &sth, &cth);
+    /* sin and cos of 2 pi ps from those of pi ps (the pivot's), one sincos for both */
+    float s1, c1;
+    stride_sincosf(PI_F * ps, &s1, &c1);
+    const float sth = 2.0f * s1 * c1, cth = 1.0f - 2.0f * s1 * s1;
     float pitch = sp->foot_angle * sth * (1.0f - cth) * (0.5f / 0.649519f);
     /* toe-down early turns about the toe, heel-first late about the heel, so the sole never
      * dips; the pivot slides smoothly from toe to heel so the foot's velocity stays continuous */
     float half = 0.5f * m->sole[(int)sp->swing].length;
-    const float px = half * stride_cosf(PI_F * ps);
+    const float px = half * c1;
     float sp_, cp_, sy, cy;
     stride_sincosf(pitch, &sp_, &cp_);
     stride_sincosf(yaw, &sy, &cy);
