@@ -136,23 +136,26 @@ static inline v3 joint_axis(const stride_mat3 *R, const stride_joint *jt)
  * without rotation, a coordinate axis) it is the joint's own rotation, a plane rotation by
  * (c, s) = (cos q, sin q) as the kinematics turned it (stride_kin.qcs): a vector moves
  * across it in 6 flops. Otherwise a vector goes through world axes with the two bodies'
- * rotations. */
+ * rotations. Made where a pass uses it, so its fields stay in registers. */
 typedef struct {
-    uint8_t kind; /* STRIDE_AXIS_X/Y/Z: plane rotation about that axis; else through world */
     float c, s;
     const stride_mat3 *Rp, *Ri;
 } rel_rot;
 
-static inline void rel_of(rel_rot *t, const stride_joint *jt, const float cs[2], const stride_mat3 *Rp,
-                          const stride_mat3 *Ri)
+static inline __attribute__((always_inline)) rel_rot rel_at(const stride_model *m, const stride_kin *kin, int i)
 {
-    t->Rp = Rp;
-    t->Ri = Ri;
+    const int j = i - 1;
+    const rel_rot t = {kin->qcs[j][0], kin->qcs[j][1], &kin->body[m->joints[j].parent].R, &kin->body[i].R};
+    return t;
+}
+
+/* Which rotation joint j's is: STRIDE_AXIS_X/Y/Z for a plane rotation about that axis, else
+ * STRIDE_AXIS_OTHER (through world axes). */
+static inline uint8_t rel_kind(const stride_joint *jt)
+{
     const uint8_t ak = jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis);
     const int plain = jt->origin_plain ? jt->origin_plain == 1 : stride_unit_diagonal(&jt->origin.R);
-    t->kind = plain ? ak : STRIDE_AXIS_OTHER;
-    t->c = cs[0];
-    t->s = cs[1];
+    return plain ? ak : STRIDE_AXIS_OTHER;
 }
 
 /* 3-vectors as three scalars v##x, v##y, v##z: the passes below keep every vector in
@@ -243,9 +246,11 @@ static inline __attribute__((always_inline)) void body_wrench(stride_dyn *restri
 }
 
 /* Body i's motion from its parent's (all in the child's axes), then its wrench. */
-static inline __attribute__((always_inline)) void motion_out(const stride_model *restrict m, stride_dyn *restrict dyn,
-                                                             const rel_rot *t, int i, int kind)
+static inline __attribute__((always_inline)) void motion_out(const stride_model *restrict m,
+                                                             const stride_kin *restrict kin, stride_dyn *restrict dyn,
+                                                             int i, int kind)
 {
+    const rel_rot rel = rel_at(m, kin, i), *t = &rel;
     const int j = i - 1, p = m->joints[j].parent;
     const stride_joint *jt = &m->joints[j];
     LD(wp, dyn->b[p].w);
@@ -279,9 +284,11 @@ static inline __attribute__((always_inline)) void motion_out(const stride_model 
 /* Joint j's torques from body i's subtree (the axis component of its moment about the
  * joint; held still, of its weight at its centre of mass), and the subtree added to its
  * parent's. */
-static inline __attribute__((always_inline)) void wrench_in(const stride_model *restrict m, stride_dyn *restrict dyn,
-                                                            const rel_rot *t, int i, int kind)
+static inline __attribute__((always_inline)) void wrench_in(const stride_model *restrict m,
+                                                            const stride_kin *restrict kin, stride_dyn *restrict dyn,
+                                                            int i, int kind)
 {
+    const rel_rot rel = rel_at(m, kin, i), *t = &rel;
     const int j = i - 1, p = m->joints[j].parent;
     const stride_joint *jt = &m->joints[j];
     float ax, ay, az;
@@ -323,14 +330,14 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     const int nb = m->n_bodies;
     const v3 p0 = kin->body[0].p, upw = vscl(dyn->gravity, -1.0f); /* gravity as the root's upward acceleration */
     const stride_mat3 *R0 = &kin->body[0].R;
-    rel_rot rel[STRIDE_MAX_JOINTS];
+    uint8_t kind[STRIDE_MAX_JOINTS];
     /* world axes and origins of the joints, for the ground stage and the external forces */
     for (int i = 1; i < nb; i++) {
         const int j = i - 1;
         const stride_joint *jt = &m->joints[j];
         dyn->axis[j] = joint_axis(&kin->body[i].R, jt);
         dyn->r[i] = vsub(kin->body[i].p, p0);
-        rel_of(&rel[j], jt, kin->qcs[j], &kin->body[jt->parent].R, &kin->body[i].R);
+        kind[j] = rel_kind(jt);
     }
     dyn->r[0] = stride_v3(0.0f, 0.0f, 0.0f);
     if (nb > 0) { /* the root: its motion is the base's, in its own axes */
@@ -344,22 +351,20 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     }
     /* outward: parents before children */
     for (int i = 1; i < nb; i++) {
-        const rel_rot *t = &rel[i - 1];
-        switch (t->kind) {
-        case STRIDE_AXIS_X: motion_out(m, dyn, t, i, STRIDE_AXIS_X); break;
-        case STRIDE_AXIS_Y: motion_out(m, dyn, t, i, STRIDE_AXIS_Y); break;
-        case STRIDE_AXIS_Z: motion_out(m, dyn, t, i, STRIDE_AXIS_Z); break;
-        default: motion_out(m, dyn, t, i, STRIDE_AXIS_OTHER);
+        switch (kind[i - 1]) {
+        case STRIDE_AXIS_X: motion_out(m, kin, dyn, i, STRIDE_AXIS_X); break;
+        case STRIDE_AXIS_Y: motion_out(m, kin, dyn, i, STRIDE_AXIS_Y); break;
+        case STRIDE_AXIS_Z: motion_out(m, kin, dyn, i, STRIDE_AXIS_Z); break;
+        default: motion_out(m, kin, dyn, i, STRIDE_AXIS_OTHER);
         }
     }
     /* inward: children before parents (parent index < child index) */
     for (int i = nb - 1; i >= 1; i--) {
-        const rel_rot *t = &rel[i - 1];
-        switch (t->kind) {
-        case STRIDE_AXIS_X: wrench_in(m, dyn, t, i, STRIDE_AXIS_X); break;
-        case STRIDE_AXIS_Y: wrench_in(m, dyn, t, i, STRIDE_AXIS_Y); break;
-        case STRIDE_AXIS_Z: wrench_in(m, dyn, t, i, STRIDE_AXIS_Z); break;
-        default: wrench_in(m, dyn, t, i, STRIDE_AXIS_OTHER);
+        switch (kind[i - 1]) {
+        case STRIDE_AXIS_X: wrench_in(m, kin, dyn, i, STRIDE_AXIS_X); break;
+        case STRIDE_AXIS_Y: wrench_in(m, kin, dyn, i, STRIDE_AXIS_Y); break;
+        case STRIDE_AXIS_Z: wrench_in(m, kin, dyn, i, STRIDE_AXIS_Z); break;
+        default: wrench_in(m, kin, dyn, i, STRIDE_AXIS_OTHER);
         }
     }
     /* the whole robot in world axes, moments about the root origin */
