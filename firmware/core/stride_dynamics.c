@@ -489,11 +489,14 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
         for (int k = 0; k < STRIDE_LEG_DOF; k++) {
             const int j = m->leg[s][k];
             const v3 a = dyn->axis[j], ri = dyn->r[j + 1];
+            /* a wrench (f, n) about the root origin turns joint j by a . (n - ri x f), which
+             * is a . n - f . (a x ri): a x ri once for the three wrenches below */
+            const v3 g = vcross(a, ri);
             /* this pose held on this foot alone (the whole static wrench through the leg) */
-            dyn->tau_static_alone[j] = dyn->tau_static[j] - vdot(a, vsub(Ns, vcross(ri, Fs)));
+            dyn->tau_static_alone[j] = dyn->tau_static[j] - (vdot(a, Ns) - vdot(Fs, g));
             if (dyn->share[s] <= 0.0f) continue;
-            dyn->tau[j] -= vdot(a, vsub(n[s], vcross(ri, f[s])));
-            dyn->tau_static[j] -= vdot(a, vsub(ns[s], vcross(ri, fs[s])));
+            dyn->tau[j] -= vdot(a, n[s]) - vdot(f[s], g);
+            dyn->tau_static[j] -= vdot(a, ns[s]) - vdot(fs[s], g);
         }
     }
     dyn->floor_z = h;
