@@ -367,10 +367,10 @@ enum { SWAY_LONE = 0, SWAY_FIRST, SWAY_LATER, SWAY_ENDING };
 #define CHECK_ANY (-2) /* build_plan's last_foot for a check made when a footprint is queued */
 static float sway_walk(float u, float c, float ch)
 {
-    return (1.0f - coshf(c * (2.0f * u - 1.0f)) / ch) / (1.0f - 1.0f / ch);
+    return (1.0f - stride_coshf(c * (2.0f * u - 1.0f)) / ch) / (1.0f - 1.0f / ch);
 }
 
-/* c = sway_c, ch = cosh(c): the step plan keeps it (coshf is a libm call) */
+/* c = sway_c, ch = cosh(c): the step plan keeps it */
 static float sway_shape(float t, int kind, float c, float ch)
 {
     const float h = 0.5f * PI_F;
@@ -628,7 +628,7 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
      * this model at set-up. */
     float zc = stride_maxf(g->com_height + (sp->z1 - g->com_ref_pelvis), 0.05f * g->H);
     sp->sway_c = 0.5f * Tb * sqrtf(9.81f / zc);
-    sp->sway_ch = coshf(sp->sway_c);
+    sp->sway_ch = stride_coshf(sp->sway_c);
     sp->sway_rate1 = sp->sway_kind == SWAY_FIRST || sp->sway_kind == SWAY_LATER
                          ? -2.0f * sp->sway_c * sinhf(sp->sway_c) / sp->sway_ch / (1.0f - 1.0f / sp->sway_ch)
                          : 0.0f; /* d sway_walk / du at u = 1 */

@@ -85,6 +85,17 @@ inline float stride_atan2f(float y, float x)
     if (x < 0.0f) a = 3.14159265f - a;
     return signbit(y) ? -a : a;
 }
+/* cosh inline, for the gait's sway curve (newlib's coshf is a call of some ninety
+ * instructions, once or twice a tick): its Taylor series to x^14 / 14! for |x| <= 2 (the
+ * rest is under 1e-9 of it), within 2 ulp of the true value (test_kinematics); libm's
+ * beyond, and for NaN or infinity. */
+inline float stride_coshf(float x)
+{
+    const float z = x * x;
+    if (!(z <= 4.0f)) return coshf(x);
+    return 1.0f + z * (0.5f + z * (4.16666667e-2f + z * (1.38888889e-3f + z * (2.48015873e-5f +
+           z * (2.75573192e-7f + z * (2.08767570e-9f + z * 1.14707456e-11f))))));
+}
 inline stride_vec3 stride_v3(float x, float y, float z) { stride_vec3 v = {x, y, z}; return v; }
 inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
 inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b) { return stride_v3(a.x - b.x, a.y - b.y, a.z - b.z); }

@@ -92,6 +92,24 @@ static void atan2_close_to_the_true_value(void **state)
     assert_true(isnan(stride_atan2f(NAN, 1.0f)) && stride_atan2f(1.0f, INFINITY) == atan2f(1.0f, INFINITY));
 }
 
+/* The inline cosh of the gait's sway curve: within 2 ulp of the true value for |x| <= 2,
+ * libm's beyond (and for NaN and infinity), even in x. */
+static void cosh_close_to_the_true_value(void **state)
+{
+    (void)state;
+    double worst_ulp = 0.0;
+    for (long i = 0; i <= 400000; i++) {
+        const float x = -2.0f + 4.0f * (float)i / 400000.0f;
+        const float got = stride_coshf(x);
+        worst_ulp = fmax(worst_ulp, ulps(got, cosh((double)x)));
+        assert_true(got == stride_coshf(-x));
+    }
+    assert_true(worst_ulp <= 2.0);
+    const float beyond[] = {2.0001f, -2.5f, 7.0f, -40.0f, 100.0f};
+    for (int k = 0; k < 5; k++) assert_true(stride_coshf(beyond[k]) == coshf(beyond[k]));
+    assert_true(isnan(stride_coshf(NAN)) && isinf(stride_coshf(-INFINITY)));
+}
+
 static void zero_pose_matches_leg_geometry(void **state)
 {
     (void)state;
@@ -237,6 +255,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(sincos_close_to_the_true_values),
         cmocka_unit_test(atan2_close_to_the_true_value),
+        cmocka_unit_test(cosh_close_to_the_true_value),
         cmocka_unit_test(zero_pose_matches_leg_geometry),
         cmocka_unit_test(ik_round_trip),
         cmocka_unit_test(closed_form_certified_only_where_exact),
