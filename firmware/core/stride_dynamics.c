@@ -330,16 +330,7 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     const int nb = m->n_bodies;
     const v3 p0 = kin->body[0].p, upw = vscl(dyn->gravity, -1.0f); /* gravity as the root's upward acceleration */
     const stride_mat3 *R0 = &kin->body[0].R;
-    uint8_t kind[STRIDE_MAX_JOINTS];
-    /* world axes and origins of the joints, for the ground stage and the external forces */
-    for (int i = 1; i < nb; i++) {
-        const int j = i - 1;
-        const stride_joint *jt = &m->joints[j];
-        dyn->axis[j] = joint_axis(&kin->body[i].R, jt);
-        dyn->r[i] = vsub(kin->body[i].p, p0);
-        kind[j] = rel_kind(jt);
-    }
-    dyn->r[0] = stride_v3(0.0f, 0.0f, 0.0f);
+    uint8_t kind[STRIDE_MAX_JOINTS]; /* each joint's, found outward, used again inward */
     if (nb > 0) { /* the root: its motion is the base's, in its own axes */
         const v3 w = mapply_t(R0, dyn->base.omega), dw = mapply_t(R0, dyn->base.alpha);
         const v3 acc = mapply_t(R0, vadd(dyn->base.a, upw));
@@ -351,7 +342,7 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     }
     /* outward: parents before children */
     for (int i = 1; i < nb; i++) {
-        switch (kind[i - 1]) {
+        switch (kind[i - 1] = rel_kind(&m->joints[i - 1])) {
         case STRIDE_AXIS_X: motion_out(m, kin, dyn, i, STRIDE_AXIS_X); break;
         case STRIDE_AXIS_Y: motion_out(m, kin, dyn, i, STRIDE_AXIS_Y); break;
         case STRIDE_AXIS_Z: motion_out(m, kin, dyn, i, STRIDE_AXIS_Z); break;
@@ -380,7 +371,7 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
             if (!x->active || x->body < 0 || x->body >= nb) continue;
             const int b = x->body;
             const stride_mat3 *Rb = &kin->body[b].R;
-            const v3 pt = vadd(dyn->r[b], mapply(Rb, x->point));
+            const v3 pt = vadd(vsub(kin->body[b].p, p0), mapply(Rb, x->point)); /* about the root origin */
             const v3 fw = x->frame == STRIDE_FORCE_BODY ? mapply(Rb, x->force) : x->force;
             const v3 mo = vcross(pt, fw);
             F = vsub(F, fw);
@@ -389,7 +380,8 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
             Ns = vsub(Ns, mo);
             for (int i = b; i >= 1; i = m->joints[i - 1].parent) {
                 const int j = i - 1;
-                const float dt = vdot(dyn->axis[j], vcross(vsub(pt, dyn->r[i]), fw));
+                const v3 a = joint_axis(&kin->body[i].R, &m->joints[j]), lever = vsub(pt, vsub(kin->body[i].p, p0));
+                const float dt = vdot(a, vcross(lever, fw));
                 dyn->tau[j] -= dt;
                 dyn->tau_static[j] -= dt;
             }
@@ -488,7 +480,8 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
          * it, which is the same as rooting the tree at the stance foot. */
         for (int k = 0; k < STRIDE_LEG_DOF; k++) {
             const int j = m->leg[s][k];
-            const v3 a = dyn->axis[j], ri = dyn->r[j + 1];
+            /* the joint's world axis, and its origin about the root origin */
+            const v3 a = joint_axis(&kin->body[j + 1].R, &m->joints[j]), ri = vsub(kin->body[j + 1].p, p0);
             /* a wrench (f, n) about the root origin turns joint j by a . (n - ri x f), which
              * is a . n - f . (a x ri): a x ri once for the three wrenches below */
             const v3 g = vcross(a, ri);

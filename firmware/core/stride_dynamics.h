@@ -77,9 +77,7 @@ typedef struct {
     stride_vec3 balance;                      /* balance vector b (N.m): weighted over the feet */
     stride_vec3 balance_foot[2];              /* moment of each foot's wrench about its planned ZMP */
 
-    /* ---- scratch of the passes (kept for the ground stage and for inspection) ---- */
-    stride_vec3 axis[STRIDE_MAX_JOINTS];      /* joint axes, world */
-    stride_vec3 r[STRIDE_MAX_BODIES];         /* body origins relative to the root origin, world axes */
+    /* ---- scratch of the passes ---- */
     /* body axes, about the body's own origin: motion, then the subtree's wrench, first
      * moment (mass times centre of mass) and mass; gravity's upward acceleration. One
      * record a body, so a pass reaches all of a body's vectors from one address. */
