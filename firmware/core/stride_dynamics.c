@@ -499,14 +499,20 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
     dyn->zmp_valid = dyn->support != STRIDE_SUPPORT_NONE && fz > 1e-3f * dyn->total_mass * STRIDE_GRAVITY;
     if (dyn->zmp_valid) {
         zmp_on(dyn->ground.f, dyn->ground.n, h, &dyn->zmp[0], &dyn->zmp[1]);
-        stride_polygon poly;
-        stride_support_polygon(m, kin, dyn->support, &poly);
-        dyn->zmp_margin = stride_polygon_margin(&poly, dyn->zmp[0], dyn->zmp[1]);
+        dyn->zmp_margin = NAN; /* stride_dyn_zmp_margin's */
     } else {
         dyn->zmp[0] = dyn->com_world.x;
         dyn->zmp[1] = dyn->com_world.y;
         dyn->zmp_margin = -INFINITY;
     }
+}
+
+void stride_dyn_zmp_margin(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
+{
+    if (!dyn->zmp_valid) return; /* -INFINITY already */
+    stride_polygon poly;
+    stride_support_polygon(m, kin, dyn->support, &poly);
+    dyn->zmp_margin = stride_polygon_margin(&poly, dyn->zmp[0], dyn->zmp[1]);
 }
 
 void stride_dyn_balance(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
@@ -531,5 +537,6 @@ void stride_dyn_tick(const stride_model *m, const stride_kin *kin, const stride_
     stride_dyn_rnea(m, kin, payload, dyn);
 #endif
     stride_dyn_ground(m, kin, dyn);
+    stride_dyn_zmp_margin(m, kin, dyn);
     stride_dyn_balance(m, kin, dyn);
 }

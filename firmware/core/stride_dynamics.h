@@ -18,8 +18,9 @@
  *      stride_dyn_rnea(m, kin, payload, dyn) joint torques of the free tree and the
  *                                            required root wrench (dynamic and static)
  *      stride_dyn_ground(m, kin, dyn)        shares, foot wrenches, stance-rooted torques, ZMP
+ *      stride_dyn_zmp_margin(m, kin, dyn)    the ZMP's margin in the support polygon (optional)
  *      stride_dyn_balance(m, kin, dyn)       balance vectors about the planned ZMP points
- *   or stride_dyn_tick(m, kin, payload, dyn), which runs the four in order.
+ *   or stride_dyn_tick(m, kin, payload, dyn), which runs the five in order.
  * Signs: tau[j] is the torque the joint's servo applies to its child body (the URDF child,
  * away from the pelvis) about the joint axis, whichever foot is the root; wrenches are what
  * the ground applies to the robot. */
@@ -73,7 +74,8 @@ typedef struct {
     float floor_z;                            /* height of the floor the ZMP is taken on */
     float zmp[2];                             /* x, y on the floor (valid when zmp_valid) */
     uint8_t zmp_valid;                        /* 0 when the required vertical force is ~0 or pulls */
-    float zmp_margin;                         /* distance inside (>0) / outside (<0) the support polygon */
+    float zmp_margin;                         /* distance inside (>0) / outside (<0) the support polygon
+                                                 (stride_dyn_zmp_margin) */
     stride_vec3 balance;                      /* balance vector b (N.m): weighted over the feet */
     stride_vec3 balance_foot[2];              /* moment of each foot's wrench about its planned ZMP */
 
@@ -112,10 +114,15 @@ void stride_dyn_rnea(const stride_model *m, const stride_kin *kin, const stride_
 
 /* Support: shares from the centre of mass, each foot's ground wrench, the torques of the
  * supporting legs re-rooted at their feet (the ground wrench enters there), the ZMP of
- * the total wrench and its margin in the support polygon. NONE leaves the torques of the
- * free tree (nothing pushes back). It corrects tau in place: run it once per
- * stride_dyn_rnea. */
+ * the total wrench. NONE leaves the torques of the free tree (nothing pushes back). It
+ * corrects tau in place: run it once per stride_dyn_rnea. zmp_margin is left to the next
+ * stage (NAN; -INFINITY when there is no valid ZMP). */
 void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
+
+/* The ZMP's margin in the support polygon (dyn->zmp_margin), after stride_dyn_ground: for
+ * analysis and inspection. The controller's tick does not read it and leaves it out (the
+ * polygon of two soles is a hull of eight corners, some 600 instructions). */
+void stride_dyn_zmp_margin(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
 
 /* Balance vector: moment of each foot's ground wrench about its planned ZMP
  * (balance_foot), and b = sum over feet of share * (moment of the total wrench about that
@@ -123,7 +130,7 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
  * b = 0 when the real ZMP is the planned one and nothing twists about z. */
 void stride_dyn_balance(const stride_model *m, const stride_kin *kin, stride_dyn *dyn);
 
-/* The four stages in order. */
+/* The stages in order: bodies, RNEA, ground, ZMP margin, balance. */
 void stride_dyn_tick(const stride_model *m, const stride_kin *kin, const stride_payload *payload, stride_dyn *dyn);
 
 #endif
