@@ -26,7 +26,7 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
     stride_params_init(&a->params, m);
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
-    for (int j = 0; j < m->n_joints; j++) a->q_sent[j] = m->joints[j].q_rest;
+    memcpy(a->q_sent, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     a->link.param_check = param_check;
     a->link.param_ctx = &a->ctl;
     *bad_servo = -1;

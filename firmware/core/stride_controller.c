@@ -93,7 +93,7 @@ void stride_ctl_init(stride_controller *c, const stride_model *m, const stride_p
     c->inertials_stale = 1;
     reset_motion(c);
     for (int i = 0; i < STRIDE_CTL_SLOTS; i++) c->load_slot[i] = c->force_slot[i] = -1;
-    for (int j = 0; j < m->n_joints; j++) c->q_target[j] = m->joints[j].q_rest;
+    memcpy(c->q_target, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     c->next_seq = 256u;
     c->state = STRIDE_CTL_BOOTING;
 }
@@ -450,11 +450,7 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
         place_feedback(c, p);
         hold_for_balance(c, p);
         stride_gait_tick(m, &c->gait, &c->gp_run, &c->out);
-        /* every angle finite: q * 0 is 0 for a finite q and NaN for NaN or an infinity, so
-         * the sum is finite only when all are (a multiply-add a joint, no compare each) */
-        float any_bad = 0.0f;
-        for (int j = 0; j < m->n_joints; j++) any_bad += c->out.q[j] * 0.0f;
-        if (!isfinite(any_bad)) {
+        if (!stride_all_finite(c->out.q, m->n_joints)) {
             stride_ctl_fault(c, STRIDE_CTL_ERR_NUMERIC);
             return;
         }

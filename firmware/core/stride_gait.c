@@ -273,11 +273,8 @@ void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, floa
     g->meas_valid = 0;
     g->place_gain = isfinite(gain) ? clampf(gain, 0.0f, 1.0f) : 0.0f;
     if (!valid || !q || n <= 0 || n > STRIDE_MAX_JOINTS) return;
-    /* all finite or none taken: x * 0 is 0 for a finite x and NaN otherwise, so the sum
-     * is finite only when every angle is (q_meas is read only while meas_valid) */
-    float any_bad = 0.0f;
-    for (int j = 0; j < n; j++) any_bad += q[j] * 0.0f;
-    if (!isfinite(any_bad)) return;
+    /* all finite or none taken (q_meas is read only while meas_valid) */
+    if (!stride_all_finite(q, n)) return;
     memcpy(g->q_meas, q, sizeof(float) * (size_t)n);
     g->meas_valid = 1;
 }
@@ -842,7 +839,7 @@ void stride_gait_init(const stride_model *m, stride_gait *g, const stride_gait_p
 {
     reset_common(m, g, p, origin);
     g->mode = STRIDE_GAIT_REST;
-    for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+    memcpy(g->q, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     g->base = anchor_base(m, g->q, &g->origin);
     for (int s = 0; s < 2; s++) {
         float q6[STRIDE_LEG_DOF];
@@ -871,7 +868,7 @@ void stride_gait_init_standing(const stride_model *m, stride_gait *g, const stri
     g->mode = STRIDE_GAIT_STANDING;
     standing_feet(g, p, g->feet);
     planned_from_feet(g);
-    for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+    memcpy(g->q, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     if (!standing_pose(m, g, p, 1.0f, g->q, &g->base)) standing_pose(m, g, p, 0.0f, g->q, &g->base);
 }
 
@@ -916,7 +913,7 @@ int stride_gait_sit_down(const stride_model *m, stride_gait *g)
 {
     if (g->mode != STRIDE_GAIT_STANDING || g->queue.count > 0 || stride_path_active(&g->path)) return 0;
     float rest[STRIDE_MAX_JOINTS];
-    for (int j = 0; j < m->n_joints; j++) rest[j] = m->joints[j].q_rest;
+    memcpy(rest, m->rest_q, sizeof(float) * (size_t)m->n_joints);
     memcpy(g->tr_from, g->q, sizeof g->tr_from);
     g->tr_ticks = transition_ticks(m, g->tr_from, rest);
     g->tr_tick = 0;
@@ -1658,7 +1655,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
     job_tick(m, g, p);
 
     if (g->mode == STRIDE_GAIT_REST) {
-        for (int j = 0; j < m->n_joints; j++) g->q[j] = m->joints[j].q_rest;
+        memcpy(g->q, m->rest_q, sizeof(float) * (size_t)m->n_joints);
         g->base = anchor_base(m, g->q, &g->origin);
         out->zmp = stride_v3(g->origin.x, g->origin.y, 0.0f);
         out->micro_scale = 0.0f;
@@ -1674,7 +1671,7 @@ void stride_gait_tick(const stride_model *m, stride_gait *g, const stride_gait_p
             /* toward the standing pose with the micro parameters as they are now */
             if (!standing_pose(m, g, p, 1.0f, target, &base)) standing_pose(m, g, p, 0.0f, target, &base);
         } else {
-            for (int j = 0; j < m->n_joints; j++) target[j] = m->joints[j].q_rest;
+            memcpy(target, m->rest_q, sizeof(float) * (size_t)m->n_joints);
             u = s5((float)g->tr_tick / (float)g->tr_ticks);
         }
         for (int j = 0; j < m->n_joints; j++) g->q[j] = g->tr_from[j] + u * (target[j] - g->tr_from[j]);

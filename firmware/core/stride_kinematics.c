@@ -346,11 +346,8 @@ static int within_limits(const stride_model *m, int side, float q[STRIDE_LEG_DOF
 stride_ik_status stride_leg_ik(const stride_model *m, int side, const stride_pose *sole, float q_out[STRIDE_LEG_DOF])
 {
     if (side != STRIDE_LEFT && side != STRIDE_RIGHT) return STRIDE_IK_BAD_INPUT;
-    /* every entry finite: x * 0 is 0 for a finite x and NaN otherwise, so the sum is finite
-     * only when all twelve are (a multiply-add each, one test) */
-    float any_bad = (sole->p.x * 0.0f + sole->p.y * 0.0f) + sole->p.z * 0.0f;
-    for (int i = 0; i < 9; i++) any_bad += sole->R.m[i] * 0.0f;
-    if (!isfinite(any_bad)) return STRIDE_IK_BAD_INPUT;
+    const float p[3] = {sole->p.x, sole->p.y, sole->p.z};
+    if (!stride_all_finite(sole->R.m, 9) || !stride_all_finite(p, 3)) return STRIDE_IK_BAD_INPUT;
     stride_ik_status why = STRIDE_IK_UNREACHABLE;
     const int exact_leg = m->leg_geom[side].seed_exact;
     for (int branch = 0; branch < IK_BRANCHES; branch++) {

@@ -10,6 +10,7 @@ extern inline float stride_sinf(float x);
 extern inline float stride_cosf(float x);
 extern inline float stride_atan2f(float y, float x);
 extern inline float stride_coshf(float x);
+extern inline int stride_all_finite(const float *v, int n);
 extern inline stride_vec3 stride_v3(float x, float y, float z);
 extern inline stride_vec3 stride_v3_add(stride_vec3 a, stride_vec3 b);
 extern inline stride_vec3 stride_v3_sub(stride_vec3 a, stride_vec3 b);

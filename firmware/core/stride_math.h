@@ -85,6 +85,15 @@ inline float stride_atan2f(float y, float x)
     if (x < 0.0f) a = 3.14159265f - a;
     return signbit(y) ? -a : a;
 }
+/* 1 when all n values are finite: x * 0 is 0 for a finite x and NaN for NaN or an
+ * infinity, so the sum is finite only when every one is (a multiply-add each and one test,
+ * where a test each would compare and branch n times). */
+inline int stride_all_finite(const float *v, int n)
+{
+    float s = 0.0f;
+    for (int i = 0; i < n; i++) s += v[i] * 0.0f;
+    return isfinite(s);
+}
 /* cosh inline, for the gait's sway curve (newlib's coshf is a call of some ninety
  * instructions, once or twice a tick): its Taylor series to x^14 / 14! for |x| <= 2 (the
  * rest is under 1e-9 of it), within 2 ulp of the true value (test_kinematics); libm's
