@@ -336,38 +336,51 @@ static bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e, const uint8_t *
  * status_seen and cycle_read_part take a reply (read_part), in order, until one is not the
  * servo's (its ID, then its CRC; the last one's is the packet's). It runs for every servo
  * every tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts
- * has one for each), what is the same for every servo is read once, and the rare counts (an
- * alert, a stale reply) go straight to the bus, which leaves registers for the rest. */
+ * has one for each), and so is each part's length: a fast read is only ever the cycle's
+ * (cycle_read), which expects stride_dxl_read_len bytes of every servo; what is the same
+ * for every servo is read once; and a part with anything unusual (an ERR byte, another
+ * cycle's tag) takes read_part's whole path apart, so the usual part goes straight to its
+ * feedback with few registers live. The parts taken: BIT(k) below k but the refused
+ * (stale) ones. */
 static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *b, const uint8_t *restrict q,
                                                                 uint8_t err, const bool seq, const bool full)
 {
     stride_dxl_txn *t = &b->txn;
     const int n = t->n_expect;
-    const uint16_t need = stride_dxl_read_len(&b->cfg);
+    const uint16_t len = stride_dxl_read_len(&b->cfg);
     const uint8_t tag = b->seq;
     const uint32_t stamp = b->rx_stamp;
-    uint32_t got = t->got_mask, seen = b->cycle_got;
-    for (int k = 0; k < n; k++) {
+    const uint16_t *crc = b->dec.fast_crc;
+    uint32_t seen = b->cycle_got, refused = 0;
+    int k = 0;
+    for (; k < n; k++) {
         const int i = t->expect[k];
-        const uint16_t len = t->expect_len[k];
         const bool last = k + 1 == n;
-        if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != b->dec.fast_crc[k]))
+        if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != crc[k]))
             break;
         stride_dxl_servo_status *s = &b->servo[i];
-        status_note(s, err);
-        if (err & STRIDE_DXL_ALERT)
-            b->alert_mask |= BIT(i);
-        const int r = read_part(b, s, &b->cfg.servo[i], b->model[i], err & 0x7Fu, &q[1], len, seq, full, need, tag,
-                                stamp);
-        if (r == PART_TAKEN)
+        s->replies++;
+        s->last_error = err;
+        if (__builtin_expect(err != 0 || (seq && q[1] != tag), 0)) {
+            if (err & 0x7Fu)
+                s->error_replies++;
+            if (err & STRIDE_DXL_ALERT)
+                b->alert_mask |= BIT(i);
+            const int r = read_part(b, s, &b->cfg.servo[i], b->model[i], err & 0x7Fu, &q[1], len, seq, full, len,
+                                    tag, stamp);
+            if (r == PART_TAKEN)
+                seen |= BIT(i);
+            else if (r == PART_STALE)
+                refused |= BIT(k);
+        } else {
+            feedback_into(s, &b->cfg.servo[i], b->model[i], &q[1 + (seq ? 1 : 0)], full, stamp);
             seen |= BIT(i);
-        if (r != PART_STALE)
-            got |= BIT(k);
+        }
         if (!last)
             err = q[3 + len];
         q += 4 + len;
     }
-    t->got_mask = got;
+    t->got_mask |= LOW_BITS(k) & ~refused;
     b->cycle_got = seen;
 }
 
