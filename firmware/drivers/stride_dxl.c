@@ -954,15 +954,22 @@ static void cycle_issue(stride_dxl_bus *b)
             if (rtt > b->stats.rtt_max_us)
                 b->stats.rtt_max_us = rtt;
             b->stats.rtt_sum_us += rtt;
-            for (int i = 0; i < n; i++) {
-                if (!(expected & BIT(i)))
+            /* a missed count changes only for a servo that missed this cycle or the last:
+             * the usual cycle, every servo answering again, looks at none */
+            const uint32_t touch = expected & (~b->cycle_got | b->missed_mask);
+            for (int i = 0; touch && i < n; i++) {
+                if (!(touch & BIT(i)))
                     continue;
                 stride_dxl_servo_status *s = &b->servo[i];
                 if (b->cycle_got & BIT(i)) {
                     s->missed = 0;
-                } else if (++s->missed > b->cfg.max_missed_cycles) {
-                    s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
-                    b->mask_stale = true;
+                    b->missed_mask &= ~BIT(i);
+                } else {
+                    b->missed_mask |= BIT(i);
+                    if (++s->missed > b->cfg.max_missed_cycles) {
+                        s->fault |= STRIDE_DXL_FAULT_NO_REPLY;
+                        b->mask_stale = true;
+                    }
                 }
             }
             if (expected && (b->cycle_got & expected) == expected)
@@ -1110,6 +1117,7 @@ static void reboot_done(stride_dxl_bus *b)
         s->fault = 0;
         s->hw_error = 0;
         s->missed = 0;
+        b->missed_mask &= ~BIT(i);
         b->step = R_WAIT;
         break;
     case R_WAIT:

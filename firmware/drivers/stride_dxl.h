@@ -226,6 +226,7 @@ typedef struct {
     uint32_t rx_stamp;                        /* clock time the packet being handled arrived (one read a packet) */
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
+    uint32_t missed_mask;                     /* servos whose missed count is not 0 */
     uint32_t cycle_mask;                      /* servos this cycle reads (not silent, not missing) */
     bool mask_stale;                          /* a fault that changes cycle_mask may have been set or cleared */
     uint8_t read_tries;                       /* retries of this cycle's read */
