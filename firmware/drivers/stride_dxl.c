@@ -204,6 +204,7 @@ static void txn_begin(stride_dxl_txn *t, uint16_t tx_len, uint8_t reply)
     t->got_mask = 0;
     t->tries = 0;
     t->timed = false;
+    t->cached = false;
 }
 
 /* Encode the instruction into the transaction buffer; reply expectations are set after. */
@@ -470,8 +471,17 @@ static bool txn_poll(stride_dxl_bus *b)
                 }
             }
             stride_dxl_decoder_reset(&b->dec);
-            /* a fast read's reply layout: its CRC check keeps what the split needs */
-            stride_dxl_decoder_expect_fast(&b->dec, t->expect_len, t->reply == RP_FAST ? t->n_expect : 0u);
+            /* a fast read's reply layout: its CRC check keeps what the split needs. The
+             * decoder keeps it through resets, so the tick's usual read, copied from the
+             * read cache, finds it already set from the cache the last time; an
+             * instruction without replies (the tick's goals) leaves it (what comes back
+             * then is an echo or late, stray either way, and a fast layout's CRC check
+             * passes and fails what the plain one does). */
+            const bool cached = t->cached && t->reply == RP_FAST;
+            if (t->reply != RP_NONE && !(cached && b->dec_has_cached)) {
+                stride_dxl_decoder_expect_fast(&b->dec, t->expect_len, t->reply == RP_FAST ? t->n_expect : 0u);
+                b->dec_has_cached = cached;
+            }
             t->crc_at_start = b->dec.crc_errors;
             set_dir(b, STRIDE_UART_TX);
             t->t_start = now_us(b);
@@ -832,6 +842,7 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
         t->timeout_us = rc->timeout_us;
         t->reply_bytes = rc->reply_bytes;
         t->timed = true;
+        t->cached = true;
         return;
     }
     uint8_t p[4 + 5 * STRIDE_DXL_MAX_SERVOS];
@@ -863,6 +874,7 @@ static void cycle_read(stride_dxl_bus *b, uint32_t mask, stride_dxl_read_mode mo
         if (mask & BIT(i))
             txn_expect(b, i, len);
     txn_timeout(b); /* what it depends on (baud, lengths, delays, margin) is in the key or clears it */
+    b->dec_has_cached = false; /* the cache's layout changes here */
     rc->valid = t->tx_len > 0 && t->tx_len <= sizeof rc->tx;
     if (!rc->valid)
         return;

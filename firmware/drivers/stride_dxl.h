@@ -177,6 +177,7 @@ typedef struct {
     uint32_t crc_at_start;
     bool failed;                          /* timed out / corrupt (after the last byte was waited for) */
     bool timed;                           /* timeout_us and reply_bytes already computed */
+    bool cached;                          /* the expectations are the read cache's (stride_dxl_read_cache) */
     uint8_t tries;
 } stride_dxl_txn;
 
@@ -227,6 +228,7 @@ typedef struct {
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
     uint32_t missed_mask;                     /* servos whose missed count is not 0 */
+    bool dec_has_cached;                      /* the decoder's fast layout is the read cache's */
     uint32_t cycle_mask;                      /* servos this cycle reads (not silent, not missing) */
     bool mask_stale;                          /* a fault that changes cycle_mask may have been set or cleared */
     uint8_t read_tries;                       /* retries of this cycle's read */

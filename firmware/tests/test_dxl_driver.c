@@ -520,6 +520,18 @@ static void test_fast_reply_part_refused(void **st)
         assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
         assert_true(fabsf(stride_dxl_servo(&bus, 3)->q + 1.5707963f) < 1e-5f);
         assert_int_equal(stats->cycles_partial, 0); /* everyone answered in the end */
+        /* the fault gone, each next cycle is one fast read again: its reply layout is set
+         * anew after the retry's plain replies (the read itself comes from the read cache) */
+        S[1].bad_fast_crc = false;
+        S[1].fast_id = 0;
+        for (int c = 0; c < 2; c++) {
+            const uint32_t r0 = stats->retries, c0 = stats->cycles;
+            assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+            assert_true(run(1000000) < 1000000);
+            assert_int_equal(stats->retries, r0);
+            assert_int_equal(stats->cycles, c0 + 1);
+            assert_int_equal(last_read_inst, STRIDE_DXL_FAST_SYNC_READ);
+        }
     }
 }
 
@@ -677,6 +689,13 @@ static void test_alert_reads_hardware_error_and_reboot_clears(void **st)
     assert_int_equal(stride_dxl_servo(&bus, 1)->hw_error, 0x24);
     assert_true(stride_dxl_servo(&bus, 1)->last_error & 0x80);
     assert_int_equal(stride_dxl_fault_mask(&bus), 2);
+    /* the next cycle reads both in one fast read again: its reply layout is set anew after
+     * the Hardware Error Status read's plain reply */
+    const uint32_t r0 = stride_dxl_get_stats(&bus)->retries, c0 = stride_dxl_get_stats(&bus)->cycles;
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(100000);
+    assert_int_equal(stride_dxl_get_stats(&bus)->retries, r0);
+    assert_int_equal(stride_dxl_get_stats(&bus)->cycles, c0 + 1);
     assert_true(stride_dxl_reboot(&bus, 1));
     run(1000000);
     assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
