@@ -102,13 +102,11 @@ static void smooth(stride_balance *bal, float dt)
     }
 }
 
-/* Per-step lateral sway of the whole-body centre of mass (loads included). */
-static void track_sway(stride_balance *bal, const stride_dyn *dyn, const stride_gait_out *out)
+/* Per-step lateral sway of the whole-body centre of mass (loads included); (c, s): cos and
+ * sin of the pelvis's heading. */
+static void track_sway(stride_balance *bal, const stride_dyn *dyn, const stride_gait_out *out, float c, float s)
 {
-    float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c, s;
-    stride_sincosf(-yaw, &s, &c);
-    float y = s * dyn->com_world.x + c * dyn->com_world.y;
+    float y = -s * dyn->com_world.x + c * dyn->com_world.y;
     if (out->step_index != bal->step_index) {
         bal->last_sway = bal->sway_max > bal->sway_min ? bal->sway_max - bal->sway_min : 0.0f;
         bal->step_index = out->step_index;
@@ -126,7 +124,10 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
                            const stride_gait_out *out, float dt, int active)
 {
     (void)m;
-    track_sway(bal, dyn, out);
+    float yaw = stride_floor_of_pose(&out->base).yaw;
+    float c, s;
+    stride_sincosf(yaw, &s, &c);
+    track_sway(bal, dyn, out, c, s);
     /* anti-windup: when the leg IK could apply only part of the micro parameters this tick,
      * the correction beyond that part did nothing; keep what took effect */
     if (out->micro_scale < 0.999f && out->micro_scale >= 0.0f) {
@@ -141,9 +142,6 @@ void stride_balance_update(const stride_model *m, stride_balance *bal, const str
      * the centre of mass, and no pelvis motion could cancel a steady push.) */
     stride_vec3 zp = stride_v3(out->zmp.x, out->zmp.y, dyn->floor_z);
     stride_vec3 bfull = stride_v3_sub(dyn->ground.n, stride_v3_cross(zp, dyn->ground.f));
-    float yaw = stride_floor_of_pose(&out->base).yaw;
-    float c, s;
-    stride_sincosf(yaw, &s, &c);
     /* the share of b the loads and external forces cause (held still: their weight and
      * push, which the ground must answer); the rest is the nominal gait's own imbalance.
      * A load rides on the body, so along the heading its weight counts about the bare
