@@ -550,6 +550,23 @@ static int prim_rhythmic(int prim)
     return prim == STRIDE_PRIM_CURVED_FIRST || prim == STRIDE_PRIM_CURVED_LATER || prim == STRIDE_PRIM_CURVED_ENDING;
 }
 
+/* Rate (x, y, per second) of the lateral sway as a step ends: nonzero when it was carried into
+ * the next step (first and later steps). */
+static void sway_end_rate(const stride_step_plan *sp, float out[2])
+{
+    out[0] = out[1] = 0.0f;
+    if (sp->sway_kind != SWAY_FIRST && sp->sway_kind != SWAY_LATER) return;
+    float d = sp->sway_rate1;
+    if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
+    float lx, ly; /* -sin, cos: one sincos */
+    stride_sincosf(sp->p1[2], &lx, &ly);
+    lx = -lx;
+    float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
+    float r = sp->sway * d * e / sp->T;
+    out[0] = r * lx;
+    out[1] = r * ly;
+}
+
 /* Plan a step of foot `side` from `from` to fp (stance `stance`), starting with the pelvis at
  * pel/vel and the style values `style`; `next` (may be NULL) is the footprint after it. */
 static void build_plan(const stride_model *m, const stride_gait *g, const stride_gait_params *p,
@@ -637,6 +654,7 @@ static void build_plan(const stride_model *m, const stride_gait *g, const stride
         sp->flex = p->v[STRIDE_GP_TORSO_FLEX];
         sp->twist = p->v[STRIDE_GP_TORSO_TWIST];
     }
+    sway_end_rate(sp, sp->v_end); /* once a plan: the next step's inputs read it every tick */
 }
 
 /* Pelvis comes to rest over both (planted) feet: no foot moves. */
@@ -670,6 +688,7 @@ static void build_settle(const stride_model *m, const stride_gait *g, const stri
     sp->z0 = g->style[0]; sp->z1 = p->v[STRIDE_GP_PELVIS_HEIGHT];
     sp->sx0 = g->style[1]; sp->sx1 = p->v[STRIDE_GP_STYLE_PELVIS_X];
     sp->tp0 = g->style[2]; sp->tp1 = p->v[STRIDE_GP_STYLE_TORSO_PITCH];
+    sway_end_rate(sp, sp->v_end);
 }
 
 static const float ZERO_MICRO[STRIDE_GP_COUNT];
@@ -1039,23 +1058,6 @@ int stride_gait_idle(const stride_gait *g)
 
 /* ---------------------------------------------------------------- checks spread over ticks */
 
-/* Rate (x, y, per second) of the lateral sway as a step ends: nonzero when it was carried into
- * the next step (first and later steps). */
-static void sway_end_rate(const stride_step_plan *sp, float out[2])
-{
-    out[0] = out[1] = 0.0f;
-    if (sp->sway_kind != SWAY_FIRST && sp->sway_kind != SWAY_LATER) return;
-    float d = sp->sway_rate1;
-    if (sp->sway_kind == SWAY_FIRST) d *= 1.5f;
-    float lx, ly; /* -sin, cos: one sincos */
-    stride_sincosf(sp->p1[2], &lx, &ly);
-    lx = -lx;
-    float e = (sp->stance.x - sp->p1[0]) * lx + (sp->stance.y - sp->p1[1]) * ly;
-    float r = sp->sway * d * e / sp->T;
-    out[0] = r * lx;
-    out[1] = r * ly;
-}
-
 static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[5], float style[3],
                         int8_t *last_foot)
 {
@@ -1065,10 +1067,10 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
     for (int k = 0; k < 3; k++) {
         pel[k] = g->pel[k];
         vel[k] = g->vel[k];
-    vel[3] = g->vel[3];
-    vel[4] = g->vel[4];
         style[k] = g->style[k];
     }
+    vel[3] = g->vel[3];
+    vel[4] = g->vel[4];
     if (g->in_step) { /* where the current step will leave things (finish_step) */
         const stride_step_plan *sp = &g->step;
         feet[(int)sp->swing] = sp->to;
@@ -1076,7 +1078,8 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
             pel[k] = sp->p1[k];
             vel[k] = sp->v1[k];
         }
-        sway_end_rate(sp, vel + 3);
+        vel[3] = sp->v_end[0];
+        vel[4] = sp->v_end[1];
         pel[2] = stride_wrap_angle(pel[2]);
         style[0] = sp->z1;
         style[1] = sp->sx1;
@@ -1613,7 +1616,8 @@ static void finish_step(const stride_model *m, stride_gait *g)
         g->pel[k] = sp->p1[k];
         g->vel[k] = sp->v1[k];
     }
-    sway_end_rate(sp, g->vel + 3);
+    g->vel[3] = sp->v_end[0];
+    g->vel[4] = sp->v_end[1];
     g->pel[2] = stride_wrap_angle(g->pel[2]);
     g->style[0] = sp->z1;
     g->style[1] = sp->sx1;

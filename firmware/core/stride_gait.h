@@ -123,6 +123,7 @@ typedef struct {
     float ds0, ds1;             /* share of the step in double support before and after the swing */
     float clearance, foot_angle, sway, sway_c;
     float sway_ch, sway_rate1;  /* cosh(sway_c), and the walk profile's slope at the step's end (per step, not per tick) */
+    float v_end[2];             /* the sway's rate at the step's end (x, y, per second): the next step's start */
     float p0[3], v0[3], p1[3], v1[3]; /* pelvis (x, y, yaw) Hermite ends, per second */
     float z0, z1, sx0, sx1, tp0, tp1;   /* pelvis height, style pelvis x, style torso pitch */
     float flex, twist;
