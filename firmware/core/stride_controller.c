@@ -270,6 +270,7 @@ static void reestimate(stride_controller *c)
     c->bal_stale = 1;   /* balance has not seen it yet: no walk begins before it has */
     c->inertials_stale = 1;
     if (c->gait.mode != STRIDE_GAIT_STANDING || c->out.mode != STRIDE_GAIT_STANDING) return;
+    stride_kin_forward(c->m, &c->kin); /* every body: a new load or force may be on one the tick left out */
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
     stride_dyn_ground(c->m, &c->kin, &c->dyn);
@@ -335,7 +336,10 @@ static void analyse(stride_controller *c, const stride_params *p)
     const stride_model *m = c->m;
     c->kin.base = c->out.base;
     memcpy(c->kin.q, c->out.q, sizeof c->kin.q);
-    stride_kin_forward(m, &c->kin);
+    /* only the bodies the stages below read (the arms, say, need only their joints' cos and
+     * sin); which they are changes only with the loads and forces */
+    if (c->inertials_stale) stride_dyn_kin_need(m, &c->payload, c->kin_need);
+    stride_kin_forward_some(m, &c->kin, c->kin_need);
     stride_deriv_gen_push(&c->deriv, &c->kin.base, c->kin.q, c->dyn.qd, c->dyn.qdd, &c->dyn.base);
     switch (c->out.support) {
     case 1: c->dyn.support = STRIDE_SUPPORT_LEFT; break;

@@ -99,6 +99,8 @@ typedef struct {
     uint8_t bal_stale;                      /* 1: a load or force changed since balance last ran */
     uint8_t inertials_stale;                /* 1: dyn's effective inertials (model + loads) need
                                                recomputing: a load came or went */
+    uint8_t kin_need[STRIDE_MAX_BODIES];    /* the bodies whose poses the tick computes (stride_dyn_kin_need,
+                                               again with inertials_stale) */
     uint16_t errors;                        /* STRIDE_ERR_* style bits, latched */
     uint32_t tick;
     float dt;

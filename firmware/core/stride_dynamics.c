@@ -316,6 +316,29 @@ static inline __attribute__((always_inline)) void wrench_in(const stride_model *
     dyn->b[p].msub += ms;
 }
 
+void stride_dyn_kin_need(const stride_model *m, const stride_payload *payload, uint8_t need[STRIDE_MAX_BODIES])
+{
+    const int nb = m->n_bodies;
+    memset(need, 0, STRIDE_MAX_BODIES);
+    need[0] = 1;
+    for (int side = 0; side < 2; side++) /* the soles, the ground stage's leg joints */
+        for (int k = 0; k < STRIDE_LEG_DOF; k++)
+            if (m->leg[side][k] >= 0) need[m->leg[side][k] + 1] = 1;
+    for (int j = 0; j < m->n_joints; j++) /* the passes go through world axes there */
+        if (rel_kind(&m->joints[j]) == STRIDE_AXIS_OTHER) need[j + 1] = 1;
+    if (payload) { /* the RNEA's force paths, balance's loads and forces */
+        for (int i = 0; i < STRIDE_MAX_LOADS; i++)
+            if (payload->load[i].active && payload->load[i].body >= 0 && payload->load[i].body < nb)
+                need[payload->load[i].body] = 1;
+        for (int i = 0; i < STRIDE_MAX_FORCES; i++)
+            if (payload->force[i].active && payload->force[i].body >= 0 && payload->force[i].body < nb)
+                need[payload->force[i].body] = 1;
+    }
+    /* each with its parents: a parent's index is below its child's, so one pass inward */
+    for (int b = nb - 1; b >= 1; b--)
+        if (need[b]) need[m->joints[b - 1].parent] = 1;
+}
+
 /* The classic recursive Newton-Euler in body axes (Luh, Walker and Paul), every vector of a
  * body in its own frame about its own origin: a joint's transform is its plane rotation
  * and its fixed offset, the axis a coordinate vector, a body's centre of mass and inertia

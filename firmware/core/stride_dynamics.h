@@ -6,7 +6,8 @@
  * balance vector. float32, no malloc, no recursion; everything per tick lives in stride_dyn.
  *
  * Contract of one tick (the caller owns kin and the inputs of dyn):
- *   1. kin: base pose and q set, stride_kin_forward() run (body poses current).
+ *   1. kin: base pose and q set, stride_kin_forward() run (body poses current; or
+ *      stride_kin_forward_some() with the bodies stride_dyn_kin_need() marks).
  *   2. dyn->qd, dyn->qdd: joint velocities and accelerations (e.g. stride_deriv_gen_push).
  *   3. dyn->base: root (pelvis) angular velocity, origin velocity, angular acceleration and
  *      classical origin acceleration, world axes, gravity NOT included. For a robot on the
@@ -105,6 +106,14 @@ void stride_dyn_plan_soles(const stride_model *m, const stride_kin *kin, stride_
 /* Effective mass, centre of mass and inertia of every body: model plus active loads
  * (parallel axis theorem). payload may be NULL. */
 void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, stride_dyn *dyn);
+
+/* The bodies whose world poses (kin->body) the stages of a tick read, marked in need: the
+ * root; the legs (the soles, the ground stage's leg joints); a joint whose rotation is not a
+ * plane rotation about a coordinate axis (the passes go through world axes there); the
+ * bodies of payload's loads and forces (the RNEA's force paths, stride_balance_update); each
+ * with its parents. The rest need only the joints' cos and sin: stride_kin_forward_some
+ * with this set leaves their poses out. payload may be NULL. */
+void stride_dyn_kin_need(const stride_model *m, const stride_payload *payload, uint8_t need[STRIDE_MAX_BODIES]);
 
 /* Outward pass (velocities, accelerations) and inward pass (forces, torques) with the
  * root free: tau and tau_static of a tree hanging from the root, and the wrench the

@@ -104,14 +104,24 @@ static inline __attribute__((always_inline)) void child_pose(const stride_pose *
     child_pose_from(pr, pr, P, j, q, kind, B, 0, cs);
 }
 
-void stride_kin_forward(const stride_model *m, stride_kin *kin)
+/* need NULL (a constant where inlined): every body */
+static inline __attribute__((always_inline)) void forward(const stride_model *m, stride_kin *kin,
+                                                          const uint8_t *need)
 {
     kin->body[0] = kin->base;
     /* each joint's cos and sin kept: the dynamics' plane rotations are the same ones */
-    for (int j = 0; j < m->n_joints; j++)
-        child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1], kin->qcs[j]);
+    for (int j = 0; j < m->n_joints; j++) {
+        if (!need || need[j + 1])
+            child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1], kin->qcs[j]);
+        else
+            stride_sincosf(kin->q[j], &kin->qcs[j][1], &kin->qcs[j][0]); /* as child_pose does */
+    }
     for (int s = 0; s < 2; s++) kin->sole[s] = stride_kin_sole(m, kin, s);
 }
+
+void stride_kin_forward(const stride_model *m, stride_kin *kin) { forward(m, kin, NULL); }
+
+void stride_kin_forward_some(const stride_model *m, stride_kin *kin, const uint8_t *need) { forward(m, kin, need); }
 
 float stride_kin_com_of(const stride_model *m, const stride_kin *kin, const float *mass, const stride_vec3 *com,
                         stride_vec3 *out)

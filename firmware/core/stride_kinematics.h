@@ -19,6 +19,10 @@ typedef struct {
 /* World pose of every body from kin->base and kin->q, and of the two soles (kin->sole: the
  * support polygon, the ground stage and the planned ZMP read them several times a tick). */
 void stride_kin_forward(const stride_model *m, stride_kin *kin);
+/* The same for the bodies marked in need[body] only (a marked body's parent marked too, and
+ * the feet: stride_dyn_kin_need makes such a set); the others keep the poses they had.
+ * Every joint's cos and sin (qcs) and both soles, as stride_kin_forward. */
+void stride_kin_forward_some(const stride_model *m, stride_kin *kin, const uint8_t *need);
 /* Whole-body centre of mass from kin->body (run stride_kin_forward first). */
 void stride_kin_com(const stride_model *m, stride_kin *kin);
 /* The same for other body masses and centres of mass (body frames; e.g. with loads,

@@ -187,6 +187,87 @@ static void test_static_equilibrium_is_gradient_of_potential(void **state)
     }
 }
 
+/* The bodies stride_dyn_kin_need marks are all the tick's stages read: with only those
+ * posed (stride_kin_forward_some; the others left NaN), the RNEA, the ground and the
+ * balance stage give exactly what every body posed gives, with a load and forces on bodies
+ * nothing else needs (a load on one, a world push and a body-frame force on others) and
+ * the robot moving. The marked bodies' poses are the full pass's, the others untouched. */
+static void test_some_bodies_serve_every_stage(void **state)
+{
+    (void)state;
+    load_default();
+    uint8_t need[STRIDE_MAX_BODIES];
+    stride_dyn_kin_need(&M, NULL, need);
+    int spare[STRIDE_MAX_BODIES], n_spare = 0;
+    for (int b = 0; b < M.n_bodies; b++)
+        if (!need[b]) spare[n_spare++] = b;
+    assert_true(n_spare >= 3); /* the reference robot's arms: only their joints' cos and sin */
+    stride_payload_clear(&P);
+    /* the last body is a leaf: its mark can only come from the load on it */
+    assert_true(stride_load_attach(&P, &M, spare[n_spare - 1], 0.3f, stride_v3(0.01f, 0.02f, -0.05f), NULL) >= 0);
+    assert_true(stride_force_apply(&P, &M, spare[0], stride_v3(0.0f, 0.01f, -0.04f),
+                                   stride_v3(3.0f, -2.0f, 1.0f), STRIDE_FORCE_WORLD) >= 0);
+    assert_true(stride_force_apply(&P, &M, spare[n_spare / 2], stride_v3(0.02f, 0.0f, 0.0f),
+                                   stride_v3(-1.0f, 0.5f, 2.0f), STRIDE_FORCE_BODY) >= 0);
+    stride_dyn_kin_need(&M, &P, need);
+    for (int k = 0; k < 3; k++) {
+        const int b = k == 0 ? spare[n_spare - 1] : (k == 1 ? spare[0] : spare[n_spare / 2]);
+        for (int i = b; ; i = M.joints[i - 1].parent) { /* marked, with every parent */
+            assert_true(need[i]);
+            if (i == 0) break;
+        }
+    }
+    float q[STRIDE_MAX_JOINTS];
+    stand_pose(q);
+    static stride_kin Ks;
+    static stride_dyn Df, Ds;
+    for (int pass = 0; pass < 2; pass++) {
+        stride_kin *k = pass ? &Ks : &K;
+        stride_dyn *d = pass ? &Ds : &Df;
+        stride_dyn_init(d);
+        memset(k, 0, sizeof *k);
+        for (int b = 0; b < STRIDE_MAX_BODIES; b++)
+            for (int e = 0; e < 9; e++) k->body[b].R.m[e] = k->body[b].p.x = NAN;
+        k->base = stride_pose_identity();
+        k->base.p = stride_v3(0.1f, -0.05f, 0.28f);
+        for (int j = 0; j < M.n_joints; j++) {
+            k->q[j] = q[j] + 0.05f * (float)((j % 5) - 2);
+            d->qd[j] = 0.3f * (float)((j % 3) - 1);
+            d->qdd[j] = 2.0f * (float)((j % 4) - 1.5f);
+        }
+        d->base.omega = stride_v3(0.1f, -0.2f, 0.05f);
+        d->base.alpha = stride_v3(-0.5f, 0.3f, 0.2f);
+        d->base.a = stride_v3(0.4f, 0.1f, -0.3f);
+        if (pass) stride_kin_forward_some(&M, k, need);
+        else stride_kin_forward(&M, k);
+        d->support = STRIDE_SUPPORT_BOTH;
+        stride_dyn_plan_soles(&M, k, d);
+        stride_dyn_bodies(&M, &P, d);
+        stride_dyn_rnea(&M, k, &P, d);
+        stride_dyn_ground(&M, k, d);
+        stride_dyn_balance(&M, k, d);
+    }
+    for (int b = 0; b < M.n_bodies; b++) {
+        if (need[b]) assert_memory_equal(&Ks.body[b], &K.body[b], sizeof K.body[b]);
+        else assert_true(isnan(Ks.body[b].p.x));
+    }
+    assert_memory_equal(Ks.qcs, K.qcs, sizeof K.qcs);
+    assert_memory_equal(Ks.sole, K.sole, sizeof K.sole);
+    for (int j = 0; j < M.n_joints; j++) {
+        assert_true(isfinite(Df.tau[j]));
+        assert_memory_equal(&Ds.tau[j], &Df.tau[j], sizeof(float));
+        assert_memory_equal(&Ds.tau_static[j], &Df.tau_static[j], sizeof(float));
+        assert_memory_equal(&Ds.tau_static_alone[j], &Df.tau_static_alone[j], sizeof(float));
+    }
+    assert_memory_equal(&Ds.ground, &Df.ground, sizeof Df.ground);
+    assert_memory_equal(&Ds.ground_static, &Df.ground_static, sizeof Df.ground_static);
+    assert_memory_equal(Ds.foot, Df.foot, sizeof Df.foot);
+    assert_memory_equal(&Ds.com_world, &Df.com_world, sizeof Df.com_world);
+    assert_memory_equal(Ds.zmp, Df.zmp, sizeof Df.zmp);
+    assert_memory_equal(&Ds.balance, &Df.balance, sizeof Df.balance);
+    assert_memory_equal(Ds.balance_foot, Df.balance_foot, sizeof Df.balance_foot);
+}
+
 static void test_load_parallel_axis(void **state)
 {
     (void)state;
@@ -382,6 +463,7 @@ int main(void)
         cmocka_unit_test(test_single_pendulum),
         cmocka_unit_test(test_two_link_arm),
         cmocka_unit_test(test_static_equilibrium_is_gradient_of_potential),
+        cmocka_unit_test(test_some_bodies_serve_every_stage),
         cmocka_unit_test(test_load_parallel_axis),
         cmocka_unit_test(test_force_equals_weight_of_a_load),
         cmocka_unit_test(test_backward_stencil_exact_on_quadratics),

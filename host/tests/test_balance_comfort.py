@@ -42,6 +42,25 @@ def standing(core, **params) -> Controller:
     return c
 
 
+def test_a_push_on_a_forearm_reaches_its_joints_mid_walk(ref_robot, ref_core):
+    """A force on a body the tick otherwise leaves unposed (a forearm: the arms need only their
+    joints' cos and sin, stride_dyn_kin_need) acts, from the next tick of a walk, on the joints
+    between it and the pelvis, and on no joint of the other arm."""
+    twins = [standing(ref_core, strength_scale=0.85) for _ in range(2)]
+    for c in twins:
+        c.walk_to(1.0, 0.0, 0.0)
+        c.tick(60)
+    assert all(c.row()["mode"] == 3 for c in twins)  # walking
+    names = ref_robot.joint_names
+    elbow, shoulder, other = (names.index(n) for n in ("r_elbow", "r_shoulder_pitch", "l_elbow"))
+    twins[1].force(0, elbow + 1, (5.0, 0.0, 0.0), point=(0.0, 0.0, -0.05))
+    for c in twins:
+        c.tick(1)
+    d = twins[1].row()["tau"] - twins[0].row()["tau"]
+    assert abs(d[elbow]) > 0.02 and abs(d[shoulder]) > 0.02, d
+    assert d[other] == 0.0
+
+
 def test_balance_leans_into_a_declared_push(ref_robot, ref_core):
     leans_into_push(ref_robot, ref_core)
 
