@@ -226,7 +226,7 @@ typedef struct {
     uint64_t sum;
 } stat;
 
-static stat st_app, st_bus, st_bus_isr, st_bus_polls, st_bus_bytes, st_bus_wait, st_bus_wait_polls;
+static stat st_app, st_bus, st_bus_isr, st_bus_polls, st_bus_bytes, st_bus_wait, st_bus_wait_polls, st_link;
 
 static void stat_add(stat *s, uint32_t v)
 {
@@ -301,6 +301,7 @@ static void bench_report(void)
     stat_print("busbytes", &st_bus_bytes);
     stat_print("buswait", &st_bus_wait);
     stat_print("buswaitpolls", &st_bus_wait_polls);
+    stat_print("link", &st_link);
     con_str("\r\n");
     if (win_len > 0) { /* medians of the window: "BENCHMED stage=median ..." */
         con_str("BENCHMED");
@@ -487,15 +488,20 @@ int main(void)
         if (!bench) stm32f4_tick_start(1000u); /* only wakes the bus wait: the clock is virtual */
         for (uint32_t t = 0;; t++) {
             uint32_t tick_start = vclock_us;
+            const uint32_t l0 = stm32f4_ticks();
             service_links(tick_start / 1000u);
-            uint32_t t0 = stm32f4_ticks();
+            const uint32_t t0 = stm32f4_ticks();
             stride_app_tick(&app, tick_start / 1000u);
-            if (bench && ctl_walks(&app.ctl)) {
-                stat_add(&st_app, stm32f4_ticks() - t0);
-                bench_collect();
-            }
+            const uint32_t t1 = stm32f4_ticks();
             stride_link_send_tick_mark(&app.link, t + 1u, app.cycles_started);
             flush_links(tick_start / 1000u);
+            if (bench && ctl_walks(&app.ctl)) {
+                stat_add(&st_app, t1 - t0);
+                /* bench: the host link's own I/O (commands in; telemetry and the lockstep
+                 * tick mark framed and written out): work between ticks, printed apart */
+                stat_add(&st_link, (t0 - l0) + (stm32f4_ticks() - t1));
+                bench_collect();
+            }
             lockstep_bus(bench);
             vclock_us = tick_start + period_us;
             if (bench && (t + 1u) % BENCH_REPORT_TICKS == 0u) bench_report();

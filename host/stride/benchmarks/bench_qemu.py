@@ -113,6 +113,10 @@ def run() -> None:
         wp, wi = st["buswaitpolls"][0], st["buswait"][0]
         print(f"  not counted above: {wp} polls a tick that only waited (an empty ring, or the reply "
               f"still landing), {wi / max(wp, 1):.0f} instructions each: spin time, not work")
+    if "link" in st:
+        lm, lx = st["link"]
+        print(f"  not counted above: the host link's I/O between ticks (commands in; telemetry and the "
+              f"lockstep tick mark framed and written to its UART), mean {lm}, max {lx} instructions a tick")
     bc = st["balance"][0] + st["comfort"][0]
     print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
           f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
