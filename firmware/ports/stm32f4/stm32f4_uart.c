@@ -107,10 +107,14 @@ size_t stm32f4_uart_read(stm32f4_uart *u, uint8_t *buf, size_t cap)
     }
     const uint32_t have = rx_waiting(u, tail);
     size_t n = cap < have ? cap : have;
+    if (n == 0) { /* the usual poll of an idle line: no copy calls */
+        u->rx_tail = tail;
+        return 0;
+    }
     const uint32_t at = tail & STM32F4_UART_MASK;
     size_t first = STM32F4_UART_RING - at < n ? STM32F4_UART_RING - at : n; /* up to the ring's end */
     memcpy(buf, &u->rx[at], first);
-    memcpy(buf + first, u->rx, n - first);
+    if (n > first) memcpy(buf + first, u->rx, n - first);
     /* bytes the interrupt overwrote while they were copied (it went round once more):
      * the front of the copy is not what arrived then, so it is dropped */
     const uint32_t after = u->rx_head - tail;
