@@ -123,17 +123,28 @@ static int32_t round_i32(float x)
     return i;
 }
 
-/* The conversions inline where a tick converts every servo (the goals, the feedback) */
+/* The conversions inline where a tick converts every servo (the goals, the feedback); dir is
+ * the servo's direction as a float (stride_dxl_bus.dir keeps it for the goals' loop) */
+static inline __attribute__((always_inline)) int32_t to_ticks(float dir, float offset, float q)
+{
+    float angle = dir * q + offset;
+    return round_i32(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
+}
+
+static inline __attribute__((always_inline)) float to_joint(float dir, float offset, int32_t ticks)
+{
+    float angle = (float)(ticks - STRIDE_DXL_POSITION_CENTRE) * STRIDE_DXL_RAD_PER_TICK;
+    return (angle - offset) * dir;
+}
+
 static inline __attribute__((always_inline)) int32_t joint_to_ticks(const stride_dxl_servo_config *s, float q)
 {
-    float angle = (float)s->direction * q + s->offset;
-    return round_i32(angle / STRIDE_DXL_RAD_PER_TICK) + STRIDE_DXL_POSITION_CENTRE;
+    return to_ticks((float)s->direction, s->offset, q);
 }
 
 static inline __attribute__((always_inline)) float ticks_to_joint(const stride_dxl_servo_config *s, int32_t ticks)
 {
-    float angle = (float)(ticks - STRIDE_DXL_POSITION_CENTRE) * STRIDE_DXL_RAD_PER_TICK;
-    return (angle - s->offset) * (float)s->direction;
+    return to_joint((float)s->direction, s->offset, ticks);
 }
 
 int32_t stride_dxl_joint_to_ticks(const stride_dxl_servo_config *s, float q) { return joint_to_ticks(s, q); }
@@ -167,9 +178,14 @@ bool stride_dxl_init(stride_dxl_bus *bus, const stride_dxl_config *cfg, const st
         bus->model[i] = m;
     }
     bus->cfg = *cfg;
-    for (int i = 0; i < cfg->n_servos; i++)
-        if (!bus->cfg.servo[i].operating_mode)
-            bus->cfg.servo[i].operating_mode = STRIDE_DXL_MODE_POSITION;
+    for (int i = 0; i < cfg->n_servos; i++) {
+        stride_dxl_servo_config *c = &bus->cfg.servo[i];
+        if (!c->operating_mode)
+            c->operating_mode = STRIDE_DXL_MODE_POSITION;
+        bus->dir[i] = (float)c->direction;
+        bus->goal_lo[i] = c->q_min < c->q_max ? c->q_min : -INFINITY; /* q_min >= q_max: the servo's own */
+        bus->goal_hi[i] = c->q_min < c->q_max ? c->q_max : INFINITY;
+    }
     bus->same_layout = same_layout(bus->model, cfg->n_servos); /* the models are fixed from here */
     bus->uart = *uart;
     bus->clock = *clock;
@@ -277,17 +293,16 @@ static bool job_reply(stride_dxl_bus *b, int i, uint8_t err, const uint8_t *data
  * position; else position alone, and qd, current, load stay NaN from boot). What is the same
  * for every servo comes in as arguments: the fast read's loop works it out once. */
 static inline __attribute__((always_inline)) void feedback_into(stride_dxl_servo_status *s,
-                                                                const stride_dxl_servo_config *c,
+                                                                const stride_dxl_servo_config *c, float dir,
                                                                 const stride_dxl_model_info *m, const uint8_t *d,
                                                                 bool full, uint32_t stamp)
 {
     const int32_t pos = (int32_t)stride_dxl_get32(&d[full ? STRIDE_DXL_POSITION_IN_FEEDBACK : 0u]);
     s->raw_position = pos;
-    s->q = ticks_to_joint(c, pos);
+    s->q = to_joint(dir, c->offset, pos);
     if (full) {
         int16_t cur = (int16_t)stride_dxl_get16(&d[0]);
         int32_t vel = (int32_t)stride_dxl_get32(&d[2]);
-        float dir = (float)c->direction;
         s->qd = (float)vel * STRIDE_DXL_RADS_PER_VEL * dir;
         if (m->has_current) {
             s->current = (float)cur * m->amp_per_count * dir;
@@ -318,7 +333,7 @@ static inline __attribute__((always_inline)) int read_part(stride_dxl_bus *b, st
         b->stats.stale_replies++;
         return PART_STALE;
     }
-    feedback_into(s, c, m, &data[seq ? 1 : 0], full, stamp);
+    feedback_into(s, c, (float)c->direction, m, &data[seq ? 1 : 0], full, stamp);
     return PART_TAKEN;
 }
 
@@ -374,7 +389,8 @@ static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *
             else if (r == PART_STALE)
                 refused |= BIT(k);
         } else {
-            feedback_into(s, &b->cfg.servo[i], b->model[i], &q[1 + (seq ? 1 : 0)], full, stamp);
+            const stride_dxl_servo_config *c = &b->cfg.servo[i];
+            feedback_into(s, c, (float)c->direction, b->model[i], &q[1 + (seq ? 1 : 0)], full, stamp);
             seen |= BIT(i);
         }
         if (!last)
@@ -1040,9 +1056,9 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
             q = sent & BIT(i) ? ticks_to_joint(c, bus->goal_ticks[i])
                               : (bus->servo[i].valid ? bus->servo[i].q : 0.5f * (c->q_min + c->q_max));
         }
-        if (c->q_min < c->q_max)
-            q = q < c->q_min ? c->q_min : (q > c->q_max ? c->q_max : q);
-        bus->goal_ticks[i] = joint_to_ticks(c, q);
+        const float lo = bus->goal_lo[i], hi = bus->goal_hi[i]; /* +-inf: no limits to keep */
+        q = q < lo ? lo : (q > hi ? hi : q);
+        bus->goal_ticks[i] = to_ticks(bus->dir[i], c->offset, q);
     }
     bus->goal_sent = sent | LOW_BITS(n);
     memset(bus->goal_current, 0, sizeof bus->goal_current[0] * (size_t)n);

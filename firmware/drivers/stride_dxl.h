@@ -228,6 +228,9 @@ typedef struct {
     uint32_t alert_mask;                      /* servos whose Hardware Error Status must be read */
     uint32_t cycle_got;                       /* servos with feedback this cycle */
     uint32_t missed_mask;                     /* servos whose missed count is not 0 */
+    /* per servo, from cfg at init, for the conversions of every tick: the direction as a
+     * float, and the goal's clamp (q_min, q_max; -inf, +inf where the servo keeps its own) */
+    float dir[STRIDE_DXL_MAX_SERVOS], goal_lo[STRIDE_DXL_MAX_SERVOS], goal_hi[STRIDE_DXL_MAX_SERVOS];
     bool dec_has_cached;                      /* the decoder's fast layout is the read cache's */
     uint32_t cycle_mask;                      /* servos this cycle reads (not silent, not missing) */
     bool mask_stale;                          /* a fault that changes cycle_mask may have been set or cleared */
