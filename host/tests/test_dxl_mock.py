@@ -10,7 +10,7 @@ import pytest
 
 from stride.cli import main
 from stride.dxl import protocol as P
-from stride.dxl.bus import Bus
+from stride.dxl.bus import Bus, CycleClock
 from stride.dxl.control_table import POSITION_UNIT, VELOCITY_UNIT, table
 from stride.dxl.faults import Faults
 from stride.dxl.motion import MotionBackend, MotionState
@@ -224,3 +224,44 @@ def test_indirect_data_inherits_the_target_field():
     assert read(bus, 1, 229, 1) == read(bus, 1, 132, 1)
     (r,) = request(bus, 1, P.Inst.WRITE, P.write_params(168, P.le(20, 2)))
     assert r.error == P.Err.DATA_RANGE                       # EEPROM cannot be mapped
+
+
+def test_cycle_clock_moves_a_period_per_goal_write():
+    """--cycle-clock: the bus's time moves one period at each cycle's goal write (SYNC_WRITE at
+    Goal Position, or at Indirect Data 1 where the driver's sequence check maps it), at nothing
+    else; the servos then move as under a clock stepped by hand the same way."""
+    period = 0.005
+    clock = CycleClock(period)
+    servos = [EmulatedServo(i, table("xm430-w350")) for i in (1, 2)]
+    bus = Bus(servos, clock=clock)
+    ref, hand = make(("xm430-w350", "xm430-w350"))
+    for b in (bus, ref):
+        request(b, P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(64, 1, {1: b"\x01", 2: b"\x01"}))
+    assert clock.t == 0.0 and clock.cycles == 0                # torque on: not a goal write
+    goals = {1: P.le(2048 + 600, 4), 2: P.le(2048 - 400, 4)}
+    for k in range(40):
+        for b in (bus, ref):
+            if b is ref:
+                hand.t += period
+            request(b, P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(116, 4, goals))
+            request(b, P.BROADCAST_ID, P.Inst.FAST_SYNC_READ, P.sync_read_params(132, 4, [1, 2]))
+    assert clock.cycles == 40 and clock.t == pytest.approx(40 * period)
+    for i in (1, 2):
+        assert read(bus, i, 132, 4) == read(ref, i, 132, 4)
+        assert read(bus, i, 128, 4) == read(ref, i, 128, 4)
+    assert read(bus, 1, 132, 4) > 2048 + 100                 # it moved towards its goal
+    # through the sequence check's window: Indirect Data 1 is the goal
+    for i in (1, 2):
+        for k, t in enumerate((116, 117, 118, 119)):
+            write(bus, i, 168 + 2 * k, t, 2)
+    request(bus, P.BROADCAST_ID, P.Inst.SYNC_WRITE, P.sync_write_params(224, 4, goals))
+    assert clock.cycles == 41
+    with pytest.raises(ValueError, match="period 0 s must be positive"):
+        CycleClock(0)
+
+
+def test_cycle_clock_option_errors(capsys):
+    assert main(["mock-servos", "--ids", "1", "--cycle-clock", "0"]) == 2
+    assert "--cycle-clock 0.0 must be a positive number of seconds" in capsys.readouterr().err
+    assert main(["mock-servos", "--ids", "1", "--cycle-clock", "nan"]) == 2
+    assert "--cycle-clock nan must be a positive number of seconds" in capsys.readouterr().err

@@ -292,6 +292,7 @@ static void bench_report(void)
 {
     con_str("BENCH");
     con_kv("ticks", app.ticks);
+    con_kv("walked", st_app.n);
     stat_print("app", &st_app);
     stat_print("ctl", &st_stage[STRIDE_PROBE_TICK]);
     for (int s = 0; s < STRIDE_PROBE_TICK; s++) stat_print(stride_probe_stage_name[s], &st_stage[s]);
@@ -504,7 +505,8 @@ int main(void)
             }
             lockstep_bus(bench);
             vclock_us = tick_start + period_us;
-            if (bench && (t + 1u) % BENCH_REPORT_TICKS == 0u) bench_report();
+            /* every BENCH_REPORT_TICKS walking ticks: a run that walks as far reports the same */
+            if (bench && ctl_walks(&app.ctl) && st_app.n % BENCH_REPORT_TICKS == 0u) bench_report();
             if ((mode & STM32F4_MODE_CRASH) && app.cycles_started > 20u) crash_now();
         }
     }

@@ -5,7 +5,12 @@ instructions) in lockstep + bench mode against `stride mock-servos`; it stands, 
 backpack of 45 % of the robot's mass declared (as bench_tick) and walks to a goal far
 ahead. Each walking tick the stages are timed inside the real tick (firmware/bench/
 stride_tick_probe: link-time wrappers around the stage functions stride_ctl_tick calls) and
-the image prints mean/max (and window medians) per stage on its console. Target: the whole
+the image prints mean/max (and window medians) per stage on its console every 200 walking
+ticks; the figures are those after WALK_TICKS of them. The mock servos' time moves one control
+period at each cycle's goal write (`stride mock-servos --cycle-clock`), not with the wall
+clock, so they follow as at the tick rate however fast the emulator runs, and a run that walks
+as far reports the same figures (to a few instructions: the host's commands still land on
+whichever tick they reach). Target: the whole
 tick, static torques included, at most 30,000 instructions (a 1 kHz loop with room on a
 168 MHz Cortex-M4F). Prints figures; asserts nothing. docs/performance.md explains them.
 
@@ -35,6 +40,7 @@ REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
 BUDGET = 30_000
 LOAD = 0.45  # share of the robot's mass, as bench_tick (the load-45 scenario's backpack)
 CPU_HZ = 168e6
+WALK_TICKS = 2000  # walking ticks measured: 10 s of the reference robot's walk at 200 Hz
 
 
 def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
@@ -45,10 +51,15 @@ def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
     raise QemuError(f"the board never reported {want}")
 
 
-def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+def measure(walk_s: float = 40.0, walk_ticks: int | None = None) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
     """({stage: (mean, max)} over all walking ticks from the last BENCH line,
-    {stage: median}: the median of the 200-tick windows' medians) after walking walk_s."""
-    with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0") as mock:
+    {stage: median}: the median of the 200-tick windows' medians) after walking walk_ticks
+    control ticks (the board reports every 200), or for walk_s of wall time when walk_ticks is None.
+    The mock servos' time moves one control period a cycle (--cycle-clock), so the servos follow
+    as at the tick rate however fast the emulator runs, and a run that walks as far reports the same."""
+    robot = load_robot(REF)
+    period = 1.0 / robot.gait["control_rate_hz"]
+    with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0", "--cycle-clock", repr(period)) as mock:
         with QemuBoard(mock.path, mode=MODE_LOCKSTEP | MODE_BENCH, icount=True,
                        image=bench_image_path()) as board:
             board.read_until("READY")
@@ -60,18 +71,20 @@ def measure(walk_s: float = 40.0) -> tuple[dict[str, tuple[int, int]], dict[str,
                 c.torque(True)
                 c.posture(True)
                 _wait_state(c, "standing", 120)
-                robot = load_robot(REF)
                 c.load(0, robot.torso_body, LOAD * robot.total_mass, backpack_position(robot))
                 c.walk_to(400 * robot.gait["step_length"], 0.0, 0.0)  # far ahead, as bench_tick
-                end = time.monotonic() + walk_s
-                line, meds = None, []
-                while time.monotonic() < end:
+                end = time.monotonic() + (walk_s if walk_ticks is None else 30.0 * walk_ticks * period + 120.0)
+                line, meds, walked = None, [], 0
+                while time.monotonic() < end and (walk_ticks is None or walked < walk_ticks):
                     got = board.read_until("BENCH", timeout=30)
                     if got.startswith("BENCHMED"):
                         meds.append({k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", got)})
                     else:
                         line = got
+                        walked = int(re.search(r"walked=(\d+)", got).group(1))
                 c.stop()
+    if walk_ticks is not None and walked < walk_ticks:
+        raise QemuError(f"the board walked {walked} ticks, not {walk_ticks}, in the time given")
     if line is None:
         raise QemuError("no BENCH line")
     stats = {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
@@ -84,7 +97,7 @@ def run() -> None:
         print("skipped: needs qemu-system-arm and build/stm32f4/stride_fw_bench.elf (make firmware)")
         return
     try:
-        st, med = measure()
+        st, med = measure(walk_ticks=WALK_TICKS)
     except (QemuError, LinkError) as exc:
         print(f"failed: {exc}")
         return
@@ -93,7 +106,8 @@ def run() -> None:
             ("ctl", "controller (stride_ctl_tick)"), ("app", "app tick (commands, ctl, telemetry)"),
             ("bus", "bus I/O (stride_dxl_poll, per tick)")]
     print(f"STM32F4 bench image in QEMU -icount shift=0 (1 instruction = 1 TIM5 count), reference robot "
-          f"walking with a {LOAD:.0%} backpack declared; instructions per walking tick")
+          f"walking with a {LOAD:.0%} backpack declared, {WALK_TICKS} walking ticks (the mock servos' time "
+          f"moves a control period a cycle); instructions per walking tick")
     print(f"{'stage':42s} {'median':>8s} {'mean':>8s} {'max':>8s}  mean / budget")
     for key, label in rows:
         mean, mx = st[key]

@@ -32,6 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "stride.dxl.motion:FirstOrderServo, a first-order position loop)")
     p.add_argument("--pace-baud", type=int, default=0, metavar="BAUD",
                    help="emulate the wire at this rate (delay replies by their transmission time; benchmarks)")
+    p.add_argument("--cycle-clock", type=float, default=None, metavar="SECONDS",
+                   help="servo time moves on SECONDS at each control cycle's goal write instead of with the "
+                        "wall clock (a board in lockstep under an emulator: the same commands give the same "
+                        "motion every run; benchmarks)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.add_argument("--no-stdin", action="store_true", help="do not read control lines from stdin")
     p.set_defaults(func=run)
@@ -59,7 +63,14 @@ def build_bus(args: argparse.Namespace):
                 raise ValueError(f"--return-delay {args.return_delay} is outside 0..254")
             for s in servos:
                 s.set("Return Delay Time", args.return_delay)
-        bus = Bus(servos, backend=load_backend(args.backend) if args.backend else None, faults=faults)
+        clock = {}
+        if args.cycle_clock is not None:
+            from ..dxl.bus import CycleClock
+
+            if not args.cycle_clock > 0.0:
+                raise ValueError(f"--cycle-clock {args.cycle_clock} must be a positive number of seconds")
+            clock = {"clock": CycleClock(args.cycle_clock)}
+        bus = Bus(servos, backend=load_backend(args.backend) if args.backend else None, faults=faults, **clock)
         for item in args.hw_error:
             sid, _, kind = item.partition(":")
             if not kind:

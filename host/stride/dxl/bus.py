@@ -380,6 +380,34 @@ class _GroupRead:
         return P.fast_status_block(self.id_bytes, errs, block, self.length), delay
 
 
+class CycleClock:
+    """Bus time that moves on `period` seconds at each control cycle's goal write (a SYNC_WRITE
+    at the first addressed servo's Goal Position, or at its Indirect Data 1, where the driver's
+    sequence check maps the goal), not with the wall clock. A board in lockstep under an
+    emulator takes whatever wall time the emulator needs for a tick; with this clock its servos
+    move as they would at its tick rate, and the same commands give the same motion every run."""
+
+    def __init__(self, period: float) -> None:
+        if not period > 0.0:
+            raise ValueError(f"cycle clock period {period} s must be positive")
+        self.period = period
+        self.t = 0.0
+        self.cycles = 0
+
+    def __call__(self) -> float:
+        return self.t
+
+    def goal_write(self, servo: EmulatedServo | None, addr: int) -> None:
+        """A SYNC_WRITE at addr reached servo (its first ID): one cycle on when it is a goal write."""
+        if servo is None:
+            return
+        table = servo.table
+        goals = [table.field(n).addr for n in ("Goal Position", "Indirect Data 1") if table.has(n)]
+        if addr in goals:
+            self.t += self.period
+            self.cycles += 1
+
+
 class Bus:
     def __init__(self, servos: Iterable[EmulatedServo], backend: MotionBackend | None = None,
                  clock: Callable[[], float] = time.monotonic, faults: Faults | None = None) -> None:
@@ -497,6 +525,9 @@ class Bus:
         return s, P.status(s.id, (err & 0x7F) | s.alert, params)
 
     def handle(self, pkt: P.Packet) -> list[Reply]:
+        if isinstance(self.clock, CycleClock) and pkt.inst == Inst.SYNC_WRITE and len(pkt.params) >= 5:
+            # the cycle's time passes before its goals land: the servos move under the last ones
+            self.clock.goal_write(self.servos.get(pkt.params[4]), pkt.params[0] | pkt.params[1] << 8)
         self.advance()
         inst, params = pkt.inst, pkt.params
         broadcast = pkt.id == P.BROADCAST_ID
