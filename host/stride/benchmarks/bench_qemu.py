@@ -81,7 +81,8 @@ def measure(walk_s: float = 40.0, walk_ticks: int | None = None) -> tuple[dict[s
                         meds.append({k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", got)})
                     else:
                         line = got
-                        walked = int(re.search(r"walked=(\d+)", got).group(1))
+                        m = re.search(r"walked=(\d+)", got)
+                        walked = int(m.group(1)) if m else walked
                 c.stop()
     if walk_ticks is not None and walked < walk_ticks:
         raise QemuError(f"the board walked {walked} ticks, not {walk_ticks}, in the time given")
