@@ -24,18 +24,21 @@ void stride_deriv_weights3(float h1, float h2, int at, float w1[3], float w2[3])
     }
 }
 
-void stride_deriv_pose3(const stride_pose p[3], float h1, float h2, int at, stride_base_motion *bm)
+/* The root motion at sample p[at] of three in time order, from the weights w1, w2: each other
+ * sample's rotation vector and displacement from it (the sample itself adds none: no rotation
+ * and no displacement from itself, so it is left out rather than summed as rounding noise). */
+static void pose3_w(const stride_pose *const p[3], int at, const float w1[3], const float w2[3],
+                    stride_base_motion *bm)
 {
-    float w1[3], w2[3];
-    stride_deriv_weights3(h1, h2, at, w1, w2);
-    const stride_pose *c = &p[at < 0 ? 0 : (at > 2 ? 2 : at)];
+    const stride_pose *c = p[at];
+    const stride_mat3 Rt = stride_m3_transpose(&c->R);
     stride_vec3 om = {0, 0, 0}, al = {0, 0, 0}, v = {0, 0, 0}, a = {0, 0, 0};
     for (int k = 0; k < 3; k++) {
+        if (k == at) continue;
         /* world-frame rotation vector taking the evaluated orientation to sample k */
-        stride_mat3 Rt = stride_m3_transpose(&c->R);
-        stride_mat3 dR = stride_m3_mul(&p[k].R, &Rt);
+        stride_mat3 dR = stride_m3_mul(&p[k]->R, &Rt);
         stride_vec3 phi = stride_m3_log(&dR);
-        stride_vec3 dp = stride_v3_sub(p[k].p, c->p); /* difference first: keeps float precision */
+        stride_vec3 dp = stride_v3_sub(p[k]->p, c->p); /* difference first: keeps float precision */
         om = stride_v3_add(om, stride_v3_scale(phi, w1[k]));
         al = stride_v3_add(al, stride_v3_scale(phi, w2[k]));
         v = stride_v3_add(v, stride_v3_scale(dp, w1[k]));
@@ -47,26 +50,34 @@ void stride_deriv_pose3(const stride_pose p[3], float h1, float h2, int at, stri
     bm->a = a;
 }
 
+void stride_deriv_pose3(const stride_pose p[3], float h1, float h2, int at, stride_base_motion *bm)
+{
+    float w1[3], w2[3];
+    stride_deriv_weights3(h1, h2, at, w1, w2);
+    const stride_pose *const pp[3] = {&p[0], &p[1], &p[2]};
+    pose3_w(pp, at < 0 ? 0 : (at > 2 ? 2 : at), w1, w2, bm);
+}
+
 void stride_deriv_gen_init(stride_deriv_gen *d, int n_joints, float dt)
 {
     memset(d, 0, sizeof *d);
     d->n = n_joints < 0 ? 0 : (n_joints > STRIDE_MAX_JOINTS ? STRIDE_MAX_JOINTS : n_joints);
     d->dt = dt;
     for (int k = 0; k < 3; k++) d->base[k] = stride_pose_identity();
+    stride_deriv_weights3(dt, dt, 2, d->w1, d->w2); /* the backward stencil, once */
 }
 
 void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const float *q, float *qd, float *qdd,
                            stride_base_motion *bm)
 {
-    /* the joint history is a ring (the oldest row takes this tick's angles); the root's
-     * three poses shift, as stride_deriv_pose3 takes them in order */
+    /* the history is a ring (the oldest row takes this tick's angles and root pose): nothing
+     * is moved each tick */
     const int i2 = d->newest == 2 ? 0 : d->newest + 1, i1 = d->newest, i0 = i2 == 2 ? 0 : i2 + 1;
     d->newest = i2;
     const float *q2 = d->q[i2], *q1 = d->q[i1], *q0 = d->q[i0];
-    d->base[0] = d->base[1];
-    d->base[1] = d->base[2];
     memcpy(d->q[i2], q, (size_t)d->n * sizeof(float));
-    if (base) d->base[2] = *base;
+    d->base[i2] = base ? *base : d->base[i1]; /* without one, the last pose stands */
+    const stride_pose *const b[3] = {&d->base[i0], &d->base[i1], &d->base[i2]};
     if (d->count < 3) d->count++;
     const float dt = d->dt;
     if (d->count == 1) {
@@ -81,10 +92,10 @@ void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const f
             qdd[j] = 0.0f;
         }
         if (base && bm) {
-            stride_mat3 Rt = stride_m3_transpose(&d->base[2].R);
-            stride_mat3 dR = stride_m3_mul(&d->base[1].R, &Rt);
+            stride_mat3 Rt = stride_m3_transpose(&b[2]->R);
+            stride_mat3 dR = stride_m3_mul(&b[1]->R, &Rt);
             bm->omega = stride_v3_scale(stride_m3_log(&dR), -1.0f / dt);
-            bm->v = stride_v3_scale(stride_v3_sub(d->base[2].p, d->base[1].p), 1.0f / dt);
+            bm->v = stride_v3_scale(stride_v3_sub(b[2]->p, b[1]->p), 1.0f / dt);
             bm->alpha = stride_v3(0, 0, 0);
             bm->a = stride_v3(0, 0, 0);
         }
@@ -97,7 +108,7 @@ void stride_deriv_gen_push(stride_deriv_gen *d, const stride_pose *base, const f
         qd[j] = (-4.0f * a1 + a0) * k1;
         qdd[j] = (-2.0f * a1 + a0) * k2;
     }
-    if (base && bm) stride_deriv_pose3(d->base, dt, dt, 2, bm);
+    if (base && bm) pose3_w(b, 2, d->w1, d->w2, bm);
 }
 
 /* Least-squares weights of b and 2c for x(s) = a + b s + c s^2 over s = -k (k = 0..N-1,

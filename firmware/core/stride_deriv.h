@@ -32,7 +32,8 @@ typedef struct {
     int count;                              /* samples pushed so far (saturates at 3) */
     int newest;                             /* row of q holding t; the rows before it (mod 3) t - dt, t - 2dt */
     float q[3][STRIDE_MAX_JOINTS];          /* a ring: no history moved each tick */
-    stride_pose base[3];                    /* [0] = t - 2dt, [1] = t - dt, [2] = t */
+    stride_pose base[3];                    /* the root's poses, the same ring */
+    float w1[3], w2[3];                     /* the backward stencil's weights for dt (stride_deriv_weights3) */
 } stride_deriv_gen;
 
 void stride_deriv_gen_init(stride_deriv_gen *d, int n_joints, float dt);
