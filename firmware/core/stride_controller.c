@@ -273,6 +273,7 @@ static void reestimate(stride_controller *c)
     stride_kin_forward(c->m, &c->kin); /* every body: a new load or force may be on one the tick left out */
     stride_dyn_bodies(c->m, &c->payload, &c->dyn);
     stride_dyn_rnea(c->m, &c->kin, &c->payload, &c->dyn);
+    c->dyn.want_alone = 1;
     stride_dyn_ground(c->m, &c->kin, &c->dyn);
     c->overload = leg_overload(c, &c->overload_joint);
 }
@@ -349,6 +350,8 @@ static void analyse(stride_controller *c, const stride_params *p)
     stride_dyn_plan_soles(m, &c->kin, &c->dyn);
     c->dyn.share_zmp = p->v[STRIDE_P_SHARE_DYNAMIC];
     c->dyn.sole_split = p->v[STRIDE_P_SOLE_SPLIT];
+    /* the pose held on one foot alone: read only standing (leg_overload, and re-estimating) */
+    c->dyn.want_alone = c->out.mode == STRIDE_GAIT_STANDING;
     if (c->dyn.support == STRIDE_SUPPORT_LEFT) c->dyn.zmp_plan[STRIDE_LEFT] = c->out.zmp;
     if (c->dyn.support == STRIDE_SUPPORT_RIGHT) c->dyn.zmp_plan[STRIDE_RIGHT] = c->out.zmp;
     /* the stages of stride_dyn_tick; the effective inertials change only with the loads */

@@ -40,6 +40,7 @@ void stride_dyn_init(stride_dyn *dyn)
     dyn->gravity = stride_v3(0.0f, 0.0f, -STRIDE_GRAVITY);
     dyn->support = STRIDE_SUPPORT_BOTH;
     dyn->sole_split = 1.0f;
+    dyn->want_alone = 1;
 }
 
 void stride_dyn_plan_soles(const stride_model *m, const stride_kin *kin, stride_dyn *dyn)
@@ -509,7 +510,7 @@ void stride_dyn_ground(const stride_model *m, const stride_kin *kin, stride_dyn 
              * is a . n - f . (a x ri): a x ri once for the three wrenches below */
             const v3 g = vcross(a, ri);
             /* this pose held on this foot alone (the whole static wrench through the leg) */
-            dyn->tau_static_alone[j] = dyn->tau_static[j] - (vdot(a, Ns) - vdot(Fs, g));
+            if (dyn->want_alone) dyn->tau_static_alone[j] = dyn->tau_static[j] - (vdot(a, Ns) - vdot(Fs, g));
             if (dyn->share[s] <= 0.0f) continue;
             dyn->tau[j] -= vdot(a, n[s]) - vdot(f[s], g);
             dyn->tau_static[j] -= vdot(a, ns[s]) - vdot(fs[s], g);

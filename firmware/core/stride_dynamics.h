@@ -55,6 +55,9 @@ typedef struct {
     float sole_split;                /* double stance: 0 gives each foot its share of the whole wrench
                                         (the paper), 1 its share of the force at a point of its own sole
                                         (the lever rule, stride_dyn_init's default); see stride_dyn_ground */
+    uint8_t want_alone;              /* 1 (stride_dyn_init's default): stride_dyn_ground also gives
+                                        tau_static_alone; 0 leaves it as it was (the controller reads it
+                                        only standing) */
 
     /* ---- effective inertials, stride_dyn_bodies (model + loads) ---- */
     float mass[STRIDE_MAX_BODIES];
@@ -66,7 +69,8 @@ typedef struct {
     float tau[STRIDE_MAX_JOINTS];             /* dynamic joint torque, N.m */
     float tau_static[STRIDE_MAX_JOINTS];      /* same pose held still (gravity, loads, forces) */
     float tau_static_alone[STRIDE_MAX_JOINTS];/* leg joints: the same pose held on that foot alone
-                                                 (the whole static ground wrench through its leg) */
+                                                 (the whole static ground wrench through its leg;
+                                                 with want_alone) */
     stride_wrench ground;                     /* required total ground wrench, moment about the world origin */
     stride_wrench ground_static;
     stride_wrench foot[2];                    /* share of each foot (moment about the world origin) */

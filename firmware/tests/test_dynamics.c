@@ -266,6 +266,17 @@ static void test_some_bodies_serve_every_stage(void **state)
     assert_memory_equal(Ds.zmp, Df.zmp, sizeof Df.zmp);
     assert_memory_equal(&Ds.balance, &Df.balance, sizeof Df.balance);
     assert_memory_equal(Ds.balance_foot, Df.balance_foot, sizeof Df.balance_foot);
+    /* without want_alone the ground stage leaves tau_static_alone as it was, and all else alike */
+    for (int j = 0; j < M.n_joints; j++) Ds.tau_static_alone[j] = NAN;
+    Ds.want_alone = 0;
+    stride_dyn_rnea(&M, &Ks, &P, &Ds);
+    stride_dyn_ground(&M, &Ks, &Ds);
+    for (int j = 0; j < M.n_joints; j++) {
+        assert_true(isnan(Ds.tau_static_alone[j]));
+        assert_memory_equal(&Ds.tau[j], &Df.tau[j], sizeof(float));
+        assert_memory_equal(&Ds.tau_static[j], &Df.tau_static[j], sizeof(float));
+    }
+    assert_memory_equal(Ds.foot, Df.foot, sizeof Df.foot);
 }
 
 static void test_load_parallel_axis(void **state)
