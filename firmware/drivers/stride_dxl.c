@@ -353,7 +353,8 @@ static bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e, const uint8_t *
  * servo's (its ID, then its CRC; the last one's is the packet's). It runs for every servo
  * every tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts
  * has one for each), and so is each part's length: a fast read is only ever the cycle's
- * (cycle_read), which expects stride_dxl_read_len bytes of every servo; what is the same
+ * (cycle_read), which expects stride_dxl_read_len bytes of every servo (txn_packet calls it
+ * only when the decoder's layout says so); what is the same
  * for every servo is read once; and a part with anything unusual (an ERR byte, another
  * cycle's tag) takes read_part's whole path apart, so the usual part goes straight to its
  * feedback with few registers live. The parts taken: BIT(k) below k but the refused
@@ -437,9 +438,12 @@ static void txn_packet(stride_dxl_bus *b, const stride_dxl_packet *p)
          * (stride_dxl_fast_split_checked would find none either): the cycle retries. Each
          * part, in order, is checked as that split does (its ID, then its CRC; the last
          * one's is the packet's) and goes straight to the feedback, no list of parts
-         * between: this runs for every servo every tick. */
+         * between: this runs for every servo every tick. fast_parts takes every part to be
+         * of the cycle's read length, as cycle_read expects them: the decoder's fast_seg
+         * says they are all one length, and which. */
         if (b->job == STRIDE_DXL_JOB_CYCLE && b->step != C_HW && b->dec.fast_have &&
-            (size_t)p->n_params + 11u == b->dec.fast_total)
+            (size_t)p->n_params + 11u == b->dec.fast_total &&
+            b->dec.fast_seg == 4u + stride_dxl_read_len(&b->cfg))
             fast_parts(b, p->params, p->error);
         if (t->got_mask != LOW_BITS(t->n_expect))
             t->failed = true;
