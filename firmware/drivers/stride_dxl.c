@@ -354,11 +354,10 @@ static bool cycle_read_part(stride_dxl_bus *b, int i, uint8_t e, const uint8_t *
  * every tick, so: the layout (seq, full) is a constant of each copy of the loop (fast_parts
  * has one for each), and so is each part's length: a fast read is only ever the cycle's
  * (cycle_read), which expects stride_dxl_read_len bytes of every servo (txn_packet calls it
- * only when the decoder's layout says so); what is the same
- * for every servo is read once; and a part with anything unusual (an ERR byte, another
- * cycle's tag) takes read_part's whole path apart, so the usual part goes straight to its
- * feedback with few registers live. The parts taken: BIT(k) below k but the refused
- * (stale) ones. */
+ * only when the decoder's layout says so); what is the same for every servo is read once;
+ * and a part with anything unusual (an ERR byte, another cycle's tag) takes read_part's
+ * whole path apart, so the usual part goes straight to its feedback with few registers
+ * live. The parts taken: BIT(k) below k but the refused (stale) ones. */
 static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *b, const uint8_t *restrict q,
                                                                 uint8_t err, const bool seq, const bool full)
 {
