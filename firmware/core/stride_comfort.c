@@ -195,5 +195,6 @@ float stride_comfort_lean(const stride_comfort *cf, const stride_gait_out *out)
      * step each side so that the trunk's roll acceleration stays small */
     const float ph = clampf(out->phase, 0.0f, 1.0f);
     const float u = clampf(stride_minf(ph, 1.0f - ph) / LEAN_RAMP, 0.0f, 1.0f);
+    if (u >= 1.0f) return side * lean; /* the ramp's top, 0.5 (1 - cos pi): held through single support */
     return side * lean * 0.5f * (1.0f - stride_cosf(3.14159265f * u));
 }
