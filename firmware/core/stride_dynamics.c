@@ -152,12 +152,7 @@ static inline __attribute__((always_inline)) rel_rot rel_at(const stride_model *
 
 /* Which rotation joint j's is: STRIDE_AXIS_X/Y/Z for a plane rotation about that axis, else
  * STRIDE_AXIS_OTHER (through world axes). */
-static inline uint8_t rel_kind(const stride_joint *jt)
-{
-    const uint8_t ak = jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis);
-    const int plain = jt->origin_plain ? jt->origin_plain == 1 : stride_unit_diagonal(&jt->origin.R);
-    return plain ? ak : STRIDE_AXIS_OTHER;
-}
+static inline uint8_t rel_kind(const stride_joint *jt) { return stride_chain_kind(jt); }
 
 /* 3-vectors as three scalars v##x, v##y, v##z: the passes below keep every vector in
  * registers (struct or array temporaries went through the stack on the Cortex-M4, and

@@ -85,17 +85,17 @@ static __attribute__((noinline)) void child_pose_general(const stride_pose *P, c
  * every tick (the dynamics' cost is dominated by it and the passes), so the usual cases get
  * their short forms: an origin without rotation skips one product, and a coordinate axis
  * turns the last product into a rotation of two columns (which case a joint is, the model
- * loader has noted: stride_joint.origin_plain, axis_kind). Inlined where the chains are
- * walked; a rotated origin and an axis off the coordinate axes go out of line, so the usual
- * joint carries none of their temporaries. */
+ * loader has noted: stride_joint.chain_kind, origin_plain, axis_kind). Inlined where the
+ * chains are walked; a rotated origin and an axis off the coordinate axes go out of line, so
+ * the usual joint carries none of their temporaries. */
 static inline __attribute__((always_inline)) void child_pose(const stride_pose *restrict P,
                                                              const stride_joint *restrict j, float q,
                                                              stride_pose *restrict B, float *cs)
 {
-    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
-    const int kind = j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
-    if (!plain || kind == STRIDE_AXIS_OTHER) {
-        child_pose_general(P, j, q, B, plain, kind, cs);
+    const int kind = stride_chain_kind(j); /* the loader's: one test for the usual joint */
+    if (kind == STRIDE_AXIS_OTHER) {
+        const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+        child_pose_general(P, j, q, B, plain, j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis), cs);
         return;
     }
     /* the parent's rotation read once, into registers: B is another pose */

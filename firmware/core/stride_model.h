@@ -67,11 +67,21 @@ typedef struct {
      * (0 for a joint built otherwise: they then test as before) */
     uint8_t axis_kind;      /* STRIDE_AXIS_X/Y/Z when axis is exactly that unit axis, else STRIDE_AXIS_TEST */
     uint8_t origin_plain;   /* 1: origin.R has a unit diagonal (the identity), 2: not, 0: test */
+    uint8_t chain_kind;     /* STRIDE_AXIS_X/Y/Z: a plane rotation about that axis (origin_plain 1 and
+                               axis_kind that axis), STRIDE_AXIS_OTHER otherwise, 0: test */
     float offset;           /* rad */
     float stiffness;        /* N.m/rad of the servo's position loop (compliance compensation) */
     uint16_t p_gain;        /* Position P Gain the servo is set to (the stiffness is computed from it) */
     stride_strength strength_pos, strength_neg; /* flexion (+q) and extension (-q) */
 } stride_joint;
+
+/* A joint's stride_joint.chain_kind, worked out for one built without the loader. */
+static inline uint8_t stride_chain_kind(const stride_joint *j)
+{
+    if (j->chain_kind) return j->chain_kind;
+    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+    return plain ? (j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis)) : (uint8_t)STRIDE_AXIS_OTHER;
+}
 
 typedef struct {
     char name[STRIDE_NAME_LEN];
