@@ -471,8 +471,9 @@ void stride_ctl_tick(stride_controller *c, const stride_params *p)
         for (int j = 0; j < m->n_joints; j++) {
             const stride_joint *jt = &m->joints[j];
             float d = comp * c->dyn.tau[j] / jt->stiffness;
-            d = d > COMP_MAX ? COMP_MAX : (d < -COMP_MAX ? -COMP_MAX : d);
-            float q = c->out.q[j] + (isfinite(d) ? d : 0.0f);
+            /* clamped, and a NaN (it fails both tests) none: one pair of compares */
+            d = d <= COMP_MAX ? (d >= -COMP_MAX ? d : -COMP_MAX) : (d > COMP_MAX ? COMP_MAX : 0.0f);
+            float q = c->out.q[j] + d;
             c->q_target[j] = q < jt->lower ? jt->lower : (q > jt->upper ? jt->upper : q);
         }
     } else if (!c->hold && c->tick == 1) {
