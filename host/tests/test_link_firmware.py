@@ -75,7 +75,12 @@ def fw():
     try:
         yield f
     finally:
-        f.close()
+        code = f.proc.poll() if f.proc else None
+        err = f.close()
+        # in a failing test's report: whether the board had died (a crash is a bug; a
+        # stalled machine is not) and what it wrote on stderr
+        print(f"stride_fw {'exited ' + str(code) if code is not None else 'still running'} at teardown; "
+              f"stderr: {err[-2000:]!r}")
 
 
 class Recorder:
@@ -152,7 +157,9 @@ def boot(c: LinkClient) -> list[str]:
 def stand(c: LinkClient) -> None:
     c.torque(True)
     c.posture(True)
-    wait_state(c, "standing")
+    # room for a stalled machine beyond the stand-up itself (once in a full `make test`: 6 s
+    # without a heartbeat during stand-up; the fixture now says whether the board had died)
+    wait_state(c, "standing", timeout=12.0)
 
 
 def total_fz(rec: Recorder, since: float) -> float:
