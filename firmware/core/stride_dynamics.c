@@ -125,7 +125,7 @@ void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, str
 static inline v3 joint_axis(const stride_mat3 *R, const stride_joint *jt)
 {
     const float *r = R->m;
-    switch (jt->axis_kind ? jt->axis_kind : stride_axis_kind(jt->axis)) {
+    switch (stride_joint_axis_kind(jt)) {
     case STRIDE_AXIS_X: return stride_v3(r[0], r[3], r[6]);
     case STRIDE_AXIS_Y: return stride_v3(r[1], r[4], r[7]);
     case STRIDE_AXIS_Z: return stride_v3(r[2], r[5], r[8]);
@@ -149,10 +149,6 @@ static inline __attribute__((always_inline)) rel_rot rel_at(const stride_model *
     const rel_rot t = {kin->qcs[j][0], kin->qcs[j][1], &kin->body[m->joints[j].parent].R, &kin->body[i].R};
     return t;
 }
-
-/* Which rotation joint j's is: STRIDE_AXIS_X/Y/Z for a plane rotation about that axis, else
- * STRIDE_AXIS_OTHER (through world axes). */
-static inline uint8_t rel_kind(const stride_joint *jt) { return stride_chain_kind(jt); }
 
 /* 3-vectors as three scalars v##x, v##y, v##z: the passes below keep every vector in
  * registers (struct or array temporaries went through the stack on the Cortex-M4, and
@@ -321,7 +317,7 @@ void stride_dyn_kin_need(const stride_model *m, const stride_payload *payload, u
         for (int k = 0; k < STRIDE_LEG_DOF; k++)
             if (m->leg[side][k] >= 0) need[m->leg[side][k] + 1] = 1;
     for (int j = 0; j < m->n_joints; j++) /* the passes go through world axes there */
-        if (rel_kind(&m->joints[j]) == STRIDE_AXIS_OTHER) need[j + 1] = 1;
+        if (stride_chain_kind(&m->joints[j]) == STRIDE_AXIS_OTHER) need[j + 1] = 1;
     if (payload) { /* the RNEA's force paths, balance's loads and forces */
         for (int i = 0; i < STRIDE_MAX_LOADS; i++)
             if (payload->load[i].active && payload->load[i].body >= 0 && payload->load[i].body < nb)
@@ -361,7 +357,8 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     }
     /* outward: parents before children */
     for (int i = 1; i < nb; i++) {
-        switch (kind[i - 1] = rel_kind(&m->joints[i - 1])) {
+        /* X, Y, Z: a plane rotation about that axis; OTHER: through world axes */
+        switch (kind[i - 1] = stride_chain_kind(&m->joints[i - 1])) {
         case STRIDE_AXIS_X: motion_out(m, kin, dyn, i, STRIDE_AXIS_X); break;
         case STRIDE_AXIS_Y: motion_out(m, kin, dyn, i, STRIDE_AXIS_Y); break;
         case STRIDE_AXIS_Z: motion_out(m, kin, dyn, i, STRIDE_AXIS_Z); break;

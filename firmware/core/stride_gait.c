@@ -1058,6 +1058,22 @@ int stride_gait_idle(const stride_gait *g)
 
 /* ---------------------------------------------------------------- checks spread over ticks */
 
+/* The pelvis (x, y, yaw wrapped), its rate (and the sway's) and the style values a step
+ * leaves for the next one. */
+static void step_end(const stride_step_plan *sp, float pel[3], float vel[5], float style[3])
+{
+    for (int k = 0; k < 3; k++) {
+        pel[k] = sp->p1[k];
+        vel[k] = sp->v1[k];
+    }
+    vel[3] = sp->v_end[0];
+    vel[4] = sp->v_end[1];
+    pel[2] = stride_wrap_angle(pel[2]);
+    style[0] = sp->z1;
+    style[1] = sp->sx1;
+    style[2] = sp->tp1;
+}
+
 static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float pel[3], float vel[5], float style[3],
                         int8_t *last_foot)
 {
@@ -1074,16 +1090,7 @@ static void plan_inputs(const stride_gait *g, stride_floor_pose feet[2], float p
     if (g->in_step) { /* where the current step will leave things (finish_step) */
         const stride_step_plan *sp = &g->step;
         feet[(int)sp->swing] = sp->to;
-        for (int k = 0; k < 3; k++) {
-            pel[k] = sp->p1[k];
-            vel[k] = sp->v1[k];
-        }
-        vel[3] = sp->v_end[0];
-        vel[4] = sp->v_end[1];
-        pel[2] = stride_wrap_angle(pel[2]);
-        style[0] = sp->z1;
-        style[1] = sp->sx1;
-        style[2] = sp->tp1;
+        step_end(sp, pel, vel, style);
         if (sp->primitive != STRIDE_PRIM_SETTLE) *last_foot = sp->swing;
     }
 }
@@ -1612,16 +1619,7 @@ static void finish_step(const stride_model *m, stride_gait *g)
         g->last_foot = (int8_t)sw;
         g->steps_done++;
     }
-    for (int k = 0; k < 3; k++) {
-        g->pel[k] = sp->p1[k];
-        g->vel[k] = sp->v1[k];
-    }
-    g->vel[3] = sp->v_end[0];
-    g->vel[4] = sp->v_end[1];
-    g->pel[2] = stride_wrap_angle(g->pel[2]);
-    g->style[0] = sp->z1;
-    g->style[1] = sp->sx1;
-    g->style[2] = sp->tp1;
+    step_end(sp, g->pel, g->vel, g->style);
     g->in_step = 0;
 }
 

@@ -94,8 +94,7 @@ static inline __attribute__((always_inline)) void child_pose(const stride_pose *
 {
     const int kind = stride_chain_kind(j); /* the loader's: one test for the usual joint */
     if (kind == STRIDE_AXIS_OTHER) {
-        const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
-        child_pose_general(P, j, q, B, plain, j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis), cs);
+        child_pose_general(P, j, q, B, stride_joint_origin_plain(j), stride_joint_axis_kind(j), cs);
         return;
     }
     /* the parent's rotation read once, into registers: B is another pose */

@@ -226,8 +226,7 @@ stride_model_result stride_model_load(stride_model *out, const uint8_t *blob, si
         if (!finite3(jt->axis) || fabsf(stride_v3_norm(jt->axis) - 1.0f) > 1e-4f) return fail(out, STRIDE_MODEL_ERR_AXIS, j);
         jt->axis_kind = stride_axis_kind(jt->axis);
         jt->origin_plain = stride_unit_diagonal(&jt->origin.R) ? 1u : 2u;
-        jt->chain_kind = 0;
-        jt->chain_kind = stride_chain_kind(jt);
+        jt->chain_kind = stride_chain_kind_of(jt);
         if (!isfinite(jt->lower) || !isfinite(jt->upper) || !(jt->lower < jt->upper) || !isfinite(jt->q_rest) ||
             jt->q_rest < jt->lower || jt->q_rest > jt->upper || !isfinite(jt->offset) ||
             (jt->direction != 1 && jt->direction != -1) || !isfinite(jt->vel_limit) || !isfinite(jt->effort_limit) ||

@@ -75,12 +75,23 @@ typedef struct {
     stride_strength strength_pos, strength_neg; /* flexion (+q) and extension (-q) */
 } stride_joint;
 
-/* A joint's stride_joint.chain_kind, worked out for one built without the loader. */
+/* The loader's notes of a joint (stride_joint.axis_kind, origin_plain, chain_kind), or, for
+ * one built without the loader (0), worked out from its axis and origin. */
+static inline uint8_t stride_joint_axis_kind(const stride_joint *j)
+{
+    return j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis);
+}
+static inline int stride_joint_origin_plain(const stride_joint *j)
+{
+    return j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
+}
+static inline uint8_t stride_chain_kind_of(const stride_joint *j)
+{
+    return stride_joint_origin_plain(j) ? stride_joint_axis_kind(j) : (uint8_t)STRIDE_AXIS_OTHER;
+}
 static inline uint8_t stride_chain_kind(const stride_joint *j)
 {
-    if (j->chain_kind) return j->chain_kind;
-    const int plain = j->origin_plain ? j->origin_plain == 1 : stride_unit_diagonal(&j->origin.R);
-    return plain ? (j->axis_kind ? j->axis_kind : stride_axis_kind(j->axis)) : (uint8_t)STRIDE_AXIS_OTHER;
+    return j->chain_kind ? j->chain_kind : stride_chain_kind_of(j);
 }
 
 typedef struct {

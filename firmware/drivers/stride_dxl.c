@@ -375,13 +375,8 @@ static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *
         if (q[0] != b->cfg.servo[i].id || (!last && stride_dxl_get16(&q[1 + len]) != crc[k]))
             break;
         stride_dxl_servo_status *s = &b->servo[i];
-        s->replies++;
-        s->last_error = err;
         if (__builtin_expect(err != 0 || (seq && q[1] != tag), 0)) {
-            if (err & 0x7Fu)
-                s->error_replies++;
-            if (err & STRIDE_DXL_ALERT)
-                b->alert_mask |= BIT(i);
+            status_seen(b, i, err);
             const int r = read_part(b, s, &b->cfg.servo[i], b->model[i], err & 0x7Fu, &q[1], len, seq, full, len,
                                     tag, stamp);
             if (r == PART_TAKEN)
@@ -389,6 +384,8 @@ static inline __attribute__((always_inline)) void fast_parts_as(stride_dxl_bus *
             else if (r == PART_STALE)
                 refused |= BIT(k);
         } else {
+            s->replies++; /* status_seen with no ERR byte */
+            s->last_error = 0;
             const stride_dxl_servo_config *c = &b->cfg.servo[i];
             feedback_into(s, c, (float)c->direction, b->model[i], &q[1 + (seq ? 1 : 0)], full, stamp);
             seen |= BIT(i);
