@@ -36,6 +36,16 @@ comfort_apply_fn __real_stride_comfort_apply, __wrap_stride_comfort_apply;
 
 static uint32_t acc[STRIDE_PROBE_N];
 
+/* The clock. A port with an inline counter read names it (STRIDE_PROBE_CLOCK, with its
+ * header force-included, in its bench build), and each reading is a load or two. Through
+ * the now() pointer a reading is a call, and the wrappers' own readings count inside the
+ * tick they measure: some 200 instructions a tick on the board. */
+#ifdef STRIDE_PROBE_CLOCK
+#define NOW() STRIDE_PROBE_CLOCK()
+#else
+#define NOW() stride_probe.now()
+#endif
+
 static int active(void) { return stride_probe.enabled && stride_probe.in_tick; }
 
 void __wrap_stride_ctl_tick(stride_controller *c, const stride_params *p)
@@ -47,9 +57,9 @@ void __wrap_stride_ctl_tick(stride_controller *c, const stride_params *p)
     memset(acc, 0, sizeof acc);
     stride_probe.in_tick = 1;
     stride_probe.gait_done = 0;
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     __real_stride_ctl_tick(c, p);
-    uint32_t whole = stride_probe.now() - t0;
+    uint32_t whole = NOW() - t0;
     stride_probe.in_tick = 0;
     acc[STRIDE_PROBE_TICK] = whole;
     uint32_t parts = acc[STRIDE_PROBE_GAIT] + acc[STRIDE_PROBE_DYN] + acc[STRIDE_PROBE_BALANCE] + acc[STRIDE_PROBE_COMFORT];
@@ -64,9 +74,9 @@ void __wrap_stride_gait_tick(const stride_model *m, stride_gait *g, const stride
         __real_stride_gait_tick(m, g, p, out);
         return;
     }
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     __real_stride_gait_tick(m, g, p, out);
-    uint32_t t1 = stride_probe.now();
+    uint32_t t1 = NOW();
     acc[STRIDE_PROBE_GAIT] += t1 - t0;
     stride_probe.t_gait_end = t1;
     stride_probe.gait_done = 1;
@@ -80,14 +90,14 @@ void __wrap_stride_balance_update(const stride_model *m, stride_balance *bal, co
         __real_stride_balance_update(m, bal, k, kin, pl, dyn, out, dt, on);
         return;
     }
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     if (stride_probe.gait_done) {
         /* the span since the gait tick returned: the controller's analyse() */
         acc[STRIDE_PROBE_DYN] += t0 - stride_probe.t_gait_end;
         stride_probe.gait_done = 0;
     }
     __real_stride_balance_update(m, bal, k, kin, pl, dyn, out, dt, on);
-    acc[STRIDE_PROBE_BALANCE] += stride_probe.now() - t0;
+    acc[STRIDE_PROBE_BALANCE] += NOW() - t0;
 }
 
 void __wrap_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_GP_N_MICRO])
@@ -96,9 +106,9 @@ void __wrap_stride_balance_apply(const stride_balance *bal, float micro[STRIDE_G
         __real_stride_balance_apply(bal, micro);
         return;
     }
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     __real_stride_balance_apply(bal, micro);
-    acc[STRIDE_PROBE_BALANCE] += stride_probe.now() - t0;
+    acc[STRIDE_PROBE_BALANCE] += NOW() - t0;
 }
 
 int __wrap_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains *k, const stride_gait_out *out,
@@ -106,9 +116,9 @@ int __wrap_stride_comfort_update(stride_comfort *cf, const stride_comfort_gains 
                                  const stride_gait_params *user)
 {
     if (!active()) return __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, hip_roll_sides, worst, last_sway, user);
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     int r = __real_stride_comfort_update(cf, k, out, n_sagittal, n_lateral, hip_roll_sides, worst, last_sway, user);
-    acc[STRIDE_PROBE_COMFORT] += stride_probe.now() - t0;
+    acc[STRIDE_PROBE_COMFORT] += NOW() - t0;
     return r;
 }
 
@@ -119,7 +129,7 @@ void __wrap_stride_comfort_apply(const stride_model *m, const stride_comfort *cf
         __real_stride_comfort_apply(m, cf, user, run);
         return;
     }
-    uint32_t t0 = stride_probe.now();
+    uint32_t t0 = NOW();
     __real_stride_comfort_apply(m, cf, user, run);
-    acc[STRIDE_PROBE_COMFORT] += stride_probe.now() - t0;
+    acc[STRIDE_PROBE_COMFORT] += NOW() - t0;
 }

@@ -47,9 +47,11 @@ $(OUT)/obj/bench/main_bench.o: main.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -DSTM32F4_BENCH -I$(FW)/bench -MMD -c $< -o $@
 
+# the probe reads TIM5 inline (stm32f4_ticks), not through its now() pointer: a call per
+# reading would count inside the stages it measures
 $(OUT)/obj/bench/stride_tick_probe.o: $(FW)/bench/stride_tick_probe.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -I$(FW)/bench -MMD -c $< -o $@
+	$(CC) $(CFLAGS) -I$(FW)/bench -include stm32f4_board.h -DSTRIDE_PROBE_CLOCK=stm32f4_ticks -MMD -c $< -o $@
 
 $(OUT)/stride_fw.elf: $(OBJS) stm32f405.ld
 	$(CC) $(LDFLAGS) $(OBJS) -lm -o $@
