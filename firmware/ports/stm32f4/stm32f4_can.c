@@ -25,14 +25,16 @@ bool stm32f4_can_init(uint32_t apb1_hz, uint32_t bitrate)
     if (brp < 1u || brp > 1024u) return false;
     CAN_BTR = (0u << 24) | (1u << 20) | (10u << 16) | (brp - 1u);
     CAN_MCR = 1u | (1u << 6) | (1u << 2);   /* INRQ, automatic bus-off recovery, TX FIFO order */
-    /* filter bank 0: 32-bit mask 0, everything to FIFO 0 */
+    /* filter bank 0, one 32-bit mask: every standard data frame to FIFO 0. The mask
+     * compares only IDE and RTR, which must be 0: extended and remote frames (other
+     * devices on a shared bus) are not the link's, and the POSIX links drop them too. */
     CAN_FMR |= 1u;
     CAN_FA1R &= ~1u;
     CAN_FS1R |= 1u;
     CAN_FM1R &= ~1u;
     CAN_FFA1R &= ~1u;
     CAN_FR1(0) = 0;
-    CAN_FR2(0) = 0;
+    CAN_FR2(0) = CAN_RIR_IDE | CAN_RIR_RTR;
     CAN_FA1R |= 1u;
     CAN_FMR &= ~1u;
     CAN_IER = 1u << 1;                      /* FMPIE0: a frame in FIFO 0 */
@@ -45,8 +47,13 @@ bool stm32f4_can_init(uint32_t apb1_hz, uint32_t bitrate)
 void CAN1_RX0_IRQHandler(void)
 {
     while (CAN_RF0R & 3u) {
+        const uint32_t rir = CAN_RI0R;
+        if (rir & (CAN_RIR_IDE | CAN_RIR_RTR)) { /* the filter passes none; a changed one might */
+            CAN_RF0R = 1u << 5;
+            continue;
+        }
         stride_can_frame f;
-        f.id = (uint16_t)((CAN_RI0R >> 21) & 0x7FFu);
+        f.id = (uint16_t)((rir >> 21) & 0x7FFu);
         f.dlc = (uint8_t)(CAN_RDT0R & 15u);
         if (f.dlc > 8) f.dlc = 8;
         uint32_t lo = CAN_RDL0R, hi = CAN_RDH0R;

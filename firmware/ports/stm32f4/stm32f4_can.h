@@ -1,6 +1,6 @@
 /* stm32f4_can: the bxCAN1 controller (PB8 RX, PB9 TX, to a 3.3 V transceiver such as the
- * SN65HVD230) carrying the host link's CAN frames: 500 kbit/s, 11-bit IDs, every ID accepted
- * (the link endpoint filters by node). Receive through the FIFO 0 interrupt into a ring;
+ * SN65HVD230) carrying the host link's CAN frames: 500 kbit/s, 11-bit IDs, every standard data
+ * frame accepted (the link endpoint filters by node; extended and remote frames are dropped). Receive through the FIFO 0 interrupt into a ring;
  * transmit into whichever of the three mailboxes is free, never waiting. Init fails (returns
  * false) when the controller never acknowledges initialisation mode: no CAN clock, or QEMU,
  * whose netduinoplus2 has no CAN model. */

@@ -102,6 +102,8 @@
 #define CAN_TDLR(n) REG32(CAN1_BASE + 0x188u + 0x10u * (n))
 #define CAN_TDHR(n) REG32(CAN1_BASE + 0x18Cu + 0x10u * (n))
 #define CAN_RI0R REG32(CAN1_BASE + 0x1B0u)
+#define CAN_RIR_IDE (1u << 2)   /* in CAN_RIxR and a filter register: extended identifier */
+#define CAN_RIR_RTR (1u << 1)   /* remote frame */
 #define CAN_RDT0R REG32(CAN1_BASE + 0x1B4u)
 #define CAN_RDL0R REG32(CAN1_BASE + 0x1B8u)
 #define CAN_RDH0R REG32(CAN1_BASE + 0x1BCu)
