@@ -510,6 +510,7 @@ static bool txn_poll(stride_dxl_bus *b)
             return false;
         b->stats.tx_packets++;
         b->stats.tx_bytes += t->tx_len;
+        set_dir(b, STRIDE_UART_RX_AFTER_TX); /* the packet is all handed over */
         t->phase = PH_DRAIN;
     }
     if (t->phase == PH_DRAIN) {

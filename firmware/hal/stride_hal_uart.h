@@ -12,7 +12,13 @@
 
 typedef enum {
     STRIDE_UART_RX = 0, /* line released: servos may answer */
-    STRIDE_UART_TX = 1  /* we drive the line */
+    STRIDE_UART_TX = 1, /* we drive the line */
+    /* release the line the moment every accepted byte has left the transmitter, from the
+     * port's transmit-complete interrupt where it has one: a servo at Return Delay Time 0
+     * answers some tens of microseconds after an instruction's last byte, sooner than the
+     * main loop may poll again. A port without such an interrupt ignores it; the driver
+     * still sends STRIDE_UART_RX once tx_done says the bytes are out. */
+    STRIDE_UART_RX_AFTER_TX = 2
 } stride_uart_dir;
 
 typedef struct {

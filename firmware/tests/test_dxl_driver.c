@@ -25,6 +25,8 @@ typedef struct {
     size_t rx_len, rx_pos;
     stride_uart_dir dir;
     int switches;
+    int release_asks;        /* STRIDE_UART_RX_AFTER_TX: each checked to follow a whole packet */
+    size_t ask_at;           /* tx_len at the last one */
     int tx_packets_seen;
     size_t chunk;            /* bytes accepted per write call */
     bool trickle;            /* only rx[.. rx_vis) has landed (a reply arriving byte by byte) */
@@ -53,7 +55,25 @@ static size_t u_read(void *ctx, uint8_t *b, size_t cap)
 }
 static size_t u_avail(void *ctx) { (void)ctx; return (U.trickle && U.rx_vis < U.rx_len ? U.rx_vis : U.rx_len) - U.rx_pos; }
 static bool u_tx_done(void *ctx) { (void)ctx; return true; }
-static void u_dir(void *ctx, stride_uart_dir d) { (void)ctx; if (d != U.dir) U.switches++; U.dir = d; }
+static void u_dir(void *ctx, stride_uart_dir d)
+{
+    (void)ctx;
+    if (d == STRIDE_UART_RX_AFTER_TX) {
+        /* asked for once the packet is all accepted: the bytes since the last ask are one
+         * whole packet (header, then 7 + its length field) and the line is still ours. This
+         * fake, like a port without a transmit-complete interrupt, keeps driving the line. */
+        assert_int_equal(U.dir, STRIDE_UART_TX);
+        const uint8_t *p = &U.tx[U.ask_at];
+        assert_true(U.tx_len >= U.ask_at + 7u);
+        assert_true(p[0] == 0xFF && p[1] == 0xFF && p[2] == 0xFD && p[3] == 0x00);
+        assert_int_equal(U.tx_len - U.ask_at, 7u + stride_dxl_get16(&p[5]));
+        U.ask_at = U.tx_len;
+        U.release_asks++;
+        return;
+    }
+    if (d != U.dir) U.switches++;
+    U.dir = d;
+}
 
 typedef struct {
     uint8_t id;
@@ -300,6 +320,7 @@ static void test_boot_configures(void **st)
     assert_int_equal(stride_dxl_servo(&bus, 1)->model_number, 1060);
     assert_int_equal(U.dir, STRIDE_UART_RX); /* line released between packets */
     assert_true(U.switches >= 2 * 3 * 6);
+    assert_int_equal(U.release_asks, U.tx_packets_seen); /* and asked to be, after each one */
 }
 
 /* The Position P Gain the model gives is written at boot and again after a reboot (the

@@ -2,7 +2,8 @@
  * code, its registers a block of ordinary memory mapped where USART1 sits on the chip, the
  * interrupt called by hand a byte at a time as the NVIC would. What QEMU cannot show: the
  * receive ring going round, the interrupt lapping a slow reader, the USART's overrun flag,
- * the transmit ring drained by the TXE interrupt, and both at once. */
+ * the transmit ring drained by the TXE interrupt, both at once, and the half-duplex line
+ * released by the transmit-complete interrupt. */
 #define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -180,6 +181,89 @@ static void test_rx_entry_leaves_tx_to_the_next(void **state)
     assert_int_equal(b, 0x77);
 }
 
+/* Half duplex: asked to release the line after a packet (STRIDE_UART_RX_AFTER_TX) while its
+ * bytes still go out, the port keeps driving the line through the ring's drain and the last
+ * byte's shift (TXE set, TC not yet), and the TC interrupt releases it at the last stop bit,
+ * not the main loop's next poll: a servo at Return Delay Time 0 answers sooner than that. */
+static void test_half_duplex_released_by_the_tc_interrupt(void **state)
+{
+    (void)state;
+    stride_hal_uart h = stm32f4_uart_hal(&u);
+    uint8_t msg[40];
+    for (size_t k = 0; k < sizeof msg; k++) msg[k] = (uint8_t)(0x10u + k);
+    h.set_direction(h.ctx, STRIDE_UART_TX);
+    assert_int_equal(dir_tx, 1);
+    USART_SR(USART1_BASE) = 0; /* busy */
+    assert_int_equal(h.write(h.ctx, msg, sizeof msg), sizeof msg);
+    h.set_direction(h.ctx, STRIDE_UART_RX_AFTER_TX);
+    assert_int_equal(dir_tx, 1);
+    assert_true(USART_CR1(USART1_BASE) & USART_CR1_TCIE);
+    USART_SR(USART1_BASE) = USART_SR_TXE; /* the ring drains; the last byte still shifting */
+    stm32f4_uart_irq(&u);
+    assert_int_equal(USART_DR(USART1_BASE), msg[sizeof msg - 1]);
+    assert_int_equal(dir_tx, 1);
+    land(0x5A, 0); /* an echo byte meanwhile: taken, the line kept */
+    USART_SR(USART1_BASE) = USART_SR_TXE;
+    assert_int_equal(dir_tx, 1);
+    USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC; /* the last stop bit is out */
+    stm32f4_uart_irq(&u);
+    assert_int_equal(dir_tx, 0);
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TCIE);
+    assert_false(u.release_armed);
+    h.set_direction(h.ctx, STRIDE_UART_RX); /* the driver's own release after tx_done: no change */
+    assert_int_equal(dir_tx, 0);
+    assert_int_equal(stm32f4_uart_rx_count(&u), 1);
+}
+
+/* Asked once every byte is out already (QEMU's register sends at once): released there and
+ * then, the TC interrupt left off. */
+static void test_half_duplex_released_at_once_when_sent(void **state)
+{
+    (void)state;
+    stride_hal_uart h = stm32f4_uart_hal(&u);
+    const uint8_t msg[5] = {1, 2, 3, 4, 5};
+    h.set_direction(h.ctx, STRIDE_UART_TX);
+    assert_int_equal(h.write(h.ctx, msg, sizeof msg), sizeof msg); /* the register takes all */
+    h.set_direction(h.ctx, STRIDE_UART_RX_AFTER_TX);
+    assert_int_equal(dir_tx, 0);
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TCIE);
+}
+
+/* A release asked for and then overtaken (the driver's own RX, then the next packet's TX)
+ * is disarmed: the earlier packet's transmit-complete never releases the next packet. */
+static void test_half_duplex_next_packet_not_released_by_an_earlier_tc(void **state)
+{
+    (void)state;
+    stride_hal_uart h = stm32f4_uart_hal(&u);
+    const uint8_t msg[24] = {0};
+    h.set_direction(h.ctx, STRIDE_UART_TX);
+    USART_SR(USART1_BASE) = 0;
+    assert_int_equal(h.write(h.ctx, msg, sizeof msg), sizeof msg);
+    h.set_direction(h.ctx, STRIDE_UART_RX_AFTER_TX);
+    assert_true(u.release_armed);
+    h.set_direction(h.ctx, STRIDE_UART_TX); /* e.g. the transaction timed out and a retry starts */
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TCIE);
+    assert_false(u.release_armed);
+    USART_SR(USART1_BASE) = USART_SR_TXE | USART_SR_TC;
+    stm32f4_uart_irq(&u);
+    assert_int_equal(dir_tx, 1);
+}
+
+/* A full-duplex USART (the host link) has no direction pin: the ask changes nothing. */
+static void test_full_duplex_ignores_the_release(void **state)
+{
+    (void)state;
+    stm32f4_uart_init(&u, USART1_BASE, IRQ_USART1, 84000000u, 1000000u, false);
+    stride_hal_uart h = stm32f4_uart_hal(&u);
+    dir_tx = 7;
+    USART_SR(USART1_BASE) = 0;
+    const uint8_t msg[8] = {0};
+    assert_int_equal(h.write(h.ctx, msg, sizeof msg), sizeof msg);
+    h.set_direction(h.ctx, STRIDE_UART_RX_AFTER_TX);
+    assert_int_equal(dir_tx, 7);
+    assert_false(USART_CR1(USART1_BASE) & USART_CR1_TCIE);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -188,6 +272,10 @@ int main(void)
         cmocka_unit_test_setup(test_rx_overrun_flag_counted, setup),
         cmocka_unit_test_setup(test_rx_no_byte_no_change, setup),
         cmocka_unit_test_setup(test_tx_queued_then_drained_by_interrupt, setup),
+        cmocka_unit_test_setup(test_half_duplex_released_by_the_tc_interrupt, setup),
+        cmocka_unit_test_setup(test_half_duplex_released_at_once_when_sent, setup),
+        cmocka_unit_test_setup(test_half_duplex_next_packet_not_released_by_an_earlier_tc, setup),
+        cmocka_unit_test_setup(test_full_duplex_ignores_the_release, setup),
         cmocka_unit_test_setup(test_rx_entry_leaves_tx_to_the_next, setup),
     };
     return cmocka_run_group_tests(tests, map_registers, NULL);

@@ -142,6 +142,8 @@ static bool uart_tx_done(void *ctx)
 static void uart_set_direction(void *ctx, stride_uart_dir dir)
 {
     stride_posix_uart *u = ctx;
+    if (dir == STRIDE_UART_RX_AFTER_TX) /* no transmit-complete event here: RX follows tx_done */
+        return;
     if (u->dir != dir)
         u->direction_switches++;
     u->dir = dir;

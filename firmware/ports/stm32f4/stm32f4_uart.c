@@ -12,6 +12,7 @@ void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz,
     u->base = base;
     u->baud = baud;
     u->half_duplex = half_duplex;
+    u->release_armed = false;
     u->rx_head = u->rx_tail = u->tx_head = u->tx_tail = 0;
     u->rx_overruns = u->rx_lapped = 0;
     USART_CR1(base) = 0;
@@ -32,7 +33,15 @@ void stm32f4_uart_service_rest(stm32f4_uart *u, const uint32_t base, const uint3
         stm32f4_uart_take(u, base);
         if (sr & USART_SR_ORE) u->rx_overruns++;
     }
-    if (USART_CR1(base) & USART_CR1_TXEIE) stm32f4_uart_tx_pump(u, base);
+    const uint32_t cr1 = USART_CR1(base);
+    if (cr1 & USART_CR1_TXEIE) stm32f4_uart_tx_pump(u, base);
+    /* half duplex, a release asked for (STRIDE_UART_RX_AFTER_TX): the last stop bit is out
+     * once TC is set with nothing left in the ring (a byte the pump just wrote cleared TC) */
+    if ((cr1 & USART_CR1_TCIE) && u->tx_tail == u->tx_head && (USART_SR(base) & USART_SR_TC)) {
+        USART_CR1(base) &= ~USART_CR1_TCIE;
+        u->release_armed = false;
+        stm32f4_bus_dir(false);
+    }
 }
 
 void stm32f4_uart_tx_pump(stm32f4_uart *u, const uint32_t base)
@@ -154,9 +163,31 @@ static size_t hal_write(void *ctx, const uint8_t *d, size_t n) { return stm32f4_
 static size_t hal_read(void *ctx, uint8_t *b, size_t n) { return stm32f4_uart_read(ctx, b, n); }
 static bool hal_tx_done(void *ctx) { return stm32f4_uart_tx_done(ctx); }
 static size_t hal_rx_available(void *ctx) { return stm32f4_uart_rx_count(ctx); }
+/* The direction pin. STRIDE_UART_RX_AFTER_TX with bytes still going out arms the TC
+ * interrupt, which releases the line at the last stop bit; any other switch disarms it
+ * first, so a transmit-complete of an earlier packet never releases the next one. */
 static void hal_dir(void *ctx, stride_uart_dir dir)
 {
-    if (((stm32f4_uart *)ctx)->half_duplex) stm32f4_bus_dir(dir == STRIDE_UART_TX);
+    stm32f4_uart *u = ctx;
+    if (!u->half_duplex) return;
+    if (dir == STRIDE_UART_RX_AFTER_TX) {
+        stm32f4_irq_off();
+        if (stm32f4_uart_tx_done(u)) {
+            stm32f4_bus_dir(false);
+        } else {
+            u->release_armed = true;
+            USART_CR1(u->base) |= USART_CR1_TCIE;
+        }
+        stm32f4_irq_on();
+        return;
+    }
+    if (u->release_armed) { /* only this function sets it: clear means TCIE is off */
+        stm32f4_irq_off();
+        USART_CR1(u->base) &= ~USART_CR1_TCIE;
+        u->release_armed = false;
+        stm32f4_irq_on();
+    }
+    stm32f4_bus_dir(dir == STRIDE_UART_TX);
 }
 
 stride_hal_uart stm32f4_uart_hal(stm32f4_uart *u)

@@ -1,7 +1,8 @@
 /* stm32f4_uart: interrupt-driven USART with receive and transmit rings. The interrupt moves
  * bytes between the data register and the rings; the main loop only touches the rings, so a
  * write never waits for the wire and the control tick is never blocked. One instance per
- * USART: servo bus (USART1, half duplex through a direction pin), host link (USART2),
+ * USART: servo bus (USART1, half duplex through a direction pin, which the transmit-complete
+ * interrupt releases at a packet's last stop bit when asked), host link (USART2),
  * console (USART3). stm32f4_uart_hal() gives the servo bus driver its stride_hal_uart. */
 #ifndef STM32F4_UART_H
 #define STM32F4_UART_H
@@ -29,6 +30,7 @@ typedef struct {
     volatile uint32_t rx_overruns; /* bytes the USART itself lost (its overrun flag): the interrupt's */
     uint32_t rx_lapped;            /* bytes the interrupt overwrote before they were read: the reader's */
     bool half_duplex;              /* drives the direction pin */
+    volatile bool release_armed;   /* TCIE on: the interrupt releases the line at the last stop bit */
 } stm32f4_uart;
 
 void stm32f4_uart_init(stm32f4_uart *u, uint32_t base, int irq, uint32_t bus_hz, uint32_t baud, bool half_duplex);
