@@ -171,13 +171,14 @@ static void hal_dir(void *ctx, stride_uart_dir dir)
     stm32f4_uart *u = ctx;
     if (!u->half_duplex) return;
     if (dir == STRIDE_UART_RX_AFTER_TX) {
-        stm32f4_irq_off();
-        if (stm32f4_uart_tx_done(u)) {
+        if (stm32f4_uart_tx_done(u)) { /* out already (QEMU's register sends at once) */
             stm32f4_bus_dir(false);
-        } else {
-            u->release_armed = true;
-            USART_CR1(u->base) |= USART_CR1_TCIE;
+            return;
         }
+        /* TC setting meanwhile is no race: TCIE then raises the interrupt at once */
+        u->release_armed = true;
+        stm32f4_irq_off(); /* CR1 is also changed by the interrupt (TXEIE) */
+        USART_CR1(u->base) |= USART_CR1_TCIE;
         stm32f4_irq_on();
         return;
     }
