@@ -4,15 +4,15 @@
  * netduinoplus2 has no CAN model, so this is the only place the driver runs before a real
  * board: the bit timing and filter it writes (read against RM0090), the frames it takes in
  * and drops, its ring, and which mailbox a frame goes out in. */
-#define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE */
+#define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE (stm32f4_fake_periph.h) */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
-#include <sys/mman.h>
-
 #include <cmocka.h>
+
+#include "stm32f4_fake_periph.h"
 
 #include "../ports/stm32f4/stm32f4_can.c"
 
@@ -23,21 +23,7 @@ void stm32f4_irq_enable(int irq, uint8_t priority)
     irq_enabled = irq;
 }
 
-#define PERIPH 0x40000000u
-#define PERIPH_SIZE 0x10000u /* APB1: CAN1 at 0x40006400 */
 #define CAN_BLOCK 0x400u
-
-static int map_registers(void **state)
-{
-    (void)state;
-    void *at = mmap((void *)(uintptr_t)PERIPH, PERIPH_SIZE, PROT_READ | PROT_WRITE,
-                    MAP_PRIVATE | MAP_ANONYMOUS | MAP_FIXED_NOREPLACE, -1, 0);
-    if (at != (void *)(uintptr_t)PERIPH) {
-        print_error("cannot map fake registers at 0x%08x\n", PERIPH);
-        return -1;
-    }
-    return 0;
-}
 
 static int setup(void **state)
 {
@@ -226,5 +212,5 @@ int main(void)
         cmocka_unit_test_setup(test_rx_ring_order_and_overrun, setup),
         cmocka_unit_test_setup(test_tx_first_empty_mailbox, setup),
     };
-    return cmocka_run_group_tests(tests, map_registers, NULL);
+    return cmocka_run_group_tests(tests, stm32f4_fake_periph_map, NULL);
 }

@@ -4,15 +4,15 @@
  * receive ring going round, the interrupt lapping a slow reader, the USART's overrun flag,
  * the transmit ring drained by the TXE interrupt, both at once, and the half-duplex line
  * released by the transmit-complete interrupt. */
-#define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE */
+#define _GNU_SOURCE /* mmap's MAP_ANONYMOUS and MAP_FIXED_NOREPLACE (stm32f4_fake_periph.h) */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
-#include <sys/mman.h>
-
 #include <cmocka.h>
+
+#include "stm32f4_fake_periph.h"
 
 #include "../ports/stm32f4/stm32f4_uart.c"
 
@@ -25,22 +25,7 @@ void stm32f4_irq_enable(int irq, uint8_t priority)
     (void)priority;
 }
 
-#define PERIPH 0x40000000u
-#define PERIPH_SIZE 0x20000u /* APB1 and APB2: USART1 at 0x40011000 */
-
 static stm32f4_uart u;
-
-static int map_registers(void **state)
-{
-    (void)state;
-    void *at = mmap((void *)(uintptr_t)PERIPH, PERIPH_SIZE, PROT_READ | PROT_WRITE,
-                    MAP_PRIVATE | MAP_ANONYMOUS | MAP_FIXED_NOREPLACE, -1, 0);
-    if (at != (void *)(uintptr_t)PERIPH) {
-        print_error("cannot map fake registers at 0x%08x\n", PERIPH);
-        return -1;
-    }
-    return 0;
-}
 
 static int setup(void **state)
 {
@@ -278,5 +263,5 @@ int main(void)
         cmocka_unit_test_setup(test_full_duplex_ignores_the_release, setup),
         cmocka_unit_test_setup(test_rx_entry_leaves_tx_to_the_next, setup),
     };
-    return cmocka_run_group_tests(tests, map_registers, NULL);
+    return cmocka_run_group_tests(tests, stm32f4_fake_periph_map, NULL);
 }
