@@ -20,7 +20,7 @@ FEEDBACK_LEN_FULL = 10     # Present Current/Load (2), Velocity (4), Position (4
 # Assumptions behind the "computed" rate (ROBOTIS publishes no figure; see docs/servo-bus.md):
 SERVO_LATENCY_US = 20.0    # each servo's reply start after its turn, Return Delay Time 0
                            # (about 20 us reported for AX-12 at RDT 0, about 50 us for MX-64/106)
-TURNAROUND_US = 10.0       # the controller's direction switch per packet (DMA UART on the board)
+TURNAROUND_US = 10.0       # the controller's direction switch per packet (the USART's TC interrupt on the board)
 UTILISATION = 0.8          # share of a tick the bus may be busy: the rest is margin for a retry
 
 
