@@ -6,7 +6,7 @@ the text console, goes to the process's stdout (READY, BENCH and CRASH lines).
 
 The image's launch mode (real time, lockstep, bench, crash test) is a word QEMU writes into
 the boot block at 0x20000000 before the CPU starts; a robot model other than the built-in one
-goes into the flash model slot (0x080E0000: a little-endian u32 length, then the blob). Both
+goes into the flash model slot (0x08040000, sector 6: a little-endian u32 length, then the blob). Both
 are the image's own interfaces (firmware/ports/stm32f4/stm32f4_port.h), not emulator tricks:
 on a board the slot is flashed with st-flash and the mode word is never set.
 
@@ -35,7 +35,7 @@ MODE_LOCKSTEP = 0x1
 MODE_BENCH = 0x2
 MODE_CRASH = 0x4
 BOOT_BLOCK = 0x20000000
-MODEL_SLOT = 0x080E0000
+MODEL_SLOT = 0x08040000  # the linker script's MODEL region (_model_slot; test_stm32f4_image checks)
 
 
 class QemuError(RuntimeError):

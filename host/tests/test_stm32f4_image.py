@@ -1,7 +1,8 @@
 """The STM32F4 image (build/stm32f4/stride_fw.elf, built by `make firmware`, a dependency of
 `make build`): what it links (no double-precision soft-float helpers, no heap), its flash
 and RAM use against the reference robot's budget (256 KiB flash, 64 KiB RAM), and that it
-runs in QEMU: boots, walks the simulation in lockstep as the POSIX build does. The suite in
+runs in QEMU: boots (a model from its flash slot too, which lies where the host writes it and
+inside a 512 KiB part), walks the simulation in lockstep as the POSIX build does. The suite in
 hil_tests/ runs every link command against it; these are the image's own properties."""
 
 from __future__ import annotations
@@ -9,10 +10,11 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
-from stride.qemu import image_path, qemu_binary
+from stride.qemu import MODEL_SLOT, image_path, qemu_binary
 
 FLASH_BUDGET = 256 * 1024
 RAM_BUDGET = 64 * 1024
@@ -55,6 +57,51 @@ def test_flash_and_ram_under_the_budget(elf):
     assert 0 < flash <= FLASH_BUDGET
     assert 0 < ram <= RAM_BUDGET
     assert s.get(".ccm", 0) <= 64 * 1024
+
+
+def test_model_slot_is_where_the_host_writes_it_inside_512_kib(elf):
+    """The slot the image reads (_model_slot) is the address stride.qemu loads a model to
+    (and docs/hardware.md flashes), the start of a flash sector after the image's 256 KiB,
+    inside the 512 KiB parts' flash (STM32F407VE), and big enough for the firmware's
+    largest model (MODEL_SLOT_MAX + its length word)."""
+    syms = subprocess.run(["arm-none-eabi-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    m = re.search(r"^([0-9a-f]{8}) \w _model_slot$", syms, re.M)
+    assert m, "_model_slot not in the image"
+    slot = int(m.group(1), 16)
+    assert slot == MODEL_SLOT
+    assert slot == 0x08000000 + FLASH_BUDGET  # sector 6: 16, 16, 16, 16, 64, 128 KiB before it
+    main_c = (Path(__file__).resolve().parents[2] / "firmware" / "ports" / "stm32f4" / "main.c").read_text()
+    slot_max = int(re.search(r"#define MODEL_SLOT_MAX (\d+)u", main_c).group(1))
+    assert slot + 4 + slot_max <= 0x08000000 + 512 * 1024
+    s = sections(elf)
+    assert 0x08000000 + s[".isr_vector"] + s[".text"] + s.get(".ARM.exidx", 0) + s[".data"] <= slot
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(120)
+def test_image_boots_a_model_from_the_slot_and_refuses_a_broken_one(elf, tmp_path):
+    """A model written to the slot (as stride.qemu and docs/hardware.md write it) is the one
+    the board runs: another robot's name and joint count on the console; a corrupt blob is
+    refused with the reason and the built-in model runs instead."""
+    from model_variants import make_variant
+
+    from stride.model import load_robot
+    from stride.model.compiler import pack
+    from stride.qemu import QemuBoard
+
+    variant = load_robot(make_variant(tmp_path / "armless", arms=False, name="armless_slot"))
+    blob = pack(variant)
+    with QemuBoard(None, model_blob=blob) as board:
+        line = board.read_until("MODEL")
+    assert line.split()[1:3] == ["armless_slot", "slot"], line
+    assert f"joints={len(variant.joints)}" in line and len(variant.joints) < 21, line
+    broken = bytearray(blob)
+    broken[len(broken) // 2] ^= 0xFF
+    with QemuBoard(None, model_blob=bytes(broken)) as board:
+        refused = board.read_until("MODEL")
+        line = board.read_until("MODEL")
+    assert refused.startswith("MODEL slot invalid"), refused
+    assert line.split()[2] == "built-in", line
 
 
 @pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
