@@ -87,6 +87,9 @@ static void timer_free_run(uint32_t base, uint32_t psc)
 void stm32f4_board_init(void)
 {
     clocks_init();
+    /* a breakpoint on the bench stops the watchdog and the clocks with the core: no reset
+     * while halted, and no bus timeouts from the time spent there (QEMU: not modelled) */
+    if (!stm32f4_clk.emulated) DBGMCU_APB1_FZ |= (1u << 0) | (1u << 1) | (1u << 3) | (1u << 12);
     pins_init();
     timer_free_run(TIM2_BASE, stm32f4_clk.timer_hz / 1000000u - 1u);
     timer_free_run(0x40000C00u, 0u); /* TIM5 */

@@ -86,6 +86,9 @@
 
 /* ---- independent watchdog ---------------------------------------------------------------- */
 #define IWDG_KR REG32(0x40003000u)
+/* the peripherals a debugger's halt freezes (RM0090 38.16.4): DBG_TIM2_STOP bit 0, TIM3 1,
+ * TIM5 3, DBG_IWDG_STOP 12; only while the core is halted, so no effect when none is attached */
+#define DBGMCU_APB1_FZ REG32(0xE0042008u)
 #define IWDG_PR REG32(0x40003004u)
 #define IWDG_RLR REG32(0x40003008u)
 #define IWDG_SR REG32(0x4000300Cu)
