@@ -146,7 +146,8 @@ typedef struct {
     uint32_t out_of_range;
     uint32_t refused;       /* every refusal Ack, whatever the reason, incl. the controller's */
     uint32_t queue_full;
-    uint32_t tx_overruns;   /* frames dropped because the transmit ring was full */
+    uint32_t tx_overruns;   /* frames dropped because the transmit ring was full (the link's, or a
+                               port's own queue behind it: the STM32F4 CAN mailboxes' ring) */
     uint32_t other_node;    /* frames addressed to another board (ignored) */
 } stride_link_counters;
 

@@ -111,7 +111,6 @@ static void con_flush(void)
 #define CAN_TX_RING 32u
 static stride_can_frame can_tx[CAN_TX_RING];
 static uint8_t can_tx_head, can_tx_len;
-static uint32_t can_tx_dropped;
 static uint8_t ser_buf[STRIDE_LINK_FRAME_MAX_ENCODED];
 static size_t ser_len, ser_pos;
 
@@ -140,7 +139,7 @@ static void both_out(void)
         ser_len = stride_link_frame_encode(&f, ser_buf);
         ser_pos = 0;
         if (can_tx_len == CAN_TX_RING) {
-            can_tx_dropped++;
+            app.link.count.tx_overruns++; /* the host sees it in LinkStats2, as the link's own drops */
         } else {
             can_tx[(can_tx_head + can_tx_len) % CAN_TX_RING] = f;
             can_tx_len++;
