@@ -39,7 +39,7 @@ static uint32_t acc[STRIDE_PROBE_N];
 /* The clock. A port with an inline counter read names it (STRIDE_PROBE_CLOCK, with its
  * header force-included, in its bench build), and each reading is a load or two. Through
  * the now() pointer a reading is a call, and the wrappers' own readings count inside the
- * tick they measure: some 200 instructions a tick on the board. */
+ * tick they measure: about 80 instructions a tick more on the board. */
 #ifdef STRIDE_PROBE_CLOCK
 #define NOW() STRIDE_PROBE_CLOCK()
 #else
