@@ -123,6 +123,21 @@ class QemuBoard:
                 return line
         raise QemuError(f"no '{prefix}' line on the console within {timeout} s; console: {self.lines[-5:]}")
 
+    def drain(self, quiet: float = 0.5) -> list[str]:
+        """The console lines waiting now (and any that follow within `quiet` seconds of the
+        last), kept in self.lines too."""
+        import select
+
+        assert self.proc.stdout is not None
+        got = []
+        while select.select([self.proc.stdout], [], [], quiet)[0]:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            got.append(line.rstrip("\r\n"))
+        self.lines += got
+        return got
+
     def close(self) -> None:
         from .procs import stop
 

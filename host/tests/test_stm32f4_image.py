@@ -114,10 +114,15 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
     script = tmp_path / "walk.txt"
     script.write_text("torque on\nstand\nwait-idle 6\nwalk-to 0.1 0 0\nwait-idle 10\n")
     results = {}
+    stack = []
     for target in ("posix", "qemu"):
         sess = script_session(script, ref_robot, target=target)
         with sess:
             summary = sess.run()
+            if target == "qemu":  # the board's stack high-water marks, from its console
+                board = sess.runner.board
+                board.drain()
+                stack = [re.search(r"peak=(\d+) of=(\d+)", ln).groups() for ln in board.lines if ln.startswith("STACK ")]
         results[target] = summary
     q, p = results["qemu"], results["posix"]
     assert not q["fell"] and q["steps_landed"] >= 2
@@ -126,6 +131,12 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
     settled = {t: r["steps_landed"] - r["extra_touchdowns"] for t, r in results.items()}
     assert settled["qemu"] == settled["posix"] and q["steps_completed"] == p["steps_completed"], (q, p)
     assert q["footprint_error_m"] == pytest.approx(p["footprint_error_m"], abs=1e-3)
+    # the walk (stand-up, the planner's steps and their checks, the dynamics) kept well inside
+    # the 8 KiB stack: an overflow would run into .bss below it unseen
+    assert stack, "no STACK line on the console"
+    peak, size = max(int(a) for a, _ in stack), int(stack[0][1])
+    print(f"\nSTM32F4 stack: peak {peak} B of {size} during the walk")
+    assert size == 8192 and 0 < peak <= 0.75 * size
 
 
 def test_bench_probe_only_in_the_bench_image(elf):

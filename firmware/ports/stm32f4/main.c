@@ -151,6 +151,23 @@ static void both_out(void)
     }
 }
 
+/* Every STACK_EVERY ticks, between ticks: "STACK peak=N of=M" on the console whenever the
+ * stack's high-water mark has grown (a board on the bench, and the QEMU tests, see how much
+ * of the 8 KiB the walk has needed). */
+#define STACK_EVERY 200u
+static uint32_t stack_reported;
+static void stack_report(uint32_t tick)
+{
+    if (tick % STACK_EVERY != 0u) return;
+    const uint32_t peak = stm32f4_stack_peak();
+    if (peak <= stack_reported) return;
+    stack_reported = peak;
+    con_str("STACK");
+    con_kv("peak", peak);
+    con_kv("of", stm32f4_stack_size());
+    con_str("\r\n");
+}
+
 static void service_links(uint32_t now_ms)
 {
     uint8_t buf[64];
@@ -503,6 +520,7 @@ int main(void)
                 bench_collect();
             }
             lockstep_bus(bench);
+            stack_report(t); /* outside every measured span */
             vclock_us = tick_start + period_us;
             /* every BENCH_REPORT_TICKS walking ticks: a run that walks as far reports the same */
             if (bench && ctl_walks(&app.ctl) && st_app.n % BENCH_REPORT_TICKS == 0u) bench_report();
@@ -521,6 +539,7 @@ int main(void)
             stride_app_tick(&app, now_ms);
             service_links(now_ms);
             stm32f4_iwdg_kick();
+            stack_report(app.ticks);
             if ((mode & STM32F4_MODE_CRASH) && app.cycles_started > 20u) crash_now();
         } else if (!busy) {
             wait_for_interrupt(loop_work); /* the bus driver polls its timeouts while busy */

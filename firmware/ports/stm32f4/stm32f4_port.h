@@ -26,6 +26,13 @@ typedef struct {
 
 extern stm32f4_boot_block stm32f4_boot;
 
+/* The stack's high-water mark: the reset handler paints the stack (8 KiB above .bss) with
+ * this word, and the deepest word no longer holding it is as far as the stack has reached.
+ * Bytes used so far, from the top; a scan of the unused part (some thousand loads). */
+#define STM32F4_STACK_PAINT 0xA5C3A5C3u
+uint32_t stm32f4_stack_peak(void);
+uint32_t stm32f4_stack_size(void);
+
 /* From the fault handler: CrashReport on every link and the console, record for the next boot. */
 void stm32f4_report_crash(uint8_t cause, uint32_t fsr, uint32_t pc);
 

@@ -1,4 +1,5 @@
-/* stm32f4_startup: vector table, reset (copy .data, clear .bss, FPU on, main) and the fault
+/* stm32f4_startup: vector table, reset (copy .data, clear .bss, paint the stack for its
+ * high-water mark, FPU on, main) and the fault
  * handlers. A fault is reported before the board resets: a CrashReport frame written
  * straight to the host link USART (and CAN when it is up), a line on the console, and a
  * record in the boot block that the next boot reports again (after_reset = 1). */
@@ -8,7 +9,7 @@
 #include "stm32f4_port.h"
 #include "stm32f4_regs.h"
 
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sstack, _estack;
 int main(void);
 
 void Reset_Handler(void)
@@ -17,10 +18,23 @@ void Reset_Handler(void)
     __asm volatile("dsb\n isb");
     memcpy(&_sdata, &_sidata, (size_t)((char *)&_edata - (char *)&_sdata));
     memset(&_sbss, 0, (size_t)((char *)&_ebss - (char *)&_sbss));
+    /* the stack below this frame (64 bytes kept clear of it) painted for stm32f4_stack_peak */
+    uint32_t *sp;
+    __asm volatile("mov %0, sp" : "=r"(sp));
+    for (volatile uint32_t *w = &_sstack; w < sp - 16; w++) *w = STM32F4_STACK_PAINT;
     SCB_SHCSR |= 7u << 16;   /* MemManage, BusFault, UsageFault get their own handlers */
     main();
     stm32f4_reset();
 }
+
+uint32_t stm32f4_stack_peak(void)
+{
+    const volatile uint32_t *w = &_sstack;
+    while (w < &_estack && *w == STM32F4_STACK_PAINT) w++;
+    return (uint32_t)((const char *)&_estack - (const char *)w);
+}
+
+uint32_t stm32f4_stack_size(void) { return (uint32_t)((const char *)&_estack - (const char *)&_sstack); }
 
 /* The exception frame the hardware stacked (r0-r3, r12, lr, pc, xpsr) and the number. */
 void stm32f4_fault(const uint32_t *frame, uint32_t exc)
