@@ -1,7 +1,8 @@
 /* stm32f4_startup: vector table, reset (copy .data, clear .bss, paint the stack for its
- * high-water mark, FPU on, main) and the fault handlers. A fault is reported before the board resets: a CrashReport frame written
- * straight to the host link USART (and CAN when it is up), a line on the console, and a
- * record in the boot block that the next boot reports again (after_reset = 1). */
+ * high-water mark, FPU on, main) and the fault handlers. A fault is reported before the
+ * board resets: a CrashReport frame written straight to the host link USART (and CAN when it
+ * is up), a line on the console, and a record in the boot block that the next boot reports
+ * again (after_reset = 1). */
 #include <stdint.h>
 #include <string.h>
 #include "stm32f4_board.h"
