@@ -34,6 +34,7 @@ MODE_MAGIC = 0x53540000
 MODE_LOCKSTEP = 0x1
 MODE_BENCH = 0x2
 MODE_CRASH = 0x4
+MODE_STACK = 0x8  # test only: the stack run into its MPU guard right after READY
 BOOT_BLOCK = 0x20000000
 MODEL_SLOT = 0x08040000  # the linker script's MODEL region (_model_slot; test_stm32f4_image checks)
 

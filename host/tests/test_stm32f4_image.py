@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from stride.qemu import MODEL_SLOT, image_path, qemu_binary
+from stride.qemu import MODE_STACK, MODEL_SLOT, image_path, qemu_binary
 
 FLASH_BUDGET = 256 * 1024
 RAM_BUDGET = 64 * 1024
@@ -79,6 +79,24 @@ def test_model_slot_is_where_the_host_writes_it_inside_512_kib(elf):
 
 @pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
 @pytest.mark.timeout(120)
+def test_a_stack_overflow_faults_in_the_guard_and_is_reported(elf):
+    """The stack's lowest 32 bytes are an MPU region nothing may touch. The stack run down
+    into it (test mode) is a MemManage fault, reported as every fault is (the console's
+    CRASH line, and again after the reset), not a walk through .bss and the boot block
+    below it (which would end, if at all, as a bus fault below SRAM)."""
+    from stride.qemu import QemuBoard
+
+    with QemuBoard(None, mode=MODE_STACK) as board:
+        board.read_until("READY")
+        crash = board.read_until("CRASH", timeout=10)
+        again = board.read_until("LAST RESET", timeout=20)
+    mem_manage = 2  # STRIDE_CRASH_MEM_MANAGE
+    assert crash == f"CRASH cause={mem_manage}", crash
+    assert again.startswith(f"LAST RESET crash cause={mem_manage} "), again
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(120)
 def test_image_boots_a_model_from_the_slot_and_refuses_a_broken_one(elf, tmp_path):
     """A model written to the slot (as stride.qemu and docs/hardware.md write it) is the one
     the board runs: another robot's name and joint count on the console; a corrupt blob is
@@ -136,7 +154,7 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
     assert stack, "no STACK line on the console"
     peak, size = max(int(a) for a, _ in stack), int(stack[0][1])
     print(f"\nSTM32F4 stack: peak {peak} B of {size} during the walk")
-    assert size == 8192 and 0 < peak <= 0.75 * size
+    assert size == 8192 - 32 and 0 < peak <= 0.75 * size  # above the 32-byte MPU guard
 
 
 def test_bench_probe_only_in_the_bench_image(elf):

@@ -440,6 +440,13 @@ static void report_last_reset(void)
     stm32f4_boot.crash_magic = 0;
 }
 
+/* test only (STM32F4_MODE_STACK): the stack pointer walked down by hand (the firmware has
+ * no recursion to overflow it with), a store each 64 bytes, until the guard faults */
+static void __attribute__((noinline, noreturn)) overflow_now(void)
+{
+    for (;;) __asm volatile("sub sp, sp, #64\n str r0, [sp]" ::: "memory");
+}
+
 static void crash_now(void)
 {
     REG32(0xE000ED14u) |= 1u << 4; /* CCR.DIV_0_TRP: integer division by zero faults */
@@ -498,6 +505,10 @@ int main(void)
     }
     report_last_reset();
     con_str("READY\r\n");
+    if (mode & STM32F4_MODE_STACK) {
+        con_flush();
+        overflow_now();
+    }
 
     const uint32_t period_us = (uint32_t)(1e6f / model.gait.control_rate_hz);
     if (bench) bench_start();

@@ -47,7 +47,7 @@ SECTIONS
   } > RAM
 
   .stack (NOLOAD) : {
-    . = ALIGN(8);
+    . = ALIGN(32); /* its lowest 32 bytes are the MPU's guard region (stm32f4_startup.c) */
     _sstack = .;
     . += _stack_size;
     _estack = .;

@@ -28,8 +28,13 @@ extern stm32f4_boot_block stm32f4_boot;
 
 /* The stack's high-water mark: the reset handler paints the stack (8 KiB above .bss) with
  * this word, and the deepest word no longer holding it is as far as the stack has reached.
- * Bytes used so far, from the top; a scan of the unused part (some thousand loads). */
+ * Bytes used so far, from the top; a scan of the unused part (some thousand loads). The
+ * stack's lowest STM32F4_STACK_GUARD bytes are an MPU region nothing may touch: an
+ * overflow faults there (MemManage, reported as every fault is) instead of running on into
+ * .bss; stm32f4_stack_size is what lies above it. */
 #define STM32F4_STACK_PAINT 0xA5C3A5C3u
+#define STM32F4_STACK_GUARD 32u
+#define STM32F4_MODE_STACK 0x8u    /* test only: run the stack into its guard after boot */
 uint32_t stm32f4_stack_peak(void);
 uint32_t stm32f4_stack_size(void);
 

@@ -17,6 +17,11 @@
 #define SCB_HFSR REG32(0xE000ED2Cu)
 #define SCB_BFAR REG32(0xE000ED38u)
 #define SCB_VTOR REG32(0xE000ED08u)
+/* MPU (PMSAv7): the stack guard's one region */
+#define MPU_CTRL REG32(0xE000ED94u) /* ENABLE bit 0, PRIVDEFENA bit 2 (the default map for the rest) */
+#define MPU_RNR REG32(0xE000ED98u)
+#define MPU_RBAR REG32(0xE000ED9Cu)
+#define MPU_RASR REG32(0xE000EDA0u) /* XN bit 28, AP 26:24 (0: no access), SIZE 5:1 (2^(SIZE+1) B), ENABLE 0 */
 #define SYST_CSR REG32(0xE000E010u)
 #define NVIC_ISER(n) REG32(0xE000E100u + 4u * (n))
 #define NVIC_IPR8(n) (*(volatile uint8_t *)(0xE000E400u + (n)))

@@ -22,6 +22,12 @@ void Reset_Handler(void)
     uint32_t *sp;
     __asm volatile("mov %0, sp" : "=r"(sp));
     for (volatile uint32_t *w = &_sstack; w < sp - 16; w++) *w = STM32F4_STACK_PAINT;
+    /* the guard: region 0, the stack's lowest 32 bytes, no access (privileged included) */
+    MPU_RNR = 0;
+    MPU_RBAR = (uint32_t)(uintptr_t)&_sstack;
+    MPU_RASR = (1u << 28) | (0u << 24) | (4u << 1) | 1u;
+    MPU_CTRL = (1u << 2) | 1u;
+    __asm volatile("dsb\n isb");
     SCB_SHCSR |= 7u << 16;   /* MemManage, BusFault, UsageFault get their own handlers */
     main();
     stm32f4_reset();
@@ -29,15 +35,18 @@ void Reset_Handler(void)
 
 uint32_t stm32f4_stack_peak(void)
 {
-    const volatile uint32_t *w = &_sstack;
+    const volatile uint32_t *w = &_sstack + STM32F4_STACK_GUARD / 4u; /* the guard faults if read */
     while (w < &_estack && *w == STM32F4_STACK_PAINT) w++;
     return (uint32_t)((const char *)&_estack - (const char *)w);
 }
 
-uint32_t stm32f4_stack_size(void) { return (uint32_t)((const char *)&_estack - (const char *)&_sstack); }
+uint32_t stm32f4_stack_size(void)
+{
+    return (uint32_t)((const char *)&_estack - (const char *)&_sstack) - STM32F4_STACK_GUARD;
+}
 
-/* The exception frame the hardware stacked (r0-r3, r12, lr, pc, xpsr) and the number. */
-void stm32f4_fault(const uint32_t *frame, uint32_t exc)
+/* The faulting PC (from the frame the hardware stacked) and the exception number. */
+void stm32f4_fault(uint32_t pc, uint32_t exc)
 {
     uint32_t cfsr = SCB_CFSR;
     uint8_t cause = exc == 2 ? STRIDE_CRASH_NMI
@@ -45,17 +54,30 @@ void stm32f4_fault(const uint32_t *frame, uint32_t exc)
                   : exc == 5 ? STRIDE_CRASH_BUS_FAULT
                   : exc == 6 ? STRIDE_CRASH_USAGE_FAULT : STRIDE_CRASH_HARD_FAULT;
     uint32_t fsr = (cfsr & 0xFFFFu) | (((cfsr >> 16) & 0xFu) << 16) | (((cfsr >> 24) & 0x3u) << 20);
-    stm32f4_report_crash(cause, fsr, frame[6]);
+    stm32f4_report_crash(cause, fsr, pc);
     stm32f4_reset();
 }
 
-/* Which stack the frame is on (EXC_RETURN bit 2), then C. */
+/* Which stack the frame is on (EXC_RETURN bit 2); the MPU off, so that a frame the guard
+ * refused can still be read (it holds what the stack there held: a stack overflow's PC is
+ * not known); its PC; then C on a fresh stack from the top, since the old one may be what
+ * ran out. Nothing is pushed before that: this function is naked. */
 __attribute__((naked)) void stm32f4_fault_entry(void)
 {
     __asm volatile("tst lr, #4\n"
                    "ite eq\n"
                    "mrseq r0, msp\n"
                    "mrsne r0, psp\n"
+                   "movw r2, #0xED94\n"
+                   "movt r2, #0xE000\n"
+                   "movs r3, #0\n"
+                   "str r3, [r2]\n" /* MPU_CTRL = 0 */
+                   "dsb\n"
+                   "isb\n"
+                   "ldr r0, [r0, #24]\n"
+                   "movw r2, #:lower16:_estack\n"
+                   "movt r2, #:upper16:_estack\n"
+                   "mov sp, r2\n"
                    "mrs r1, ipsr\n"
                    "ubfx r1, r1, #0, #9\n"
                    "b stm32f4_fault\n");
