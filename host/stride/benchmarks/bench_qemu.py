@@ -51,12 +51,14 @@ def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
     raise QemuError(f"the board never reported {want}")
 
 
-def measure(walk_s: float = 40.0, walk_ticks: int | None = None) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+def measure(walk_s: float = 40.0, walk_ticks: int | None = None,
+            backpack: bool = True) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
     """({stage: (mean, max)} over all walking ticks from the last BENCH line,
     {stage: median}: the median of the 200-tick windows' medians) after walking walk_ticks
     control ticks (the board reports every 200), or for walk_s of wall time when walk_ticks is None.
     The mock servos' time moves one control period a cycle (--cycle-clock), so the servos follow
-    as at the tick rate however fast the emulator runs, and a run that walks as far reports the same."""
+    as at the tick rate however fast the emulator runs, and a run that walks as far reports the same.
+    backpack False: the robot alone, at full strength (comfort control then has nothing to do)."""
     robot = load_robot(REF)
     period = 1.0 / robot.gait["control_rate_hz"]
     with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0", "--cycle-clock", repr(period)) as mock:
@@ -67,11 +69,13 @@ def measure(walk_s: float = 40.0, walk_ticks: int | None = None) -> tuple[dict[s
                 c.param_set("heartbeat_timeout", 10.0)  # virtual time runs at its own pace
                 # walking comfortably, as bench_tick: at full strength the backpack stays inside
                 # the servos and comfort control would have nothing to do
-                c.param_set("strength_scale", 0.85)
+                if backpack:
+                    c.param_set("strength_scale", 0.85)
                 c.torque(True)
                 c.posture(True)
                 _wait_state(c, "standing", 120)
-                c.load(0, robot.torso_body, LOAD * robot.total_mass, backpack_position(robot))
+                if backpack:
+                    c.load(0, robot.torso_body, LOAD * robot.total_mass, backpack_position(robot))
                 c.walk_to(400 * robot.gait["step_length"], 0.0, 0.0)  # far ahead, as bench_tick
                 end = time.monotonic() + (walk_s if walk_ticks is None else 30.0 * walk_ticks * period + 120.0)
                 line, meds, walked = None, [], 0
@@ -135,3 +139,13 @@ def run() -> None:
     bc = st["balance"][0] + st["comfort"][0]
     print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
           f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
+    # the same walk by the robot alone: issue 9 names "the reference robot", the table above
+    # adds the backpack (its bodies, its loads, comfort's work)
+    try:
+        plain, _ = measure(walk_ticks=WALK_TICKS, backpack=False)
+    except (QemuError, LinkError) as exc:
+        print(f"without the backpack: failed: {exc}")
+        return
+    pw, px = plain["app"][0] + plain["bus"][0], plain["app"][1] + plain["bus"][1]
+    print(f"the same walk without the backpack (strength 1.0): whole tick mean {pw} = {pw / BUDGET:.2f} x the "
+          f"budget, worst {px} = {px / BUDGET:.2f} x; controller {plain['ctl'][0]}, bus I/O {plain['bus'][0]}")
