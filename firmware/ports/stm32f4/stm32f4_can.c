@@ -47,21 +47,17 @@ bool stm32f4_can_init(uint32_t apb1_hz, uint32_t bitrate)
 void CAN1_RX0_IRQHandler(void)
 {
     while (CAN_RF0R & 3u) {
-        const uint32_t rir = CAN_RI0R;
-        if (rir & (CAN_RIR_IDE | CAN_RIR_RTR)) { /* the filter passes none; a changed one might */
-            CAN_RF0R = 1u << 5;
-            continue;
-        }
+        const uint32_t rir = CAN_RI0R, rdt = CAN_RDT0R, lo = CAN_RDL0R, hi = CAN_RDH0R;
+        CAN_RF0R = 1u << 5;                 /* RFOM0: release the slot */
+        if (rir & (CAN_RIR_IDE | CAN_RIR_RTR)) continue; /* the filter passes none; a changed one might */
         stride_can_frame f;
         f.id = (uint16_t)((rir >> 21) & 0x7FFu);
-        f.dlc = (uint8_t)(CAN_RDT0R & 15u);
+        f.dlc = (uint8_t)(rdt & 15u);
         if (f.dlc > 8) f.dlc = 8;
-        uint32_t lo = CAN_RDL0R, hi = CAN_RDH0R;
         for (int i = 0; i < 4; i++) {
             f.data[i] = (uint8_t)(lo >> (8 * i));
             f.data[4 + i] = (uint8_t)(hi >> (8 * i));
         }
-        CAN_RF0R = 1u << 5;                 /* RFOM0: release the slot */
         uint8_t next = (uint8_t)((head + 1u) % STM32F4_CAN_RX_RING);
         if (next == tail) {
             overruns++;

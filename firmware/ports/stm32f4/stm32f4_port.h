@@ -14,6 +14,7 @@
 #define STM32F4_MODE_LOCKSTEP 0x1u /* the tick waits for the bus cycle (simulation) */
 #define STM32F4_MODE_BENCH 0x2u    /* instruction counts per stage on the console */
 #define STM32F4_MODE_CRASH 0x4u    /* test only: fault on purpose once the bus has booted */
+#define STM32F4_MODE_STACK 0x8u    /* test only: run the stack into its guard after boot */
 
 #define STM32F4_CRASH_MAGIC 0xDEADFA17u
 
@@ -34,7 +35,6 @@ extern stm32f4_boot_block stm32f4_boot;
  * .bss; stm32f4_stack_size is what lies above it. */
 #define STM32F4_STACK_PAINT 0xA5C3A5C3u
 #define STM32F4_STACK_GUARD 32u
-#define STM32F4_MODE_STACK 0x8u    /* test only: run the stack into its guard after boot */
 uint32_t stm32f4_stack_peak(void);
 uint32_t stm32f4_stack_size(void);
 

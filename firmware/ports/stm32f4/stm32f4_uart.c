@@ -37,7 +37,7 @@ void stm32f4_uart_service_rest(stm32f4_uart *u, const uint32_t base, const uint3
     if (cr1 & USART_CR1_TXEIE) stm32f4_uart_tx_pump(u, base);
     /* half duplex, a release asked for (STRIDE_UART_RX_AFTER_TX): the last stop bit is out
      * once TC is set with nothing left in the ring (a byte the pump just wrote cleared TC) */
-    if ((cr1 & USART_CR1_TCIE) && u->tx_tail == u->tx_head && (USART_SR(base) & USART_SR_TC)) {
+    if ((cr1 & USART_CR1_TCIE) && stm32f4_uart_tx_done(u)) {
         USART_CR1(base) &= ~USART_CR1_TCIE;
         u->release_armed = false;
         stm32f4_bus_dir(false);
