@@ -157,6 +157,45 @@ def test_image_walks_the_simulation_in_qemu_as_the_posix_build_does(elf, ref_rob
     assert size == 8192 - 32 and 0 < peak <= 0.75 * size  # above the 32-byte MPU guard
 
 
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(300)
+def test_sim_compare_runs_the_image_when_asked(elf, monkeypatch, capsys):
+    """`stride sim --target qemu --compare ...` walks each scenario with the image in QEMU (it
+    used to run the POSIX build whatever --target said). The emulator is watched, not
+    replaced: every scenario starts one board, and its summary names the target."""
+    import json
+
+    import stride.qemu
+    from stride.cli import main
+
+    started = []
+
+    class Watched(stride.qemu.QemuBoard):
+        def __init__(self, *a, **kw):
+            started.append(kw.get("mode"))
+            super().__init__(*a, **kw)
+
+    monkeypatch.setattr(stride.qemu, "QemuBoard", Watched)
+    assert main(["sim", "--target", "qemu", "--compare", "straight", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["target"] for r in rows] == ["qemu"] and started == [stride.qemu.MODE_LOCKSTEP]
+    assert not rows[0]["fell"] and rows[0]["steps_completed"] == rows[0]["steps_requested"] == 12, rows
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.parametrize("how", [["--scenario", "straight"], ["--compare", "straight,arc"]])
+def test_sim_without_the_image_says_so_in_one_line(how, monkeypatch, tmp_path, capsys):
+    """No image (or no emulator): a one-line error naming what is missing and exit status 2,
+    not a traceback, for one scenario and for a comparison alike."""
+    from stride.cli import main
+
+    missing = tmp_path / "none.elf"
+    monkeypatch.setenv("STRIDE_IMAGE", str(missing))
+    assert main(["sim", "--target", "qemu", *how]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(missing) in err and "make firmware" in err, err
+
+
 def test_bench_probe_only_in_the_bench_image(elf):
     """The per-stage probe (link-time wrappers) is in stride_fw_bench.elf alone, and neither
     image puts anything in CCM, which QEMU's netduinoplus2 does not map."""

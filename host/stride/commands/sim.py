@@ -81,6 +81,15 @@ def _with_params(sess, lines: list[str]):
     return sess
 
 
+def _start_errors() -> tuple[type[Exception], ...]:
+    """What starting a run raises when its firmware cannot run: no image, no emulator, a board
+    that never came up (each says what is missing)."""
+    from ..qemu import QemuError
+    from ..sim.runner import SimError
+
+    return (QemuError, SimError)
+
+
 def run(args: argparse.Namespace) -> int:
     from ..sim.session import ScriptError, scenario_session, script_session
 
@@ -109,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         robot = load_robot(args.model)
         sess = (scenario_session(args.scenario, robot, target=args.target) if args.scenario
                 else script_session(args.script, robot, target=args.target))
-    except (ModelError, ScriptError, KeyError) as exc:
+    except (ModelError, ScriptError, KeyError, *_start_errors()) as exc:
         raise UserError(str(exc)) from None
     _with_params(sess, extra)
     recorder = None
@@ -166,7 +175,11 @@ def compare(args: argparse.Namespace, extra: list[str] = ()) -> int:
         raise UserError(str(exc)) from None
     rows = []
     for name in names:
-        with _with_params(scenario_session(name, robot), list(extra)) as sess:
+        try:
+            sess = scenario_session(name, robot, target=args.target)
+        except _start_errors() as exc:
+            raise UserError(str(exc)) from None
+        with _with_params(sess, list(extra)):
             s = sess.run()
             if args.log:   # a folder here: one log per scenario, for `stride plot` (figures 7 and 8)
                 sess.write_log(args.log / f"{name}.jsonl")

@@ -196,6 +196,7 @@ class Session:
         wall = self.runner.wall_seconds
         return {
             "scenario": self.name,
+            "target": self.runner.target,   # the firmware that walked: the POSIX build or the image in QEMU
             "fell": ref.fell,
             "steps_requested": requested,
             "steps_completed": len(done),
