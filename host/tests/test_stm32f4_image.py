@@ -183,17 +183,60 @@ def test_sim_compare_runs_the_image_when_asked(elf, monkeypatch, capsys):
 
 
 @pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
-@pytest.mark.parametrize("how", [["--scenario", "straight"], ["--compare", "straight,arc"]])
-def test_sim_without_the_image_says_so_in_one_line(how, monkeypatch, tmp_path, capsys):
+@pytest.mark.parametrize("argv", [["sim", "--target", "qemu", "--scenario", "straight"],
+                                  ["sim", "--target", "qemu", "--compare", "straight,arc"], ["qemu"]])
+def test_without_the_image_stride_says_so_in_one_line(argv, monkeypatch, tmp_path, capsys):
     """No image (or no emulator): a one-line error naming what is missing and exit status 2,
-    not a traceback, for one scenario and for a comparison alike."""
+    not a traceback, for one scenario, a comparison and `stride qemu` alike."""
     from stride.cli import main
 
     missing = tmp_path / "none.elf"
     monkeypatch.setenv("STRIDE_IMAGE", str(missing))
-    assert main(["sim", "--target", "qemu", *how]) == 2
+    assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and str(missing) in err and "make firmware" in err, err
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(120)
+def test_stride_qemu_runs_the_image_for_a_console(elf):
+    """`stride qemu`: the image in real time with mock servos on its bus and its link announced
+    for `stride console --link`; a host connects, the board answers and stands up, and Ctrl-C
+    ends it cleanly."""
+    import select
+    import signal
+    import sys
+    import time
+
+    from stride.link import catalogue as cat
+    from stride.link.client import LinkClient
+
+    proc = subprocess.Popen([sys.executable, "-m", "stride", "qemu", "--duration", "90"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        lines, end = [], time.monotonic() + 60
+        while time.monotonic() < end and not (lines and lines[-1].startswith("LINK ")):
+            if select.select([proc.stdout], [], [], 1.0)[0]:
+                line = proc.stdout.readline()
+                assert line, f"stride qemu ended: {proc.stderr.read()}"
+                lines.append(line.strip())
+        assert lines and lines[-1].startswith("LINK tcp:127.0.0.1:"), lines
+        assert any(ln.startswith("MODEL ref_biped slot joints=21") for ln in lines), lines
+        with LinkClient.open(lines[-1].split()[1], ack_timeout=5.0) as c:
+            hb = c.wait_heartbeat(5.0)
+            assert cat.state_name(int(hb["state"])) == "idle" and int(hb["errors"]) == 0, hb
+            c.torque(True)
+            c.posture(True)
+            state, end = None, time.monotonic() + 30
+            while state != "standing" and time.monotonic() < end:
+                state = cat.state_name(int(c.wait_heartbeat(5.0)["state"]))
+            assert state == "standing"
+        proc.send_signal(signal.SIGINT)  # Ctrl-C: the emulator and the mock servos stop with it
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def test_bench_probe_only_in_the_bench_image(elf):

@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--param, --no-balance and --no-comfort apply to lockstep runs; with --realtime set "
                         "parameters from `stride console`")
     if args.realtime and args.target != "posix":
-        raise UserError("--realtime runs the POSIX build; for the image in QEMU use `stride qemu` with mock servos")
+        raise UserError("--realtime runs the POSIX build; for the image in QEMU in real time use `stride qemu` (mock servos, no physics)")
     if args.realtime and not args.scenario and not args.script:
         from ..sim.runner import run_realtime
 
