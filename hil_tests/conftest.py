@@ -54,7 +54,19 @@ class Target:
 
     def connect(self, transport: str | None = None, **kw) -> LinkClient:
         kw.setdefault("ack_timeout", 3.0)
-        return LinkClient.open(self.link(transport), **kw)
+        c = LinkClient.open(self.link(transport), **kw)
+        if self.kind == "hardware":
+            # a board that keeps running between tests and runs: the last test's (or run's)
+            # host going away latched host_lost, which is the suite's own doing, not the
+            # board's. Clear that bit alone; any other latched error stays for the tests to see
+            try:
+                if int(c.wait_heartbeat(3.0)["errors"]) & HOST_LOST:
+                    c.clear_errors(HOST_LOST)
+                    c.wait_heartbeat(3.0)
+            except BaseException:
+                c.close()
+                raise
+        return c
 
     @property
     def emulated(self) -> bool:
@@ -123,6 +135,30 @@ class QemuTarget(Target):
             self.board.close()
         if self.mock is not None:
             self.mock.close()
+
+
+HOST_LOST = 1 << 1  # the heartbeat's error bit for a silent host (stride.link.catalogue.ERROR_BITS)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def hardware_settings_kept(request):
+    """A real board keeps its parameters between runs (the emulated ones start fresh each
+    test): what the suite changes (telemetry rates, the host timeout) is put back as it was
+    found when the run ends, and the host loss its own disconnect latches is cleared."""
+    t = request.config.getoption("--target")
+    if not t.startswith(("serial:", "can:")):
+        yield
+        return
+    from stride.link.params import table
+
+    tgt = Target(t)
+    with tgt.connect() as c:
+        found = {p.name: c.param_get(p.name) for p in table()}
+    yield
+    with tgt.connect() as c:
+        for name, value in found.items():
+            if c.param_get(name) != value:
+                c.param_set(name, value)
 
 
 def make_target(config, mode: int = 0) -> Target:
