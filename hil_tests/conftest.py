@@ -6,6 +6,8 @@
                             qemu-system-arm -M netduinoplus2 against `stride mock-servos --tcp`
   --target serial:/dev/ttyACM0[@BAUD]   a real board on its host-link USART, real servos
   --target can:slcan:/dev/ttyACM0@115200 (any `stride console` CAN link string): the same on CAN
+  --target tcp:HOST:PORT    a board whose link comes over TCP (a serial-to-TCP bridge, or the
+                            image that `stride qemu` runs: its LINK line)
 
 For posix and qemu the suite starts the firmware itself, with mock servos on its bus; on a
 real board it connects to the running firmware. Tests that move a real robot run only with
@@ -33,7 +35,7 @@ REF = REPO / "models" / "ref_biped"
 
 def pytest_addoption(parser):
     g = parser.getgroup("stride hil")
-    g.addoption("--target", default="posix", help="posix | qemu | serial:DEVICE[@BAUD] | can:INTERFACE:CHANNEL")
+    g.addoption("--target", default="posix", help="posix | qemu | serial:DEVICE[@BAUD] | can:INTERFACE:CHANNEL | tcp:HOST:PORT")
     g.addoption("--allow-motion", action="store_true", help="run the tests that move a real robot")
     g.addoption("--fw", default=None, help="POSIX firmware executable (default $STRIDE_FW or the build's stride_fw)")
 
@@ -137,6 +139,7 @@ class QemuTarget(Target):
             self.mock.close()
 
 
+BOARD_LINKS = ("serial:", "can:", "tcp:")  # a running board's link (`stride console --link` strings)
 HOST_LOST = 1 << 1  # the heartbeat's error bit for a silent host (stride.link.catalogue.ERROR_BITS)
 
 
@@ -146,7 +149,7 @@ def hardware_settings_kept(request):
     test): what the suite changes (telemetry rates, the host timeout) is put back as it was
     found when the run ends, and the host loss its own disconnect latches is cleared."""
     t = request.config.getoption("--target")
-    if not t.startswith(("serial:", "can:")):
+    if not t.startswith(BOARD_LINKS):
         yield
         return
     from stride.link.params import table
@@ -177,9 +180,9 @@ def make_target(config, mode: int = 0) -> Target:
             return QemuTarget(mode)
         except QemuError as exc:
             pytest.fail(str(exc))
-    if t.startswith(("serial:", "can:")):
+    if t.startswith(BOARD_LINKS):
         return Target(t)
-    raise pytest.UsageError(f"--target '{t}': posix, qemu, serial:DEVICE or can:INTERFACE:CHANNEL")
+    raise pytest.UsageError(f"--target '{t}': posix, qemu, serial:DEVICE, can:INTERFACE:CHANNEL or tcp:HOST:PORT")
 
 
 @pytest.fixture
