@@ -1,7 +1,7 @@
 """hil_tests/ against a board it did not start, as on the bench (`--target serial:DEVICE`,
 `--target can:...`): a POSIX firmware on mock servos stands in for the board, linked over
 pseudo-terminals, and keeps running from one run of the suite to the next as a real board
-does. The suite must pass again on the same board, over serial and over CAN, and leave its
+does. The suite must pass again on the same board, over serial, CAN and TCP, and leave its
 parameters as it found them."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from stride import native
 from stride.dxl.testing import MockServos
 from stride.link.client import LinkClient
 from stride.link.params import table
-from stride.procs import link_spec, start_firmware_on_mock, stop
+from stride.procs import link_spec, start_firmware, stop
 
 REPO = native.REPO_ROOT
 
@@ -32,12 +32,14 @@ def test_the_suite_passes_again_on_a_board_that_keeps_running():
     if not fw.exists():
         pytest.fail(f"{fw} missing: run `make build`")
     with MockServos("--model", str(REPO / "models" / "ref_biped"), "--seed", "3") as mock:
-        proc, names = start_firmware_on_mock(str(fw), mock.path)
+        # its links as a board's: a serial port, slcan CAN, and TCP (a serial-to-TCP bridge)
+        proc, names = start_firmware([str(fw), "--bus", mock.path, "--link", "pty", "--link", "slcan-pty",
+                                      "--link", "tcp:127.0.0.1:0", "--reply-margin-us", "100000"])
         try:
-            serial, can = link_spec(names, "serial"), link_spec(names, "can")
+            serial, can, tcp = link_spec(names, "serial"), link_spec(names, "can"), f"tcp:{names['tcp:127.0.0.1:0']}"
             with LinkClient.open(serial, ack_timeout=3.0) as c:  # as booted (the model sets some)
                 booted = {p.name: c.param_get(p.name) for p in table()}
-            for target in (serial, serial, can):
+            for target in (serial, serial, can, tcp):
                 r = suite(target)
                 # the run before latched host_lost when its host went away; the board's
                 # settings are the ones the last run put back
