@@ -324,7 +324,11 @@ static uint8_t state_of(const stride_controller *c)
     /* a transition (standing up, finishing the last step, sitting down) reads as STOPPING:
      * moving towards rest, not yet ready for steps */
     case STRIDE_GAIT_STANDING_UP: return STRIDE_CTL_STOPPING;
-    case STRIDE_GAIT_STANDING: return STRIDE_CTL_STANDING;
+    /* a walk whose first footprints the planner is still laying down (or that waits for
+     * balance to settle on a new load) reads as WALKING: STANDING with an empty queue is then
+     * only ever a robot with nothing to do, which is what a host waits for */
+    case STRIDE_GAIT_STANDING:
+        return stride_path_active(&c->gait.path) && !c->gait.stop_requested ? STRIDE_CTL_WALKING : STRIDE_CTL_STANDING;
     case STRIDE_GAIT_WALKING: return c->gait.stop_requested ? STRIDE_CTL_STOPPING : STRIDE_CTL_WALKING;
     case STRIDE_GAIT_SITTING_DOWN: return STRIDE_CTL_STOPPING;
     default: return STRIDE_CTL_FAULT;

@@ -243,6 +243,36 @@ def first_step_tick(c: Controller, max_ticks: int = 2000) -> tuple[int, list[dic
     raise AssertionError("the walk never began")
 
 
+def test_a_walk_reads_as_walking_from_the_tick_it_is_taken(ref_robot, ref_core):
+    """While the planner lays the first footprints down (and, with a new load, while the
+    first step waits for balance), the board already reads walking, though no step has
+    begun: standing with an empty queue then only ever means nothing is left to do, which is
+    what a host waits for (a QEMU run of carry-arc ended before its first step when a
+    heartbeat fell in that gap). A stop then, and the walk's end, read standing again."""
+    STANDING = 2
+    for load in (False, True):
+        c = standing(ref_core)
+        if load:
+            c.load(0, ref_robot.torso_body, 0.1 * ref_robot.total_mass, backpack_position(ref_robot))
+        assert c.row()["state"] == STANDING
+        c.walk_to(0.12, 0.0, 0.0)
+        k, rows = first_step_tick(c)
+        assert k >= 5, k                                        # the gap: planning (and settling)
+        assert [r["state"] for r in rows] == [WALKING] * len(rows), [r["state"] for r in rows]
+        for _ in range(3000):
+            c.tick()
+            if c.row()["state"] == STANDING:
+                break
+        assert c.row()["state"] == STANDING and c.row()["mode"] == STANDING and c.row()["steps"] > 0
+    c = standing(ref_core)
+    c.walk_to(0.3, 0.0, 0.0)
+    c.tick(2)
+    assert c.row()["state"] == WALKING and c.row()["mode"] == STANDING
+    c.stop()
+    c.tick(2)
+    assert c.row()["state"] == STANDING
+
+
 def test_a_walk_waits_for_balance_to_settle_on_a_new_load(ref_robot, ref_core):
     """A walk asked for right after the 45 % backpack is declared begins only once balance has
     moved the body onto it: the ZMP error balance acts on within 30 % of the sole's half
