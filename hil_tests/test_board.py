@@ -119,6 +119,8 @@ def test_every_refusal_is_answered_with_its_reason_and_changes_nothing(board):
         assert refused(c.footprint, 0.04, 0.04, 0.0, "left") == "torque_off"
         assert refused(c.walk_to, 0.2, 0.0) == "torque_off"
         assert refused(c.velocity, 0.05) == "torque_off"
+        assert refused(c.path, [(0.0, 0.0), (0.1, 0.02), (0.2, 0.0)]) == "torque_off"  # PathBegin, Points, Commit
+        assert refused(c.footprint, 0.04, 0.04, 0.0, "left", duration=0.6) == "torque_off"  # after its timing
         assert refused(c.param_set, "alpha", 60.0) == "out_of_range"
         assert refused(c.param_set, "step_length", 0.2) == "out_of_range"  # beyond this robot's step
         assert refused(c.param_get, 999) == "unknown_parameter"
@@ -147,6 +149,19 @@ def test_every_refusal_is_answered_with_its_reason_and_changes_nothing(board):
             assert results == {"ok", "queue_full"}
         hb = c.wait_heartbeat()
         assert hb["torque_on"] == 0 and cat.state_name(int(hb["state"])) == "idle"
+
+
+def test_loads_and_forces_are_declared_while_idle_and_removed_again(board):
+    """Load with its offset, Force with its point: taken with torque off (nothing moves), each
+    answered ok, then detached and cleared, so the board is left as it was."""
+    with board.connect() as c:
+        booted(c)
+        assert c.load(0, TORSO, 0.5, (-0.1, 0.0, 0.08))["result"] == 0
+        assert c.force(1, TORSO, (0.0, 1.0, 0.0), (0.0, 0.0, 0.05))["result"] == 0
+        assert c.load(0, TORSO, 0.0, attach=False)["result"] == 0
+        assert c.force(1, TORSO, set=False)["result"] == 0
+        hb = c.wait_heartbeat()
+        assert hb["torque_on"] == 0 and cat.state_name(int(hb["state"])) == "idle" and int(hb["errors"]) == 0
 
 
 def test_servo_hardware_error_is_reported_and_latched(board):
