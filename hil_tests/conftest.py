@@ -26,6 +26,7 @@ import pytest
 
 from stride import native
 from stride.dxl.testing import MockServos
+from stride.link import catalogue as cat
 from stride.link.client import LinkClient
 from stride.procs import link_spec, start_firmware_on_mock, stop
 
@@ -140,7 +141,8 @@ class QemuTarget(Target):
 
 
 BOARD_LINKS = ("serial:", "can:", "tcp:")  # a running board's link (`stride console --link` strings)
-HOST_LOST = 1 << 1  # the heartbeat's error bit for a silent host (stride.link.catalogue.ERROR_BITS)
+# the heartbeat's error bit for a silent host
+HOST_LOST = 1 << next(b for b, name in cat.ERROR_BITS.items() if name == "host_lost")
 
 
 @pytest.fixture(scope="session", autouse=True)
