@@ -118,6 +118,31 @@ void stride_dyn_bodies(const stride_model *m, const stride_payload *payload, str
     }
     for (int b = 0; b < m->n_bodies; b++) total += dyn->mass[b];
     dyn->total_mass = total;
+    /* the chains that may hold still as one (stride_dyn_rnea): bodies whose subtree is a chain
+     * without a leg joint (an arm, a head), from the first such body down. A subtree that
+     * branches is left out: the upper body of a robot with a waist holds still now and then
+     * while its arms always do, and a part inside it would be made again each time the larger
+     * one came to rest. The coefficients made from the old inertials are dropped. */
+    uint8_t no[STRIDE_MAX_BODIES] = {0}, children[STRIDE_MAX_BODIES] = {0};
+    for (int side = 0; side < 2; side++)
+        for (int k = 0; k < STRIDE_LEG_DOF; k++)
+            if (m->leg[side][k] >= 0) no[m->leg[side][k] + 1] = 1;
+    for (int b = 1; b < m->n_bodies; b++) children[m->joints[b - 1].parent]++;
+    for (int b = m->n_bodies - 1; b >= 1; b--) {
+        if (children[b] > 1) no[b] = 1;
+        if (no[b]) no[m->joints[b - 1].parent] = 1;
+    }
+    no[0] = 1;
+    int n = 0;
+    memset(dyn->chain_next, 0, sizeof dyn->chain_next);
+    for (int b = 1; b < m->n_bodies; b++) {
+        if (no[b]) continue;
+        const int p = m->joints[b - 1].parent;
+        if (no[p]) dyn->chain[n++] = (uint8_t)b;
+        else dyn->chain_next[p] = (uint8_t)b; /* a chain's body has one child */
+    }
+    dyn->n_chains = (uint8_t)n;
+    memset(dyn->still_root, 0, sizeof dyn->still_root);
 }
 
 /* World axis of joint j for the child rotation R: a column of R when the axis is a
@@ -331,6 +356,175 @@ void stride_dyn_kin_need(const stride_model *m, const stride_payload *payload, u
         if (need[b]) need[m->joints[b - 1].parent] = 1;
 }
 
+/* ---------------------------------------------------------------- still chains */
+
+enum { STILL = 0xFF }; /* the passes' kind of a body in a still chain: skipped */
+
+/* A body's joint holds still this tick: no speed and no acceleration. The derivative
+ * stencils give exactly 0 for an angle that has not changed. */
+static inline int joint_still(const stride_dyn *dyn, int j) { return dyn->qd[j] == 0.0f && dyn->qdd[j] == 0.0f; }
+
+/* The still part of each chain: from the body after its last moving joint to its end (an
+ * arm whose joints all hold still, from its first body). roots[] takes each part's first
+ * body; the passes skip the parts' bodies (*skip, bit i - 1 for body i). Returns how many
+ * parts; *stale is set when a body's coefficients were made for another part or angle. */
+static __attribute__((noinline)) int still_parts(const stride_kin *kin, const stride_dyn *dyn,
+                                                 uint8_t roots[STRIDE_MAX_BODIES], uint32_t *skip, int *stale)
+{
+    const uint8_t *next = dyn->chain_next;
+    uint32_t sk = 0;
+    int n = 0, st = 0;
+    for (int c = 0; c < dyn->n_chains; c++) {
+        int r = 0;
+        for (int i = dyn->chain[c]; i; i = next[i])
+            if (!joint_still(dyn, i - 1)) r = 0;
+            else if (!r) r = i;
+        if (!r) continue;
+        roots[n++] = (uint8_t)r;
+        for (int i = r; i; i = next[i]) {
+            sk |= 1u << (i - 1);
+            st |= dyn->still_root[i] != r || dyn->still_q[i - 1] != kin->q[i - 1];
+        }
+    }
+    *skip = sk;
+    *stale = st;
+    return n;
+}
+
+/* The pose of a still part's next body (joint j) relative to the part's parent: R and o
+ * carried down the part, first = 1 at its first body. */
+static void still_step(const stride_model *m, const stride_kin *kin, int j, int first, stride_mat3 *R, v3 *o)
+{
+    const stride_joint *jt = &m->joints[j];
+    const stride_mat3 Rj = stride_m3_axis_angle(jt->axis, kin->q[j]);
+    const stride_mat3 Ro = stride_m3_mul(&jt->origin.R, &Rj); /* child axes in the parent's */
+    if (first) {
+        *R = Ro;
+        *o = jt->origin.p;
+    } else {
+        *o = vadd(*o, mapply(R, jt->origin.p));
+        *R = stride_m3_mul(R, &Ro);
+    }
+}
+
+/* Each still part's coefficients, and each body's rest of the part as one body, from the
+ * bodies' poses relative to the part's parent (made here from the joint angles: the
+ * kinematics leaves these bodies' world poses out). Runs when a part comes to rest or
+ * changes, or the loads change. */
+static __attribute__((noinline)) void still_make(const stride_model *m, const stride_kin *kin, stride_dyn *dyn,
+                                                 const uint8_t *roots, int n_roots)
+{
+    const uint8_t *next = dyn->chain_next;
+    for (int k = 0; k < n_roots; k++) {
+        const int r = roots[k];
+        stride_mat3 R; /* the body's axes in the part's parent's */
+        v3 o;          /* and its origin */
+        uint8_t at[STRIDE_MAX_BODIES];
+        int len = 0;
+        for (int i = r; i; i = next[i]) { /* outward: each body's own inertia there */
+            still_step(m, kin, i - 1, i == r, &R, &o);
+            const float mass = dyn->mass[i], *Ic = dyn->inertia[i], *A = R.m;
+            const v3 c = vadd(o, mapply(&R, dyn->com[i]));
+            /* A Ic A^T, then the parallel axis term about the parent's origin */
+            const float Im[9] = {Ic[0], Ic[3], Ic[4], Ic[3], Ic[1], Ic[5], Ic[4], Ic[5], Ic[2]};
+            float T[9], W[9];
+            for (int u = 0; u < 3; u++)
+                for (int v = 0; v < 3; v++)
+                    T[3 * u + v] = A[3 * u] * Im[v] + A[3 * u + 1] * Im[3 + v] + A[3 * u + 2] * Im[6 + v];
+            for (int u = 0; u < 3; u++)
+                for (int v = 0; v < 3; v++)
+                    W[3 * u + v] = T[3 * u] * A[3 * v] + T[3 * u + 1] * A[3 * v + 1] + T[3 * u + 2] * A[3 * v + 2];
+            float *S = dyn->still_sub[i];
+            const float I6[6] = {W[0], W[4], W[8], W[1], W[2], W[5]};
+            S[0] = mass;
+            S[1] = mass * c.x;
+            S[2] = mass * c.y;
+            S[3] = mass * c.z;
+            for (int e = 0; e < 6; e++) S[4 + e] = 0.0f;
+            add_shifted(&S[4], I6, mass, c);
+            at[len++] = (uint8_t)i;
+        }
+        for (int l = len - 1; l >= 1; l--) /* inward: the rest of the part from each body as one */
+            for (int e = 0; e < 10; e++) dyn->still_sub[at[l - 1]][e] += dyn->still_sub[at[l]][e];
+        for (int i = r; i; i = next[i]) { /* outward again: each joint's torque, linear in the parent's motion */
+            const int j = i - 1;
+            still_step(m, kin, j, i == r, &R, &o);
+            const float *S = dyn->still_sub[i], M = S[0], *I = &S[4];
+            const v3 h = stride_v3(S[1], S[2], S[3]);
+            /* tau = a . (N - o x F), N = I dw + w x I w + h x acc, F = M acc + dw x h + w x (w x h),
+             * with b = a x o: acc's coefficients a x h - M b, dw's I a - h x b, and w's the
+             * quadratic form sym(I [a]x) - sym(b h^T) + (b . h) E */
+            const v3 a = mapply(&R, m->joints[j].axis);
+            const v3 b = vcross(a, o);
+            const v3 ca = vsub(vcross(a, h), vscl(b, M));
+            const v3 Ia = stride_v3(I[0] * a.x + I[3] * a.y + I[4] * a.z, I[3] * a.x + I[1] * a.y + I[5] * a.z,
+                                    I[4] * a.x + I[5] * a.y + I[2] * a.z);
+            const v3 cd = vsub(Ia, vcross(h, b));
+            const float Im[9] = {I[0], I[3], I[4], I[3], I[1], I[5], I[4], I[5], I[2]};
+            const float ax[9] = {0.0f, -a.z, a.y, a.z, 0.0f, -a.x, -a.y, a.x, 0.0f};
+            const float bv[3] = {b.x, b.y, b.z}, hv[3] = {h.x, h.y, h.z}, bh = vdot(b, h);
+            float A[9], Q[9]; /* I [a]x, then the form */
+            for (int u = 0; u < 3; u++)
+                for (int v = 0; v < 3; v++)
+                    A[3 * u + v] = Im[3 * u] * ax[v] + Im[3 * u + 1] * ax[3 + v] + Im[3 * u + 2] * ax[6 + v];
+            for (int u = 0; u < 3; u++)
+                for (int v = 0; v < 3; v++)
+                    Q[3 * u + v] = 0.5f * (A[3 * u + v] + A[3 * v + u]) - 0.5f * (bv[u] * hv[v] + bv[v] * hv[u]) +
+                                   (u == v ? bh : 0.0f);
+            float *C = dyn->still_c[j];
+            C[0] = ca.x; C[1] = ca.y; C[2] = ca.z;
+            C[3] = cd.x; C[4] = cd.y; C[5] = cd.z;
+            C[6] = Q[0]; C[7] = Q[4]; C[8] = Q[8];
+            C[9] = 2.0f * Q[1]; C[10] = 2.0f * Q[5]; C[11] = 2.0f * Q[2];
+            dyn->still_root[i] = (uint8_t)r;
+            dyn->still_q[j] = kin->q[j];
+        }
+    }
+}
+
+/* The still parts' joint torques from their parents' motion (the outward pass has been
+ * there), and each part's wrench, first moment and mass added to its parent's, as the
+ * inward pass would have. */
+static __attribute__((noinline)) void still_apply(const stride_model *m, stride_dyn *restrict dyn,
+                                                  const uint8_t *roots, int n_roots)
+{
+    const uint8_t *next = dyn->chain_next;
+    for (int k = 0; k < n_roots; k++) {
+        const int r = roots[k], p = m->joints[r - 1].parent;
+        LD(w, dyn->b[p].w);
+        LD(dw, dyn->b[p].dw);
+        LD(acc, dyn->b[p].acc);
+        LD(u, dyn->b[p].up);
+        const float xx = wx * wx, yy = wy * wy, zz = wz * wz, xy = wx * wy, yz = wy * wz, zx = wz * wx;
+        for (int i = r; i; i = next[i]) {
+            const float *C = dyn->still_c[i - 1];
+            dyn->tau[i - 1] = C[0] * accx + C[1] * accy + C[2] * accz + C[3] * dwx + C[4] * dwy + C[5] * dwz +
+                              C[6] * xx + C[7] * yy + C[8] * zz + C[9] * xy + C[10] * yz + C[11] * zx;
+            dyn->tau_static[i - 1] = C[0] * ux + C[1] * uy + C[2] * uz;
+        }
+        /* the part as one body moving with its parent */
+        const float *S = dyn->still_sub[r], M = S[0], *I = &S[4];
+        const float hx = S[1], hy = S[2], hz = S[3];
+        CROSS(e, dw, h);
+        CROSS(g, w, h);
+        CROSS(v, w, g);
+        IAPPLY(Iw, I, w);
+        IAPPLY(Id, I, dw);
+        CROSS(q, w, Iw);
+        CROSS(k2, h, acc);
+        dyn->b[p].f.x += M * accx + ex + vx;
+        dyn->b[p].f.y += M * accy + ey + vy;
+        dyn->b[p].f.z += M * accz + ez + vz;
+        dyn->b[p].n.x += Idx + qx + k2x;
+        dyn->b[p].n.y += Idy + qy + k2y;
+        dyn->b[p].n.z += Idz + qz + k2z;
+        dyn->b[p].h.x += hx;
+        dyn->b[p].h.y += hy;
+        dyn->b[p].h.z += hz;
+        dyn->b[p].msub += M;
+    }
+}
+
 /* The classic recursive Newton-Euler in body axes (Luh, Walker and Paul), every vector of a
  * body in its own frame about its own origin: a joint's transform is its plane rotation
  * and its fixed offset, the axis a coordinate vector, a body's centre of mass and inertia
@@ -346,6 +540,11 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     const v3 p0 = kin->body[0].p, upw = vscl(dyn->gravity, -1.0f); /* gravity as the root's upward acceleration */
     const stride_mat3 *R0 = &kin->body[0].R;
     uint8_t kind[STRIDE_MAX_JOINTS]; /* each joint's, found outward, used again inward */
+    uint8_t roots[STRIDE_MAX_BODIES];
+    uint32_t skip = 0;
+    int stale = 0;
+    const int n_still = dyn->n_chains ? still_parts(kin, dyn, roots, &skip, &stale) : 0;
+    if (stale) still_make(m, kin, dyn, roots, n_still);
     if (nb > 0) { /* the root: its motion is the base's, in its own axes */
         const v3 w = mapply_t(R0, dyn->base.omega), dw = mapply_t(R0, dyn->base.alpha);
         const v3 acc = mapply_t(R0, vadd(dyn->base.a, upw));
@@ -358,16 +557,19 @@ void stride_dyn_rnea(const stride_model *restrict m, const stride_kin *restrict 
     /* outward: parents before children */
     for (int i = 1; i < nb; i++) {
         /* X, Y, Z: a plane rotation about that axis; OTHER: through world axes */
-        switch (kind[i - 1] = stride_chain_kind(&m->joints[i - 1])) {
+        switch (kind[i - 1] = (skip >> (i - 1)) & 1u ? (uint8_t)STILL : stride_chain_kind(&m->joints[i - 1])) {
+        case STILL: break;
         case STRIDE_AXIS_X: motion_out(m, kin, dyn, i, STRIDE_AXIS_X); break;
         case STRIDE_AXIS_Y: motion_out(m, kin, dyn, i, STRIDE_AXIS_Y); break;
         case STRIDE_AXIS_Z: motion_out(m, kin, dyn, i, STRIDE_AXIS_Z); break;
         default: motion_out(m, kin, dyn, i, STRIDE_AXIS_OTHER);
         }
     }
+    if (n_still) still_apply(m, dyn, roots, n_still);
     /* inward: children before parents (parent index < child index) */
     for (int i = nb - 1; i >= 1; i--) {
         switch (kind[i - 1]) {
+        case STILL: break;
         case STRIDE_AXIS_X: wrench_in(m, kin, dyn, i, STRIDE_AXIS_X); break;
         case STRIDE_AXIS_Y: wrench_in(m, kin, dyn, i, STRIDE_AXIS_Y); break;
         case STRIDE_AXIS_Z: wrench_in(m, kin, dyn, i, STRIDE_AXIS_Z); break;

@@ -95,6 +95,27 @@ typedef struct {
     /* the whole robot's wrench, world axes, moment about the root origin, and the same
      * held still */
     stride_vec3 f_total, n_total, f_static, n_static;
+
+    /* ---- still chains (stride_dyn_rnea), kept from tick to tick ---- */
+    /* The end of a chain of bodies off the legs (an arm, a head) whose joints all hold still
+     * (qd = qdd = 0: the arms while the robot walks) moves as one rigid body with its parent.
+     * Its joints' torques are then linear in that parent's motion (its acceleration, angular
+     * acceleration and the six products of its angular velocity's components), with
+     * coefficients made once for the pose, and its wrench on the parent is that of one rigid
+     * body: the passes skip its bodies. stride_dyn_bodies finds the chains and drops the
+     * coefficients (the inertials they were made from changed). */
+    uint8_t chain[STRIDE_MAX_BODIES];          /* each chain's first body: its subtree is a chain
+                                                  without a leg joint, its parent's is not */
+    uint8_t n_chains;
+    uint8_t chain_next[STRIDE_MAX_BODIES];     /* the next body down a chain (0: its end) */
+    uint8_t still_root[STRIDE_MAX_BODIES];     /* body i's coefficients: made in the still part of a
+                                                  chain from this body (0: none) */
+    float still_q[STRIDE_MAX_JOINTS];          /* joint j's angle they were made at */
+    float still_c[STRIDE_MAX_JOINTS][12];      /* joint j's torque: this . (acc, dw, wx wx, wy wy, wz wz,
+                                                  wx wy, wy wz, wz wx) of the root's parent, its axes */
+    float still_sub[STRIDE_MAX_BODIES][10];    /* body i and the rest of its chain as one body: mass,
+                                                  first moment and inertia (Ixx Iyy Izz Ixy Ixz Iyz)
+                                                  about the part's parent's origin, in its axes */
 } stride_dyn;
 
 /* Zero everything, gravity (0, 0, -9.81), support BOTH. */

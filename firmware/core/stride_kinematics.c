@@ -9,6 +9,7 @@
 #define LIMIT_EPS 1e-5f
 
 static const float STRIDE_PI = 3.14159265358979f;
+_Static_assert(STRIDE_MAX_JOINTS <= 32, "stride_kin.qcs_kept holds a bit a joint");
 
 /* R = A * Rot(coordinate axis kk, q) with c = cos q, s = sin q: column kk stays, columns
  * k0 and k1 (k1 = k0 rotated by +q) mix. Inlined with constant columns, so each axis gets
@@ -110,10 +111,16 @@ static inline __attribute__((always_inline)) void forward(const stride_model *m,
     kin->body[0] = kin->base;
     /* each joint's cos and sin kept: the dynamics' plane rotations are the same ones */
     for (int j = 0; j < m->n_joints; j++) {
-        if (!need || need[j + 1])
-            child_pose(&kin->body[m->joints[j].parent], &m->joints[j], kin->q[j], &kin->body[j + 1], kin->qcs[j]);
-        else
-            stride_sincosf(kin->q[j], &kin->qcs[j][1], &kin->qcs[j][0]); /* as child_pose does */
+        const float q = kin->q[j];
+        if (!need || need[j + 1]) {
+            child_pose(&kin->body[m->joints[j].parent], &m->joints[j], q, &kin->body[j + 1], kin->qcs[j]);
+            kin->qcs_at[j] = q;
+        } else if (!((kin->qcs_kept >> j) & 1u) || kin->qcs_at[j] != q) {
+            /* unposed (the arms, say, which mostly hold still): cos and sin only when it moved */
+            stride_sincosf(q, &kin->qcs[j][1], &kin->qcs[j][0]); /* as child_pose does */
+            kin->qcs_at[j] = q;
+            kin->qcs_kept |= 1u << j;
+        }
     }
     for (int s = 0; s < 2; s++) kin->sole[s] = stride_kin_sole(m, kin, s);
 }

@@ -11,6 +11,8 @@ typedef struct {
     float q[STRIDE_MAX_JOINTS];             /* joint positions, rad */
     stride_pose body[STRIDE_MAX_BODIES];    /* world pose of every body frame */
     float qcs[STRIDE_MAX_JOINTS][2];        /* cos q, sin q of each joint (the dynamics' plane rotations) */
+    float qcs_at[STRIDE_MAX_JOINTS];        /* the angle qcs was made for, and (qcs_kept bit j) that it may */
+    uint32_t qcs_kept;                      /* be kept: a body left unposed whose joint has not moved */
     stride_pose sole[2];                    /* world pose of each sole frame (stride_kin_sole), left first */
     stride_vec3 com;                        /* whole-body centre of mass, world */
     float mass;                             /* total mass, kg */

@@ -279,6 +279,96 @@ static void test_some_bodies_serve_every_stage(void **state)
     assert_memory_equal(Ds.foot, Df.foot, sizeof Df.foot);
 }
 
+/* A chain off the legs whose joints hold still (the arms while the robot walks) is taken as
+ * one rigid body with coefficients kept from tick to tick (stride_dyn.still_*). One dyn kept
+ * over a run of ticks gives what the passes give on the same inputs (a fresh dyn each tick
+ * with the still joints' speeds 1e-30: not still, so every body goes through the passes):
+ * both arms still, one arm moving, an arm still only from the elbow down, a still arm moved
+ * to another pose, a load put on the forearm and taken off, the robot's root and the other
+ * joints moving all along. */
+static void test_still_chains_match_the_passes(void **state)
+{
+    (void)state;
+    load_default();
+    /* the arms: each a chain of bodies without a leg joint */
+    static stride_dyn Dk, Dr;
+    stride_dyn_init(&Dk);
+    stride_payload_clear(&P);
+    stride_dyn_bodies(&M, &P, &Dk);
+    assert_int_equal(Dk.n_chains, 2);
+    int arm[2][8], len[2] = {0, 0};
+    for (int c = 0; c < 2; c++)
+        for (int i = Dk.chain[c]; i; i = Dk.chain_next[i]) arm[c][len[c]++] = i;
+    assert_true(len[0] >= 2 && len[1] >= 2);
+    float q[STRIDE_MAX_JOINTS];
+    stand_pose(q);
+    int loaded = 0;
+    for (int t = 0; t < 60; t++) {
+        const int phase = t / 10; /* 0, 1: both still; 2: arm 0 moves; 3: arm 0 still from its second body;
+                                     4: both still, arm 1 posed anew halfway; 5: a load on arm 1's last body */
+        if (phase == 5 && !loaded) {
+            assert_true(stride_load_attach(&P, &M, arm[1][len[1] - 1], 0.4f, stride_v3(0.01f, 0.0f, -0.06f), NULL) >= 0);
+            stride_dyn_bodies(&M, &P, &Dk);
+            loaded = 1;
+        }
+        float qd[STRIDE_MAX_JOINTS], qdd[STRIDE_MAX_JOINTS];
+        for (int j = 0; j < M.n_joints; j++) {
+            qd[j] = 0.4f * sinf(0.3f * (float)t + (float)j);
+            qdd[j] = 3.0f * cosf(0.2f * (float)t + 0.5f * (float)j);
+            K.q[j] = q[j] + 0.1f * sinf(0.05f * (float)t * (float)(j + 1));
+        }
+        int still[STRIDE_MAX_BODIES] = {0};
+        for (int c = 0; c < 2; c++)
+            for (int k = 0; k < len[c]; k++) {
+                const int i = arm[c][k];
+                int s = 1;
+                if (phase == 2 && c == 0) s = 0;
+                if (phase == 3 && c == 0 && k == 0) s = 0;
+                still[i] = s;
+                if (s) {
+                    qd[i - 1] = qdd[i - 1] = 0.0f;
+                    K.q[i - 1] = 0.3f * (float)(k + 1) * (c ? -1.0f : 1.0f) + (t >= 45 && c == 1 ? 0.2f : 0.0f);
+                }
+            }
+        K.base = stride_pose_identity();
+        K.base.p = stride_v3(0.01f * (float)t, -0.05f, 0.28f);
+        stride_kin_forward(&M, &K);
+        for (int pass = 0; pass < 2; pass++) {
+            stride_dyn *d = pass ? &Dr : &Dk;
+            if (pass) {
+                stride_dyn_init(d);
+                stride_dyn_bodies(&M, &P, d);
+            }
+            for (int j = 0; j < M.n_joints; j++) {
+                d->qd[j] = pass && still[j + 1] ? 1e-30f : qd[j];
+                d->qdd[j] = qdd[j];
+            }
+            d->base.omega = stride_v3(0.3f * sinf(0.1f * (float)t), -0.2f, 0.1f);
+            d->base.alpha = stride_v3(-0.5f, 0.3f * cosf(0.2f * (float)t), 0.2f);
+            d->base.a = stride_v3(0.4f, 0.1f, -0.3f);
+            stride_dyn_rnea(&M, &K, &P, d);
+        }
+        /* the kept dyn took the still parts whole, with coefficients made for them */
+        for (int c = 0; c < 2; c++) {
+            int root = 0;
+            for (int k = 0; k < len[c]; k++)
+                if (still[arm[c][k]] && !root) root = arm[c][k];
+            for (int k = 0; k < len[c]; k++)
+                if (still[arm[c][k]]) assert_int_equal(Dk.still_root[arm[c][k]], root);
+        }
+        for (int j = 0; j < M.n_joints; j++) {
+            NEAR(Dk.tau[j], Dr.tau[j], 2e-5f * (1.0f + fabsf(Dr.tau[j])));
+            NEAR(Dk.tau_static[j], Dr.tau_static[j], 2e-5f * (1.0f + fabsf(Dr.tau_static[j])));
+        }
+        NEAR(Dk.ground.f.x, Dr.ground.f.x, 1e-4f);
+        NEAR(Dk.ground.f.z, Dr.ground.f.z, 1e-3f);
+        NEAR(Dk.ground.n.x, Dr.ground.n.x, 1e-4f);
+        NEAR(Dk.ground.n.y, Dr.ground.n.y, 1e-4f);
+        NEAR(Dk.ground_static.n.y, Dr.ground_static.n.y, 1e-4f);
+        NEAR(Dk.com_world.x, Dr.com_world.x, 1e-6f);
+    }
+}
+
 static void test_load_parallel_axis(void **state)
 {
     (void)state;
@@ -475,6 +565,7 @@ int main(void)
         cmocka_unit_test(test_two_link_arm),
         cmocka_unit_test(test_static_equilibrium_is_gradient_of_potential),
         cmocka_unit_test(test_some_bodies_serve_every_stage),
+        cmocka_unit_test(test_still_chains_match_the_passes),
         cmocka_unit_test(test_load_parallel_axis),
         cmocka_unit_test(test_force_equals_weight_of_a_load),
         cmocka_unit_test(test_backward_stencil_exact_on_quadratics),

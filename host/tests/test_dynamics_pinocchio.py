@@ -65,11 +65,23 @@ def pin_fext(m: Model, pdata, forces, R_of_body) -> list[pin.Force]:
     return fext
 
 
-def check_single_support(m: Model, n_states: int, seed: int, with_payload: bool) -> None:
+def hold_some_still(m: Model, qd: np.ndarray, qdd: np.ndarray, rng: np.random.Generator) -> None:
+    """Zero speed and acceleration on a random half of the joints, or on all but the legs:
+    a chain off the legs held still (an arm, or its end) is taken as one rigid body."""
+    legs = set(m.core.legs[0]) | set(m.core.legs[1])
+    held = [j for j in range(m.n) if j not in legs] if rng.random() < 0.5 else \
+        [j for j in range(m.n) if rng.random() < 0.5]
+    qd[held] = 0.0
+    qdd[held] = 0.0
+
+
+def check_single_support(m: Model, n_states: int, seed: int, with_payload: bool, still: bool = False) -> None:
     rng = np.random.default_rng(seed)
     worst = 0.0
     for k in range(n_states):
         R, p, q, qd, qdd = random_state(m, rng)
+        if still:
+            hold_some_still(m, qd, qdd, rng)
         side = k % 2
         support = "left" if side == 0 else "right"
         # half the states move the root consistently with the stance foot fixed
@@ -111,6 +123,13 @@ def test_single_support_torques_match_pinocchio(ref: Model, with_payload: bool) 
 
 
 @pytest.mark.parametrize("with_payload", [False, True], ids=["bare", "loads_forces"])
+def test_joints_held_still_match_pinocchio(ref: Model, with_payload: bool) -> None:
+    """The arms, or their ends, held still (zero speed and acceleration) while the rest moves:
+    the firmware takes such a chain as one rigid body, and the torques must not change."""
+    check_single_support(ref, 500, 41 + with_payload, with_payload, still=True)
+
+
+@pytest.mark.parametrize("with_payload", [False, True], ids=["bare", "loads_forces"])
 def test_legs_only_model_matches_pinocchio(legs_only: Model, with_payload: bool) -> None:
     assert legs_only.n == 12 and legs_only.core.waist == [-1, -1, -1]
     check_single_support(legs_only, 300, 21 + with_payload, with_payload)
@@ -118,9 +137,10 @@ def test_legs_only_model_matches_pinocchio(legs_only: Model, with_payload: bool)
 
 def test_foundation_variants_match_pinocchio(variant) -> None:
     """The shared variant models (conftest: other lengths and masses, no arms, no waist,
-    a flipped knee axis, a knee offset), with loads and forces."""
+    a flipped knee axis, a knee offset), with loads and forces, and with joints held still."""
     robot, _ = variant
     check_single_support(Model(robot.path), 150, 31, True)
+    check_single_support(Model(robot.path), 100, 32, True, still=True)
 
 
 def test_static_torque_is_rnea_at_rest(ref: Model) -> None:
