@@ -407,6 +407,13 @@ static void still_step(const stride_model *m, const stride_kin *kin, int j, int 
     }
 }
 
+/* An inertia's six entries (Ixx Iyy Izz Ixy Ixz Iyz) as its symmetric matrix. */
+static stride_mat3 inertia_m3(const float I[6])
+{
+    const stride_mat3 r = {{I[0], I[3], I[4], I[3], I[1], I[5], I[4], I[5], I[2]}};
+    return r;
+}
+
 /* Each still part's coefficients, and each body's rest of the part as one body, from the
  * bodies' poses relative to the part's parent (made here from the joint angles: the
  * kinematics leaves these bodies' world poses out). Runs when a part comes to rest or
@@ -423,19 +430,13 @@ static __attribute__((noinline)) void still_make(const stride_model *m, const st
         int len = 0;
         for (int i = r; i; i = next[i]) { /* outward: each body's own inertia there */
             still_step(m, kin, i - 1, i == r, &R, &o);
-            const float mass = dyn->mass[i], *Ic = dyn->inertia[i], *A = R.m;
+            const float mass = dyn->mass[i];
             const v3 c = vadd(o, mapply(&R, dyn->com[i]));
-            /* A Ic A^T, then the parallel axis term about the parent's origin */
-            const float Im[9] = {Ic[0], Ic[3], Ic[4], Ic[3], Ic[1], Ic[5], Ic[4], Ic[5], Ic[2]};
-            float T[9], W[9];
-            for (int u = 0; u < 3; u++)
-                for (int v = 0; v < 3; v++)
-                    T[3 * u + v] = A[3 * u] * Im[v] + A[3 * u + 1] * Im[3 + v] + A[3 * u + 2] * Im[6 + v];
-            for (int u = 0; u < 3; u++)
-                for (int v = 0; v < 3; v++)
-                    W[3 * u + v] = T[3 * u] * A[3 * v] + T[3 * u + 1] * A[3 * v + 1] + T[3 * u + 2] * A[3 * v + 2];
+            /* R Ic R^T, then the parallel axis term about the parent's origin */
+            const stride_mat3 Ic = inertia_m3(dyn->inertia[i]), Rt = stride_m3_transpose(&R);
+            const stride_mat3 T = stride_m3_mul(&R, &Ic), W = stride_m3_mul(&T, &Rt);
             float *S = dyn->still_sub[i];
-            const float I6[6] = {W[0], W[4], W[8], W[1], W[2], W[5]};
+            const float I6[6] = {W.m[0], W.m[4], W.m[8], W.m[1], W.m[2], W.m[5]};
             S[0] = mass;
             S[1] = mass * c.x;
             S[2] = mass * c.y;
@@ -457,16 +458,11 @@ static __attribute__((noinline)) void still_make(const stride_model *m, const st
             const v3 a = mapply(&R, m->joints[j].axis);
             const v3 b = vcross(a, o);
             const v3 ca = vsub(vcross(a, h), vscl(b, M));
-            const v3 Ia = stride_v3(I[0] * a.x + I[3] * a.y + I[4] * a.z, I[3] * a.x + I[1] * a.y + I[5] * a.z,
-                                    I[4] * a.x + I[5] * a.y + I[2] * a.z);
-            const v3 cd = vsub(Ia, vcross(h, b));
-            const float Im[9] = {I[0], I[3], I[4], I[3], I[1], I[5], I[4], I[5], I[2]};
-            const float ax[9] = {0.0f, -a.z, a.y, a.z, 0.0f, -a.x, -a.y, a.x, 0.0f};
-            const float bv[3] = {b.x, b.y, b.z}, hv[3] = {h.x, h.y, h.z}, bh = vdot(b, h);
-            float A[9], Q[9]; /* I [a]x, then the form */
-            for (int u = 0; u < 3; u++)
-                for (int v = 0; v < 3; v++)
-                    A[3 * u + v] = Im[3 * u] * ax[v] + Im[3 * u + 1] * ax[3 + v] + Im[3 * u + 2] * ax[6 + v];
+            const stride_mat3 Im = inertia_m3(I), ax = {{0.0f, -a.z, a.y, a.z, 0.0f, -a.x, -a.y, a.x, 0.0f}};
+            const v3 cd = vsub(mapply(&Im, a), vcross(h, b));
+            const stride_mat3 IA = stride_m3_mul(&Im, &ax); /* I [a]x */
+            const float *A = IA.m, bv[3] = {b.x, b.y, b.z}, hv[3] = {h.x, h.y, h.z}, bh = vdot(b, h);
+            float Q[9]; /* the form */
             for (int u = 0; u < 3; u++)
                 for (int v = 0; v < 3; v++)
                     Q[3 * u + v] = 0.5f * (A[3 * u + v] + A[3 * v + u]) - 0.5f * (bv[u] * hv[v] + bv[v] * hv[u]) +
