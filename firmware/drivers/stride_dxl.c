@@ -816,6 +816,7 @@ void stride_dxl_boot(stride_dxl_bus *bus)
     bus->mask_stale = true;
     bus->alert_mask = 0;
     bus->reboot_mask = 0;
+    bus->fed = false;
     bus->torque_request = -1;
     bus->torque_on = false;
     bus->state = STRIDE_DXL_BOOTING;
@@ -956,7 +957,7 @@ static void cycle_issue(stride_dxl_bus *b)
             return;
         }
         case C_READ: {
-            uint32_t m = b->cycle_mask;
+            uint32_t m = b->cycle_reads ? b->cycle_mask : 0u;
             if (!m)
                 break;
             cycle_read(b, m, read_mode(b));
@@ -977,6 +978,12 @@ static void cycle_issue(stride_dxl_bus *b)
             break;
         default: {
             /* end of cycle: book-keeping */
+            b->job = STRIDE_DXL_JOB_NONE;
+            if (!b->cycle_reads) { /* goals written, nothing read: no servo answered or missed */
+                b->stats.write_cycles++;
+                finish_state(b);
+                return;
+            }
             uint32_t expected = b->cycle_mask;
             uint32_t rtt = now_us(b) - b->cycle_t0;
             b->stats.rtt_last_us = rtt;
@@ -1006,7 +1013,7 @@ static void cycle_issue(stride_dxl_bus *b)
             else
                 b->stats.cycles_partial++;
             b->alert_mask = 0;
-            b->job = STRIDE_DXL_JOB_NONE;
+            b->fed = true;
             finish_state(b);
             return;
         }
@@ -1040,7 +1047,7 @@ static void cycle_done(stride_dxl_bus *b)
     cycle_issue(b);
 }
 
-bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal)
+static bool cycle_begin(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal, bool reads)
 {
     if ((bus->state != STRIDE_DXL_READY && bus->state != STRIDE_DXL_FAULT) || bus->job != STRIDE_DXL_JOB_NONE) {
         bus->stats.overruns++;
@@ -1077,6 +1084,8 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
         }
     }
     bus->write_effort = effort_goal != NULL;
+    bus->cycle_reads = reads;
+    bus->fed = false;
     bus->job = STRIDE_DXL_JOB_CYCLE;
     bus->step = C_WRITE_POS;
     bus->index = 0;
@@ -1092,6 +1101,18 @@ bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const floa
     cycle_issue(bus);
     return true;
 }
+
+bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal)
+{
+    return cycle_begin(bus, q_goal, effort_goal, true);
+}
+
+bool stride_dxl_cycle_write(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal)
+{
+    return cycle_begin(bus, q_goal, effort_goal, false);
+}
+
+bool stride_dxl_fed(const stride_dxl_bus *bus) { return bus->fed && bus->job == STRIDE_DXL_JOB_NONE; }
 
 /* -- reboot -- */
 

@@ -3,7 +3,8 @@
  * check its model, then set return delay, operating mode, limits and status return
  * level), the per-tick exchange (SYNC_WRITE of goal positions, plus goal current for
  * current-based position servos, then one FAST_SYNC_READ of present current, velocity and
- * position or of position alone, or BULK_READ where the models' layouts differ), unit
+ * position or of position alone, or BULK_READ where the models' layouts differ; a
+ * write-only cycle leaves the read out), unit
  * conversion with each joint's direction and offset, reply timeouts from baud and packet
  * length, bounded retries, per-servo error counters, Alert / Hardware Error Status
  * handling, reboot on request, and bus statistics.
@@ -150,9 +151,10 @@ typedef struct {
     uint32_t stale_replies; /* feedback refused by the sequence check (late reply or lost write) */
     uint32_t cycles;        /* cycles completed (all expected feedback arrived) */
     uint32_t cycles_partial;/* cycles that ended with some feedback missing */
+    uint32_t write_cycles;  /* cycles that wrote goals and read nothing (stride_dxl_cycle_write) */
     uint32_t overruns;      /* stride_dxl_cycle_start() refused because the bus was busy */
     uint32_t bad_goals;     /* non-finite goals given to stride_dxl_cycle_start() (held, not sent) */
-    uint32_t rtt_last_us, rtt_max_us; /* cycle round trip: first byte out to last feedback in */
+    uint32_t rtt_last_us, rtt_max_us; /* a reading cycle's round trip: first byte out to last feedback in */
     uint64_t rtt_sum_us;
 } stride_dxl_stats;
 
@@ -242,6 +244,8 @@ typedef struct {
     uint32_t goal_sent;                       /* servos with a goal in goal_ticks */
     int16_t goal_current[STRIDE_DXL_MAX_SERVOS]; /* Goal Current or Goal PWM, register units */
     bool write_effort;                        /* efforts given this cycle */
+    bool cycle_reads;                         /* the cycle in flight reads feedback */
+    bool fed;                                 /* the last cycle finished read feedback */
 } stride_dxl_bus;
 
 /* Check the configuration and take the UART and clock (copied). Returns false, leaving the
@@ -268,6 +272,18 @@ bool stride_dxl_poll(stride_dxl_bus *bus);
  * non-finite goal is never sent: that servo keeps its last goal (else its position) and
  * stats.bad_goals counts it; a non-finite effort writes no effort. */
 bool stride_dxl_cycle_start(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal);
+
+/* A cycle that writes the goals (and efforts) as stride_dxl_cycle_start does and reads
+ * nothing: the servo status keeps the last feedback, no servo's missed count moves (reads
+ * are what count them), and stats.write_cycles counts it. For a caller that needs feedback
+ * less often than it sends goals (the app reads at its feedback_rate parameter): a read is
+ * most of a cycle's bytes and of its work on the board. */
+bool stride_dxl_cycle_write(stride_dxl_bus *bus, const float *q_goal, const float *effort_goal);
+
+/* True when the last cycle finished, and it read feedback: the servo status is that cycle's
+ * (a servo without its reply has missed > 0). False while a cycle is in flight, and after
+ * a write-only cycle. */
+bool stride_dxl_fed(const stride_dxl_bus *bus);
 
 /* Queue a torque on/off for every servo (one SYNC_WRITE); done by the next polls. */
 void stride_dxl_set_torque(stride_dxl_bus *bus, bool on);

@@ -2,7 +2,8 @@
  * behind a fake UART whose replies are the fuzzer's bytes: status packets, fast sync read
  * replies, garbage, silences. Byte 0: bit 0 = run the real boot first (its replies come
  * from the input too), else the harness marks the bus booted; bit 1 = every fourth cycle
- * asks for non-finite goals; bit 2 = efforts too. The rest: a stream of reply chunks, each
+ * asks for non-finite goals; bit 2 = efforts too; bit 3 = position-only feedback; bit 4 =
+ * three cycles in four write only (stride_dxl_cycle_write). The rest: a stream of reply chunks, each
  * a length byte L then L bytes handed to the driver's next read (L = 0: nothing comes
  * now, time passes). Properties: no out-of-bounds access or UB; every goal position the
  * driver writes (SYNC_WRITE, decoded from what it sent) is the goal it was given, clamped
@@ -132,7 +133,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (stride_dxl_get_state(&bus) == STRIDE_DXL_READY || stride_dxl_get_state(&bus) == STRIDE_DXL_FAULT) {
             if (!stride_dxl_busy(&bus)) memcpy(given, goal, sizeof given);
         }
-        (void)stride_dxl_cycle_start(&bus, goal, (mode & 4u) ? effort : NULL);
+        /* bit 4: three cycles in four write only, as the firmware's feedback rate has them */
+        if ((mode & 16u) && cycle % 4 != 0)
+            (void)stride_dxl_cycle_write(&bus, goal, (mode & 4u) ? effort : NULL);
+        else
+            (void)stride_dxl_cycle_start(&bus, goal, (mode & 4u) ? effort : NULL);
         for (int i = 0; i < cfg.n_servos; i++) {
             const stride_dxl_servo_status *s = stride_dxl_servo(&bus, i);
             if (s->valid) FUZZ_CHECK(isfinite(s->q) && ((mode & 8u) ? isnan(s->qd) : isfinite(s->qd)));

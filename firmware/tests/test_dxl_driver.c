@@ -556,6 +556,73 @@ static void test_fast_reply_part_refused(void **st)
     }
 }
 
+/* A write-only cycle (stride_dxl_cycle_write): the goals go out in one SYNC_WRITE and
+ * nothing is read, so the servo status keeps the last read's feedback, a silent servo's
+ * missed count does not move (reads count it), no round trip is booked, and
+ * stride_dxl_fed says the status is not this cycle's. The next reading cycle reads again
+ * and counts the silent servo's miss. */
+static void test_write_only_cycle_reads_nothing(void **st)
+{
+    (void)st;
+    add_servo(1, 1020); add_servo(2, 1020);
+    add_cfg(1, 1020, 1, 0.0f, 0); add_cfg(2, 1020, 1, 0.0f, 0);
+    setup_bus(2000000);
+    booted();
+    stride_dxl_put32(&S[0].reg[132], 3072); /* +pi/2 */
+    float q[2] = {0.25f, -0.25f};
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(1000000);
+    assert_true(stride_dxl_fed(&bus));
+    const stride_dxl_stats *stats = stride_dxl_get_stats(&bus);
+    const uint32_t cycles = stats->cycles, tx = stats->tx_packets, rx = stats->rx_packets;
+    const uint32_t rtt_sum = (uint32_t)stats->rtt_sum_us, replies = stride_dxl_servo(&bus, 0)->replies;
+    assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f);
+
+    /* the servo moves and one falls silent: a write-only cycle sees neither */
+    stride_dxl_put32(&S[0].reg[132], 1024); /* -pi/2 */
+    S[1].silent = true;
+    const int seen = U.tx_packets_seen;
+    q[0] = 0.5f;
+    assert_true(stride_dxl_cycle_write(&bus, q, NULL));
+    assert_false(stride_dxl_fed(&bus)); /* in flight */
+    run(1000000);
+    assert_int_equal(U.tx_packets_seen, seen + 1); /* the SYNC_WRITE alone */
+    assert_int_equal(stats->tx_packets, tx + 1);
+    assert_int_equal(stats->rx_packets, rx);
+    assert_int_equal(stats->write_cycles, 1);
+    assert_int_equal(stats->cycles, cycles);
+    assert_int_equal(stats->cycles_partial, 0);
+    assert_int_equal((uint32_t)stats->rtt_sum_us, rtt_sum);
+    assert_false(stride_dxl_fed(&bus));
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_READY);
+    for (int i = 0; i < 2; i++) assert_int_equal(stride_dxl_servo(&bus, i)->missed, 0);
+    assert_int_equal(stride_dxl_servo(&bus, 0)->replies, replies);
+    assert_true(fabsf(stride_dxl_servo(&bus, 0)->q - 1.5707963f) < 1e-5f); /* the last read's */
+    /* the goal did go out, in servo units: 2048 + 0.5 rad */
+    assert_int_equal((int32_t)stride_dxl_get32(&S[0].reg[116]), stride_dxl_joint_to_ticks(&cfg.servo[0], 0.5f));
+
+    /* a reading cycle: the new position, and the silent servo's first miss */
+    assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+    run(1000000);
+    assert_true(stride_dxl_fed(&bus));
+    assert_true(fabsf(stride_dxl_servo(&bus, 0)->q + 1.5707963f) < 1e-5f);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 1);
+    assert_int_equal(stats->cycles_partial, 1);
+    /* write-only cycles while it stays silent never fault it; reads do, after max_missed */
+    for (int c = 0; c < 10; c++) {
+        assert_true(stride_dxl_cycle_write(&bus, q, NULL));
+        run(1000000);
+    }
+    assert_int_equal(stride_dxl_servo(&bus, 1)->missed, 1);
+    assert_int_equal(stride_dxl_servo(&bus, 1)->fault, 0);
+    for (int c = 0; c < cfg.max_missed_cycles; c++) {
+        assert_true(stride_dxl_cycle_start(&bus, q, NULL));
+        run(1000000);
+    }
+    assert_true(stride_dxl_servo(&bus, 1)->fault & STRIDE_DXL_FAULT_NO_REPLY);
+    assert_int_equal(stride_dxl_get_state(&bus), STRIDE_DXL_FAULT);
+}
+
 /* As many servos as the bus takes (STRIDE_DXL_MAX_SERVOS = 32, every bit of the masks): one
  * fast read brings them all, no retry, and every goal counts as sent. */
 static void test_a_full_bus(void **st)
@@ -1003,6 +1070,7 @@ int main(void)
         cmocka_unit_test_setup(test_cycle_bytes_reference_robot, setup),
         cmocka_unit_test_setup(test_fast_reply_part_refused, setup),
         cmocka_unit_test_setup(test_a_full_bus, setup),
+        cmocka_unit_test_setup(test_write_only_cycle_reads_nothing, setup),
         cmocka_unit_test_setup(test_sequence_check_refuses_stale_feedback, setup),
         cmocka_unit_test_setup(test_fast_reply_read_once_landed, setup),
         cmocka_unit_test_setup(test_without_sequence_check, setup),
