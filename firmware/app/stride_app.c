@@ -27,6 +27,7 @@ int stride_app_init(stride_app *a, const stride_model *m, uint8_t node, const st
     stride_ctl_init(&a->ctl, m, &a->params);
     stride_link_init(&a->link, node, &a->params, (uint8_t)m->n_joints, (uint8_t)m->n_bodies);
     memcpy(a->q_sent, m->rest_q, sizeof(float) * (size_t)m->n_joints);
+    a->since_read = UINT16_MAX / 2u; /* the first cycle reads */
     a->link.param_check = param_check;
     a->link.param_ctx = &a->ctl;
     *bad_servo = -1;
@@ -319,18 +320,36 @@ static void telemetry(stride_app *a, uint32_t now_ms)
 }
 
 /* The servos' present positions as the controller's measured joint angles (servo i drives
- * joint i): valid only when every servo answered in the last cycle. */
+ * joint i): valid only when the last cycle read them and every servo answered. */
 static void measured(stride_app *a)
 {
     float q[STRIDE_MAX_JOINTS];
     int n = a->have_bus ? a->bus.cfg.n_servos : 0;
-    int valid = n == a->m->n_joints && stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY;
+    int valid = n == a->m->n_joints && stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY && stride_dxl_fed(&a->bus);
     for (int i = 0; valid && i < n; i++) {
         const stride_dxl_servo_status *s = &a->bus.servo[i];
         valid = s->valid && s->missed == 0 && s->fault == 0;
         q[i] = s->q;
     }
     stride_ctl_measured(&a->ctl, q, n, valid);
+}
+
+/* Whether this tick's cycle reads the servos' feedback as well as writing their goals. The
+ * controller closes no loop on it every tick: it reads the measured angles when a step
+ * lands (placement feedback), and the host sees them at rate_servo. A read is most of a
+ * cycle's bytes and, on the board, some 6,000 instructions (the reply's receive interrupts,
+ * its CRC and parsing; docs/performance.md), so it runs at feedback_rate, on the tick before
+ * a landing, and every tick while a servo's reply is missing (a silent servo still faults
+ * after max_missed_cycles + 1 reads in a row, those then a tick apart). */
+static int read_due(const stride_app *a)
+{
+    const float rate = a->m->gait.control_rate_hz, want = a->params.v[STRIDE_P_FEEDBACK_RATE];
+    /* cycles from one read to the next: the control rate over the feedback rate, rounded
+     * (0 or 1 at or above the control rate: every cycle) */
+    const int every = (int)(rate / want + 0.5f);
+    /* a servo that missed a read and is still read (not yet left out as silent) */
+    const uint32_t missing = a->bus.missed_mask & a->bus.cycle_mask;
+    return (int)a->since_read + 1 >= every || missing != 0u || stride_ctl_wants_measured(&a->ctl, &a->params);
 }
 
 /* The last gate before the servos: every target finite and inside its joint's limits. A
@@ -395,10 +414,15 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
             stride_dxl_set_torque(&a->bus, c->torque_on != 0);
             a->bus_torque = c->torque_on;
         } else if (stride_dxl_get_state(&a->bus) == STRIDE_DXL_READY || stride_dxl_get_state(&a->bus) == STRIDE_DXL_FAULT) {
-            if (stride_dxl_cycle_start(&a->bus, gate_targets(a), NULL))
+            const int read = read_due(a);
+            const float *goal = gate_targets(a);
+            if (read ? stride_dxl_cycle_start(&a->bus, goal, NULL) : stride_dxl_cycle_write(&a->bus, goal, NULL)) {
                 a->cycles_started++;
-            else
+                a->cycles_read += (uint32_t)read;
+                a->since_read = read ? 0u : (uint16_t)(a->since_read + 1u);
+            } else {
                 a->overruns++;
+            }
         }
     }
     telemetry(a, now_ms);

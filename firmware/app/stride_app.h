@@ -3,7 +3,9 @@
  * the host link (commands in, acks and telemetry out), the controller (gait, dynamics,
  * strength) and the Dynamixel servo bus together: boot, command dispatch with results, the
  * host watchdog, servo faults, emergency stop, telemetry at the configured rates. It is the
- * last gate before the servos: only finite targets inside the joint limits leave it. */
+ * last gate before the servos: only finite targets inside the joint limits leave it. Goals
+ * go to the servos every tick; their feedback is read at the feedback_rate parameter, and
+ * besides on the tick before a step lands and while a servo's reply is missing. */
 #ifndef STRIDE_APP_H
 #define STRIDE_APP_H
 
@@ -26,6 +28,8 @@ typedef struct {
     uint32_t ticks;
     uint32_t overruns;             /* ticks whose bus cycle could not start (bus still busy) */
     uint32_t cycles_started;       /* bus cycles started (one goal write each) */
+    uint32_t cycles_read;          /* of them, cycles that also read the servos' feedback */
+    uint16_t since_read;           /* cycles started since the last one that read */
     uint32_t compute_us, compute_max_us; /* the last tick's own time (not the bus wait), its maximum */
     uint16_t step_count;
     uint16_t violation_step;       /* step index of the last violation reported */

@@ -426,6 +426,11 @@ void stride_ctl_measured(stride_controller *c, const float *q, int n, int valid)
     c->meas_valid = 1;
 }
 
+int stride_ctl_wants_measured(const stride_controller *c, const stride_params *p)
+{
+    return !c->hold && c->torque_on && p->v[STRIDE_P_PLACEMENT] > 0.0f && stride_gait_lands_next(&c->gait);
+}
+
 /* Placement feedback: the measured joint angles go to the gait, which corrects where the
  * next steps are aimed from the measured landings (parameter placement_corr, 0 = off). The
  * measurement is used once: the caller supplies it again each tick. */

@@ -138,6 +138,9 @@ void stride_ctl_params(stride_controller *c, const stride_params *p);
  * servo's feedback is missing or stale. Without it the gait runs open loop (no placement
  * feedback). */
 void stride_ctl_measured(stride_controller *c, const float *q, int n, int valid);
+/* 1 when the next tick uses measured angles (a step lands on it, with placement_corr on):
+ * the caller that reads the servos less often than every tick reads them for it. */
+int stride_ctl_wants_measured(const stride_controller *c, const stride_params *p);
 /* One control tick. */
 void stride_ctl_tick(stride_controller *c, const stride_params *p);
 

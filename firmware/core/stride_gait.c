@@ -279,6 +279,13 @@ void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, floa
     g->meas_valid = 1;
 }
 
+int stride_gait_lands_next(const stride_gait *g)
+{
+    /* as stride_gait_tick: step_tick counts up to n_ticks, and finish_step measures a
+     * swing step's landing */
+    return g->in_step && g->step.primitive != STRIDE_PRIM_SETTLE && g->step_tick + 1 >= g->step.n_ticks;
+}
+
 int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev)
 {
     if (g->ev_count == 0) return 0;

@@ -269,6 +269,9 @@ int stride_gait_pop_event(stride_gait *g, stride_gait_event *ev);
  * in the generator's frame so that, by the kinematic odometry, they land on the footprints
  * as requested in the user's frame. Stance-foot slip is not seen. */
 void stride_gait_measured(stride_gait *g, const float *q, int n, int valid, float gain);
+/* 1 when the next tick ends a step that measures its landing (a swing step): the tick whose
+ * stride_gait_measured angles place_update reads. */
+int stride_gait_lands_next(const stride_gait *g);
 /* A generator-frame floor pose (out.base, out.sole) in the user's frame. */
 stride_floor_pose stride_gait_to_user(const stride_gait *g, const stride_floor_pose *gen);
 /* 1 when standing or at rest with nothing queued or planned. */

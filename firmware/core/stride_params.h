@@ -37,6 +37,7 @@
     X(PLACEMENT,       29, "placement_corr",    "1",        0.0f,   1.0f,    1.0f)             \
     X(HEARTBEAT_TIMEOUT,30, "heartbeat_timeout", "s",       0.05f,  10.0f,   0.5f)             \
     X(SOLE_SPLIT,      31, "sole_split",        "1",        0.0f,   1.0f,    1.0f)             \
+    X(FEEDBACK_RATE,   32, "feedback_rate",     "Hz",       1.0f,   1000.0f, 50.0f)            \
     X(RATE_HEARTBEAT,  40, "rate_heartbeat",    "Hz",       1.0f,   100.0f,  10.0f)            \
     X(RATE_BALANCE,    41, "rate_balance",      "Hz",       0.0f,   1000.0f, 20.0f)            \
     X(RATE_TORQUE,     42, "rate_torque",       "Hz",       0.0f,   1000.0f, 10.0f)            \

@@ -50,18 +50,23 @@ def assert_goals_safe(s: Session) -> None:
 
 
 def test_dropped_and_corrupted_replies_walk_completes(ref_robot):
-    faults = Faults(drop=0.01, corrupt=0.01, seed=7)
+    # (the firmware reads at its feedback rate, every 4th tick, so a quarter as many replies
+    # as ticks can be lost: 3 % of them, against 1 % when every tick read)
+    faults = Faults(drop=0.03, corrupt=0.03, seed=7)
     with Session(ref_robot, scenarios.script("straight", ref_robot), name="lossy", faults=faults) as s:
         summary = s.run()
         assert not summary["fell"]
         assert summary["steps_completed"] == 12
         assert faults.dropped > 10 and faults.corrupted > 10
         stats = rows(s, "BusStats")[-1][1]
-        # every dropped reply timed out, every corrupted one failed its CRC, and each was retried:
-        # the bus sent more than its two packets (goal write, feedback read) per cycle
-        assert stats["timeouts"] >= 0.8 * faults.dropped and stats["crc_errors"] >= 0.8 * faults.corrupted
-        cycles = s.runner.goal_audit.writes
-        assert stats["packets"] - 2 * cycles >= 0.8 * (faults.dropped + faults.corrupted)
+        # every dropped reply timed out, every corrupted one failed its CRC (or, a header byte
+        # hit, timed out), and each was retried: the bus sent more than its goal writes and
+        # feedback reads
+        lost = faults.dropped + faults.corrupted
+        assert stats["timeouts"] >= 0.8 * faults.dropped and stats["timeouts"] + stats["crc_errors"] >= 0.8 * lost
+        assert stats["crc_errors"] >= 0.5 * faults.corrupted
+        audit = s.runner.goal_audit
+        assert stats["packets"] - (audit.writes + audit.reads) >= 0.8 * lost
         # a retried reply is no fault: the controller never saw an error
         assert all(not errs for _, _, errs in heartbeats(s))
         assert_goals_safe(s)
@@ -107,10 +112,16 @@ def test_silent_servo_mid_walk_is_named_and_the_robot_stops_safely(ref_robot):
     joint = ref_robot.joints[3]            # the left knee, 0.4 s into a step
     s, summary, t_fault = _servo_fault_run(ref_robot, silence(joint.servo.id), joint.index)
     try:
-        status = [sig for t, sig in rows(s, "ServoStatus", t_fault) if t < t_fault + 0.1]
-        assert any(sig["joint"] == joint.index and sig["servo_id"] == joint.servo.id and
-                   sig["fault"] & SERVO_FAULT_NO_REPLY for sig in status)
-        assert all(sig["fault"] == 0 for sig in status if sig["joint"] != joint.index)
+        status = [(t, sig) for t, sig in rows(s, "ServoStatus", t_fault) if t < t_fault + 0.1]
+        named = [t for t, sig in status if sig["joint"] == joint.index and sig["servo_id"] == joint.servo.id and
+                 sig["fault"] & SERVO_FAULT_NO_REPLY]
+        assert named
+        # the feedback is read every 4th tick, and every tick once the servo missed one: it
+        # faults on its 4th missed read, at most 4 + 3 ticks after it fell silent, and is
+        # reported on the tick after that (docs/servo-bus.md, "Feedback rate")
+        period = 1.0 / ref_robot.gait["control_rate_hz"]
+        assert named[0] - t_fault <= 8 * period + 1e-9, (named[0] - t_fault)
+        assert all(sig["fault"] == 0 for _, sig in status if sig["joint"] != joint.index)
         _check_stopped_safely(s, summary, t_fault, joint.index, {"bus"})
     finally:
         s.close()

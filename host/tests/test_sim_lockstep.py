@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import pytest
 
+from stride.link.params import lookup
 from stride.sim.session import ScriptError, Session
 
 STAND = ["torque on", "stand", "wait-idle 10", "wait 0.5"]
@@ -26,9 +27,11 @@ def test_firmware_stands_the_robot_up(ref_robot):
         # the bus ran every tick: goal writes and feedback reads, no timeouts
         stats = [r[2] for r in s.telemetry.rows if r[1] == "BusStats"]
         assert len(stats) >= 2 and stats[-1]["timeouts"] == 0
-        # stats come once a second: one goal write and one feedback read per tick
+        # stats come once a second: one goal write a tick, one feedback read at the feedback
+        # rate (standing: no landing to read for)
         per_second = stats[-1]["packets"] - stats[-2]["packets"]
-        assert per_second == pytest.approx(2 * ref_robot.gait["control_rate_hz"], rel=0.05)
+        reads = lookup("feedback_rate").default
+        assert per_second == pytest.approx(ref_robot.gait["control_rate_hz"] + reads, rel=0.05)
         assert summary["sim_seconds"] > 1.0 and summary["realtime_factor"] > 0
 
 

@@ -18,10 +18,12 @@ WALKS = ["straight", "backward", "arc", "s-curve", "turn-in-place", "lateral", "
          "load-15", "load-30", "load-45"]
 
 
-def _session(name, robot, placement: float | None = None) -> Session:
+def _session(name, robot, placement: float | None = None, **params: float) -> Session:
     lines = scenarios.script(name, robot)
-    if placement is not None:   # right after "torque on", before anything moves
-        lines = lines[:1] + [f"param placement_corr {placement}"] + lines[1:]
+    if placement is not None:
+        params["placement_corr"] = placement
+    # right after "torque on", before anything moves
+    lines = lines[:1] + [f"param {k} {v}" for k, v in params.items()] + lines[1:]
     return Session(robot, lines, name=name)
 
 
@@ -48,6 +50,34 @@ def test_placement_feedback_reduces_drift(ref_robot):
         assert not summary["fell"], summary
         errs[gain] = summary["footprint_error_m"]
     assert errs[1.0] < 0.01 < errs[0.0], errs
+
+
+def test_feedback_is_read_at_its_rate_and_before_every_landing(ref_robot):
+    """Goals go out every tick; the servos' positions are read at feedback_rate (50 Hz by
+    default: every 4th cycle at 200 Hz) and on the cycle before each step lands, where
+    placement feedback measures the landing. With feedback_rate at the control rate every
+    cycle reads. The walk is the same either way, to the bit: every landing is measured from
+    the same read, and nothing else the robot does reads the positions."""
+    rate = ref_robot.gait["control_rate_hz"]
+    runs, gaps = {}, {}
+    for hz in (50.0, rate):
+        with _session("straight", ref_robot, feedback_rate=hz) as s:
+            runs[hz] = s.run()
+            after = s.runner.goal_audit.read_after  # goal writes before each read
+            gaps[hz] = [b - a for a, b in zip(after, after[1:])]
+        assert not runs[hz]["fell"], runs[hz]
+    full, default = runs[rate], runs[50.0]
+    every = round(rate / 50.0)
+    assert max(gaps[50.0]) == every and min(gaps[50.0]) >= 1, gaps[50.0]
+    # (the cycles before the parameter lands read at the default rate)
+    assert full["feedback_reads"] >= full["goal_writes"] - 2 * every, full
+    writes, reads, steps = default["goal_writes"], default["feedback_reads"], default["steps_completed"]
+    assert writes > 500 and steps > 5, default
+    assert writes / every <= reads <= writes / every + steps + 3, default
+    for k in default:
+        if k not in ("feedback_reads", "wall_seconds", "realtime_factor"):
+            assert default[k] == full[k], (k, default[k], full[k])
+    assert default["footprint_error_m"] < 0.01, default
 
 
 # Other robots of the class (conftest's variants): the short armless one and the one with an

@@ -16,7 +16,8 @@
  * far (mod 256). When that count equals the instructions sent and no reply byte is waiting,
  * nothing more is coming (a reply dropped on purpose, a silent servo): the virtual clock
  * moves on at once instead of after the real-time wait, so faulted runs are fast and stay
- * deterministic (the wait can never expire while a slow simulator is still answering). */
+ * deterministic (the wait can never expire while a slow simulator is still answering). A
+ * cycle that writes goals and reads nothing waits for that count too. */
 #define _DEFAULT_SOURCE
 #include <errno.h>
 #include <poll.h>
@@ -129,6 +130,12 @@ static void lockstep_bus(void)
         waited = 1;
         vclock_us += LOCKSTEP_STEP_US;  /* nothing is coming: let the driver's timeout run */
     }
+    /* A cycle that only wrote (the app reads at its feedback rate) has no reply to pace it:
+     * the simulator's count says when it has handled the write, and it sends that only once
+     * the host has had its say, as it holds a read's replies. Without the sync connection
+     * the next read's reply paces the run, a few ticks later at most. */
+    while (have_sync && !stop_flag && !bus_uart.closed && !sim_caught_up())
+        if (!wait_fd(sync_uart.fd, lockstep_wait_ms)) break;
 }
 
 static void sleep_until_us(uint64_t t_us)

@@ -2,7 +2,8 @@
 
 GoalAudit watches every goal-position SYNC_WRITE the firmware sends to the mock bus and
 checks each servo's goal, decoded back to a joint angle, against the joint's limits, on the
-wire, where it matters. (A non-finite target cannot be told from the wire alone: on x86 a
+wire, where it matters. It also counts the feedback reads (the broadcast reads of a cycle)
+and when they came, against the goal writes: the firmware reads at its feedback_rate. (A non-finite target cannot be told from the wire alone: on x86 a
 NaN would become the centre tick, 0 rad, inside most limits. The firmware's own gate and the
 driver catch those; cmocka and the fuzzers test them.) It keeps the last goals (to
 check that a faulted controller holds them) and a list of violations; SimRunner attaches one
@@ -26,6 +27,7 @@ from ..model.spec import RobotDescription
 GOAL_POSITION = 116
 INDIRECT_DATA = 224      # the driver's sequence-checked goal window (Indirect Data 1)
 TOLERANCE = 1.5 * ct.POSITION_UNIT   # a goal is rounded to ticks
+FEEDBACK_READS = (P.Inst.FAST_SYNC_READ, P.Inst.SYNC_READ, P.Inst.FAST_BULK_READ, P.Inst.BULK_READ)
 
 
 @dataclass
@@ -43,6 +45,8 @@ class GoalAudit:
         self.clock = clock
         self.by_id = {j.servo.id: j for j in robot.joints}
         self.writes = 0
+        self.reads = 0                            # broadcast feedback reads (a cycle's read)
+        self.read_after: list[int] = []           # for each read: the goal writes before it
         self.violations: list[Violation] = []
         self.last: dict[int, float] = {}          # joint index -> last goal, rad
         self.history: list[tuple[float, dict[int, float]]] = []   # (time, goals) when keep_history
@@ -52,6 +56,10 @@ class GoalAudit:
 
     def __call__(self, pkt: P.Packet) -> None:
         params = pkt.params
+        if pkt.inst in FEEDBACK_READS and pkt.id == P.BROADCAST_ID:
+            self.reads += 1
+            self.read_after.append(self.writes)
+            return
         if pkt.inst != P.Inst.SYNC_WRITE or len(params) < 4:
             return
         addr = params[0] | (params[1] << 8)

@@ -210,6 +210,9 @@ class Session:
             # every goal write audited on the wire: a goal outside its joint's limits (or a
             # non-finite target turned into ticks) is counted here (sim/faults.py GoalAudit)
             "goal_writes": self.runner.goal_audit.writes,
+            # the cycles that also read the servos' positions (the feedback_rate parameter,
+            # the tick before each landing, and while a servo's reply is missing)
+            "feedback_reads": self.runner.goal_audit.reads,
             "goal_violations": len(self.runner.goal_audit.violations),
             "refused": self.refused,
             "errors": cat.error_names(int(self.client.heartbeat["errors"])) if self.client.heartbeat else [],
