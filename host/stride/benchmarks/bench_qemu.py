@@ -12,7 +12,10 @@ clock, so they follow as at the tick rate however fast the emulator runs, and a 
 as far reports the same figures (to a few instructions: the host's commands still land on
 whichever tick they reach). Target: the whole
 tick, static torques included, at most 30,000 instructions (a 1 kHz loop with room on a
-168 MHz Cortex-M4F). Prints figures; asserts nothing. docs/performance.md explains them.
+168 MHz Cortex-M4F). The firmware reads the servos at its feedback_rate (50 Hz: every 4th
+cycle, and the cycle before each landing; goals go out every cycle); the same walk reading
+every cycle is measured and printed beside it. Prints figures; asserts nothing.
+docs/performance.md explains them.
 
 Stages: gait = stride_gait_tick (leg IK included); dynamics = from the gait tick's return to
 balance control (kinematics, derivatives, inverse dynamics with static and dynamic torques,
@@ -51,14 +54,16 @@ def _wait_state(c: LinkClient, want: str, timeout: float) -> None:
     raise QemuError(f"the board never reported {want}")
 
 
-def measure(walk_s: float = 40.0, walk_ticks: int | None = None,
-            backpack: bool = True) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
+def measure(walk_s: float = 40.0, walk_ticks: int | None = None, backpack: bool = True,
+            feedback_rate: float | None = None) -> tuple[dict[str, tuple[int, int]], dict[str, int]]:
     """({stage: (mean, max)} over all walking ticks from the last BENCH line,
     {stage: median}: the median of the 200-tick windows' medians) after walking walk_ticks
     control ticks (the board reports every 200), or for walk_s of wall time when walk_ticks is None.
     The mock servos' time moves one control period a cycle (--cycle-clock), so the servos follow
     as at the tick rate however fast the emulator runs, and a run that walks as far reports the same.
-    backpack False: the robot alone, at full strength (comfort control then has nothing to do)."""
+    backpack False: the robot alone, at full strength (comfort control then has nothing to do).
+    feedback_rate: the firmware's parameter (Hz) for the walk; None leaves the default (50 Hz:
+    every 4th cycle reads the servos, and the cycle before each landing)."""
     robot = load_robot(REF)
     period = 1.0 / robot.gait["control_rate_hz"]
     with MockServos("--model", str(REF), "--tcp", "127.0.0.1:0", "--cycle-clock", repr(period)) as mock:
@@ -67,6 +72,8 @@ def measure(walk_s: float = 40.0, walk_ticks: int | None = None,
             board.read_until("READY")
             with LinkClient.open(board.link, ack_timeout=30.0) as c:
                 c.param_set("heartbeat_timeout", 10.0)  # virtual time runs at its own pace
+                if feedback_rate is not None:
+                    c.param_set("feedback_rate", feedback_rate)
                 # walking comfortably, as bench_tick: at full strength the backpack stays inside
                 # the servos and comfort control would have nothing to do
                 if backpack:
@@ -139,6 +146,19 @@ def run() -> None:
     bc = st["balance"][0] + st["comfort"][0]
     print(f"balance + comfort: {bc} instructions = {bc / st['ctl'][0]:.1%} of the controller tick "
           f"(gait alone {st['gait'][0]}, controller without them {st['ctl'][0] - bc})")
+    # side by side: the same walk with the servos read every cycle (feedback_rate at the
+    # control rate), as before the feedback rate
+    rate = load_robot(REF).gait["control_rate_hz"]
+    try:
+        full, _ = measure(walk_ticks=WALK_TICKS, feedback_rate=rate)
+    except (QemuError, LinkError) as exc:
+        print(f"feedback read every cycle: failed: {exc}")
+    else:
+        fw = full["app"][0] + full["bus"][0]
+        print(f"the same walk reading the servos every cycle (feedback_rate {rate:.0f} Hz): whole tick mean {fw} = "
+              f"{fw / BUDGET:.2f} x the budget, bus I/O {full['bus'][0]} ({full['busbytes'][0]} bytes received a "
+              f"tick), app tick {full['app'][0]}; the default's whole tick / this: {whole / fw:.2f}, bus I/O "
+              f"{st['bus'][0] / max(full['bus'][0], 1):.2f}")
     # the same walk by the robot alone: issue 9 names "the reference robot", the table above
     # adds the backpack (its bodies, its loads, comfort's work)
     try:
