@@ -256,3 +256,33 @@ def test_bench_probe_only_in_the_bench_image(elf):
     assert "__wrap_stride_ctl_tick" in probed and "stride_probe" in probed
     assert not any(s.startswith("__wrap_") or s == "stride_probe" for s in shipped)
     assert sections(elf).get(".ccm", 0) == 0 and sections(bench).get(".ccm", 0) == 0
+
+
+@pytest.mark.skipif(qemu_binary() is None, reason="qemu-system-arm not installed")
+@pytest.mark.timeout(300)
+def test_bench_image_reads_the_servos_at_the_feedback_rate_and_adds_up(elf):
+    """The bench image in QEMU (-icount, the mock's cycle clock), 200 walking ticks twice: at
+    the default feedback_rate (50 Hz) the cycle reads the servos one tick in four, plus the
+    cycle before a landing (49 reply bytes a tick on average instead of 197), and the bus
+    I/O falls with it; at 200 Hz every cycle reads. The figures bench_qemu prints add up:
+    each tick's whole (app tick + bus I/O) averages to the stages' means, the controller's
+    stages to the controller, and no more ticks are counted over the budget than walked.
+    Instruction counts are printed by make bench, not asserted."""
+    from stride.benchmarks import bench_qemu
+    from stride.qemu import bench_image_path
+
+    if not bench_image_path().exists():
+        pytest.fail(f"{bench_image_path()} missing: run `make firmware` (or `make build`)")
+    runs = {hz: bench_qemu.measure(walk_ticks=200, feedback_rate=hz)[0] for hz in (None, 200.0)}
+    default, full = runs[None], runs[200.0]
+    reply = full["busbytes"][0]
+    assert reply == full["busbytes"][1] and reply > 100          # one whole fast reply a tick
+    assert default["busbytes"][1] == reply                       # a tick that reads takes it all
+    assert reply // 4 <= default["busbytes"][0] <= reply / 4 + 0.1 * reply, default  # (means are floored)
+    assert default["bus"][0] < 0.6 * full["bus"][0], (default, full)
+    for st in (default, full):
+        assert st["walked"][0] == 200 and 0 <= st["over"][0] <= 200
+        assert abs(st["whole"][0] - (st["app"][0] + st["bus"][0])) <= 2, st
+        assert st["whole"][1] <= st["app"][1] + st["bus"][1]
+        stages = sum(st[k][0] for k in ("gait", "dynamics", "balance", "comfort", "other"))
+        assert abs(stages - st["ctl"][0]) <= 0.02 * st["ctl"][0], st

@@ -39,6 +39,7 @@
 #define LOCKSTEP_WAIT_US 2000000u
 #define LOCKSTEP_STEP_US 500u
 #define BENCH_REPORT_TICKS 200u
+#define BENCH_BUDGET 30000u /* instructions a whole tick (issue 9's target) */
 
 __attribute__((section(".boot_block"))) stm32f4_boot_block stm32f4_boot;
 extern const uint8_t _model_slot[];
@@ -243,6 +244,10 @@ typedef struct {
 } stat;
 
 static stat st_app, st_bus, st_bus_isr, st_bus_polls, st_bus_bytes, st_bus_wait, st_bus_wait_polls, st_link;
+/* bench: each walking tick whole (its app tick and its bus I/O), and how many went over the
+ * budget: the mean is held against it, these say how the ticks spread around it */
+static stat st_whole;
+static uint32_t st_over, app_last;
 
 static void stat_add(stat *s, uint32_t v)
 {
@@ -273,7 +278,7 @@ static stat st_stage[STRIDE_PROBE_N];
 static uint32_t probe_seen;
 /* the walking ticks of the last report window, for a median beside mean and max (a step's
  * first tick plans the whole step through the leg IK and lifts the mean) */
-static uint32_t win[STRIDE_PROBE_N][BENCH_REPORT_TICKS], win_len;
+static uint32_t win[STRIDE_PROBE_N][BENCH_REPORT_TICKS], win_whole[BENCH_REPORT_TICKS], win_len;
 
 static uint32_t median(uint32_t *v, uint32_t n)
 {
@@ -304,6 +309,12 @@ static void bench_collect(void)
     if (win_len < BENCH_REPORT_TICKS) win_len++;
 }
 
+/* After the tick's bus I/O: the tick whole, into the window beside its stages. */
+static void bench_whole(uint32_t whole)
+{
+    if (win_len > 0) win_whole[win_len - 1] = whole;
+}
+
 static void bench_report(void)
 {
     con_str("BENCH");
@@ -319,12 +330,15 @@ static void bench_report(void)
     stat_print("buswait", &st_bus_wait);
     stat_print("buswaitpolls", &st_bus_wait_polls);
     stat_print("link", &st_link);
+    stat_print("whole", &st_whole);
+    con_kv("over", st_over);
     con_str("\r\n");
     if (win_len > 0) { /* medians of the window: "BENCHMED stage=median ..." */
         con_str("BENCHMED");
         con_kv("n", win_len);
         con_kv("ctl", median(win[STRIDE_PROBE_TICK], win_len));
         for (int s = 0; s < STRIDE_PROBE_TICK; s++) con_kv(stride_probe_stage_name[s], median(win[s], win_len));
+        con_kv("whole", median(win_whole, win_len));
         con_str("\r\n");
     }
     win_len = 0;
@@ -332,6 +346,7 @@ static void bench_report(void)
 #else
 static void bench_start(void) {}
 static void bench_collect(void) {}
+static void bench_whole(uint32_t whole) { (void)whole; }
 static void bench_report(void) {}
 #endif
 
@@ -418,6 +433,10 @@ static void lockstep_bus(bool bench)
         stat_add(&st_bus_isr, isr);
         stat_add(&st_bus_polls, polls);
         stat_add(&st_bus_bytes, app.bus.stats.rx_bytes - rx0);
+        const uint32_t whole = app_last + bus_ticks + isr;
+        stat_add(&st_whole, whole);
+        st_over += whole > BENCH_BUDGET;
+        bench_whole(whole);
         stat_add(&st_bus_wait, wait_ticks);
         stat_add(&st_bus_wait_polls, wait_polls);
     }
@@ -525,6 +544,7 @@ int main(void)
             flush_links(tick_start / 1000u);
             if (bench && ctl_walks(&app.ctl)) {
                 stat_add(&st_app, t1 - t0);
+                app_last = t1 - t0;
                 /* bench: the host link's own I/O (commands in; telemetry and the lockstep
                  * tick mark framed and written out): work between ticks, printed apart */
                 stat_add(&st_link, (t0 - l0) + (stm32f4_ticks() - t1));

@@ -100,8 +100,20 @@ def measure(walk_s: float = 40.0, walk_ticks: int | None = None, backpack: bool 
     if line is None:
         raise QemuError("no BENCH line")
     stats = {k: (int(a), int(b)) for k, a, b in re.findall(r"(\w+)=(\d+)/(\d+)", line)}
+    for key in ("over", "walked"):  # counts (no mean and max): walking ticks over the budget, walking ticks
+        got = re.search(rf"\b{key}=(\d+)(?!/)", line)
+        if got:
+            stats[key] = (int(got.group(1)), int(got.group(1)))
     med = {k: int(statistics.median(m[k] for m in meds)) for k in (meds[0] if meds else {}) if k != "n"}
     return stats, med
+
+
+def _whole(st: dict[str, tuple[int, int]]) -> tuple[int, int]:
+    """(mean, max) of the whole tick, app tick + bus I/O: each tick's sum as the image measured
+    it (an image without it: the means' sum, and the maxima's)."""
+    if "whole" in st:
+        return st["whole"]
+    return st["app"][0] + st["bus"][0], st["app"][1] + st["bus"][1]
 
 
 def run() -> None:
@@ -125,11 +137,14 @@ def run() -> None:
         mean, mx = st[key]
         m = med.get(key)
         print(f"{label:42s} {m if m is not None else '-':>8} {mean:8d} {mx:8d}  {mean / BUDGET:6.2f}")
-    whole, worst = st["app"][0] + st["bus"][0], st["app"][1] + st["bus"][1]
-    typical = med.get("ctl", 0) + (st["app"][0] - st["ctl"][0]) + st["bus"][0]
+    whole, worst = _whole(st)
     print(f"whole tick (app tick + bus I/O, static torques included): mean {whole} instructions = "
           f"{whole / BUDGET:.2f} x the 30,000 budget, worst {worst} = {worst / BUDGET:.2f} x "
           f"({whole / CPU_HZ * 1e6:.0f} / {worst / CPU_HZ * 1e6:.0f} us at 168 MHz, 1 instruction per cycle)")
+    if "over" in st:
+        walked = st.get("walked", (WALK_TICKS, WALK_TICKS))[0]
+        print(f"  each tick whole: median {med.get('whole', 0)} (of the 200-tick windows' medians), "
+              f"{st['over'][0]} of {walked} walking ticks ({st['over'][0] / max(walked, 1):.1%}) over 30,000")
     polls, nbytes = st["buspolls"][0], st["busbytes"][0]
     isr = st.get("busisr", (0, 0))[0]
     print(f"bus I/O: {polls} polls that moved bytes per tick for {nbytes} bytes received, "
@@ -154,7 +169,7 @@ def run() -> None:
     except (QemuError, LinkError) as exc:
         print(f"feedback read every cycle: failed: {exc}")
     else:
-        fw = full["app"][0] + full["bus"][0]
+        fw = _whole(full)[0]
         print(f"the same walk reading the servos every cycle (feedback_rate {rate:.0f} Hz): whole tick mean {fw} = "
               f"{fw / BUDGET:.2f} x the budget, bus I/O {full['bus'][0]} ({full['busbytes'][0]} bytes received a "
               f"tick), app tick {full['app'][0]}; the default's whole tick / this: {whole / fw:.2f}, bus I/O "
@@ -166,6 +181,6 @@ def run() -> None:
     except (QemuError, LinkError) as exc:
         print(f"without the backpack: failed: {exc}")
         return
-    pw, px = plain["app"][0] + plain["bus"][0], plain["app"][1] + plain["bus"][1]
+    pw, px = _whole(plain)
     print(f"the same walk without the backpack (strength 1.0): whole tick mean {pw} = {pw / BUDGET:.2f} x the "
           f"budget, worst {px} = {px / BUDGET:.2f} x; controller {plain['ctl'][0]}, bus I/O {plain['bus'][0]}")
