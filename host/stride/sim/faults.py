@@ -2,9 +2,10 @@
 
 GoalAudit watches every goal-position SYNC_WRITE the firmware sends to the mock bus and
 checks each servo's goal, decoded back to a joint angle, against the joint's limits, on the
-wire, where it matters. It also counts the feedback reads (the broadcast reads of a cycle)
-and when they came, against the goal writes: the firmware reads at its feedback_rate. (A non-finite target cannot be told from the wire alone: on x86 a
-NaN would become the centre tick, 0 rad, inside most limits. The firmware's own gate and the
+wire, where it matters. It also counts the feedback reads (a cycle's broadcast reads, a
+retry's too) and after how many goal writes each came: the firmware reads at its
+feedback_rate. (A non-finite target cannot be told from the wire alone: on x86 a NaN would
+become the centre tick, 0 rad, inside most limits. The firmware's own gate and the
 driver catch those; cmocka and the fuzzers test them.) It keeps the last goals (to
 check that a faulted controller holds them) and a list of violations; SimRunner attaches one
 to every run, and the scenario tests assert it stays empty.
