@@ -12,6 +12,7 @@ from pathlib import Path
 
 from .. import native
 from ..dxl.config import load_servo_map
+from ..link.params import lookup
 
 REF = Path(__file__).resolve().parents[3] / "models" / "ref_biped"
 BAUDS = (1_000_000, 2_000_000, 3_000_000, 4_000_000)
@@ -22,6 +23,7 @@ SERVO_LATENCY_US = 20.0    # each servo's reply start after its turn, Return Del
                            # (about 20 us reported for AX-12 at RDT 0, about 50 us for MX-64/106)
 TURNAROUND_US = 10.0       # the controller's direction switch per packet (the USART's TC interrupt on the board)
 UTILISATION = 0.8          # share of a tick the bus may be busy: the rest is margin for a retry
+FEEDBACK_RATE_HZ = lookup("feedback_rate").default  # how often the firmware reads (its parameter)
 
 
 @dataclass
@@ -105,3 +107,11 @@ def run() -> None:
         busy0 = tick_time_us(untagged, n, baud) * rate / 1e6
         print(f"default check: {rate} Hz at {baud // 1_000_000} Mbps keeps the bus {busy:.0%} busy "
               f"({busy0:.0%} without the sequence tag)")
+    # the firmware reads at its feedback_rate parameter; the other cycles write goals only
+    every = round(200 / FEEDBACK_RATE_HZ)
+    write_only = Tick(plain.sync_write, 0, 0, 0)
+    mean_bytes = plain.sync_write + (plain.read_instruction + plain.read_reply) / every
+    mean_us = (tick_time_us(write_only, 0, 2_000_000) * (every - 1) + tick_time_us(plain, n, 2_000_000)) / every
+    print(f"the firmware reads the servos at {FEEDBACK_RATE_HZ:.0f} Hz (feedback_rate; every {every}th cycle at 200 Hz, "
+          f"and before each landing): {mean_bytes:.0f} bytes a tick on average, the bus {mean_us * 200 / 1e6:.0%} "
+          f"busy at 2 Mbps; a cycle that reads still takes the {plain.total} bytes above")
