@@ -418,7 +418,6 @@ void stride_app_tick(stride_app *a, uint32_t now_ms)
             const float *goal = gate_targets(a);
             if (read ? stride_dxl_cycle_start(&a->bus, goal, NULL) : stride_dxl_cycle_write(&a->bus, goal, NULL)) {
                 a->cycles_started++;
-                a->cycles_read += (uint32_t)read;
                 a->since_read = read ? 0u : (uint16_t)(a->since_read + 1u);
             } else {
                 a->overruns++;

@@ -28,7 +28,6 @@ typedef struct {
     uint32_t ticks;
     uint32_t overruns;             /* ticks whose bus cycle could not start (bus still busy) */
     uint32_t cycles_started;       /* bus cycles started (one goal write each) */
-    uint32_t cycles_read;          /* of them, cycles that also read the servos' feedback */
     uint16_t since_read;           /* cycles started since the last one that read */
     uint32_t compute_us, compute_max_us; /* the last tick's own time (not the bus wait), its maximum */
     uint16_t step_count;

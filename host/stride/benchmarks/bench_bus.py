@@ -48,7 +48,7 @@ def tick_bytes(n: int, n_current: int = 0, tag: bool = True, feedback: int = FEE
 
 def tick_time_us(t: Tick, n: int, baud: int, servo_latency_us: float = SERVO_LATENCY_US) -> float:
     wire = 10.0 * t.total / baud * 1e6
-    packets = 3 if t.current_write else 2
+    packets = sum(1 for part in (t.sync_write, t.current_write, t.read_instruction) if part)
     return wire + n * servo_latency_us + (packets + 1) * TURNAROUND_US
 
 
